@@ -1,0 +1,94 @@
+cmake_minimum_required(VERSION 3.20)
+project(agplan VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(AGPLAN_BUILD_PYTHON "Build the Python extension module" ON)
+option(AGPLAN_BUILD_TESTS "Build the GoogleTest suite" OFF)
+option(AGPLAN_WITH_OMPL "Find OMPL (baselines)" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+if(AGPLAN_WITH_OMPL)
+  # OMPL 1.5.2 on Debian defines no imported target and lists Boost .so files the -dev
+  # package does not install; libompl.so brings its Boost runtimes, so link it alone.
+  find_package(ompl QUIET)
+  if(ompl_FOUND OR OMPL_FOUND)
+    list(GET OMPL_LIBRARIES 0 AGPLAN_OMPL_LIBRARY)
+    message(STATUS "agplan: OMPL ${OMPL_VERSION} at ${AGPLAN_OMPL_LIBRARY}")
+  else()
+    message(STATUS "agplan: OMPL not found; the RRT* baseline will not be built")
+  endif()
+endif()
+
+set(AGPLAN_WARNINGS -Wall -Wextra)
+
+# The vectorised kernel: one object library per ISA, -ffast-math confined to it. GCC needs
+# -fno-builtin-sin/cos so it does not fuse them into sincos (which libmvec lacks).
+set(AGPLAN_KERNEL_FLAGS -O3 -ffast-math -fno-builtin-sin -fno-builtin-cos -fno-builtin-sinf
+    -fno-builtin-cosf -fno-math-errno)
+set(AGPLAN_KERNEL_VARIANTS generic)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  list(APPEND AGPLAN_KERNEL_VARIANTS avx2 avx512)
+endif()
+set(AGPLAN_ISA_FLAGS_generic "")
+set(AGPLAN_ISA_FLAGS_avx2 -march=x86-64-v3)
+set(AGPLAN_ISA_FLAGS_avx512 -march=x86-64-v4 -mprefer-vector-width=512)
+set(AGPLAN_KERNEL_OBJECTS)
+foreach(isa IN LISTS AGPLAN_KERNEL_VARIANTS)
+  add_library(agplan_kernel_${isa} OBJECT cpp/src/kernel_fast.cpp)
+  target_include_directories(agplan_kernel_${isa} PRIVATE cpp/include cpp/src)
+  target_link_libraries(agplan_kernel_${isa} PRIVATE Eigen3::Eigen)
+  target_compile_definitions(agplan_kernel_${isa} PRIVATE AGPLAN_ISA=${isa})
+  target_compile_options(agplan_kernel_${isa} PRIVATE ${AGPLAN_WARNINGS} ${AGPLAN_KERNEL_FLAGS}
+                         ${AGPLAN_ISA_FLAGS_${isa}})
+  list(APPEND AGPLAN_KERNEL_OBJECTS $<TARGET_OBJECTS:agplan_kernel_${isa}>)
+endforeach()
+
+add_library(agplan_core STATIC
+  cpp/src/world.cpp
+  cpp/src/problem.cpp
+  cpp/src/kernel_exact.cpp
+  cpp/src/dispatch.cpp
+  cpp/src/pso.cpp
+  ${AGPLAN_KERNEL_OBJECTS})
+add_library(agplan::core ALIAS agplan_core)
+target_include_directories(agplan_core PUBLIC cpp/include PRIVATE cpp/src)
+target_link_libraries(agplan_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX m)
+target_compile_options(agplan_core PRIVATE ${AGPLAN_WARNINGS} -O2)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  target_compile_definitions(agplan_core PRIVATE AGPLAN_HAVE_X86_VARIANTS)
+endif()
+
+if(AGPLAN_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  python_add_library(_core MODULE
+    cpp/bindings/module.cpp
+    cpp/bindings/bind_world.cpp
+    cpp/bindings/bind_model.cpp
+    cpp/bindings/bind_planner.cpp
+    WITH_SOABI)
+  target_link_libraries(_core PRIVATE agplan::core pybind11::headers)
+  target_compile_options(_core PRIVATE ${AGPLAN_WARNINGS})
+  install(TARGETS _core DESTINATION agplan)
+endif()
+
+if(AGPLAN_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_executable(agplan_tests
+    cpp/tests/test_world.cpp
+    cpp/tests/test_model.cpp
+    cpp/tests/test_planner.cpp)
+  target_link_libraries(agplan_tests PRIVATE agplan::core GTest::gtest GTest::gtest_main)
+  target_include_directories(agplan_tests PRIVATE cpp/src)
+  target_compile_options(agplan_tests PRIVATE ${AGPLAN_WARNINGS})
+  include(GoogleTest)
+  gtest_discover_tests(agplan_tests)
+endif()

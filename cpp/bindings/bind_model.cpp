@@ -1,0 +1,95 @@
+#include "agplan/model.hpp"
+
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+namespace py = pybind11;
+using namespace agplan;
+
+namespace {
+py::dict terms_dict(const Terms& t) {
+  py::dict d;
+  d["F"] = t.F; d["F_plain_sum"] = t.F_plain_sum;
+  d["F_UAV_H"] = t.F_UAV_H; d["F_UAV_E"] = t.F_UAV_E; d["F_UAV_D"] = t.F_UAV_D;
+  d["F_UGV_E"] = t.F_UGV_E; d["F_UGV_D"] = t.F_UGV_D;
+  d["punish_uav"] = t.punish_uav; d["punish_ugv"] = t.punish_ugv;
+  d["punish_constraints"] = t.punish_constraints;
+  return d;
+}
+}  // namespace
+
+void init_model(py::module_& m) {
+  py::class_<Limits>(m, "Limits")
+      .def(py::init<>())
+      .def_readwrite("uav_v_max", &Limits::uav_v_max)
+      .def_readwrite("ugv_v_max", &Limits::ugv_v_max)
+      .def_readwrite("uav_a_max", &Limits::uav_a_max)
+      .def_readwrite("ugv_a_max", &Limits::ugv_a_max)
+      .def_readwrite("h_min", &Limits::h_min)
+      .def_readwrite("h_max", &Limits::h_max)
+      .def_readwrite("uav_clearance", &Limits::uav_clearance)
+      .def_readwrite("ugv_clearance", &Limits::ugv_clearance)
+      .def_readwrite("link_max", &Limits::link_max)
+      .def_readwrite("uav_pitch_rate_max", &Limits::uav_pitch_rate_max)
+      .def_readwrite("uav_yaw_rate_max", &Limits::uav_yaw_rate_max)
+      .def_readwrite("uav_pitch_max", &Limits::uav_pitch_max)
+      .def_readwrite("ugv_steer_max", &Limits::ugv_steer_max)
+      .def_readwrite("ugv_steer_rate_max", &Limits::ugv_steer_rate_max)
+      .def_readwrite("wheelbase", &Limits::wheelbase)
+      .def_readwrite("ugv_lat_acc_max", &Limits::ugv_lat_acc_max)
+      .def_readwrite("uav_bank_max", &Limits::uav_bank_max)
+      .def("validate", &Limits::validate);
+  py::class_<Weights>(m, "Weights")
+      .def(py::init<>())
+      .def_readwrite("b1", &Weights::b1).def_readwrite("b2", &Weights::b2)
+      .def_readwrite("b3", &Weights::b3).def_readwrite("b4", &Weights::b4)
+      .def_readwrite("b5", &Weights::b5)
+      .def("validate", &Weights::validate);
+  py::class_<Margins>(m, "Margins")
+      .def(py::init<>())
+      .def_readwrite("band", &Margins::band).def_readwrite("clearance", &Margins::clearance)
+      .def_readwrite("nofly", &Margins::nofly).def_readwrite("link", &Margins::link)
+      .def_readwrite("lat", &Margins::lat).def_readwrite("bank", &Margins::bank)
+      .def_static("zero", &Margins::zero);
+  py::class_<Scenario>(m, "Scenario")
+      .def(py::init<>())
+      .def_readwrite("start_uav", &Scenario::start_uav)
+      .def_readwrite("goal_uav", &Scenario::goal_uav)
+      .def_readwrite("start_ugv", &Scenario::start_ugv)
+      .def_readwrite("goal_ugv", &Scenario::goal_ugv)
+      .def_readwrite("heading_uav", &Scenario::heading_uav)
+      .def_readwrite("heading_ugv", &Scenario::heading_ugv)
+      .def_readwrite("N", &Scenario::N)
+      .def_readwrite("dt", &Scenario::dt)
+      .def_readwrite("limits", &Scenario::limits)
+      .def_readwrite("weights", &Scenario::weights)
+      .def_readwrite("penalty_weight", &Scenario::penalty_weight)
+      .def_readwrite("terminal_weight", &Scenario::terminal_weight)
+      .def("validate", &Scenario::validate);
+
+  m.def(
+      "simulate",
+      [](const World& w, const Scenario& sc, const MatrixRM& controls, const Margins& margins) {
+        Rollout r;
+        {
+          py::gil_scoped_release release;
+          r = simulate(w, sc, controls, margins);
+        }
+        py::dict d;
+        d["uav"] = r.uav; d["ugv"] = r.ugv; d["controls"] = r.controls;
+        d["roll_rate"] = r.roll_rate; d["terms"] = terms_dict(r.terms);
+        return d;
+      },
+      py::arg("world"), py::arg("scenario"), py::arg("controls"), py::arg("margins") = Margins::zero(),
+      "Exact (double) rollout of N x 5 controls: states, effective controls and terms.");
+  m.def(
+      "evaluate_fast",
+      [](const World& w, const Scenario& sc, const MatrixRM& controls, const Margins& margins) {
+        py::gil_scoped_release release;
+        return evaluate_fast(w, sc, controls, margins);
+      },
+      py::arg("world"), py::arg("scenario"), py::arg("controls"), py::arg("margins"),
+      "F of n sequences stacked as (n*N) x 5, by the optimiser's float kernel.");
+  m.def("kernel_isa", &kernel_isa, "The vectorised kernel variant chosen for this CPU.");
+}

@@ -1,0 +1,80 @@
+// The planner interface every algorithm implements, and the swarm planners (AIWPSO and
+// standard PSO, Sec. 4.3 and 5.2 of the paper).
+#pragma once
+
+#include "agplan/model.hpp"
+#include "agplan/problem.hpp"
+#include "agplan/world.hpp"
+
+#include <atomic>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace agplan {
+
+// Termination as data (cf. OMPL's PlannerTerminationCondition): the caller may cancel from
+// another thread and read the progress while the planner runs without the GIL.
+struct Progress {
+  std::atomic<bool> cancel{false};
+  std::atomic<long> iteration{0};
+  std::atomic<double> best_cost{std::numeric_limits<double>::infinity()};
+};
+
+struct PlanRequest {
+  const World* world = nullptr;
+  Scenario scenario;
+  Margins margins;                   // the optimiser's tightening of every bound
+  std::vector<MatrixRM> initial;     // N x 5 control sequences to seed the search with
+  double time_limit_s = std::numeric_limits<double>::infinity();
+  Progress* progress = nullptr;      // optional
+};
+
+struct PlanOutput {
+  Status status = Status::kNoSolution;
+  MatrixRM controls;                 // N x 5 commanded controls of the best plan
+  double best_cost = std::numeric_limits<double>::infinity();  // as the optimiser saw it
+  std::vector<double> history;       // best cost after initialisation and each iteration
+  long iterations = 0;
+  long evaluations = 0;
+  double runtime_s = 0;
+  std::string message;
+};
+
+class Planner {
+ public:
+  virtual ~Planner() = default;
+  virtual std::string name() const = 0;
+  // Never throws for a well-formed request; bad input gives kInvalidInput and a message.
+  virtual PlanOutput plan(const PlanRequest& request) = 0;
+};
+
+struct PsoConfig {
+  int particles = 600;         // n, Table 2
+  int iterations = 1000;       // K, Table 2
+  double c1 = 2.0, c2 = 2.0;   // Table 2
+  double w_max = 0.9, w_min = 0.4;
+  bool adaptive_inertia = true;  // false: standard PSO with w = w_fixed
+  double w_fixed = 0.9;
+  // |V_d| <= velocity_clamp * (ub_d - lb_d): the paper clamps but gives no value.
+  double velocity_clamp = 0.2;
+  int threads = 0;             // 0: all cores
+  std::uint64_t seed = 0;
+  void validate() const;
+};
+
+// AIWPSO (Eq. 24-26); with adaptive_inertia = false, the standard PSO of Experiment 5.
+class SwarmPlanner final : public Planner {
+ public:
+  explicit SwarmPlanner(PsoConfig config) : config_(config) {}
+  std::string name() const override { return config_.adaptive_inertia ? "aiwpso" : "pso"; }
+  PlanOutput plan(const PlanRequest& request) override;
+  const PsoConfig& config() const { return config_; }
+
+ private:
+  PsoConfig config_;
+};
+
+}  // namespace agplan

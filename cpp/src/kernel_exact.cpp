@@ -1,0 +1,54 @@
+// The double-precision instantiation of the model: every number agplan reports comes from
+// here. Compiled without -ffast-math so that it matches the NumPy reference to 1e-9.
+#include "agplan/model.hpp"
+#include "kernel_impl.hpp"
+
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+namespace agplan {
+
+namespace {
+constexpr int kExactBlock = 1;  // one sequence at a time: the exact path is not hot
+}
+
+Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& controls,
+                 const Margins& margins) {
+  if (controls.rows() != sc.N || controls.cols() != kControlDim) {
+    std::ostringstream s;
+    s << "controls must be N x 5 = " << sc.N << " x 5, got " << controls.rows() << " x "
+      << controls.cols();
+    throw std::invalid_argument(s.str());
+  }
+  const auto m = detail::make_params<double>(world, sc, margins, world.elevation().data(),
+                                             world.edt().data(), world.sdf().data());
+  const int N = sc.N;
+  // Kernel layout: U[(i*5 + k)*ld + p] with ld = 1.
+  std::vector<double> U(std::size_t(N) * kControlDim);
+  for (int i = 0; i < N; ++i)
+    for (int k = 0; k < kControlDim; ++k) U[std::size_t(i) * kControlDim + k] = controls(i, k);
+  Rollout out;
+  out.uav.resize(N + 1, kUavStateDim);
+  out.ugv.resize(N + 1, kUgvStateDim);
+  out.controls.resize(N, kControlDim);
+  out.roll_rate.resize(N);
+  detail::Recorder<double> rec{out.uav.data(), out.ugv.data(), out.controls.data(),
+                               out.roll_rate.data()};
+  double t[detail::kNumTerms * kExactBlock];
+  detail::rollout_block<double, kExactBlock, true>(m, U.data(), 1, t, rec);
+  out.terms.F = t[detail::kF];
+  out.terms.F_UAV_H = t[detail::kUavH];
+  out.terms.F_UAV_E = t[detail::kUavE];
+  out.terms.F_UAV_D = t[detail::kUavD];
+  out.terms.F_UGV_E = t[detail::kUgvE];
+  out.terms.F_UGV_D = t[detail::kUgvD];
+  out.terms.punish_uav = t[detail::kPunUav];
+  out.terms.punish_ugv = t[detail::kPunUgv];
+  out.terms.punish_constraints = t[detail::kPunCon];
+  out.terms.F_plain_sum = out.terms.F_UAV_H + out.terms.F_UAV_E + out.terms.F_UAV_D +
+                          out.terms.F_UGV_E + out.terms.F_UGV_D;
+  return out;
+}
+
+}  // namespace agplan

@@ -1,0 +1,233 @@
+// The one implementation of the discrete model (docs/discretisation.md), templated on the
+// scalar type and written structure-of-arrays over a block of B particles so that the
+// inner loops vectorise. Instantiated in double without fast-math (kernel_exact.cpp, the
+// numbers we report) and in float with fast-math once per ISA (kernel_fast.cpp).
+#pragma once
+
+#include "agplan/problem.hpp"
+#include "agplan/world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+namespace agplan::detail {
+
+// Calls that GCC maps onto libmvec under -ffast-math; the float overloads call the C
+// functions directly because std::cos(float) goes through a builtin that does not vectorise.
+inline float k_cos(float x) { return ::cosf(x); }
+inline float k_sin(float x) { return ::sinf(x); }
+inline float k_tan(float x) { return ::tanf(x); }
+inline float k_atan(float x) { return ::atanf(x); }
+inline float k_sqrt(float x) { return ::sqrtf(x); }
+inline double k_cos(double x) { return ::cos(x); }
+inline double k_sin(double x) { return ::sin(x); }
+inline double k_tan(double x) { return ::tan(x); }
+inline double k_atan(double x) { return ::atan(x); }
+inline double k_sqrt(double x) { return ::sqrt(x); }
+
+template <class T>
+struct GridView {
+  const T* data = nullptr;
+  int rows = 0, cols = 0;
+  T ox = 0, oy = 0, inv_cs = 1;
+};
+
+template <class T>
+inline T bilinear(const GridView<T>& g, T x, T y) {
+  T fc = (x - g.ox) * g.inv_cs;
+  T fr = (y - g.oy) * g.inv_cs;
+  fc = std::min(std::max(fc, T(0)), T(g.cols - 1));
+  fr = std::min(std::max(fr, T(0)), T(g.rows - 1));
+  // fc, fr >= 0, so truncation is floor.
+  const int c0 = std::min(static_cast<int>(fc), g.cols - 2);
+  const int r0 = std::min(static_cast<int>(fr), g.rows - 2);
+  const T tx = fc - T(c0), ty = fr - T(r0);
+  const int k = r0 * g.cols + c0;
+  const T a = g.data[k], b = g.data[k + 1], c = g.data[k + g.cols], d = g.data[k + g.cols + 1];
+  return (T(1) - ty) * ((T(1) - tx) * a + tx * b) + ty * ((T(1) - tx) * c + tx * d);
+}
+
+// Everything the kernel reads, in the kernel's scalar type, with margins folded in.
+template <class T>
+struct ModelParams {
+  int N = 0;
+  T dt = 0, inv_dt = 0;
+  T x0[kUavStateDim] = {};  // UAV start state
+  T g0[kUgvStateDim] = {};  // UGV start state
+  T goal_uav[3] = {}, goal_ugv[2] = {};
+  T uav_v_max = 0, ugv_v_max = 0, pitch_max = 0, steer_max = 0, inv_wheelbase = 0;
+  T h_mid = 0, band_lo = 0, band_hi = 0;  // tightened band
+  T uav_clr = 0, ugv_clr = 0, nofly_margin = 0, link_max = 0, lat_max = 0, bank_max = 0;
+  T b[5] = {};
+  T penalty = 0, terminal = 0;
+  GridView<T> H, edt, sdf;
+};
+
+template <class T>
+ModelParams<T> make_params(const World& w, const Scenario& sc, const Margins& m,
+                           const T* H, const T* edt, const T* sdf) {
+  ModelParams<T> p;
+  const Limits& L = sc.limits;
+  p.N = sc.N;
+  p.dt = T(sc.dt);
+  p.inv_dt = T(1.0 / sc.dt);
+  p.x0[0] = T(sc.start_uav.x()); p.x0[1] = T(sc.start_uav.y()); p.x0[2] = T(sc.start_uav.z());
+  p.x0[6] = T(sc.heading_uav);
+  p.g0[0] = T(sc.start_ugv.x()); p.g0[1] = T(sc.start_ugv.y()); p.g0[3] = T(sc.heading_ugv);
+  for (int k = 0; k < 3; ++k) p.goal_uav[k] = T(sc.goal_uav[k]);
+  for (int k = 0; k < 2; ++k) p.goal_ugv[k] = T(sc.goal_ugv[k]);
+  p.uav_v_max = T(L.uav_v_max); p.ugv_v_max = T(L.ugv_v_max);
+  p.pitch_max = T(L.uav_pitch_max); p.steer_max = T(L.ugv_steer_max);
+  p.inv_wheelbase = T(1.0 / L.wheelbase);
+  p.h_mid = T(0.5 * (L.h_min + L.h_max));
+  p.band_lo = T(L.h_min + m.band); p.band_hi = T(L.h_max - m.band);
+  p.uav_clr = T(L.uav_clearance + m.clearance); p.ugv_clr = T(L.ugv_clearance + m.clearance);
+  p.nofly_margin = T(m.nofly);
+  p.link_max = T(L.link_max - m.link);
+  // An infinite limit must stay infinite after subtracting its margin (max(0, x - inf) = 0).
+  p.lat_max = T(std::isinf(L.ugv_lat_acc_max) ? L.ugv_lat_acc_max : L.ugv_lat_acc_max - m.lat);
+  p.bank_max = T(std::isinf(L.uav_bank_max) ? L.uav_bank_max : L.uav_bank_max - m.bank);
+  p.b[0] = T(sc.weights.b1); p.b[1] = T(sc.weights.b2); p.b[2] = T(sc.weights.b3);
+  p.b[3] = T(sc.weights.b4); p.b[4] = T(sc.weights.b5);
+  p.penalty = T(sc.penalty_weight);
+  p.terminal = T(sc.terminal_weight);
+  auto view = [&](const T* data) {
+    GridView<T> g;
+    g.data = data; g.rows = int(w.rows()); g.cols = int(w.cols());
+    g.ox = T(w.origin().x()); g.oy = T(w.origin().y()); g.inv_cs = T(1.0 / w.cell_size());
+    return g;
+  };
+  p.H = view(H); p.edt = view(edt); p.sdf = view(sdf);
+  return p;
+}
+
+enum TermIndex { kF, kUavH, kUavE, kUavD, kUgvE, kUgvD, kPunUav, kPunUgv, kPunCon, kNumTerms };
+
+// Optional full output of one block (exact path only): row-major per particle.
+template <class T>
+struct Recorder {
+  T* uav = nullptr;       // [B][N+1][7]
+  T* ugv = nullptr;       // [B][N+1][5]
+  T* controls = nullptr;  // [B][N][5] effective
+  T* roll_rate = nullptr; // [B][N]
+};
+
+// Simulates B particles whose commanded controls sit at U[(i*5 + k)*ld + p] and writes
+// terms[t*B + p]. With Record, also writes every state (the exact path).
+template <class T, int B, bool Record>
+void rollout_block(const ModelParams<T>& m, const T* __restrict U, std::size_t ld,
+                   T* __restrict terms, const Recorder<T>& rec) {
+  alignas(64) T ux[B], uy[B], uz[B], uv[B], uroll[B], upitch[B], uyaw[B];
+  alignas(64) T gx[B], gy[B], gv[B], gh[B], gs[B];
+  alignas(64) T sH[B], sE[B], sD[B], tE[B], tD[B], pen[B], dU[B], dG[B];
+  for (int p = 0; p < B; ++p) {
+    ux[p] = m.x0[0]; uy[p] = m.x0[1]; uz[p] = m.x0[2]; uv[p] = m.x0[3];
+    uroll[p] = 0; upitch[p] = m.x0[5]; uyaw[p] = m.x0[6];
+    gx[p] = m.g0[0]; gy[p] = m.g0[1]; gv[p] = m.g0[2]; gh[p] = m.g0[3]; gs[p] = m.g0[4];
+    sH[p] = sE[p] = sD[p] = tE[p] = tD[p] = pen[p] = dU[p] = dG[p] = 0;
+  }
+  const int N = m.N;
+  const T dt = m.dt, inv_dt = m.inv_dt, inv_g = T(1.0 / kGravity);
+  for (int i = 0; i < N; ++i) {
+    const T* __restrict u = U + std::size_t(i) * kControlDim * ld;
+#pragma GCC ivdep
+    for (int p = 0; p < B; ++p) {
+      // UAV (Eq. 1) with speed and pitch kept in bounds by clamping the rates.
+      const T v = uv[p], pitch = upitch[p], yaw = uyaw[p];
+      const T a = std::min(std::max(u[p], -v * inv_dt), (m.uav_v_max - v) * inv_dt);
+      const T q = std::min(std::max(u[ld + p], (-m.pitch_max - pitch) * inv_dt),
+                           (m.pitch_max - pitch) * inv_dt);
+      const T r = u[2 * ld + p];
+      const T cp = k_cos(pitch), sp = k_sin(pitch), cy = k_cos(yaw), sy = k_sin(yaw);
+      const T roll = k_atan(v * r * cp * inv_g);  // coordinated turn
+      const T roll_rate = (roll - uroll[p]) * inv_dt;
+      if constexpr (Record) {
+        const std::size_t o = (std::size_t(p) * (N + 1) + i) * kUavStateDim;
+        rec.uav[o + 4] = roll;  // state i carries the roll held over segment i
+        if (i == 0) {
+          rec.uav[o + 0] = ux[p]; rec.uav[o + 1] = uy[p]; rec.uav[o + 2] = uz[p];
+          rec.uav[o + 3] = v; rec.uav[o + 5] = pitch; rec.uav[o + 6] = yaw;
+        }
+      }
+      uroll[p] = roll;
+      ux[p] += v * cp * cy * dt;
+      uy[p] += v * cp * sy * dt;
+      uz[p] += v * sp * dt;
+      uv[p] = v + a * dt;
+      upitch[p] = pitch + q * dt;
+      uyaw[p] = yaw + r * dt;
+      sE[p] += a * a + roll_rate * roll_rate + q * q + r * r;  // Eq. (6)
+      const T bank = std::max(T(0), std::abs(roll) - m.bank_max);
+
+      // UGV (Eq. 2), speed and steering kept in bounds the same way.
+      const T w_v = gv[p], head = gh[p], steer = gs[p];
+      const T ag = std::min(std::max(u[3 * ld + p], -w_v * inv_dt), (m.ugv_v_max - w_v) * inv_dt);
+      const T om = std::min(std::max(u[4 * ld + p], (-m.steer_max - steer) * inv_dt),
+                            (m.steer_max - steer) * inv_dt);
+      const T ts = k_tan(steer);
+      // Lateral acceleration of state i; state 0 is at rest, the last state is added below.
+      const T lat = std::max(T(0), w_v * w_v * std::abs(ts) * m.inv_wheelbase - m.lat_max);
+      gx[p] += w_v * k_cos(head) * dt;
+      gy[p] += w_v * k_sin(head) * dt;
+      gh[p] = head + w_v * ts * m.inv_wheelbase * dt;
+      gv[p] = w_v + ag * dt;
+      gs[p] = steer + om * dt;
+      tE[p] += ag * ag + om * om;  // Eq. (11)
+
+      // Terms of state i+1 (Eq. 5, 8, 13) and its constraint violations.
+      const T hg = bilinear(m.H, gx[p], gy[p]);
+      const T h = uz[p] - hg;
+      sH[p] += (h - m.h_mid) * (h - m.h_mid);
+      const T ex = ux[p] - m.goal_uav[0], ey = uy[p] - m.goal_uav[1], ez = uz[p] - m.goal_uav[2];
+      const T du = k_sqrt(ex * ex + ey * ey + ez * ez);
+      const T fx = gx[p] - m.goal_ugv[0], fy = gy[p] - m.goal_ugv[1];
+      const T dg = k_sqrt(fx * fx + fy * fy);
+      sD[p] += du; tD[p] += dg; dU[p] = du; dG[p] = dg;
+      const T band = std::max(T(0), m.band_lo - h) + std::max(T(0), h - m.band_hi);
+      const T clr = std::max(T(0), m.uav_clr - (uz[p] - bilinear(m.H, ux[p], uy[p])));
+      const T gclr = std::max(T(0), m.ugv_clr - bilinear(m.edt, gx[p], gy[p]));
+      const T nf = std::max(T(0), m.nofly_margin - bilinear(m.sdf, ux[p], uy[p]));
+      const T lx = ux[p] - gx[p], ly = uy[p] - gy[p];
+      const T link = std::max(T(0), k_sqrt(lx * lx + ly * ly + h * h) - m.link_max);
+      pen[p] += band + clr + gclr + nf + link + lat + bank;
+      if constexpr (Record) {
+        const std::size_t o = (std::size_t(p) * (N + 1) + i + 1) * kUavStateDim;
+        rec.uav[o + 0] = ux[p]; rec.uav[o + 1] = uy[p]; rec.uav[o + 2] = uz[p];
+        rec.uav[o + 3] = uv[p]; rec.uav[o + 4] = roll; rec.uav[o + 5] = upitch[p];
+        rec.uav[o + 6] = uyaw[p];
+        const std::size_t og = (std::size_t(p) * (N + 1) + i + 1) * kUgvStateDim;
+        if (i == 0) {
+          const std::size_t o0 = std::size_t(p) * (N + 1) * kUgvStateDim;
+          rec.ugv[o0 + 0] = m.g0[0]; rec.ugv[o0 + 1] = m.g0[1]; rec.ugv[o0 + 2] = m.g0[2];
+          rec.ugv[o0 + 3] = m.g0[3]; rec.ugv[o0 + 4] = m.g0[4];
+        }
+        rec.ugv[og + 0] = gx[p]; rec.ugv[og + 1] = gy[p]; rec.ugv[og + 2] = gv[p];
+        rec.ugv[og + 3] = gh[p]; rec.ugv[og + 4] = gs[p];
+        const std::size_t oc = (std::size_t(p) * N + i) * kControlDim;
+        rec.controls[oc + 0] = a; rec.controls[oc + 1] = q; rec.controls[oc + 2] = r;
+        rec.controls[oc + 3] = ag; rec.controls[oc + 4] = om;
+        rec.roll_rate[std::size_t(p) * N + i] = roll_rate;
+      }
+    }
+  }
+#pragma GCC ivdep
+  for (int p = 0; p < B; ++p) {
+    const T last_lat = std::max(
+        T(0), gv[p] * gv[p] * std::abs(k_tan(gs[p])) * m.inv_wheelbase - m.lat_max);
+    const T pc = m.penalty * (pen[p] + last_lat);
+    const T pu = m.terminal * dU[p], pg = m.terminal * dG[p];
+    terms[kUavH * B + p] = sH[p];
+    terms[kUavE * B + p] = sE[p];
+    terms[kUavD * B + p] = sD[p];
+    terms[kUgvE * B + p] = tE[p];
+    terms[kUgvD * B + p] = tD[p];
+    terms[kPunUav * B + p] = pu;
+    terms[kPunUgv * B + p] = pg;
+    terms[kPunCon * B + p] = pc;
+    terms[kF * B + p] = m.b[0] * sH[p] + m.b[1] * sE[p] + m.b[2] * sD[p] + m.b[3] * tE[p] +
+                        m.b[4] * tD[p] + pu + pg + pc;
+  }
+}
+
+}  // namespace agplan::detail

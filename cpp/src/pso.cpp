@@ -1,0 +1,213 @@
+#include "agplan/planner.hpp"
+#include "kernel_fast.hpp"
+#include "rng.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace agplan {
+
+void PsoConfig::validate() const {
+  auto bad = [](const char* f, double v, const char* need) {
+    std::ostringstream s;
+    s << f << " must be " << need << ", got " << v;
+    throw std::invalid_argument(s.str());
+  };
+  if (particles < 2) bad("particles", particles, ">= 2");
+  if (iterations < 1) bad("iterations", iterations, ">= 1");
+  if (!(std::isfinite(c1) && c1 >= 0)) bad("c1", c1, "finite and >= 0");
+  if (!(std::isfinite(c2) && c2 >= 0)) bad("c2", c2, "finite and >= 0");
+  if (!(std::isfinite(w_min) && std::isfinite(w_max) && w_min <= w_max)) bad("w_min", w_min, "<= w_max");
+  if (!std::isfinite(w_fixed)) bad("w_fixed", w_fixed, "finite");
+  if (!(velocity_clamp > 0 && velocity_clamp <= 1)) bad("velocity_clamp", velocity_clamp, "in (0, 1]");
+  if (threads < 0) bad("threads", threads, ">= 0");
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double control_bound(const Limits& L, int k) {
+  switch (k) {
+    case 0: return L.uav_a_max;
+    case 1: return L.uav_pitch_rate_max;
+    case 2: return L.uav_yaw_rate_max;
+    case 3: return L.ugv_a_max;
+    default: return L.ugv_steer_rate_max;
+  }
+}
+
+// Non-finite costs (which clamped dynamics should never give) rank last instead of
+// poisoning the swarm's statistics.
+inline double sane(float f) { return std::isfinite(f) ? double(f) : 1e30; }
+
+}  // namespace
+
+PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
+  using detail::kBlock;
+  PlanOutput out;
+  const auto t0 = Clock::now();
+  try {
+    if (!req.world) throw std::invalid_argument("request.world is null");
+    config_.validate();
+    req.scenario.validate();
+    for (std::size_t j = 0; j < req.initial.size(); ++j)
+      if (req.initial[j].rows() != req.scenario.N || req.initial[j].cols() != kControlDim) {
+        std::ostringstream s;
+        s << "initial[" << j << "] must be N x 5 = " << req.scenario.N << " x 5, got "
+          << req.initial[j].rows() << " x " << req.initial[j].cols();
+        throw std::invalid_argument(s.str());
+      }
+  } catch (const std::exception& e) {
+    out.status = Status::kInvalidInput;
+    out.message = e.what();
+    return out;
+  }
+  const World& world = *req.world;
+  const Scenario& sc = req.scenario;
+  const PsoConfig& cfg = config_;
+  const int N = sc.N;
+  const std::size_t n = std::size_t(cfg.particles);
+  const std::size_t ld = (n + kBlock - 1) / kBlock * kBlock;
+  const std::size_t D = std::size_t(N) * kControlDim;
+  const std::size_t nblocks = ld / kBlock;
+  const auto& K = detail::fast_kernels();
+  const auto m = detail::make_params<float>(world, sc, req.margins, world.elevation_f().data(),
+                                            world.edt_f().data(), world.sdf_f().data());
+
+  std::vector<float> X(D * ld), V(D * ld, 0.0f), P(D * ld), G(D);
+  std::vector<float> f(ld), pf(ld), w(ld, float(cfg.w_max));
+  std::vector<std::uint32_t> rng(ld);
+  std::vector<std::uint8_t> improved(ld, 0);
+  detail::SwarmView s;
+  s.X = X.data(); s.V = V.data(); s.P = P.data(); s.G = G.data(); s.w = w.data();
+  s.rng = rng.data(); s.c1 = float(cfg.c1); s.c2 = float(cfg.c2); s.D = D; s.ld = ld;
+  for (int k = 0; k < kControlDim; ++k) {
+    const double b = control_bound(sc.limits, k);
+    s.lo[k] = float(-b); s.hi[k] = float(b); s.vmax[k] = float(cfg.velocity_clamp * 2 * b);
+  }
+
+  // Initialisation: the paper's uniform sampling inside the control box, with the first
+  // particles replaced by the caller's seeds. Padding lanes copy particle 0 and are ignored.
+  for (std::size_t p = 0; p < ld; ++p) {
+    rng[p] = detail::particle_stream(cfg.seed, p);
+    for (std::size_t d = 0; d < D; ++d) {
+      const int k = int(d % 5);
+      X[d * ld + p] = s.lo[k] + (s.hi[k] - s.lo[k]) * detail::unit_float(detail::xorshift32(rng[p]));
+    }
+  }
+  const std::size_t nseed = std::min(req.initial.size(), n);
+  for (std::size_t j = 0; j < nseed; ++j)
+    for (int i = 0; i < N; ++i)
+      for (int k = 0; k < kControlDim; ++k) {
+        const double u = std::clamp(req.initial[j](i, k), double(s.lo[k]), double(s.hi[k]));
+        X[(std::size_t(i) * kControlDim + k) * ld + j] = float(u);
+      }
+  for (std::size_t p = n; p < ld; ++p)
+    for (std::size_t d = 0; d < D; ++d) X[d * ld + p] = X[d * ld];
+  P = X;
+
+  int threads = cfg.threads;
+#ifdef _OPENMP
+  if (threads == 0) threads = omp_get_num_procs();
+#else
+  threads = 1;
+#endif
+  threads = std::max(1, std::min<int>(threads, int(nblocks)));
+
+  auto evaluate_all = [&](bool with_update) {
+#ifdef _OPENMP
+#pragma omp parallel for schedule(static) num_threads(threads)
+#endif
+    for (long b = 0; b < long(nblocks); ++b) {
+      const std::size_t p0 = std::size_t(b) * kBlock;
+      float terms[detail::kNumTerms * kBlock];
+      if (with_update) K.update(s, p0);
+      K.evaluate(m, X.data(), ld, p0, terms);
+      for (int p = 0; p < kBlock; ++p) {
+        const float fi = float(sane(terms[detail::kF * kBlock + p]));
+        f[p0 + p] = fi;
+        improved[p0 + p] = fi < pf[p0 + p];
+        if (improved[p0 + p]) pf[p0 + p] = fi;
+      }
+      if (with_update) K.keep_best(s, p0, improved.data());
+    }
+  };
+
+  std::size_t best = 0;
+  auto refresh_global = [&](bool first) {
+    std::size_t j = best;
+    for (std::size_t p = 0; p < n; ++p)
+      if (pf[p] < pf[j]) j = p;  // strict: ties keep the lowest index, whatever the threads
+    if (first || j != best || improved[j]) {
+      best = j;
+      for (std::size_t d = 0; d < D; ++d) G[d] = P[d * ld + best];
+    }
+  };
+
+  // Inertia of Eq. (26): particles better than average get less momentum.
+  auto update_inertia = [&]() {
+    if (!cfg.adaptive_inertia) {
+      std::fill(w.begin(), w.end(), float(cfg.w_fixed));
+      return;
+    }
+    double fmin = f[0], favg = 0;
+    for (std::size_t p = 0; p < n; ++p) {
+      fmin = std::min(fmin, double(f[p]));
+      favg += f[p];
+    }
+    favg /= double(n);
+    const double span = favg - fmin;
+    for (std::size_t p = 0; p < ld; ++p) {
+      const double fi = p < n ? f[p] : f[0];
+      double wi = cfg.w_max;
+      if (fi <= favg) wi = span > 0 ? cfg.w_min + (cfg.w_max - cfg.w_min) * (fi - fmin) / span : cfg.w_min;
+      w[p] = float(wi);
+    }
+  };
+
+  std::fill(pf.begin(), pf.end(), std::numeric_limits<float>::infinity());
+  evaluate_all(false);
+  refresh_global(true);
+  out.evaluations = long(n);
+  out.history.push_back(pf[best]);
+  if (req.progress) req.progress->best_cost.store(pf[best]);
+
+  out.status = Status::kSolved;
+  for (int it = 0; it < cfg.iterations; ++it) {
+    if (req.progress && req.progress->cancel.load()) {
+      out.status = Status::kInterrupted;
+      break;
+    }
+    if (std::chrono::duration<double>(Clock::now() - t0).count() >= req.time_limit_s) {
+      out.status = Status::kTimeout;
+      break;
+    }
+    update_inertia();
+    evaluate_all(true);
+    refresh_global(false);
+    out.iterations = it + 1;
+    out.evaluations += long(n);
+    out.history.push_back(pf[best]);
+    if (req.progress) {
+      req.progress->iteration.store(it + 1);
+      req.progress->best_cost.store(pf[best]);
+    }
+  }
+  out.best_cost = pf[best];
+  out.controls.resize(N, kControlDim);
+  for (int i = 0; i < N; ++i)
+    for (int k = 0; k < kControlDim; ++k)
+      out.controls(i, k) = G[std::size_t(i) * kControlDim + k];
+  out.runtime_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace agplan
