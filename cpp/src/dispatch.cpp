@@ -3,6 +3,7 @@
 #include "agplan/model.hpp"
 #include "kernel_fast.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <sstream>
@@ -60,11 +61,13 @@ std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
   const std::size_t ld = (n + kBlock - 1) / kBlock * kBlock;
   const auto m = detail::make_params<float>(world, sc, margins, world.elevation_f().data(),
                                             world.edt_f().data(), world.sdf_f().data());
+  const auto box = sc.limits.control_box();
   std::vector<float> X(std::size_t(sc.N) * kControlDim * ld, 0.0f);
   for (std::size_t p = 0; p < n; ++p)
     for (int i = 0; i < sc.N; ++i)
       for (int k = 0; k < kControlDim; ++k)
-        X[(std::size_t(i) * kControlDim + k) * ld + p] = float(controls(Index(p) * sc.N + i, k));
+        X[(std::size_t(i) * kControlDim + k) * ld + p] =
+            float(std::clamp(controls(Index(p) * sc.N + i, k), -box[k], box[k]));
   std::vector<double> F(n);
   float terms[detail::kNumTerms * kBlock];
   const auto& K = detail::fast_kernels();

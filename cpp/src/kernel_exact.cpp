@@ -3,6 +3,7 @@
 #include "agplan/model.hpp"
 #include "kernel_impl.hpp"
 
+#include <algorithm>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
@@ -25,9 +26,12 @@ Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& control
                                              world.edt().data(), world.sdf().data());
   const int N = sc.N;
   // Kernel layout: U[(i*5 + k)*ld + p] with ld = 1.
+  // Commands outside the search box are clipped to it, as the optimiser's are.
+  const auto box = sc.limits.control_box();
   std::vector<double> U(std::size_t(N) * kControlDim);
   for (int i = 0; i < N; ++i)
-    for (int k = 0; k < kControlDim; ++k) U[std::size_t(i) * kControlDim + k] = controls(i, k);
+    for (int k = 0; k < kControlDim; ++k)
+      U[std::size_t(i) * kControlDim + k] = std::clamp(controls(i, k), -box[k], box[k]);
   Rollout out;
   out.uav.resize(N + 1, kUavStateDim);
   out.ugv.resize(N + 1, kUgvStateDim);

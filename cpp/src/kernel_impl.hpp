@@ -26,6 +26,12 @@ inline double k_tan(double x) { return ::tan(x); }
 inline double k_atan(double x) { return ::atan(x); }
 inline double k_sqrt(double x) { return ::sqrt(x); }
 
+// By value: std::min/max return references, which turns a clamp of a loaded value into
+// control flow that stops the vectoriser.
+template <class T> inline T vmin(T a, T b) { return a < b ? a : b; }
+template <class T> inline T vmax(T a, T b) { return a > b ? a : b; }
+template <class T> inline T vabs(T a) { return a < T(0) ? -a : a; }
+
 template <class T>
 struct GridView {
   const T* data = nullptr;
@@ -37,11 +43,11 @@ template <class T>
 inline T bilinear(const GridView<T>& g, T x, T y) {
   T fc = (x - g.ox) * g.inv_cs;
   T fr = (y - g.oy) * g.inv_cs;
-  fc = std::min(std::max(fc, T(0)), T(g.cols - 1));
-  fr = std::min(std::max(fr, T(0)), T(g.rows - 1));
+  fc = vmin(vmax(fc, T(0)), T(g.cols - 1));
+  fr = vmin(vmax(fr, T(0)), T(g.rows - 1));
   // fc, fr >= 0, so truncation is floor.
-  const int c0 = std::min(static_cast<int>(fc), g.cols - 2);
-  const int r0 = std::min(static_cast<int>(fr), g.rows - 2);
+  const int c0 = vmin(static_cast<int>(fc), g.cols - 2);
+  const int r0 = vmin(static_cast<int>(fr), g.rows - 2);
   const T tx = fc - T(c0), ty = fr - T(r0);
   const int k = r0 * g.cols + c0;
   const T a = g.data[k], b = g.data[k + 1], c = g.data[k + g.cols], d = g.data[k + g.cols + 1];
@@ -127,17 +133,27 @@ void rollout_block(const ModelParams<T>& m, const T* __restrict U, std::size_t l
     gx[p] = m.g0[0]; gy[p] = m.g0[1]; gv[p] = m.g0[2]; gh[p] = m.g0[3]; gs[p] = m.g0[4];
     sH[p] = sE[p] = sD[p] = tE[p] = tD[p] = pen[p] = dU[p] = dG[p] = 0;
   }
+  // Every parameter as a local value: loads through `m` inside the loop are not provably
+  // invariant to GCC, and that alone stops the vectoriser.
   const int N = m.N;
   const T dt = m.dt, inv_dt = m.inv_dt, inv_g = T(1.0 / kGravity);
+  const T uav_v_max = m.uav_v_max, ugv_v_max = m.ugv_v_max, pitch_max = m.pitch_max;
+  const T steer_max = m.steer_max, inv_wb = m.inv_wheelbase, h_mid = m.h_mid;
+  const T band_lo = m.band_lo, band_hi = m.band_hi, uav_clr = m.uav_clr, ugv_clr = m.ugv_clr;
+  const T nofly_margin = m.nofly_margin, link_max = m.link_max, lat_max = m.lat_max;
+  const T bank_max = m.bank_max;
+  const T gu0 = m.goal_uav[0], gu1 = m.goal_uav[1], gu2 = m.goal_uav[2];
+  const T gg0 = m.goal_ugv[0], gg1 = m.goal_ugv[1];
+  const GridView<T> gridH = m.H, gridE = m.edt, gridS = m.sdf;
   for (int i = 0; i < N; ++i) {
     const T* __restrict u = U + std::size_t(i) * kControlDim * ld;
 #pragma GCC ivdep
     for (int p = 0; p < B; ++p) {
       // UAV (Eq. 1) with speed and pitch kept in bounds by clamping the rates.
       const T v = uv[p], pitch = upitch[p], yaw = uyaw[p];
-      const T a = std::min(std::max(u[p], -v * inv_dt), (m.uav_v_max - v) * inv_dt);
-      const T q = std::min(std::max(u[ld + p], (-m.pitch_max - pitch) * inv_dt),
-                           (m.pitch_max - pitch) * inv_dt);
+      const T a = vmin(vmax(u[p], -v * inv_dt), (uav_v_max - v) * inv_dt);
+      const T q = vmin(vmax(u[ld + p], (-pitch_max - pitch) * inv_dt),
+                           (pitch_max - pitch) * inv_dt);
       const T r = u[2 * ld + p];
       const T cp = k_cos(pitch), sp = k_sin(pitch), cy = k_cos(yaw), sy = k_sin(yaw);
       const T roll = k_atan(v * r * cp * inv_g);  // coordinated turn
@@ -158,38 +174,38 @@ void rollout_block(const ModelParams<T>& m, const T* __restrict U, std::size_t l
       upitch[p] = pitch + q * dt;
       uyaw[p] = yaw + r * dt;
       sE[p] += a * a + roll_rate * roll_rate + q * q + r * r;  // Eq. (6)
-      const T bank = std::max(T(0), std::abs(roll) - m.bank_max);
+      const T bank = vmax(T(0), vabs(roll) - bank_max);
 
       // UGV (Eq. 2), speed and steering kept in bounds the same way.
       const T w_v = gv[p], head = gh[p], steer = gs[p];
-      const T ag = std::min(std::max(u[3 * ld + p], -w_v * inv_dt), (m.ugv_v_max - w_v) * inv_dt);
-      const T om = std::min(std::max(u[4 * ld + p], (-m.steer_max - steer) * inv_dt),
-                            (m.steer_max - steer) * inv_dt);
+      const T ag = vmin(vmax(u[3 * ld + p], -w_v * inv_dt), (ugv_v_max - w_v) * inv_dt);
+      const T om = vmin(vmax(u[4 * ld + p], (-steer_max - steer) * inv_dt),
+                            (steer_max - steer) * inv_dt);
       const T ts = k_tan(steer);
       // Lateral acceleration of state i; state 0 is at rest, the last state is added below.
-      const T lat = std::max(T(0), w_v * w_v * std::abs(ts) * m.inv_wheelbase - m.lat_max);
+      const T lat = vmax(T(0), w_v * w_v * vabs(ts) * inv_wb - lat_max);
       gx[p] += w_v * k_cos(head) * dt;
       gy[p] += w_v * k_sin(head) * dt;
-      gh[p] = head + w_v * ts * m.inv_wheelbase * dt;
+      gh[p] = head + w_v * ts * inv_wb * dt;
       gv[p] = w_v + ag * dt;
       gs[p] = steer + om * dt;
       tE[p] += ag * ag + om * om;  // Eq. (11)
 
       // Terms of state i+1 (Eq. 5, 8, 13) and its constraint violations.
-      const T hg = bilinear(m.H, gx[p], gy[p]);
+      const T hg = bilinear(gridH, gx[p], gy[p]);
       const T h = uz[p] - hg;
-      sH[p] += (h - m.h_mid) * (h - m.h_mid);
-      const T ex = ux[p] - m.goal_uav[0], ey = uy[p] - m.goal_uav[1], ez = uz[p] - m.goal_uav[2];
+      sH[p] += (h - h_mid) * (h - h_mid);
+      const T ex = ux[p] - gu0, ey = uy[p] - gu1, ez = uz[p] - gu2;
       const T du = k_sqrt(ex * ex + ey * ey + ez * ez);
-      const T fx = gx[p] - m.goal_ugv[0], fy = gy[p] - m.goal_ugv[1];
+      const T fx = gx[p] - gg0, fy = gy[p] - gg1;
       const T dg = k_sqrt(fx * fx + fy * fy);
       sD[p] += du; tD[p] += dg; dU[p] = du; dG[p] = dg;
-      const T band = std::max(T(0), m.band_lo - h) + std::max(T(0), h - m.band_hi);
-      const T clr = std::max(T(0), m.uav_clr - (uz[p] - bilinear(m.H, ux[p], uy[p])));
-      const T gclr = std::max(T(0), m.ugv_clr - bilinear(m.edt, gx[p], gy[p]));
-      const T nf = std::max(T(0), m.nofly_margin - bilinear(m.sdf, ux[p], uy[p]));
+      const T band = vmax(T(0), band_lo - h) + vmax(T(0), h - band_hi);
+      const T clr = vmax(T(0), uav_clr - (uz[p] - bilinear(gridH, ux[p], uy[p])));
+      const T gclr = vmax(T(0), ugv_clr - bilinear(gridE, gx[p], gy[p]));
+      const T nf = vmax(T(0), nofly_margin - bilinear(gridS, ux[p], uy[p]));
       const T lx = ux[p] - gx[p], ly = uy[p] - gy[p];
-      const T link = std::max(T(0), k_sqrt(lx * lx + ly * ly + h * h) - m.link_max);
+      const T link = vmax(T(0), k_sqrt(lx * lx + ly * ly + h * h) - link_max);
       pen[p] += band + clr + gclr + nf + link + lat + bank;
       if constexpr (Record) {
         const std::size_t o = (std::size_t(p) * (N + 1) + i + 1) * kUavStateDim;
@@ -213,8 +229,8 @@ void rollout_block(const ModelParams<T>& m, const T* __restrict U, std::size_t l
   }
 #pragma GCC ivdep
   for (int p = 0; p < B; ++p) {
-    const T last_lat = std::max(
-        T(0), gv[p] * gv[p] * std::abs(k_tan(gs[p])) * m.inv_wheelbase - m.lat_max);
+    const T last_lat = vmax(
+        T(0), gv[p] * gv[p] * vabs(k_tan(gs[p])) * m.inv_wheelbase - m.lat_max);
     const T pc = m.penalty * (pen[p] + last_lat);
     const T pu = m.terminal * dU[p], pg = m.terminal * dG[p];
     terms[kUavH * B + p] = sH[p];

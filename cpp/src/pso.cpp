@@ -34,16 +34,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double control_bound(const Limits& L, int k) {
-  switch (k) {
-    case 0: return L.uav_a_max;
-    case 1: return L.uav_pitch_rate_max;
-    case 2: return L.uav_yaw_rate_max;
-    case 3: return L.ugv_a_max;
-    default: return L.ugv_steer_rate_max;
-  }
-}
-
 // Non-finite costs (which clamped dynamics should never give) rank last instead of
 // poisoning the swarm's statistics.
 inline double sane(float f) { return std::isfinite(f) ? double(f) : 1e30; }
@@ -89,8 +79,9 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   detail::SwarmView s;
   s.X = X.data(); s.V = V.data(); s.P = P.data(); s.G = G.data(); s.w = w.data();
   s.rng = rng.data(); s.c1 = float(cfg.c1); s.c2 = float(cfg.c2); s.D = D; s.ld = ld;
+  const auto box = sc.limits.control_box();
   for (int k = 0; k < kControlDim; ++k) {
-    const double b = control_bound(sc.limits, k);
+    const double b = box[k];
     s.lo[k] = float(-b); s.hi[k] = float(b); s.vmax[k] = float(cfg.velocity_clamp * 2 * b);
   }
 

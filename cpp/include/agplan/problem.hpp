@@ -4,6 +4,7 @@
 
 #include "agplan/types.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -24,6 +25,11 @@ struct Limits {
   double uav_bank_max = 35.0 * M_PI / 180.0;
 
   void validate() const;  // throws std::invalid_argument naming the field
+  // The optimiser's search box: |u_k| <= control_box()[k] for u = (a_uav, pitch_rate,
+  // yaw_rate, a_ugv, steer_rate).
+  std::array<double, kControlDim> control_box() const {
+    return {uav_a_max, uav_pitch_rate_max, uav_yaw_rate_max, ugv_a_max, ugv_steer_rate_max};
+  }
 };
 
 // beta_1..beta_5 of Eq. (4) and (10).

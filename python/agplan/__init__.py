@@ -1,0 +1,18 @@
+"""agplan: cooperative UAV-UGV trajectory planning in mountains without GNSS.
+
+The reference implementation of Huang, Qi & Zheng (Symmetry 2026, 18, 672): the model,
+the AIWPSO solver in a C++ core, baselines, and an independent verifier.
+"""
+from ._core import Status, kernel_isa
+from .api import PlanResult, plan
+from .scenario import EXPERIMENTS, WEIGHT_GROUPS, Limits, Margins, Scenario, Weights, experiment
+from .verify import Violation, metrics, verify
+from .world import World
+from .worldgen import paper_world
+
+__all__ = [
+    "EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "PlanResult", "Scenario", "Status",
+    "Violation", "Weights", "World", "experiment", "kernel_isa", "metrics", "paper_world",
+    "plan", "verify",
+]
+__version__ = "0.1.0"

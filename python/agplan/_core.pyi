@@ -1,0 +1,89 @@
+"""Type stubs of the private C++ extension (cpp/bindings)."""
+from typing import Optional, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+class Status:
+    solved: "Status"
+    timeout: "Status"
+    interrupted: "Status"
+    invalid_input: "Status"
+    no_solution: "Status"
+    name: str
+    value: int
+
+def status_name(status: Status) -> str: ...
+def has_plan(status: Status) -> bool: ...
+def kernel_isa() -> str: ...
+
+class World:
+    def __init__(self, elevation: npt.NDArray[np.float64], drivable: npt.NDArray[np.bool_],
+                 cell_size: float, origin: tuple[float, float],
+                 nofly: Sequence[npt.NDArray[np.float64]]) -> None: ...
+    rows: int
+    cols: int
+    cell_size: float
+    edt: npt.NDArray[np.float64]
+    sdf: npt.NDArray[np.float64]
+    def height(self, x: float, y: float) -> float: ...
+    def clearance(self, x: float, y: float) -> float: ...
+    def nofly_distance(self, x: float, y: float) -> float: ...
+
+class Limits:
+    uav_v_max: float; ugv_v_max: float; uav_a_max: float; ugv_a_max: float
+    h_min: float; h_max: float; uav_clearance: float; ugv_clearance: float; link_max: float
+    uav_pitch_rate_max: float; uav_yaw_rate_max: float; uav_pitch_max: float
+    ugv_steer_max: float; ugv_steer_rate_max: float; wheelbase: float
+    ugv_lat_acc_max: float; uav_bank_max: float
+    def validate(self) -> None: ...
+
+class Weights:
+    b1: float; b2: float; b3: float; b4: float; b5: float
+    def validate(self) -> None: ...
+
+class Margins:
+    band: float; clearance: float; nofly: float; link: float; lat: float; bank: float
+    @staticmethod
+    def zero() -> "Margins": ...
+
+class Scenario:
+    start_uav: npt.NDArray[np.float64]; goal_uav: npt.NDArray[np.float64]
+    start_ugv: npt.NDArray[np.float64]; goal_ugv: npt.NDArray[np.float64]
+    heading_uav: float; heading_ugv: float; N: int; dt: float
+    limits: Limits; weights: Weights; penalty_weight: float; terminal_weight: float
+    def validate(self) -> None: ...
+
+def simulate(world: World, scenario: Scenario, controls: npt.NDArray[np.float64],
+             margins: Margins = ...) -> dict: ...
+def evaluate_fast(world: World, scenario: Scenario, controls: npt.NDArray[np.float64],
+                  margins: Margins) -> list[float]: ...
+
+class Progress:
+    def __init__(self) -> None: ...
+    def cancel(self) -> None: ...
+    cancelled: bool
+    iteration: int
+    best_cost: float
+
+class PsoConfig:
+    particles: int; iterations: int; c1: float; c2: float; w_max: float; w_min: float
+    adaptive_inertia: bool; w_fixed: float; velocity_clamp: float; threads: int; seed: int
+    def validate(self) -> None: ...
+
+class PlanOutput:
+    status: Status
+    controls: npt.NDArray[np.float64]
+    best_cost: float
+    history: list[float]
+    iterations: int
+    evaluations: int
+    runtime_s: float
+    message: str
+
+class SwarmPlanner:
+    def __init__(self, config: PsoConfig) -> None: ...
+    name: str
+    def plan(self, world: World, scenario: Scenario, margins: Margins,
+             initial: Sequence[npt.NDArray[np.float64]] = ..., time_limit_s: float = ...,
+             progress: Optional[Progress] = ...) -> PlanOutput: ...

@@ -1,0 +1,201 @@
+"""The `agplan` command line. Exit codes: 0 feasible, 2 bad input, 3 planned but
+infeasible (or no plan), 130 interrupted."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+EXIT_FEASIBLE, EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse exits 2 already; keep the message short
+        self.print_usage(sys.stderr)
+        print(f"agplan: error: {message}", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def _triple(text: str):
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z, got {text!r}") from None
+    if len(vals) != 3:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z, got {text!r}")
+    return tuple(vals)
+
+
+def _weights(text: str):
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected b1,b2,b3,b4,b5, got {text!r}") from None
+    return vals
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="agplan", description="Cooperative UAV-UGV trajectory planning in mountains.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    pl = sub.add_parser("plan", help="plan one scenario and write DIR/result.json, trajectory.csv")
+    where = pl.add_mutually_exclusive_group()
+    where.add_argument("--experiment", type=int, choices=[1, 2, 3, 4], help="the paper's Experiment N")
+    where.add_argument("--start", type=_triple, help="shared start X,Y,Z (with --goal)")
+    pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start)")
+    pl.add_argument("--planner", default="aiwpso", choices=["aiwpso", "pso"])
+    pl.add_argument("--particles", type=int, default=600)
+    pl.add_argument("--iterations", type=int, default=1000)
+    pl.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")
+    pl.add_argument("--weights", type=_weights, default=None, help="b1,b2,b3,b4,b5 (sum 1)")
+    pl.add_argument("--init", default="guided", choices=["guided", "random"],
+                    help="guided (default): part of the swarm seeded from the road; random: the paper's")
+    pl.add_argument("--threads", type=int, default=0, help="0 = all cores")
+    pl.add_argument("--time-limit", type=float, default=None, help="seconds; best so far after it")
+    pl.add_argument("--world", type=Path, default=None, help="a world .npz (default: built-in)")
+    pl.add_argument("--no-lateral-limits", action="store_true",
+                    help="drop agplan's lateral-acceleration and bank limits (the paper's exact model)")
+    pl.add_argument("--no-plots", action="store_true", help="do not draw the figures")
+    pl.add_argument("--out", type=Path, required=True)
+    pl.add_argument("--quiet", action="store_true")
+
+    ve = sub.add_parser("verify", help="re-verify DIR/trajectory.csv from its states")
+    ve.add_argument("dir", type=Path)
+    ve.add_argument("--world", type=Path, default=None)
+
+    po = sub.add_parser("plot", help="redraw the figures of DIR from its saved files")
+    po.add_argument("dir", type=Path)
+
+    wo = sub.add_parser("world", help="describe the built-in world, or save it")
+    wo.add_argument("--save", type=Path, default=None, metavar="FILE.npz")
+    wo.add_argument("--cell-size", type=float, default=2.0)
+    return p
+
+
+def _print_summary(res) -> None:
+    o, m = res.objective, res.metrics
+    rows = [
+        ("planner / seed", f"{res.planner} / {res.seed}"),
+        ("status / feasible", f"{res.status} / {res.feasible}"),
+        ("F (Eq. 3)", f"{o['F']:.1f}"),
+        ("F plain sum", f"{o['F_plain_sum']:.1f}"),
+        ("F_UAV_H, F_UAV_E, F_UAV_D", f"{o['F_UAV_H']:.1f}, {o['F_UAV_E']:.1f}, {o['F_UAV_D']:.1f}"),
+        ("F_UGV_E, F_UGV_D", f"{o['F_UGV_E']:.1f}, {o['F_UGV_D']:.1f}"),
+        ("goal deviation UAV / UGV", f"{m['goal_deviation_uav_m']:.3f} m / {m['goal_deviation_ugv_m']:.3f} m"),
+        ("max link", f"{m['max_link_m']:.2f} m"),
+        ("min clearance UAV / UGV", f"{m['min_uav_clearance_m']:.2f} m / {m['min_ugv_clearance_m']:.2f} m"),
+        ("runtime optimize / total", f"{res.runtime_s['optimize']:.2f} s / {res.runtime_s['total']:.2f} s"),
+    ]
+    w = max(len(a) for a, _ in rows)
+    for a, b in rows:
+        print(f"  {a:<{w}}  {b}")
+    for v in res.violations[:10]:
+        print(f"  violation: {v.message}")
+
+
+def _cmd_plan(args) -> int:
+    from .api import plan
+    from .scenario import Scenario, Weights, experiment
+    from .world import World
+    if args.experiment is None and args.start is None:
+        args.experiment = 1
+    if (args.start is None) != (args.goal is None):
+        raise ValueError("--start and --goal go together")
+    kw = {}
+    if args.weights is not None:
+        kw["weights"] = Weights.from_sequence(args.weights)
+    if args.start is not None:
+        sc = Scenario.from_points(args.start, args.goal, name="custom", **kw)
+    else:
+        sc = experiment(args.experiment, **kw)
+    world = None
+    if args.world is not None:
+        world = World.load(args.world)
+        world.source = {"kind": "npz", "path": str(args.world.resolve())}
+    res = plan(sc, world, planner=args.planner, particles=args.particles,
+               iterations=args.iterations, seed=args.seed, init=args.init, threads=args.threads,
+               time_limit_s=args.time_limit, lateral_limits=not args.no_lateral_limits,
+               progress=None if not args.quiet else False)
+    res.save(args.out)
+    if not args.no_plots:
+        try:
+            from .plots import plot_run
+        except ImportError:
+            plot_run = None
+        if plot_run is not None:
+            plot_run(args.out)
+    if not args.quiet:
+        print(f"agplan plan -> {args.out}")
+        _print_summary(res)
+    if res.status == "interrupted":
+        return EXIT_INTERRUPTED
+    return EXIT_FEASIBLE if res.feasible else EXIT_INFEASIBLE
+
+
+def _cmd_verify(args) -> int:
+    from .results import load_result, load_world_for, scenario_from_dict
+    from .verify import verify
+    from .world import World
+    doc, uav, ugv = load_result(args.dir)
+    world = World.load(args.world) if args.world else load_world_for(doc)
+    sc = scenario_from_dict(doc["scenario"])
+    lateral = doc.get("settings", {}).get("lateral_limits", True)
+    violations = verify(world, sc, uav, ugv, lateral_limits=lateral)
+    if violations:
+        print(f"{args.dir}: INFEASIBLE, {len(violations)} violation(s)")
+        for v in violations:
+            print(f"  {v.message}")
+        return EXIT_INFEASIBLE
+    print(f"{args.dir}: feasible ({uav.shape[0] - 1} steps checked, with the segments between them)")
+    return EXIT_FEASIBLE
+
+
+def _cmd_plot(args) -> int:
+    from .plots import plot_run
+    for path in plot_run(args.dir):
+        print(path)
+    return 0
+
+
+def _cmd_world(args) -> int:
+    from .worldgen import paper_world
+    w = paper_world(cell_size=args.cell_size)
+    if args.save is not None:
+        w.save(args.save)
+        print(f"saved {args.save}")
+    xmin, xmax, ymin, ymax = w.bounds
+    print(json.dumps({"rows": int(w.elevation.shape[0]), "cols": int(w.elevation.shape[1]),
+                      "cell_size": w.cell_size, "x": [xmin, xmax], "y": [ymin, ymax],
+                      "elevation_max_m": float(w.elevation.max()),
+                      "drivable_fraction": float(w.drivable.mean()),
+                      "nofly_zones": len(w.nofly)}, indent=2))
+    return 0
+
+
+def main(argv=None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # argparse: --help exits 0, a usage error 2
+        return int(e.code or 0)
+    try:
+        if args.command == "plan":
+            return _cmd_plan(args)
+        if args.command == "verify":
+            return _cmd_verify(args)
+        if args.command == "plot":
+            return _cmd_plot(args)
+        return _cmd_world(args)
+    except ValueError as e:
+        print(f"agplan: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (FileNotFoundError, KeyError) as e:
+        print(f"agplan: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("agplan: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

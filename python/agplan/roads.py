@@ -1,0 +1,207 @@
+"""Road paths for the UGV: shortest paths on the grid of cells with enough clearance.
+
+The graph has one node per cell whose EDT is at least clearance + margin and edges to its
+8 neighbours; an edge costs its length times (1 + centre_weight / EDT), so the path keeps
+to the middle of the road instead of hugging the inside of every bend. The cell path is
+then smoothed (moving average) and resampled at about 1 m, falling back towards the cell
+path wherever smoothing would cut a corner too close to the road edge.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.csgraph import dijkstra
+
+__all__ = ["road_path", "road_heading", "path_heading", "resample", "moving_average"]
+
+# Neighbour offsets (d_row, d_col) of half the 8-neighbourhood; the graph is undirected.
+_OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+def _fmt(p) -> str:
+    return f"({float(p[0]):g}, {float(p[1]):g})"
+
+
+def resample(path, spacing: float = 1.0) -> np.ndarray:
+    """Points along the polyline `path` (k, 2) every `spacing` m of arc length; the first
+    and last points are kept exactly."""
+    P = np.asarray(path, dtype=float)
+    seg = np.hypot(*np.diff(P, axis=0).T)
+    keep = np.concatenate([[True], seg > 1e-12])   # drop repeated points
+    P = P[keep]
+    if len(P) < 2:
+        return P.copy()
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    n = max(1, int(round(s[-1] / spacing)))
+    t = np.linspace(0.0, s[-1], n + 1)
+    return np.column_stack([np.interp(t, s, P[:, 0]), np.interp(t, s, P[:, 1])])
+
+
+def moving_average(P, half: int, passes: int = 1) -> np.ndarray:
+    """Centred moving average over 2*half+1 points with the ends fixed.
+
+    The sequence is extended by point reflection about each end (2 p0 - p_k), which keeps
+    the end points exactly where they are and a straight end straight.
+    """
+    P = np.asarray(P, dtype=float)
+    if half < 1 or len(P) < 3:
+        return P.copy()
+    half = min(half, len(P) - 2)
+    w = 2 * half + 1
+    for _ in range(passes):
+        front = 2.0 * P[0] - P[half:0:-1]
+        back = 2.0 * P[-1] - P[-2:-half - 2:-1]
+        ext = np.concatenate([front, P, back])
+        c = np.cumsum(np.vstack([np.zeros((1,) + P.shape[1:]), ext]), axis=0)
+        P = (c[w:] - c[:-w]) / w
+    return P
+
+
+def _cell_of(world, p):
+    """(row, col) of the cell whose centre is nearest to p, or None outside the grid."""
+    rows, cols = world.shape
+    c = int(round((float(p[0]) - world.origin[0]) / world.cell_size))
+    r = int(round((float(p[1]) - world.origin[1]) / world.cell_size))
+    if 0 <= r < rows and 0 <= c < cols:
+        return r, c
+    return None
+
+
+def _graph(edt, allowed, cell_size, centre_weight):
+    """Sparse undirected graph over the allowed cells (vectorised construction); `edt`
+    is the (capped) clearance that the edge cost sees."""
+    rows, cols = allowed.shape
+    ids = np.full(allowed.shape, -1, dtype=np.int64)
+    n = int(allowed.sum())
+    ids[allowed] = np.arange(n)
+    I, J, W = [], [], []
+    for dr, dc in _OFFSETS:
+        # Source cells whose neighbour at (dr, dc) is inside the grid.
+        r0, r1 = 0, rows - dr
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        a = allowed[r0:r1, c0:c1] & allowed[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
+        if not a.any():
+            continue
+        length = cell_size * math.hypot(dr, dc)
+        e = 0.5 * (edt[r0:r1, c0:c1][a] + edt[r0 + dr:r1 + dr, c0 + dc:c1 + dc][a])
+        I.append(ids[r0:r1, c0:c1][a])
+        J.append(ids[r0 + dr:r1 + dr, c0 + dc:c1 + dc][a])
+        W.append(length * (1.0 + centre_weight / e))
+    if not I:
+        return ids, sparse.csr_matrix((n, n))
+    I, J, W = np.concatenate(I), np.concatenate(J), np.concatenate(W)
+    return ids, sparse.csr_matrix((W, (I, J)), shape=(n, n))
+
+
+def road_path(world, start_xy, goal_xy, clearance: float = 5.0, margin: float = 1.5,
+              centre_weight: float = 20.0, centre_band_m: float = 4.0,
+              spacing: float = 1.0, smooth_m: float = 10.0) -> np.ndarray:
+    """Shortest road path (k, 2) from start_xy to goal_xy over cells with
+    EDT >= clearance + margin, smoothed and resampled every `spacing` m.
+
+    Edge cost: length * (1 + centre_weight / min(EDT, clearance + margin + centre_band_m)).
+    The cap makes the middle of a wide road one flat corridor, so a start off the exact
+    centre line does not send the path diagonally across the road.
+
+    The first and last points are start_xy and goal_xy exactly. Every point's nearest
+    cell has EDT >= clearance + margin and its bilinear EDT is >= clearance + margin / 2
+    (smoothing gives way to the cell path where it would not be). Raises ValueError
+    naming the point when the start or the goal is not on such a cell, or when no path
+    joins them.
+    """
+    need = float(clearance) + float(margin)
+    start = np.asarray(start_xy, dtype=float)[:2]
+    goal = np.asarray(goal_xy, dtype=float)[:2]
+    edt = world.edt_grid
+    allowed = edt >= need
+    cells = []
+    for what, p in (("start", start), ("goal", goal)):
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"road_path: {what} {p.tolist()} must be finite")
+        rc = _cell_of(world, p)
+        if rc is None:
+            raise ValueError(f"road_path: {what} {_fmt(p)} is outside the map {world.bounds}")
+        if not allowed[rc]:
+            raise ValueError(f"road_path: {what} {_fmt(p)} is not on a road cell with EDT >= "
+                             f"{need:g} m (its cell [{rc[0]}, {rc[1]}] has EDT {edt[rc]:.2f} m)")
+        cells.append(rc)
+
+    ids, graph = _graph(np.minimum(edt, need + centre_band_m), allowed, world.cell_size,
+                        centre_weight)
+    s_id, g_id = ids[cells[0]], ids[cells[1]]
+    if s_id == g_id:
+        chain = [s_id]
+    else:
+        dist, pred = dijkstra(graph, directed=False, indices=s_id, return_predecessors=True)
+        if not np.isfinite(dist[g_id]):
+            raise ValueError(f"road_path: no road with EDT >= {need:g} m joins start "
+                             f"{_fmt(start)} to goal {_fmt(goal)}")
+        chain = [g_id]
+        while chain[-1] != s_id:
+            chain.append(pred[chain[-1]])
+        chain.reverse()
+    rr, cc = np.nonzero(allowed)            # node k is the k-th allowed cell, row-major
+    idx = np.asarray(chain)
+    centres = np.column_stack([world.origin[0] + cc[idx] * world.cell_size,
+                               world.origin[1] + rr[idx] * world.cell_size])
+    raw = resample(np.vstack([start, centres, goal]), spacing)
+    if len(raw) < 3:
+        return raw
+    return _smooth_within(world, raw, allowed, clearance + 0.5 * margin,
+                          max(1, int(round(smooth_m / spacing))), spacing)
+
+
+def _smooth_within(world, raw, allowed, min_edt, half, spacing):
+    """Smooth `raw` (resampled cell path) by a 3-pass moving average, keeping each point
+    on an allowed cell with bilinear EDT >= min_edt; where smoothing breaks that, blend
+    back towards the raw path (alpha -> 0) with a smooth taper."""
+    sm = moving_average(raw, half, passes=3)
+    alpha = np.ones(len(raw))
+
+    def bad_points(P):
+        rows, cols = world.shape
+        c = np.clip(np.rint((P[:, 0] - world.origin[0]) / world.cell_size), 0, cols - 1).astype(int)
+        r = np.clip(np.rint((P[:, 1] - world.origin[1]) / world.cell_size), 0, rows - 1).astype(int)
+        return ~allowed[r, c] | (world.clearance(P[:, 0], P[:, 1]) < min_edt)
+
+    raw_bad = bad_points(raw)               # the cell path itself may graze the bound
+    for _ in range(30):
+        P = raw + alpha[:, None] * (sm - raw)
+        bad = bad_points(P) & ~raw_bad
+        if not bad.any():
+            break
+        # Zero alpha around each bad point, then taper so the blend stays smooth.
+        hit = np.convolve(bad.astype(float), np.ones(2 * half + 1), mode="same") > 0
+        a = np.where(hit, 0.0, alpha)
+        a = moving_average(a[:, None], half, passes=2)[:, 0]
+        alpha = np.minimum(alpha, np.clip(a, 0.0, 1.0))
+    else:
+        alpha[bad_points(raw + alpha[:, None] * (sm - raw))] = 0.0
+    P = raw + alpha[:, None] * (sm - raw)
+    out = resample(P, spacing)
+    out[0], out[-1] = raw[0], raw[-1]
+    return out
+
+
+def path_heading(path, lookahead_m: float = 6.0) -> float:
+    """Direction (rad) of a polyline at its start, over its first `lookahead_m` metres."""
+    P = np.asarray(path, dtype=float)
+    if len(P) < 2:
+        raise ValueError("path_heading: a path of one point has no direction")
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    k = min(int(np.searchsorted(s, min(lookahead_m, s[-1]))), len(P) - 1)
+    d = P[k] - P[0]
+    return float(math.atan2(d[1], d[0]))
+
+
+def road_heading(world, start_xy, goal_xy, clearance: float = 5.0, margin: float = 1.5,
+                 lookahead_m: float = 6.0) -> float:
+    """Direction (rad, x axis = 0, counter-clockwise) of the road path at its start,
+    taken over its first `lookahead_m` metres."""
+    P = road_path(world, start_xy, goal_xy, clearance, margin)
+    if len(P) < 2:
+        raise ValueError(f"road_heading: start {_fmt(start_xy)} and goal {_fmt(goal_xy)} "
+                         f"coincide, the road has no direction there")
+    return path_heading(P, lookahead_m)

@@ -1,0 +1,523 @@
+"""Independent verifier: checks a finished trajectory from its states alone.
+
+It never re-simulates controls (and does not import agplan.reference): rates, curvature,
+bank angle and accelerations are re-derived from the states by finite differences, so a
+trajectory that no bounded control could produce is caught, whoever produced it. The
+geometric constraints (band, clearances, link, no-fly zones) are checked at every state
+and on every segment between states, and no-fly zones are checked against the exact
+polygons, not the optimiser's signed-distance grid.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, List, Optional
+
+import numpy as np
+
+from .scenario import Scenario
+
+__all__ = ["Violation", "verify", "metrics", "CONSTRAINTS", "G"]
+
+G = 9.81
+MAX_PER_CODE = 3          # violations listed per constraint code; the rest are counted
+_MAX_SAMPLES = 2_000_000  # samples along a whole trajectory, at most
+_CHUNK = 2_000_000        # elements of a (points x edges) matrix computed at once
+
+# Every code verify() can report, in the order it checks them.
+CONSTRAINTS = (
+    "shape", "horizon", "finite", "start", "uav_map", "ugv_map",
+    "uav_speed", "ugv_speed", "uav_travel_speed", "ugv_travel_speed",
+    "uav_acceleration", "ugv_acceleration",
+    "uav_pitch", "uav_pitch_rate", "uav_yaw_rate", "uav_bank",
+    "ugv_steer", "ugv_steer_rate", "ugv_curvature", "ugv_lateral_acceleration",
+    "uav_consistency", "ugv_consistency",
+    "band", "uav_clearance", "ugv_clearance", "nofly", "link",
+    "uav_goal", "ugv_goal",
+)
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One violated bound. `step` is the state index (or the first state of the segment
+    for a quantity of segment i -> i+1), -1 when no step applies; `count` is how many
+    steps violate this constraint in all (only the first few are listed)."""
+    constraint: str
+    step: int
+    value: float
+    limit: float
+    message: str
+    count: int = 1
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def _wrap(a):
+    """Angle difference wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _lookup(fn, x, y, dtype=float):
+    """Call a world lookup on flat arrays; fall back to one call per point if it is
+    scalar-only (the verifier must not depend on how World vectorises)."""
+    x = np.asarray(x, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    try:
+        out = np.asarray(fn(x, y), dtype=dtype)
+        if out.shape == x.shape:
+            return out
+    except (TypeError, ValueError):
+        pass
+    return np.array([fn(float(a), float(b)) for a, b in zip(x, y)], dtype=dtype)
+
+
+# ---------------------------------------------------------------------------------------
+# Exact polygon geometry, vectorised over points/segments x edges.
+
+def _zones(world):
+    z = getattr(world, "nofly", None)
+    return [] if z is None else [np.asarray(p, dtype=float).reshape(-1, 2) for p in z]
+
+
+def _edges(polys):
+    """All polygon edges as start A (E, 2), end B (E, 2) and the index of the first edge
+    of each polygon (for reduceat). Polygons are implicitly closed."""
+    A, B, starts, ids = [], [], [], []
+    for j, p in enumerate(polys):
+        p = np.asarray(p, dtype=float).reshape(-1, 2)
+        if len(p) == 0:
+            continue
+        starts.append(sum(len(a) for a in A))
+        A.append(p)
+        B.append(np.roll(p, -1, axis=0))
+        ids.append(j)
+    if not A:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), []
+    return np.concatenate(A), np.concatenate(B), np.array(starts), ids
+
+
+def _chunks(m, e):
+    step = max(1, _CHUNK // max(e, 1))
+    for lo in range(0, m, step):
+        yield slice(lo, min(m, lo + step))
+
+
+def _point_segment_dist(P, A, B):
+    """(M, E) distances of points P (M, 2) to segments A-B (E, 2)."""
+    d = B - A
+    L2 = np.einsum("ij,ij->i", d, d)
+    rel = P[:, None, :] - A[None]
+    t = np.einsum("mej,ej->me", rel, d) / np.where(L2 > 0, L2, 1.0)
+    t = np.clip(t, 0.0, 1.0)
+    diff = rel - t[..., None] * d[None]
+    return np.sqrt(np.einsum("mej,mej->me", diff, diff))
+
+
+def _polygon_distances(P, polys):
+    """For points P (M, 2): distance to each polygon's boundary (M, Z) and whether each
+    polygon contains the point by the even-odd rule (M, Z)."""
+    A, B, starts, ids = _edges(polys)
+    M, Z = len(P), len(ids)
+    dist = np.empty((M, Z))
+    inside = np.empty((M, Z), dtype=bool)
+    for sl in _chunks(M, len(A)):
+        p = P[sl]
+        dist[sl] = np.minimum.reduceat(_point_segment_dist(p, A, B), starts, axis=1)
+        px, py = p[:, 0:1], p[:, 1:2]
+        ax, ay, bx, by = A[:, 0], A[:, 1], B[:, 0], B[:, 1]
+        straddle = (ay > py) != (by > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xcross = ax + (py - ay) * (bx - ax) / (by - ay)
+        crosses = straddle & (px < xcross)
+        inside[sl] = np.add.reduceat(crosses.astype(np.int64), starts, axis=1) % 2 == 1
+    return dist, inside
+
+
+def _signed_nofly(P, polys, inside_world=None):
+    """Signed distance (m) of points to the no-fly zones, negative inside. Outside every
+    zone it is the exact distance to the union; inside, the depth below the boundary of
+    the deepest containing zone. `inside_world` (World.in_nofly) decides the sign."""
+    dist, inside = _polygon_distances(P, polys)
+    if dist.shape[1] == 0:
+        return np.full(len(P), np.inf)
+    d_out = dist.min(axis=1)
+    d_in = np.where(inside, dist, -np.inf).max(axis=1)
+    d_in = np.where(np.isfinite(d_in), d_in, d_out)   # in per World only: depth ~ 0
+    ins = inside.any(axis=1) if inside_world is None else inside_world
+    return np.where(ins, -d_in, d_out)
+
+
+def _orient(ax, ay, bx, by, cx, cy):
+    """Cross product (b - a) x (c - a): > 0 if c is left of a->b."""
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+def _crossings(P0, P1, polys):
+    """Proper crossings of segments P0->P1 (S, 2) with polygon edges: list of
+    (segment index, polygon index, parameter t along the segment)."""
+    A, B, starts, ids = _edges(polys)
+    if len(A) == 0:
+        return []
+    edge_poly = np.repeat(np.arange(len(ids)), np.diff(np.append(starts, len(A))))
+    out = []
+    for sl in _chunks(len(P0), len(A)):
+        p0x, p0y = P0[sl, 0:1], P0[sl, 1:2]
+        p1x, p1y = P1[sl, 0:1], P1[sl, 1:2]
+        ax, ay, bx, by = A[:, 0], A[:, 1], B[:, 0], B[:, 1]
+        o1 = _orient(ax, ay, bx, by, p0x, p0y)
+        o2 = _orient(ax, ay, bx, by, p1x, p1y)
+        o3 = _orient(p0x, p0y, p1x, p1y, ax, ay)
+        o4 = _orient(p0x, p0y, p1x, p1y, bx, by)
+        # Strictly opposite sides both ways: touching or running along an edge is contact
+        # with the boundary, not entry; an entry through a vertex is caught by the next
+        # edge or by the samples inside.
+        hit = (o1 * o2 < 0) & (o3 * o4 < 0)
+        si, ei = np.nonzero(hit)
+        t = o1[si, ei] / (o1[si, ei] - o2[si, ei])
+        out.extend(zip((si + sl.start).tolist(), edge_poly[ei].tolist(), t.tolist()))
+    return out
+
+
+def _segment_min_distance(P0, P1, polys):
+    """Exact minimum distance from the polyline P0->P1 to the zone boundaries, valid when
+    no segment crosses an edge (then it is the least endpoint-to-segment distance)."""
+    A, B, _, _ = _edges(polys)
+    if len(A) == 0:
+        return math.inf
+    best = math.inf
+    for sl in _chunks(len(P0), len(A)):
+        d = min(_point_segment_dist(P0[sl], A, B).min(), _point_segment_dist(P1[sl], A, B).min(),
+                _point_segment_dist(A, P0[sl], P1[sl]).min(),
+                _point_segment_dist(B, P0[sl], P1[sl]).min())
+        best = min(best, float(d))
+    return best
+
+
+def _chord_points(P0, P1, polys):
+    """For each segment that crosses a zone edge: the midpoints of the pieces between its
+    crossings (segment index, point). A piece inside a zone has its midpoint inside, which
+    then gives a depth however few samples fall in it."""
+    hits = _crossings(P0, P1, polys)
+    if not hits:
+        return np.zeros(0, int), np.zeros((0, 2)), np.zeros(0)
+    by_seg = {}
+    for s, _, t in hits:
+        by_seg.setdefault(s, [0.0, 1.0]).append(t)
+    segs, pts, fr = [], [], []
+    for s, ts in sorted(by_seg.items()):
+        ts = np.unique(ts)
+        mids = (ts[:-1] + ts[1:]) / 2
+        segs.extend([s] * len(mids))
+        fr.extend(mids.tolist())
+        pts.append(P0[s] + mids[:, None] * (P1[s] - P0[s]))
+    return np.array(segs), np.concatenate(pts), np.array(fr)
+
+
+# ---------------------------------------------------------------------------------------
+# Samples along the segments.
+
+def _samples(uav, ugv, substep_m):
+    """Both vehicles at every state and inside every segment, interpolated linearly with
+    the same fraction, consecutive samples at most substep_m apart for each vehicle.
+    Returns (segment index (state index for t = 0), fraction, uav (M, 7), ugv (M, 5))."""
+    N = len(uav) - 1
+    du = np.linalg.norm(np.diff(uav[:, :3], axis=0), axis=1)
+    dg = np.linalg.norm(np.diff(ugv[:, :2], axis=0), axis=1)
+    need = np.ceil(np.maximum(du, dg) / substep_m)
+    need = np.where(np.isfinite(need), need, 1)
+    # A segment longer than the cap allows is already a speed violation.
+    cap = max(1, _MAX_SAMPLES // max(N, 1))
+    m = np.clip(need, 1, cap).astype(np.int64)
+    m = np.append(m, 1)                              # the last state, alone
+    seg = np.repeat(np.arange(N + 1), m)
+    first = np.repeat(np.cumsum(m) - m, m)
+    frac = (np.arange(len(seg)) - first) / np.repeat(m, m)
+    nxt = np.minimum(seg + 1, N)
+    su = uav[seg] + frac[:, None] * (uav[nxt] - uav[seg])
+    sg = ugv[seg] + frac[:, None] * (ugv[nxt] - ugv[seg])
+    return seg, frac, su, sg
+
+
+# ---------------------------------------------------------------------------------------
+# Collecting violations.
+
+def _where(step, frac=0.0):
+    if frac == 0.0:
+        return f"at step {step}"
+    return f"between steps {step} and {step + 1} (fraction {frac:.3f})"
+
+
+def _tally(code, count, extra=""):
+    """How many steps violate a code, when more than the one reported."""
+    if count <= 1:
+        return ""
+    parts = [f"{count} steps violate {code}"]
+    if count > MAX_PER_CODE:
+        parts.append(f"the first {MAX_PER_CODE} are listed")
+    if extra:
+        parts.append(extra)
+    return " (" + "; ".join(parts) + ")"
+
+
+class _Report:
+    def __init__(self, tol):
+        self.tol = tol
+        self.items: List[Violation] = []
+
+    def add(self, code, what, unit, steps, values, lo=-np.inf, hi=np.inf, fracs=None):
+        """Report the steps whose value leaves [lo - tol, hi + tol]. Several entries of one
+        step (samples of a segment) count once, by their worst entry."""
+        steps = np.asarray(steps, dtype=np.int64).ravel()
+        values = np.asarray(values, dtype=float).ravel()
+        fracs = np.zeros(len(steps)) if fracs is None else np.asarray(fracs, dtype=float).ravel()
+        excess = np.maximum(lo - values, values - hi)
+        bad = np.nonzero(excess > self.tol)[0]
+        if len(bad) == 0:
+            return
+        # Worst entry per step, steps in increasing order.
+        order = bad[np.lexsort((-excess[bad], steps[bad]))]
+        _, first = np.unique(steps[order], return_index=True)
+        rows = order[first]
+        count = len(rows)
+        worst = rows[np.argmax(excess[rows])]
+        for k in rows[:MAX_PER_CODE]:
+            v = float(values[k])
+            below = lo - v > v - hi
+            limit = float(lo if below else hi)
+            side = "below its minimum" if below else "above its maximum"
+            msg = (f"{code}: {what} = {v:.6g}{unit} {_where(int(steps[k]), float(fracs[k]))} "
+                   f"is {side} {limit:.6g}{unit}")
+            msg += _tally(code, count, f"worst {values[worst]:.6g}{unit} "
+                                       f"{_where(int(steps[worst]), float(fracs[worst]))}")
+            self.items.append(Violation(code, int(steps[k]), v, limit, msg, count))
+
+    def flags(self, code, steps, flagged, describe: Callable[[int], str]):
+        """Report the steps where a yes/no condition fails (value 1, limit 0)."""
+        idx = np.asarray(steps, dtype=np.int64)[np.asarray(flagged, dtype=bool)]
+        count = len(idx)
+        for s in idx[:MAX_PER_CODE]:
+            msg = f"{code}: {describe(int(s))} at step {int(s)}" + _tally(code, count)
+            self.items.append(Violation(code, int(s), 1.0, 0.0, msg, count))
+
+    def single(self, code, step, value, limit, message):
+        self.items.append(Violation(code, int(step), float(value), float(limit),
+                                    f"{code}: {message}", 1))
+
+
+# ---------------------------------------------------------------------------------------
+
+def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
+           goal_tolerance_m: float = 1.0, substep_m: float = 0.5,
+           consistency_tol_m: Optional[float] = 1e-3, lateral_limits: bool = True,
+           start_tolerance_m: float = 1e-3) -> List[Violation]:
+    """Check the state sequences uav (N+1, 7) = x, y, z, v, roll, pitch, yaw and
+    ugv (N+1, 5) = x, y, v, heading, steer against every constraint of the scenario.
+
+    Returns the violations (empty if the trajectory is feasible), at most MAX_PER_CODE
+    per constraint code, each carrying the total count of violating steps. Every bound
+    is relaxed by `tol`. `consistency_tol_m=None` skips the dynamic-consistency check
+    (for smoothed trajectories); `lateral_limits=False` skips bank angle and lateral
+    acceleration (the paper's exact setting).
+    """
+    rep = _Report(tol)
+    lim, dt = scenario.limits, float(scenario.dt)
+    uav = np.asarray(uav, dtype=float)
+    ugv = np.asarray(ugv, dtype=float)
+
+    if (uav.ndim != 2 or uav.shape[1] != 7 or ugv.ndim != 2 or ugv.shape[1] != 5
+            or len(uav) != len(ugv) or len(uav) < 2):
+        rep.single("shape", -1, np.nan, np.nan,
+                   f"uav must be (N+1, 7) and ugv (N+1, 5) with N >= 1, got "
+                   f"{uav.shape} and {ugv.shape}")
+        return rep.items
+    N = len(uav) - 1
+    if N != scenario.N:
+        rep.single("horizon", -1, N, scenario.N,
+                   f"the trajectory has {N} steps, the scenario {scenario.N}")
+
+    bad = ~(np.isfinite(uav).all(axis=1) & np.isfinite(ugv).all(axis=1))
+    if bad.any():
+        rep.flags("finite", np.arange(N + 1), bad, lambda k: (
+            f"non-finite state values (NaN or inf): uav {uav[k].tolist()}, ugv {ugv[k].tolist()}"))
+        return rep.items      # every other check would be meaningless
+
+    # Start and map.
+    d0u = float(np.linalg.norm(uav[0, :3] - np.asarray(scenario.start_uav, float)[:3]))
+    d0g = float(np.linalg.norm(ugv[0, :2] - np.asarray(scenario.start_ugv, float)[:2]))
+    for who, d in (("UAV", d0u), ("UGV", d0g)):
+        if d > start_tolerance_m + tol:
+            rep.single("start", 0, d, start_tolerance_m,
+                       f"{who} starts {d:.6g} m from the scenario's start (tolerance "
+                       f"{start_tolerance_m:.6g} m)")
+    steps = np.arange(N + 1)
+    for code, who, P in (("uav_map", "UAV", uav), ("ugv_map", "UGV", ugv)):
+        inside = _lookup(world.contains, P[:, 0], P[:, 1], dtype=bool)
+        rep.flags(code, steps, ~inside, lambda k, who=who, P=P: (
+            f"{who} position ({P[k, 0]:.6g}, {P[k, 1]:.6g}) is outside the map {world.bounds}"))
+
+    seg = np.arange(N)
+    v_u, v_g = uav[:, 3], ugv[:, 2]
+
+    # Speeds: the state's v, and the speed the displacement implies.
+    rep.add("uav_speed", "UAV speed v", " m/s", steps, v_u, lo=0.0, hi=lim.uav_v_max)
+    rep.add("ugv_speed", "UGV speed v", " m/s", steps, v_g, lo=0.0, hi=lim.ugv_v_max)
+    rep.add("uav_travel_speed", "UAV displacement / dt", " m/s", seg,
+            np.linalg.norm(np.diff(uav[:, :3], axis=0), axis=1) / dt, hi=lim.uav_v_max)
+    rep.add("ugv_travel_speed", "UGV displacement / dt", " m/s", seg,
+            np.linalg.norm(np.diff(ugv[:, :2], axis=0), axis=1) / dt, hi=lim.ugv_v_max)
+
+    # Accelerations by finite differences of v.
+    rep.add("uav_acceleration", "UAV acceleration dv/dt", " m/s^2", seg, np.diff(v_u) / dt,
+            lo=-lim.uav_a_max, hi=lim.uav_a_max)
+    rep.add("ugv_acceleration", "UGV acceleration dv/dt", " m/s^2", seg, np.diff(v_g) / dt,
+            lo=-lim.ugv_a_max, hi=lim.ugv_a_max)
+
+    # UAV attitude: pitch, its rate, the wrapped yaw rate and the coordinated-turn bank.
+    pitch, yaw = uav[:, 5], uav[:, 6]
+    yaw_rate = _wrap(np.diff(yaw)) / dt
+    rep.add("uav_pitch", "UAV pitch", " rad", steps, pitch,
+            lo=-lim.uav_pitch_max, hi=lim.uav_pitch_max)
+    rep.add("uav_pitch_rate", "UAV pitch rate", " rad/s", seg, np.diff(pitch) / dt,
+            lo=-lim.uav_pitch_rate_max, hi=lim.uav_pitch_rate_max)
+    rep.add("uav_yaw_rate", "UAV yaw rate", " rad/s", seg, yaw_rate,
+            lo=-lim.uav_yaw_rate_max, hi=lim.uav_yaw_rate_max)
+    if lateral_limits:
+        bank = np.arctan(v_u[:-1] * yaw_rate * np.cos(pitch[:-1]) / G)
+        rep.add("uav_bank", "UAV bank angle atan(v yaw_rate cos(pitch) / g)", " rad", seg, bank,
+                lo=-lim.uav_bank_max, hi=lim.uav_bank_max)
+
+    # UGV steering, its rate, the curvature and lateral acceleration of the heading change.
+    steer = ugv[:, 4]
+    dhead = np.abs(_wrap(np.diff(ugv[:, 3])))
+    rep.add("ugv_steer", "UGV steering angle", " rad", steps, steer,
+            lo=-lim.ugv_steer_max, hi=lim.ugv_steer_max)
+    rep.add("ugv_steer_rate", "UGV steering rate", " rad/s", seg, np.diff(steer) / dt,
+            lo=-lim.ugv_steer_rate_max, hi=lim.ugv_steer_rate_max)
+    moving = v_g[:-1] > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        curv = np.where(moving, dhead / (v_g[:-1] * dt), 0.0)
+    rep.add("ugv_curvature", "UGV curvature |heading change| / (v dt)", " 1/m", seg, curv,
+            hi=math.tan(lim.ugv_steer_max) / lim.wheelbase_m)
+    if lateral_limits:
+        rep.add("ugv_lateral_acceleration", "UGV lateral acceleration v |heading change| / dt",
+                " m/s^2", seg, v_g[:-1] * dhead / dt, hi=lim.ugv_lat_acc_max)
+
+    # Dynamic consistency: the displacement is v_i dt along the state's direction.
+    if consistency_tol_m is not None:
+        c = np.cos(pitch[:-1])
+        dirn = np.stack([c * np.cos(yaw[:-1]), c * np.sin(yaw[:-1]), np.sin(pitch[:-1])], axis=1)
+        err_u = np.linalg.norm(np.diff(uav[:, :3], axis=0) - v_u[:-1, None] * dt * dirn, axis=1)
+        hd = ugv[:-1, 3]
+        dirg = np.stack([np.cos(hd), np.sin(hd)], axis=1)
+        err_g = np.linalg.norm(np.diff(ugv[:, :2], axis=0) - v_g[:-1, None] * dt * dirg, axis=1)
+        rep.add("uav_consistency", "UAV |displacement - v dt (direction of pitch, yaw)|", " m",
+                seg, err_u, hi=consistency_tol_m)
+        rep.add("ugv_consistency", "UGV |displacement - v dt (direction of heading)|", " m",
+                seg, err_g, hi=consistency_tol_m)
+
+    # Geometry at every state and along every segment.
+    sseg, sfrac, su, sg = _samples(uav, ugv, substep_m)
+    ground_ugv = _lookup(world.height, sg[:, 0], sg[:, 1])
+    h = su[:, 2] - ground_ugv
+    rep.add("band", "UAV height over the ground under the UGV", " m", sseg, h,
+            lo=lim.h_min_m, hi=lim.h_max_m, fracs=sfrac)
+    rep.add("uav_clearance", "UAV clearance z - H(x, y)", " m", sseg,
+            su[:, 2] - _lookup(world.height, su[:, 0], su[:, 1]),
+            lo=lim.uav_clearance_m, fracs=sfrac)
+    rep.add("ugv_clearance", "UGV clearance EDT(x, y)", " m", sseg,
+            _lookup(world.clearance, sg[:, 0], sg[:, 1]), lo=lim.ugv_clearance_m, fracs=sfrac)
+    link = np.sqrt((su[:, 0] - sg[:, 0]) ** 2 + (su[:, 1] - sg[:, 1]) ** 2 + h ** 2)
+    rep.add("link", "UAV-UGV distance", " m", sseg, link, hi=lim.link_max_m, fracs=sfrac)
+
+    polys = _zones(world)
+    if polys:
+        in_w = _lookup(world.in_nofly, su[:, 0], su[:, 1], dtype=bool)
+        sd = _signed_nofly(su[:, :2], polys, in_w)
+        cseg, cpts, cfrac = _chord_points(uav[:-1, :2], uav[1:, :2], polys)
+        if len(cseg):
+            sd = np.concatenate([sd, _signed_nofly(cpts, polys)])
+            sseg_nf = np.concatenate([sseg, cseg])
+            sfrac_nf = np.concatenate([sfrac, cfrac])
+        else:
+            sseg_nf, sfrac_nf = sseg, sfrac
+        rep.add("nofly", "UAV signed distance to the no-fly zones (negative inside)", " m",
+                sseg_nf, sd, lo=0.0, fracs=sfrac_nf)
+
+    # Goals at the last state.
+    dgu = float(np.linalg.norm(uav[-1, :3] - np.asarray(scenario.goal_uav, float)[:3]))
+    dgg = float(np.linalg.norm(ugv[-1, :2] - np.asarray(scenario.goal_ugv, float)[:2]))
+    for code, who, d in (("uav_goal", "UAV", dgu), ("ugv_goal", "UGV", dgg)):
+        if d > goal_tolerance_m + tol:
+            rep.single(code, N, d, goal_tolerance_m,
+                       f"{who} ends {d:.6g} m from its goal at step {N}, more than the "
+                       f"tolerance {goal_tolerance_m:.6g} m")
+    return rep.items
+
+
+def _json_float(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _arrival(dist, dt, radius=1.0):
+    """First time within `radius` of the goal and staying there; None if never."""
+    ok = dist <= radius
+    stays = np.logical_and.accumulate(ok[::-1])[::-1]
+    idx = np.nonzero(stays)[0]
+    return float(idx[0] * dt) if len(idx) else None
+
+
+def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5) -> dict:
+    """Summary numbers of a trajectory (MODEL.md section 8), as plain Python floats
+    (None where undefined: no no-fly zones, never arrived, non-finite values).
+
+    Clearances, heights, link distance and the no-fly distance are taken over the same
+    samples as verify() (every state and along every segment); the no-fly distance is the
+    exact distance of the UAV's path to the polygons, negative (the depth) inside.
+    """
+    uav = np.asarray(uav, dtype=float)
+    ugv = np.asarray(ugv, dtype=float)
+    dt = float(scenario.dt)
+    goal_u = np.asarray(scenario.goal_uav, float)[:3]
+    goal_g = np.asarray(scenario.goal_ugv, float)[:2]
+    du = np.linalg.norm(uav[:, :3] - goal_u, axis=1)
+    dg = np.linalg.norm(ugv[:, :2] - goal_g, axis=1)
+
+    _, _, su, sg = _samples(uav, ugv, substep_m)
+    h = su[:, 2] - _lookup(world.height, sg[:, 0], sg[:, 1])
+    link = np.sqrt((su[:, 0] - sg[:, 0]) ** 2 + (su[:, 1] - sg[:, 1]) ** 2 + h ** 2)
+
+    polys = _zones(world)
+    nofly = None
+    if polys:
+        in_w = _lookup(world.in_nofly, su[:, 0], su[:, 1], dtype=bool)
+        sd = _signed_nofly(su[:, :2], polys, in_w)
+        _, cpts, _ = _chord_points(uav[:-1, :2], uav[1:, :2], polys)
+        if len(cpts):
+            sd = np.concatenate([sd, _signed_nofly(cpts, polys)])
+        if sd.min() < 0:
+            nofly = float(sd.min())
+        else:   # never inside: the exact distance of the polyline to the boundaries
+            nofly = min(float(sd.min()),
+                        _segment_min_distance(uav[:-1, :2], uav[1:, :2], polys))
+
+    return {
+        "goal_deviation_uav_m": _json_float(du[-1]),
+        "goal_deviation_ugv_m": _json_float(dg[-1]),
+        "max_link_m": _json_float(link.max()),
+        "min_uav_clearance_m": _json_float(
+            (su[:, 2] - _lookup(world.height, su[:, 0], su[:, 1])).min()),
+        "min_ugv_clearance_m": _json_float(_lookup(world.clearance, sg[:, 0], sg[:, 1]).min()),
+        "min_uav_height_m": _json_float(h.min()),
+        "max_uav_height_m": _json_float(h.max()),
+        "min_nofly_distance_m": None if nofly is None else _json_float(nofly),
+        "heading_change_ugv_rad": _json_float(np.abs(_wrap(np.diff(ugv[:, 3]))).sum()),
+        "heading_change_uav_rad": _json_float(np.abs(_wrap(np.diff(uav[:, 6]))).sum()),
+        "max_speed_uav": _json_float(uav[:, 3].max()),
+        "max_speed_ugv": _json_float(ugv[:, 2].max()),
+        "max_abs_acc_uav": _json_float(np.abs(np.diff(uav[:, 3])).max() / dt),
+        "max_abs_acc_ugv": _json_float(np.abs(np.diff(ugv[:, 2])).max() / dt),
+        "arrival_time_uav_s": _arrival(du, dt),
+        "arrival_time_ugv_s": _arrival(dg, dt),
+    }

@@ -1,0 +1,13 @@
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope="session")
+def world():
+    from agplan.worldgen import paper_world
+    return paper_world()
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)

@@ -1,0 +1,105 @@
+"""agplan.plan end to end at small budgets: feasibility is the verifier's verdict."""
+import math
+import time
+
+import numpy as np
+import pytest
+
+import agplan
+from agplan.scenario import Limits, Scenario, Weights, experiment
+
+SMALL = dict(particles=40, iterations=15)
+
+
+def test_guided_plan_is_feasible_and_reaches_the_goal(world):
+    res = agplan.plan(experiment(1), world, seed=3, **SMALL)
+    assert res.status == "solved"
+    assert res.feasible, [str(v) for v in res.violations]
+    assert res.metrics["goal_deviation_ugv_m"] < 1.0
+    assert res.metrics["goal_deviation_uav_m"] < 1.0
+    assert res.uav.shape == (501, 7) and res.ugv.shape == (501, 5) and res.controls.shape == (500, 5)
+    assert np.all(np.diff(res.history) <= 0)
+    # The reported objective is the exact re-simulation, independent of the float kernel.
+    assert res.objective["F"] == pytest.approx(res.history[-1], rel=1e-3)
+    assert res.objective["F_plain_sum"] == pytest.approx(sum(
+        res.objective[k] for k in ("F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")))
+
+
+def test_same_seed_same_result_on_one_and_two_threads(world):
+    a = agplan.plan(experiment(2), world, seed=11, threads=1, **SMALL)
+    b = agplan.plan(experiment(2), world, seed=11, threads=2, **SMALL)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    np.testing.assert_array_equal(a.history, b.history)
+
+
+def test_unseeded_run_records_its_seed(world):
+    res = agplan.plan(experiment(1), world, particles=8, iterations=2)
+    again = agplan.plan(experiment(1), world, particles=8, iterations=2, seed=res.seed)
+    np.testing.assert_array_equal(res.controls, again.controls)
+
+
+def test_zero_time_budget_returns_promptly_with_status(world):
+    t = time.perf_counter()
+    res = agplan.plan(experiment(1), world, seed=1, particles=40, iterations=1000, time_limit_s=0.0)
+    assert time.perf_counter() - t < 30
+    assert res.status == "timeout"
+    assert res.settings["iterations_run"] == 0
+
+
+def test_papers_random_initialisation_is_reported_infeasible(world):
+    res = agplan.plan(experiment(1), world, seed=5, init="random", **SMALL)
+    assert res.status == "solved"
+    assert not res.feasible
+    codes = {v.constraint for v in res.violations}
+    assert "ugv_goal" in codes or "uav_goal" in codes
+
+
+def test_other_road_points(world):
+    # Two road points that are not an experiment's: from Experiment 2's start to
+    # Experiment 4's goal.
+    sc = Scenario.from_points((742.0, 60.0, 18.0), (630.0, 946.0, 18.0))
+    res = agplan.plan(sc, world, seed=2, **SMALL)
+    assert res.feasible, [str(v) for v in res.violations]
+
+
+BAD = [
+    (dict(start_uav=(-50.0, 75.0, 15.0)), "start_uav"),
+    (dict(goal_ugv=(875.0, 5000.0)), "goal_ugv"),
+    (dict(start_uav=(515.0, float("nan"), 15.0)), "start_uav"),
+    (dict(goal_uav=(875.0, 1092.0, float("inf"))), "goal_uav"),
+    (dict(start_ugv=(300.0, 300.0), start_uav=(300.0, 300.0, 200.0)), "start_ugv"),
+    (dict(start_uav=(515.0, 75.0, 5.0)), "start_uav"),
+    (dict(start_uav=(515.0, 75.0, 60.0)), "start_uav"),
+    (dict(start_uav=(600.0, 75.0, 15.0)), "start separation"),
+    (dict(weights=Weights(0.2, 0.2, 0.3, 0.2, 0.3)), "sum"),
+    (dict(weights=Weights(-0.1, 0.2, 0.3, 0.3, 0.3)), "weights.b1"),
+    (dict(N=0), "N"),
+    (dict(dt=0.0), "dt"),
+    (dict(dt=float("nan")), "dt"),
+    (dict(limits=Limits(link_max_m=-1.0)), "link_max_m"),
+]
+
+
+@pytest.mark.parametrize("change,field", BAD, ids=[f for _, f in BAD])
+def test_bad_input_names_the_field(world, change, field):
+    sc = experiment(1).with_(**change)
+    with pytest.raises(ValueError, match=field):
+        agplan.plan(sc, world, seed=1, particles=4, iterations=1)
+
+
+def test_uav_in_nofly_zone_is_rejected(world):
+    zone = np.asarray(world.nofly[0])
+    cx, cy = zone.mean(axis=0)
+    sc = experiment(1).with_(goal_uav=(float(cx), float(cy), 20.0))
+    with pytest.raises(ValueError, match="no-fly"):
+        agplan.plan(sc, world, seed=1, particles=4, iterations=1)
+
+
+@pytest.mark.parametrize("kw,field", [(dict(particles=1), "particles"), (dict(iterations=0), "iterations"),
+                                      (dict(planner="astar"), "planner"), (dict(init="zero"), "init"),
+                                      (dict(seed=-3), "seed")])
+def test_bad_settings_name_the_field(world, kw, field):
+    args = dict(particles=4, iterations=1, seed=1)
+    args.update(kw)
+    with pytest.raises(ValueError, match=field):
+        agplan.plan(experiment(1), world, **args)
