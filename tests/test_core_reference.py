@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from agplan import _core, reference
-from agplan.api import core_margins, core_scenario, core_world
+from agplan.planners import core_margins, core_scenario, core_world
 from agplan.scenario import Margins, experiment
 
 TERMS = ["F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D", "punish_uav", "punish_ugv",

@@ -19,8 +19,9 @@ def test_guided_plan_is_feasible_and_reaches_the_goal(world):
     assert res.metrics["goal_deviation_uav_m"] < 1.0
     assert res.uav.shape == (501, 7) and res.ugv.shape == (501, 5) and res.controls.shape == (500, 5)
     assert np.all(np.diff(res.history) <= 0)
-    # The reported objective is the exact re-simulation, independent of the float kernel.
-    assert res.objective["F"] == pytest.approx(res.history[-1], rel=1e-3)
+    # The reported objective is the exact re-simulation without the optimiser's margins:
+    # never above what the optimiser saw with them.
+    assert res.objective["F"] <= res.history[-1] * (1 + 1e-4)
     assert res.objective["F_plain_sum"] == pytest.approx(sum(
         res.objective[k] for k in ("F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")))
 

@@ -1,0 +1,178 @@
+"""plots.py redraws a run from its saved files alone: every figure is written and is a real,
+reasonably sized PNG. A tiny fake run keeps this fast (no planner, no paper world)."""
+import json
+import math
+import struct
+import zlib
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from agplan.results import save_result
+from agplan.scenario import Limits, Scenario
+from agplan.world import World, circle
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+FIGURES = ["terrain3d", "topview", "speed", "acceleration", "distance", "convergence"]
+
+
+def png_info(path):
+    """(width, height) of a PNG after checking its signature and its IHDR chunk's CRC."""
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE, f"{path.name} is not a PNG"
+    length, kind = struct.unpack(">I4s", data[8:16])
+    assert kind == b"IHDR" and length == 13
+    ihdr = data[16:29]
+    (crc,) = struct.unpack(">I", data[29:33])
+    assert zlib.crc32(b"IHDR" + ihdr) & 0xFFFFFFFF == crc
+    width, height = struct.unpack(">II", ihdr[:8])
+    assert data.rstrip(b"\x00").endswith(b"IEND\xaeB`\x82"), f"{path.name} is truncated"
+    return width, height
+
+
+def fake_world(tmp_path):
+    """40 x 50 cells of 5 m: a road along y = 100 m at elevation 0, a hill either side,
+    one no-fly circle over the road."""
+    rows, cols, cs = 40, 50, 5.0
+    xs = np.arange(cols) * cs
+    ys = np.arange(rows) * cs
+    X, Y = np.meshgrid(xs, ys)
+    drivable = np.abs(Y - 100.0) <= 12.0
+    elev = 60.0 * np.exp(-((X - 80) ** 2 + (Y - 40) ** 2) / 900.0) \
+        + 45.0 * np.exp(-((X - 180) ** 2 + (Y - 165) ** 2) / 700.0)
+    elev = np.where(drivable, 0.0, elev + 4.0 * np.clip(np.abs(Y - 100.0) - 12.0, 0, 5) / 5)
+    world = World(elev, drivable, cs, (0.0, 0.0), [circle(120.0, 100.0, 15.0, 16)])
+    path = tmp_path / "world.npz"
+    world.save(path)
+    return world, path
+
+
+def fake_run(tmp_path, name="run", feasible=True, history=None, wiggle=0.0):
+    """A straight 12 s drive along the road with the UAV 15-20 m above it, saved with the
+    project's own writer (so the files are exactly what `agplan plan` writes)."""
+    wpath = tmp_path / "world.npz"
+    if not wpath.exists():
+        fake_world(tmp_path)
+    N, dt = 60, 0.2
+    t = np.arange(N + 1) * dt
+    s = np.clip(t / t[-1], 0, 1)
+    v_profile = np.minimum(np.minimum(t, t[-1] - t) * 4.0, 20.0)
+    x = 20.0 + 200.0 * (3 * s ** 2 - 2 * s ** 3)
+    y_ugv = 100.0 + wiggle * np.sin(2 * math.pi * s)
+    y_uav = y_ugv + 10.0 * np.sin(math.pi * s)
+    z = 15.0 + 5.0 * np.sin(math.pi * s)
+    uav = np.column_stack([x, y_uav, z, v_profile, np.zeros_like(t), np.zeros_like(t),
+                           np.zeros_like(t)])
+    ugv = np.column_stack([x, y_ugv, v_profile, np.zeros_like(t), np.zeros_like(t)])
+    sc = Scenario(start_uav=(20.0, 100.0, 15.0), goal_uav=(220.0, 100.0, 15.0),
+                  start_ugv=(20.0, 100.0), goal_ugv=(220.0, 100.0), N=N, dt=dt,
+                  limits=Limits(ugv_lat_acc_max=math.inf), name="fake scenario")
+    hist = [5e9, 2e9, 4e7, 3e6, 2.5e6, 2.5e6, 2.4e6] if history is None else history
+    res = SimpleNamespace(
+        planner="aiwpso", seed=7, status="solved", feasible=feasible, violations=[],
+        settings={"particles": 10, "iterations": len(hist) - 1}, scenario=sc,
+        objective={"F": 2.3e6, "F_UAV_D": 1e3}, metrics={"arrival_time_uav_s": 11.0,
+                                                         "arrival_time_ugv_s": 11.0},
+        runtime_s={"total": 0.1}, world_source={"kind": "npz", "path": str(wpath.resolve())},
+        message="", history=np.asarray(hist), uav=uav, ugv=ugv, controls=np.zeros((N, 5)))
+    out = tmp_path / name
+    save_result(res, out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def plotted(tmp_path_factory):
+    """One fake run, drawn once (PNG and SVG, plus scene.html when plotly is there)."""
+    from agplan.plots import plot_run
+    run_dir = fake_run(tmp_path_factory.mktemp("plots"))
+    return run_dir, plot_run(run_dir, formats=("png", "svg"))
+
+
+def test_plot_run_writes_every_figure_as_a_valid_png(plotted):
+    run_dir, paths = plotted
+    pngs = [p for p in paths if p.suffix == ".png"]
+    assert [p.name for p in pngs] == [f + ".png" for f in FIGURES]
+    for p in pngs:
+        assert p.parent == run_dir and p.is_file()
+        assert p.stat().st_size > 10_000, f"{p.name} is suspiciously small"
+        w, h = png_info(p)
+        assert 500 <= w <= 4000 and 300 <= h <= 4000, (p.name, w, h)
+
+
+def test_pngs_are_not_blank(plotted):
+    import matplotlib.image as mimg
+    for p in plotted[1]:
+        if p.suffix == ".png":
+            img = mimg.imread(p)
+            assert img.ndim == 3 and img[..., :3].std() > 0.05, f"{p.name} looks blank"
+
+
+def test_other_formats_and_html(plotted):
+    run_dir, paths = plotted
+    svgs = [p for p in paths if p.suffix == ".svg"]
+    assert sorted(p.stem for p in svgs) == sorted(FIGURES)
+    assert all(p.read_text()[:200].lstrip().startswith("<?xml") for p in svgs)
+    html = run_dir / "scene.html"
+    try:
+        import plotly  # noqa: F401
+    except ImportError:
+        assert not html.exists() and html not in paths
+    else:
+        assert html in paths
+        text = html.read_text()
+        assert "<html" in text and "plotly" in text.lower() and len(text) > 1_000_000
+        assert "cdn.plot.ly" not in text.split("<body>")[0]   # the library is inlined
+
+
+def test_degenerate_history_and_infeasible_run(tmp_path):
+    """An empty history and an infeasible run still draw; so does a flat history."""
+    import matplotlib.pyplot as plt
+    from agplan.plots import _fig_convergence, _Run, plot_run
+    out = fake_run(tmp_path, name="empty", feasible=False, history=[])
+    paths = plot_run(out, html=False)
+    assert len(paths) == len(FIGURES) and all(p.stat().st_size > 10_000 for p in paths)
+    assert "INFEASIBLE" in _Run(out).title
+    flat = fake_run(tmp_path, name="flat", history=[3e6] * 4)
+    fig = _fig_convergence(_Run(flat))
+    lo, hi = fig.axes[0].get_ylim()
+    assert lo < 3e6 < hi and hi / lo > 1.5
+    plt.close(fig)
+
+
+def test_world_override_and_saved_world_key(plotted):
+    from agplan.plots import _Run
+    run_dir = plotted[0]
+    doc = json.loads((run_dir / "result.json").read_text())
+    assert doc["world"]["kind"] == "npz"
+    world = World.load(doc["world"]["path"])
+    assert _Run(run_dir, world=world).world is world
+    assert _Run(run_dir).world.shape == world.shape
+
+
+def test_plot_comparison(tmp_path):
+    from agplan.plots import plot_comparison
+    a = fake_run(tmp_path, "a")
+    b = fake_run(tmp_path, "b", wiggle=8.0, feasible=False)
+    out = plot_comparison([a, b], ["AIWPSO", "PSO"], tmp_path / "figs" / "compare.png")
+    assert out == tmp_path / "figs" / "compare.png"
+    w, h = png_info(out)
+    assert w >= 600 and h >= 500 and out.stat().st_size > 10_000
+    # No suffix: PNG is added.
+    assert plot_comparison([a], ["one"], tmp_path / "single").suffix == ".png"
+    with pytest.raises(ValueError):
+        plot_comparison([a, b], ["only one label"], tmp_path / "bad.png")
+    with pytest.raises(ValueError):
+        plot_comparison([], [], tmp_path / "none.png")
+
+
+def test_link_distance_uses_height_over_the_ground_under_the_ugv(plotted):
+    from agplan.plots import _Run
+    run = _Run(plotted[0])
+    d = run.link_distance()
+    ground = run.world.height(run.ugv[:, 0], run.ugv[:, 1])
+    expect = np.sqrt((run.uav[:, 0] - run.ugv[:, 0]) ** 2 + (run.uav[:, 1] - run.ugv[:, 1]) ** 2
+                     + (run.uav[:, 2] - ground) ** 2)
+    np.testing.assert_allclose(d, expect)
+    np.testing.assert_allclose(run.t, np.arange(len(d)) * 0.2, atol=1e-12)
+    assert "Fake scenario" in run.title and "AIWPSO" in run.title and "seed 7" in run.title
