@@ -65,6 +65,31 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   target_compile_definitions(agplan_core PRIVATE AGPLAN_HAVE_X86_VARIANTS)
 endif()
 
+# Baselines (issue 4): every .cpp under baselines/src joins one library; sources that need
+# OMPL end in _ompl.cpp and are built only when OMPL was found.
+file(GLOB AGPLAN_BASELINE_SOURCES CONFIGURE_DEPENDS baselines/src/*.cpp)
+file(GLOB AGPLAN_BASELINE_BINDINGS CONFIGURE_DEPENDS baselines/bindings/*.cpp)
+if(NOT AGPLAN_OMPL_LIBRARY)
+  list(FILTER AGPLAN_BASELINE_SOURCES EXCLUDE REGEX "_ompl\\.cpp$")
+  list(FILTER AGPLAN_BASELINE_BINDINGS EXCLUDE REGEX "_ompl\\.cpp$")
+endif()
+if(AGPLAN_BASELINE_SOURCES)
+  add_library(agplan_baselines STATIC ${AGPLAN_BASELINE_SOURCES})
+  target_compile_options(agplan_baselines PRIVATE ${AGPLAN_WARNINGS} -O2)
+  target_include_directories(agplan_baselines PRIVATE cpp/src)
+  set(_scope PUBLIC)
+else()
+  add_library(agplan_baselines INTERFACE)
+  set(_scope INTERFACE)
+endif()
+target_include_directories(agplan_baselines ${_scope} baselines/include)
+target_link_libraries(agplan_baselines ${_scope} agplan::core)
+if(AGPLAN_OMPL_LIBRARY)
+  target_include_directories(agplan_baselines SYSTEM ${_scope} ${OMPL_INCLUDE_DIRS})
+  target_link_libraries(agplan_baselines ${_scope} ${AGPLAN_OMPL_LIBRARY})
+  target_compile_definitions(agplan_baselines ${_scope} AGPLAN_HAVE_OMPL)
+endif()
+
 if(AGPLAN_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
@@ -73,8 +98,10 @@ if(AGPLAN_BUILD_PYTHON)
     cpp/bindings/bind_world.cpp
     cpp/bindings/bind_model.cpp
     cpp/bindings/bind_planner.cpp
+    ${AGPLAN_BASELINE_BINDINGS}
     WITH_SOABI)
-  target_link_libraries(_core PRIVATE agplan::core pybind11::headers)
+  target_include_directories(_core PRIVATE cpp/bindings)
+  target_link_libraries(_core PRIVATE agplan_baselines agplan::core pybind11::headers)
   target_compile_options(_core PRIVATE ${AGPLAN_WARNINGS})
   install(TARGETS _core DESTINATION agplan)
 endif()
@@ -82,11 +109,17 @@ endif()
 if(AGPLAN_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
+  file(GLOB AGPLAN_BASELINE_TESTS CONFIGURE_DEPENDS baselines/tests/*.cpp)
+  if(NOT AGPLAN_OMPL_LIBRARY)
+    list(FILTER AGPLAN_BASELINE_TESTS EXCLUDE REGEX "_ompl\\.cpp$")
+  endif()
   add_executable(agplan_tests
     cpp/tests/test_world.cpp
     cpp/tests/test_model.cpp
-    cpp/tests/test_planner.cpp)
-  target_link_libraries(agplan_tests PRIVATE agplan::core GTest::gtest GTest::gtest_main)
+    cpp/tests/test_planner.cpp
+    ${AGPLAN_BASELINE_TESTS})
+  target_link_libraries(agplan_tests PRIVATE agplan_baselines agplan::core GTest::gtest
+                        GTest::gtest_main)
   target_include_directories(agplan_tests PRIVATE cpp/src)
   target_compile_options(agplan_tests PRIVATE ${AGPLAN_WARNINGS})
   include(GoogleTest)

@@ -1,6 +1,8 @@
 // agplan._core: the private extension module; python/agplan/__init__.py re-exports it.
 #include <pybind11/pybind11.h>
 
+#include "binders.hpp"
+
 namespace py = pybind11;
 
 void init_world(py::module_& m);
@@ -13,4 +15,6 @@ PYBIND11_MODULE(_core, m) {
   init_world(m);
   init_model(m);
   init_planner(m);
+  // Baselines, after the core types they take as arguments; their order does not matter.
+  for (auto& fn : agplan_bindings::extra_binders()) fn(m);
 }
