@@ -79,8 +79,9 @@ ModelParams<T> make_params(const World& w, const Scenario& sc, const Margins& m,
   p.dt = T(sc.dt);
   p.inv_dt = T(1.0 / sc.dt);
   p.x0[0] = T(sc.start_uav.x()); p.x0[1] = T(sc.start_uav.y()); p.x0[2] = T(sc.start_uav.z());
-  p.x0[6] = T(sc.heading_uav);
-  p.g0[0] = T(sc.start_ugv.x()); p.g0[1] = T(sc.start_ugv.y()); p.g0[3] = T(sc.heading_ugv);
+  p.x0[3] = T(sc.speed_uav); p.x0[5] = T(sc.pitch_uav); p.x0[6] = T(sc.heading_uav);
+  p.g0[0] = T(sc.start_ugv.x()); p.g0[1] = T(sc.start_ugv.y());
+  p.g0[2] = T(sc.speed_ugv); p.g0[3] = T(sc.heading_ugv); p.g0[4] = T(sc.steer_ugv);
   for (int k = 0; k < 3; ++k) p.goal_uav[k] = T(sc.goal_uav[k]);
   for (int k = 0; k < 2; ++k) p.goal_ugv[k] = T(sc.goal_ugv[k]);
   p.uav_v_max = T(L.uav_v_max); p.ugv_v_max = T(L.ugv_v_max);

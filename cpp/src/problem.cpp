@@ -57,6 +57,14 @@ void Scenario::validate() const {
   if (!goal_ugv.allFinite()) fail("goal_ugv", goal_ugv.sum(), "finite");
   if (!std::isfinite(heading_uav)) fail("heading_uav", heading_uav, "finite");
   if (!std::isfinite(heading_ugv)) fail("heading_ugv", heading_ugv, "finite");
+  const auto within = [](const char* name, double v, double lo, double hi) {
+    if (!(std::isfinite(v) && v >= lo && v <= hi))
+      fail(name, v, "finite and within its limit (speed in [0, v_max], |angle| <= max)");
+  };
+  within("speed_uav", speed_uav, 0.0, limits.uav_v_max);
+  within("pitch_uav", pitch_uav, -limits.uav_pitch_max, limits.uav_pitch_max);
+  within("speed_ugv", speed_ugv, 0.0, limits.ugv_v_max);
+  within("steer_ugv", steer_ugv, -limits.ugv_steer_max, limits.ugv_steer_max);
   if (N <= 0) fail("N", N, "> 0");
   if (!(std::isfinite(dt) && dt > 0)) fail("dt", dt, "finite and > 0");
   if (!(std::isfinite(penalty_weight) && penalty_weight >= 0)) fail("penalty_weight", penalty_weight, "finite and >= 0");

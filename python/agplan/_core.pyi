@@ -51,6 +51,7 @@ class Scenario:
     start_uav: npt.NDArray[np.float64]; goal_uav: npt.NDArray[np.float64]
     start_ugv: npt.NDArray[np.float64]; goal_ugv: npt.NDArray[np.float64]
     heading_uav: float; heading_ugv: float; N: int; dt: float
+    speed_uav: float; pitch_uav: float; speed_ugv: float; steer_ugv: float
     limits: Limits; weights: Weights; penalty_weight: float; terminal_weight: float
     def validate(self) -> None: ...
 

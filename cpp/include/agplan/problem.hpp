@@ -49,6 +49,9 @@ struct Scenario {
   Vec3 start_uav{0, 0, 0}, goal_uav{0, 0, 0};
   Vec2 start_ugv{0, 0}, goal_ugv{0, 0};
   double heading_uav = 0.0, heading_ugv = 0.0;  // rad, x axis = 0
+  // The rest of the initial state (MODEL.md starts both at rest, level, wheels straight);
+  // non-zero when a plan continues another one, e.g. APSO's segments.
+  double speed_uav = 0.0, pitch_uav = 0.0, speed_ugv = 0.0, steer_ugv = 0.0;
   int N = 500;                                  // steps
   double dt = 0.2;                              // s
   Limits limits;
