@@ -48,6 +48,11 @@ void init_planner(py::module_& m) {
       .def_readonly("evaluations", &PlanOutput::evaluations)
       .def_readonly("runtime_s", &PlanOutput::runtime_s)
       .def_readonly("message", &PlanOutput::message)
+      .def_property_readonly("profile", [](const PlanOutput& o) {
+        py::dict d;
+        for (const auto& [k, v] : o.profile) d[py::str(k)] = v;
+        return d;
+      })
       .def("__repr__", [](const PlanOutput& o) {
         return std::string("<PlanOutput ") + to_string(o.status) + ", " +
                std::to_string(o.iterations) + " iterations, best " + std::to_string(o.best_cost) + ">";

@@ -40,7 +40,8 @@ Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& control
   detail::Recorder<double> rec{out.uav.data(), out.ugv.data(), out.controls.data(),
                                out.roll_rate.data()};
   double t[detail::kNumTerms * kExactBlock];
-  detail::rollout_block<double, kExactBlock, true>(m, U.data(), 1, t, rec);
+  detail::StridedControls<double> src{U.data(), 1};
+  detail::rollout_block<double, kExactBlock, true>(m, src, t, rec);
   out.terms.F = t[detail::kF];
   out.terms.F_UAV_H = t[detail::kUavH];
   out.terms.F_UAV_E = t[detail::kUavE];

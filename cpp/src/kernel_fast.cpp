@@ -17,38 +17,72 @@ namespace {
 
 void evaluate(const ModelParams<float>& m, const float* X, std::size_t ld, std::size_t p0,
               float* terms) {
-  rollout_block<float, kBlock, false>(m, X + p0, ld, terms, Recorder<float>{});
+  StridedControls<float> src{X + p0, ld};
+  rollout_block<float, kBlock, false>(m, src, terms, Recorder<float>{});
 }
 
-void update(const SwarmView& s, std::size_t p0) {
-  alignas(64) std::uint32_t st[kBlock];
-  alignas(64) float w[kBlock];
-  for (int p = 0; p < kBlock; ++p) {
-    st[p] = s.rng[p0 + p];
-    w[p] = s.w[p0 + p];
-  }
-  const float c1 = s.c1, c2 = s.c2;
-  for (std::size_t d = 0; d < s.D; ++d) {
-    const int k = int(d % 5);
-    const float lo = s.lo[k], hi = s.hi[k], vm = s.vmax[k], g = s.G[d];
-    float* __restrict x = s.X + d * s.ld + p0;
-    float* __restrict v = s.V + d * s.ld + p0;
-    const float* __restrict pb = s.P + d * s.ld + p0;
-#pragma GCC ivdep
+// The swarm update of Eq. (24)-(25) with velocity clamping, done step by step as the
+// rollout reaches each step: the block's X, V and P are then read once per iteration and
+// the updated controls go to the simulation from L1 instead of through memory again.
+// Random numbers are drawn per particle in dimension order, r1 then r2, whatever the
+// blocking, so the trajectory of the swarm does not depend on it.
+class SwarmStep {
+ public:
+  SwarmStep(const SwarmView& s, std::size_t p0) : s_(s), p0_(p0) {
     for (int p = 0; p < kBlock; ++p) {
-      std::uint32_t r = st[p];
-      r ^= r << 13; r ^= r >> 17; r ^= r << 5;
-      const float r1 = unit_float(r);
-      r ^= r << 13; r ^= r >> 17; r ^= r << 5;
-      const float r2 = unit_float(r);
-      st[p] = r;
-      float vel = w[p] * v[p] + c1 * r1 * (pb[p] - x[p]) + c2 * r2 * (g - x[p]);
-      vel = std::min(std::max(vel, -vm), vm);
-      v[p] = vel;
-      x[p] = std::min(std::max(x[p] + vel, lo), hi);
+      st_[p] = s.rng[p0 + p];
+      w_[p] = s.w[p0 + p];
     }
   }
-  for (int p = 0; p < kBlock; ++p) s.rng[p0 + p] = st[p];
+  ~SwarmStep() {
+    for (int p = 0; p < kBlock; ++p) s_.rng[p0_ + p] = st_[p];
+  }
+  SwarmStep(const SwarmStep&) = delete;
+  SwarmStep& operator=(const SwarmStep&) = delete;
+
+  static constexpr std::size_t stride() { return kBlock; }
+
+  const float* step(int i) {
+    const float c1 = s_.c1, c2 = s_.c2;
+    for (int k = 0; k < kControlDim; ++k) {
+      const std::size_t d = std::size_t(i) * kControlDim + k;
+      const float lo = s_.lo[k], hi = s_.hi[k], vm = s_.vmax[k], g = s_.G[d];
+      float* __restrict x = s_.X + d * s_.ld + p0_;
+      float* __restrict v = s_.V + d * s_.ld + p0_;
+      const float* __restrict pb = s_.P + d * s_.ld + p0_;
+      float* __restrict out = buf_ + k * kBlock;
+      std::uint32_t* __restrict st = st_;
+      const float* __restrict w = w_;
+#pragma GCC ivdep
+      for (int p = 0; p < kBlock; ++p) {
+        std::uint32_t r = st[p];
+        r ^= r << 13; r ^= r >> 17; r ^= r << 5;
+        const float r1 = unit_float(r);
+        r ^= r << 13; r ^= r >> 17; r ^= r << 5;
+        const float r2 = unit_float(r);
+        st[p] = r;
+        float vel = w[p] * v[p] + c1 * r1 * (pb[p] - x[p]) + c2 * r2 * (g - x[p]);
+        vel = vmin(vmax(vel, -vm), vm);
+        v[p] = vel;
+        const float xn = vmin(vmax(x[p] + vel, lo), hi);
+        x[p] = xn;
+        out[p] = xn;
+      }
+    }
+    return buf_;
+  }
+
+ private:
+  const SwarmView& s_;
+  std::size_t p0_;
+  alignas(64) std::uint32_t st_[kBlock];
+  alignas(64) float w_[kBlock];
+  alignas(64) float buf_[kControlDim * kBlock];
+};
+
+void iterate(const ModelParams<float>& m, const SwarmView& s, std::size_t p0, float* terms) {
+  SwarmStep src(s, p0);
+  rollout_block<float, kBlock, false>(m, src, terms, Recorder<float>{});
 }
 
 void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved) {
@@ -70,7 +104,7 @@ void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved)
 }  // namespace
 
 const FastKernels& AGPLAN_CAT(kernels_, AGPLAN_ISA)() {
-  static const FastKernels k{AGPLAN_STR(AGPLAN_ISA), &evaluate, &update, &keep_best};
+  static const FastKernels k{AGPLAN_STR(AGPLAN_ISA), &evaluate, &iterate, &keep_best};
   return k;
 }
 

@@ -29,8 +29,10 @@ struct FastKernels {
   // Terms of the kBlock particles starting at p0: terms[t*kBlock + p].
   void (*evaluate)(const ModelParams<float>& m, const float* X, std::size_t ld,
                    std::size_t p0, float* terms);
-  // Eq. (24)-(25) with velocity clamping, for the kBlock particles starting at p0.
-  void (*update)(const SwarmView& s, std::size_t p0);
+  // One iteration for the kBlock particles starting at p0: the swarm update (Eq. 24-25,
+  // velocity clamping) fused with the evaluation of the moved particles.
+  void (*iterate)(const ModelParams<float>& m, const SwarmView& s, std::size_t p0,
+                  float* terms);
   // P <- X for the particles of the block whose mask is set.
   void (*keep_best)(const SwarmView& s, std::size_t p0, const std::uint8_t* improved);
 };

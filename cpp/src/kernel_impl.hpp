@@ -120,11 +120,22 @@ struct Recorder {
   T* roll_rate = nullptr; // [B][N]
 };
 
-// Simulates B particles whose commanded controls sit at U[(i*5 + k)*ld + p] and writes
-// terms[t*B + p]. With Record, also writes every state (the exact path).
-template <class T, int B, bool Record>
-void rollout_block(const ModelParams<T>& m, const T* __restrict U, std::size_t ld,
-                   T* __restrict terms, const Recorder<T>& rec) {
+// Where a rollout reads the commanded controls of step i: step(i)[k * stride() + p]. This
+// one reads a swarm array laid out [step][component][particle]; the optimiser's source
+// (kernel_fast.cpp) computes each step's controls just before they are used.
+template <class T>
+struct StridedControls {
+  const T* U;
+  std::size_t ld;
+  const T* step(int i) const { return U + std::size_t(i) * kControlDim * ld; }
+  std::size_t stride() const { return ld; }
+};
+
+// Simulates B particles and writes terms[t*B + p]. With Record, also writes every state
+// (the exact path).
+template <class T, int B, bool Record, class Source>
+void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
+                   const Recorder<T>& rec) {
   alignas(64) T ux[B], uy[B], uz[B], uv[B], uroll[B], upitch[B], uyaw[B];
   alignas(64) T gx[B], gy[B], gv[B], gh[B], gs[B];
   alignas(64) T sH[B], sE[B], sD[B], tE[B], tD[B], pen[B], dU[B], dG[B];
@@ -146,8 +157,9 @@ void rollout_block(const ModelParams<T>& m, const T* __restrict U, std::size_t l
   const T gu0 = m.goal_uav[0], gu1 = m.goal_uav[1], gu2 = m.goal_uav[2];
   const T gg0 = m.goal_ugv[0], gg1 = m.goal_ugv[1];
   const GridView<T> gridH = m.H, gridE = m.edt, gridS = m.sdf;
+  const std::size_t ld = src.stride();
   for (int i = 0; i < N; ++i) {
-    const T* __restrict u = U + std::size_t(i) * kControlDim * ld;
+    const T* __restrict u = src.step(i);
 #pragma GCC ivdep
     for (int p = 0; p < B; ++p) {
       // UAV (Eq. 1) with speed and pitch kept in bounds by clamping the rates.

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <sstream>
 #include <stdexcept>
 
@@ -37,6 +38,12 @@ using Clock = std::chrono::steady_clock;
 // Non-finite costs (which clamped dynamics should never give) rank last instead of
 // poisoning the swarm's statistics.
 inline double sane(float f) { return std::isfinite(f) ? double(f) : 1e30; }
+
+inline double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
 
 }  // namespace
 
@@ -113,22 +120,45 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
 #endif
   threads = std::max(1, std::min<int>(threads, int(nblocks)));
 
+  // Per-thread phase clocks (CPU time of the thread, so that a busy machine does not
+  // inflate them), a cache line apart; read once per block, not per step.
+  struct alignas(64) PhaseClock { double evaluate = 0, keep_best = 0; };
+  std::vector<PhaseClock> clocks(static_cast<std::size_t>(threads));
+  const double setup_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  double serial_s = 0, init_s = 0;
+  const auto since = [](Clock::time_point a) {
+    return std::chrono::duration<double>(Clock::now() - a).count();
+  };
+
   auto evaluate_all = [&](bool with_update) {
 #ifdef _OPENMP
 #pragma omp parallel for schedule(static) num_threads(threads)
 #endif
     for (long b = 0; b < long(nblocks); ++b) {
+#ifdef _OPENMP
+      PhaseClock& clk = clocks[std::size_t(omp_get_thread_num())];
+#else
+      PhaseClock& clk = clocks[0];
+#endif
       const std::size_t p0 = std::size_t(b) * kBlock;
       float terms[detail::kNumTerms * kBlock];
-      if (with_update) K.update(s, p0);
-      K.evaluate(m, X.data(), ld, p0, terms);
+      const double ta = thread_cpu_s();
+      if (with_update)
+        K.iterate(m, s, p0, terms);
+      else
+        K.evaluate(m, X.data(), ld, p0, terms);
       for (int p = 0; p < kBlock; ++p) {
         const float fi = float(sane(terms[detail::kF * kBlock + p]));
         f[p0 + p] = fi;
         improved[p0 + p] = fi < pf[p0 + p];
         if (improved[p0 + p]) pf[p0 + p] = fi;
       }
-      if (with_update) K.keep_best(s, p0, improved.data());
+      const double tb = thread_cpu_s();
+      clk.evaluate += tb - ta;
+      if (with_update) {
+        K.keep_best(s, p0, improved.data());
+        clk.keep_best += thread_cpu_s() - tb;
+      }
     }
   };
 
@@ -165,7 +195,12 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   };
 
   std::fill(pf.begin(), pf.end(), std::numeric_limits<float>::infinity());
-  evaluate_all(false);
+  {
+    const auto ti = Clock::now();
+    evaluate_all(false);
+    init_s = since(ti);
+    for (auto& c : clocks) c = PhaseClock{};
+  }
   refresh_global(true);
   out.evaluations = long(n);
   out.history.push_back(pf[best]);
@@ -181,9 +216,13 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       out.status = Status::kTimeout;
       break;
     }
+    auto ts = Clock::now();
     update_inertia();
+    serial_s += since(ts);
     evaluate_all(true);
+    ts = Clock::now();
     refresh_global(false);
+    serial_s += since(ts);
     out.iterations = it + 1;
     out.evaluations += long(n);
     out.history.push_back(pf[best]);
@@ -198,6 +237,14 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     for (int k = 0; k < kControlDim; ++k)
       out.controls(i, k) = G[std::size_t(i) * kControlDim + k];
   out.runtime_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  PhaseClock sum;
+  for (const auto& c : clocks) {
+    sum.evaluate += c.evaluate;
+    sum.keep_best += c.keep_best;
+  }
+  out.profile = {{"setup", setup_s}, {"init_evaluate", init_s},
+                 {"iterate", sum.evaluate}, {"keep_best", sum.keep_best},
+                 {"serial", serial_s}, {"threads", double(threads)}};
   return out;
 }
 

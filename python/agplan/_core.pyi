@@ -81,6 +81,7 @@ class PlanOutput:
     evaluations: int
     runtime_s: float
     message: str
+    profile: dict[str, float]
 
 class SwarmPlanner:
     def __init__(self, config: PsoConfig) -> None: ...

@@ -11,6 +11,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace agplan {
@@ -41,6 +42,10 @@ struct PlanOutput {
   long evaluations = 0;
   double runtime_s = 0;
   std::string message;
+  // Where the time went, in seconds (keys are planner-specific). The swarm planners report
+  // wall time of setup, init_evaluate and serial (inertia, global best), CPU time summed
+  // over threads of iterate (update + rollout) and keep_best, and the thread count.
+  std::vector<std::pair<std::string, double>> profile;
 };
 
 class Planner {
