@@ -12,7 +12,8 @@ import numpy as np
 
 from .scenario import Limits, Margins, Scenario
 
-__all__ = ["G", "Rollout", "control_box", "step", "simulate", "objective", "TERM_KEYS"]
+__all__ = ["G", "Rollout", "control_box", "step", "simulate", "objective",
+           "objective_from_states", "controls_from_states", "TERM_KEYS"]
 
 G = 9.81  # m/s^2, the doc's g of the coordinated turn
 
@@ -220,3 +221,35 @@ def objective(world, scenario: Scenario, controls, margins: Margins = Margins.ze
     if single:
         return {k: float(v[0]) for k, v in terms.items()}
     return terms
+
+
+def controls_from_states(scenario: Scenario, uav, ugv):
+    """The effective controls (N, 5) and roll rates (N,) of a state sequence, by finite
+    differences (the inverse of step() on a trajectory it produced), clipped to the
+    control box. The yaw and heading differences are wrapped to [-pi, pi)."""
+    s = np.asarray(uav, dtype=float)
+    g = np.asarray(ugv, dtype=float)
+    dt = float(scenario.dt)
+    wrap = lambda a: (a + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
+    u = np.stack([np.diff(s[:, 3]), np.diff(s[:, 5]), wrap(np.diff(s[:, 6])),
+                  np.diff(g[:, 2]), np.diff(g[:, 4])], axis=1) / dt
+    box = control_box(scenario.limits)
+    roll = s[:-1, 4]
+    roll_rate = np.diff(roll, prepend=0.0) / dt   # roll_{-1} = 0, as in simulate
+    return _clip(u, -box, box), roll_rate
+
+
+def objective_from_states(world, scenario: Scenario, uav, ugv,
+                          margins: Margins = Margins.zero(), lateral_limits: bool = True):
+    """(controls (N, 5), objective dict keyed by TERM_KEYS) of finished states uav
+    (N+1, 7), ugv (N+1, 5): Eq. 3 with the controls recovered by controls_from_states.
+    On the states of simulate() it gives objective() of their controls."""
+    s = np.asarray(uav, dtype=float)
+    g = np.asarray(ugv, dtype=float)
+    if s.ndim != 2 or s.shape[1] != 7 or g.shape != (len(s), 5) or len(s) != scenario.N + 1:
+        raise ValueError(f"uav must be (N+1, 7) and ugv (N+1, 5) with N = scenario.N = "
+                         f"{scenario.N}, got {s.shape} and {g.shape}")
+    controls, roll_rate = controls_from_states(scenario, s, g)
+    r = Rollout(s[None], g[None], controls[None], roll_rate[None])
+    terms = _terms(world, scenario, r, margins, lateral_limits)
+    return controls, {k: float(v[0]) for k, v in terms.items()}

@@ -248,21 +248,22 @@ def _where(step, frac=0.0):
     return f"between steps {step} and {step + 1} (fraction {frac:.3f})"
 
 
-def _tally(code, count, extra=""):
+def _tally(code, count, listed, extra=""):
     """How many steps violate a code, when more than the one reported."""
     if count <= 1:
         return ""
     parts = [f"{count} steps violate {code}"]
-    if count > MAX_PER_CODE:
-        parts.append(f"the first {MAX_PER_CODE} are listed")
+    if count > listed:
+        parts.append(f"the first {listed} are listed")
     if extra:
         parts.append(extra)
     return " (" + "; ".join(parts) + ")"
 
 
 class _Report:
-    def __init__(self, tol):
+    def __init__(self, tol, listed=MAX_PER_CODE):
         self.tol = tol
+        self.listed = listed
         self.items: List[Violation] = []
 
     def add(self, code, what, unit, steps, values, lo=-np.inf, hi=np.inf, fracs=None):
@@ -281,14 +282,14 @@ class _Report:
         rows = order[first]
         count = len(rows)
         worst = rows[np.argmax(excess[rows])]
-        for k in rows[:MAX_PER_CODE]:
+        for k in rows[:self.listed]:
             v = float(values[k])
             below = lo - v > v - hi
             limit = float(lo if below else hi)
             side = "below its minimum" if below else "above its maximum"
             msg = (f"{code}: {what} = {v:.6g}{unit} {_where(int(steps[k]), float(fracs[k]))} "
                    f"is {side} {limit:.6g}{unit}")
-            msg += _tally(code, count, f"worst {values[worst]:.6g}{unit} "
+            msg += _tally(code, count, self.listed, f"worst {values[worst]:.6g}{unit} "
                                        f"{_where(int(steps[worst]), float(fracs[worst]))}")
             self.items.append(Violation(code, int(steps[k]), v, limit, msg, count))
 
@@ -296,8 +297,8 @@ class _Report:
         """Report the steps where a yes/no condition fails (value 1, limit 0)."""
         idx = np.asarray(steps, dtype=np.int64)[np.asarray(flagged, dtype=bool)]
         count = len(idx)
-        for s in idx[:MAX_PER_CODE]:
-            msg = f"{code}: {describe(int(s))} at step {int(s)}" + _tally(code, count)
+        for s in idx[:self.listed]:
+            msg = f"{code}: {describe(int(s))} at step {int(s)}" + _tally(code, count, self.listed)
             self.items.append(Violation(code, int(s), 1.0, 0.0, msg, count))
 
     def single(self, code, step, value, limit, message):
@@ -310,17 +311,17 @@ class _Report:
 def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
            goal_tolerance_m: float = 1.0, substep_m: float = 0.5,
            consistency_tol_m: Optional[float] = 1e-3, lateral_limits: bool = True,
-           start_tolerance_m: float = 1e-3) -> List[Violation]:
+           start_tolerance_m: float = 1e-3, max_listed: int = MAX_PER_CODE) -> List[Violation]:
     """Check the state sequences uav (N+1, 7) = x, y, z, v, roll, pitch, yaw and
     ugv (N+1, 5) = x, y, v, heading, steer against every constraint of the scenario.
 
-    Returns the violations (empty if the trajectory is feasible), at most MAX_PER_CODE
+    Returns the violations (empty if the trajectory is feasible), at most `max_listed`
     per constraint code, each carrying the total count of violating steps. Every bound
     is relaxed by `tol`. `consistency_tol_m=None` skips the dynamic-consistency check
     (for smoothed trajectories); `lateral_limits=False` skips bank angle and lateral
     acceleration (the paper's exact setting).
     """
-    rep = _Report(tol)
+    rep = _Report(tol, max_listed)
     lim, dt = scenario.limits, float(scenario.dt)
     uav = np.asarray(uav, dtype=float)
     ugv = np.asarray(ugv, dtype=float)

@@ -1,0 +1,348 @@
+"""PCHIP smoothing of a finished plan (MODEL.md section 6, the paper's Sec. 4.4).
+
+Control points are states of the raw plan picked by time index; a PCHIP per coordinate
+(UAV x, y, z and UGV x, y) through them, over time, is resampled at the N+1 step times.
+The other states follow from the positions by forward differences, so that the smoothed
+states are an exact explicit-Euler integration of docs/discretisation.md (speed, pitch
+and yaw of state i describe segment i, the UGV's steering is the one that turns its
+heading from segment i to segment i+1). The verifier judges the result; on a violation
+the positions are projected (UGV pulled back toward the raw path for its clearance, UAV
+pulled back toward the raw path out of no-fly zones, toward the UGV for the link, raised
+or lowered into its band and clearance), and if that is not enough N_point more control
+points, at the violations first, pin the curve closer to the raw plan, up to T_max times.
+A plan that never verifies is returned raw.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Optional
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
+
+from .reference import G, objective_from_states
+from .scenario import Scenario
+from .verify import verify
+
+__all__ = ["SmoothParams", "SmoothResult", "smooth", "states_from_positions", "OUTCOMES"]
+
+# What smooth() did; PlanResult.smoothing["outcome"] is one of these.
+OUTCOMES = ("smoothed", "smoothed_after_projection", "fallback_raw", "off")
+
+_STILL_M = 1e-9   # a segment shorter than this is "not moving": heading and pitch are held
+
+
+@dataclass(frozen=True)
+class SmoothParams:
+    """Settings of the smoothing. Defaults are the ones that smooth every experiment's
+    plan on the built-in world on the first fit (see README "Smoothing").
+
+    m_point: control points of the first fit, evenly spaced in time (the start, the last
+      still step before departure, the arrival and the end are always added).
+    n_point: control points added on each retry, at the violating steps first.
+    t_max: retries after the first fit; 0 means one fit and no retry.
+    margin_m: how far inside a geometric bound a projection aims.
+    window: half-width (steps) over which a projection is spread so that it stays smooth.
+    """
+    m_point: int = 51
+    n_point: int = 25
+    t_max: int = 8
+    margin_m: float = 0.3
+    window: int = 8
+
+    def validate(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "margin_m":
+                if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
+                    raise ValueError(f"smooth_params.margin_m must be finite and >= 0, got {v!r}")
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                raise ValueError(f"smooth_params.{f.name} must be an integer, got {v!r}")
+        if self.m_point < 2:
+            raise ValueError(f"smooth_params.m_point must be >= 2 (the two ends), got {self.m_point!r}")
+        if self.n_point < 1:
+            raise ValueError(f"smooth_params.n_point must be >= 1, got {self.n_point!r}")
+        if self.t_max < 0:
+            raise ValueError(f"smooth_params.t_max must be >= 0, got {self.t_max!r}")
+        if self.window < 0:
+            raise ValueError(f"smooth_params.window must be >= 0, got {self.window!r}")
+
+
+@dataclass(frozen=True)
+class SmoothResult:
+    """uav (N+1, 7), ugv (N+1, 5), controls (N, 5) reconstructed and clipped, objective
+    (api.OBJECTIVE_KEYS) of the returned states; outcome one of OUTCOMES; tries = fits
+    made; control_points of the returned fit (0 when raw); reason in words."""
+    uav: np.ndarray
+    ugv: np.ndarray
+    controls: np.ndarray
+    objective: dict
+    outcome: str
+    tries: int
+    control_points: int
+    reason: str
+
+    @property
+    def smoothed(self) -> bool:
+        return self.outcome in ("smoothed", "smoothed_after_projection")
+
+
+# --------------------------------------------------------------------------- states
+
+def _fill_index(moving: np.ndarray) -> Optional[np.ndarray]:
+    """For each segment, the index of the moving segment whose direction it takes: its
+    own if moving, else the last moving one before it, else the first one after it.
+    None when nothing moves."""
+    n = len(moving)
+    if not moving.any():
+        return None
+    idx = np.where(moving, np.arange(n), -1)
+    idx = np.maximum.accumulate(idx)
+    idx[idx < 0] = int(np.argmax(moving))
+    return idx
+
+
+def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.0,
+                          heading0: float = 0.0, steer0: float = 0.0):
+    """UAV states (N+1, 7) and UGV states (N+1, 5) whose explicit-Euler integration
+    (docs/discretisation.md) gives the positions P (N+1, 3) and Q (N+1, 2) exactly.
+
+    State i's speed, pitch and yaw (heading) are those of segment i; a vehicle standing
+    still keeps its last direction (before it first moves: its first direction; never
+    moving: yaw0 / heading0). Roll is the coordinated turn of segment i. The UGV's
+    steering turns the heading of segment i into that of segment i+1; on the last
+    segment it is held, and while standing still it keeps its last value (steer0 before
+    the first move).
+    """
+    P = np.asarray(P, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    n = len(P) - 1
+    uav = np.empty((n + 1, 7))
+    ugv = np.empty((n + 1, 5))
+    uav[:, :3], ugv[:, :2] = P, Q
+
+    d = np.diff(P, axis=0)
+    horiz = np.hypot(d[:, 0], d[:, 1])
+    dist = np.hypot(horiz, d[:, 2])
+    fill = _fill_index(dist > _STILL_M)
+    if fill is None:
+        yaw = np.full(n, yaw0)
+        pitch = np.zeros(n)
+    else:
+        yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0])[fill])
+        pitch = np.arctan2(d[:, 2], horiz)[fill]
+    v = dist / dt
+    uav[:n, 3], uav[n, 3] = v, v[-1]
+    uav[:n, 5], uav[n, 5] = pitch, pitch[-1]
+    uav[:n, 6], uav[n, 6] = yaw, yaw[-1]
+    yaw_rate = np.append(np.diff(yaw), 0.0) / dt
+    roll = np.arctan(v * yaw_rate * np.cos(pitch) / G)
+    uav[:n, 4], uav[n, 4] = roll, roll[-1]
+
+    e = np.diff(Q, axis=0)
+    dg = np.hypot(e[:, 0], e[:, 1])
+    moving = dg > _STILL_M
+    fill = _fill_index(moving)
+    heading = (np.full(n, heading0) if fill is None
+               else np.unwrap(np.arctan2(e[:, 1], e[:, 0])[fill]))
+    vg = dg / dt
+    steer = np.full(n, np.nan)
+    turn = moving[:-1]
+    steer[:-1][turn] = np.arctan(wheelbase * np.diff(heading)[turn] / (vg[:-1][turn] * dt))
+    # Standing still (and the last segment): the steering is held.
+    known = np.isfinite(steer)
+    if known.any():
+        k = np.where(known, np.arange(n), -1)
+        k = np.maximum.accumulate(k)
+        k[k < 0] = int(np.argmax(known))
+        steer = steer[k]
+    else:
+        steer[:] = steer0
+    ugv[:n, 2], ugv[n, 2] = vg, vg[-1]
+    ugv[:n, 3] = heading
+    ugv[n, 3] = heading[-1] + vg[-1] * np.tan(steer[-1]) / wheelbase * dt
+    ugv[:n, 4], ugv[n, 4] = steer, steer[-1]
+    return uav, ugv
+
+
+# --------------------------------------------------------------------------- fitting
+
+def _still_runs(pos: np.ndarray):
+    """(last step still at the start, first step of the final stand-still): anchors that
+    keep the departure and the arrival where the raw plan has them."""
+    n = len(pos) - 1
+    at_start = np.all(pos == pos[0], axis=1)
+    depart = int(np.argmin(at_start)) - 1 if not at_start.all() else n
+    at_end = np.all(pos == pos[-1], axis=1)
+    stays = np.logical_and.accumulate(at_end[::-1])[::-1]
+    arrive = int(np.argmax(stays))
+    return max(depart, 0), arrive
+
+
+def _initial_points(raw_u: np.ndarray, raw_g: np.ndarray, m_point: int) -> np.ndarray:
+    n = len(raw_u) - 1
+    pts = set(np.round(np.linspace(0, n, m_point)).astype(int).tolist())
+    pts.update((0, 1, n - 1, n))
+    pts.update(_still_runs(raw_u[:, :3]))
+    pts.update(_still_runs(raw_g[:, :2]))
+    return np.array(sorted(p for p in pts if 0 <= p <= n))
+
+
+def _add_points(pts: np.ndarray, violations, n_point: int, n: int) -> np.ndarray:
+    """n_point more control points: at the violating steps first (spread evenly over
+    them when there are more), then in the middles of the widest gaps."""
+    have = set(pts.tolist())
+    cand = sorted({s for v in violations for s in (v.step, v.step + 1)
+                   if 0 <= s <= n and s not in have})
+    if len(cand) > n_point:
+        cand = [cand[i] for i in np.round(np.linspace(0, len(cand) - 1, n_point)).astype(int)]
+    new = list(dict.fromkeys(cand))
+    cur = np.array(sorted(have.union(new)))
+    while len(new) < n_point:
+        gaps = np.diff(cur)
+        j = int(np.argmax(gaps))
+        if gaps[j] < 2:
+            break
+        mid = int(cur[j] + gaps[j] // 2)
+        new.append(mid)
+        cur = np.insert(cur, j + 1, mid)
+    return np.array(sorted(have.union(new)))
+
+
+def _fit(raw: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """PCHIP through raw[pts] over the step index, resampled at every step; the control
+    points themselves are kept exactly."""
+    steps = np.arange(len(raw))
+    out = PchipInterpolator(pts, raw[pts], axis=0)(steps)
+    out[pts] = raw[pts]
+    return out
+
+
+# --------------------------------------------------------------------------- projection
+
+def _spread_at_least(x: np.ndarray, w: int) -> np.ndarray:
+    """A smooth profile >= x everywhere (a max filter, then a moving average no wider)."""
+    if w == 0:
+        return x
+    return uniform_filter1d(maximum_filter1d(x, 2 * w + 1, mode="nearest"), 2 * w + 1,
+                            mode="nearest")
+
+
+def _spread_at_most(x: np.ndarray, w: int) -> np.ndarray:
+    """A smooth profile <= x everywhere."""
+    if w == 0:
+        return x
+    return uniform_filter1d(minimum_filter1d(x, 2 * w + 1, mode="nearest"), 2 * w + 1,
+                            mode="nearest")
+
+
+def _keep_fraction(ok, raw: np.ndarray, new: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """Per step, how much of the move raw -> new may be kept: 1 where the smoothed point
+    passes, else the largest fraction (bisection, 20 halvings) that passes; the raw point
+    (fraction 0) passes by assumption."""
+    keep = np.ones(len(raw))
+    if not bad.any():
+        return keep
+    lo = np.zeros(int(bad.sum()))
+    hi = np.ones_like(lo)
+    r, s = raw[bad], new[bad]
+    for _ in range(20):
+        mid = 0.5 * (lo + hi)
+        good = ok(r + mid[:, None] * (s - r))
+        lo = np.where(good, mid, lo)
+        hi = np.where(good, hi, mid)
+    keep[bad] = lo
+    return keep
+
+
+def _project(world, lim, P, Q, raw_u, raw_g, margin: float, w: int):
+    """Move the smoothed positions back inside the geometric bounds, smoothly."""
+    P, Q = P.copy(), Q.copy()
+    raw_P, raw_Q = raw_u[:, :3], raw_g[:, :2]
+
+    # UGV clearance: back toward the raw path (which is on the road).
+    need_g = np.minimum(lim.ugv_clearance_m + margin, world.clearance(raw_Q[:, 0], raw_Q[:, 1]))
+    bad = world.clearance(Q[:, 0], Q[:, 1]) < need_g
+    keep = _keep_fraction(lambda X: world.clearance(X[:, 0], X[:, 1]) >= need_g[bad],
+                          raw_Q, Q, bad)
+    Q = raw_Q + _spread_at_most(keep, w)[:, None] * (Q - raw_Q)
+
+    # UAV no-fly zones: back toward the raw path.
+    if world.nofly:
+        sdf_raw = world.nofly_sdf(raw_P[:, 0], raw_P[:, 1])
+        need_u = np.minimum(2.0 + margin, sdf_raw)   # the grid's error, as Margins.nofly
+        bad = world.nofly_sdf(P[:, 0], P[:, 1]) < need_u
+        keep = _keep_fraction(lambda X: world.nofly_sdf(X[:, 0], X[:, 1]) >= need_u[bad],
+                              raw_P, P, bad)
+        P = raw_P + _spread_at_most(keep, w)[:, None] * (P - raw_P)
+
+    for _ in range(2):
+        # Link: the UAV toward the UGV horizontally.
+        ground_g = world.height(Q[:, 0], Q[:, 1])
+        h = P[:, 2] - ground_g
+        dh = np.hypot(P[:, 0] - Q[:, 0], P[:, 1] - Q[:, 1])
+        allowed = np.sqrt(np.maximum(0.0, (lim.link_max_m - margin) ** 2 - h ** 2))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pull = np.where(dh > allowed, 1.0 - allowed / np.where(dh > 0, dh, 1.0), 0.0)
+        pull = np.clip(_spread_at_least(pull, w), 0.0, 1.0)
+        P[:, :2] += pull[:, None] * (Q - P[:, :2])
+        # Band and terrain clearance: the UAV up (or down into its band).
+        lo = np.maximum(world.height(P[:, 0], P[:, 1]) + lim.uav_clearance_m,
+                        ground_g + lim.h_min_m) + margin
+        P[:, 2] += _spread_at_least(np.maximum(0.0, lo - P[:, 2]), w)
+        hi = ground_g + lim.h_max_m - margin
+        P[:, 2] -= _spread_at_least(np.maximum(0.0, P[:, 2] - hi), w)
+    # The ends stay exactly where the raw plan has them.
+    for A, R in ((P, raw_P), (Q, raw_Q)):
+        A[0], A[-1] = R[0], R[-1]
+    return P, Q
+
+
+# --------------------------------------------------------------------------- driver
+
+def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] = None, *,
+           lateral_limits: bool = True) -> SmoothResult:
+    """Smooth the finished plan (uav (N+1, 7), ugv (N+1, 5)) and return the smoothed
+    states if the verifier accepts them, else the raw ones (outcome "fallback_raw")."""
+    params = params or SmoothParams()
+    params.validate()
+    raw_u = np.asarray(uav, dtype=float)
+    raw_g = np.asarray(ugv, dtype=float)
+    n = len(raw_u) - 1
+    dt, lim = float(scenario.dt), scenario.limits
+
+    def judge(P, Q):
+        su, sg = states_from_positions(P, Q, dt, lim.wheelbase_m, yaw0=raw_u[0, 6],
+                                       heading0=raw_g[0, 3], steer0=raw_g[0, 4])
+        return su, sg, verify(world, scenario, su, sg, lateral_limits=lateral_limits,
+                              max_listed=n + 1)
+
+    def done(su, sg, outcome, tries, count, reason):
+        controls, objective = objective_from_states(world, scenario, su, sg,
+                                                    lateral_limits=lateral_limits)
+        return SmoothResult(su, sg, controls, objective, outcome, tries, count, reason)
+
+    pts = _initial_points(raw_u, raw_g, params.m_point)
+    last = []
+    for attempt in range(params.t_max + 1):
+        P, Q = _fit(raw_u[:, :3], pts), _fit(raw_g[:, :2], pts)
+        su, sg, viol = judge(P, Q)
+        if not viol:
+            outcome = "smoothed" if attempt == 0 else "smoothed_after_projection"
+            return done(su, sg, outcome, attempt + 1, len(pts),
+                        f"verified with {len(pts)} control points")
+        P, Q = _project(world, lim, P, Q, raw_u, raw_g, params.margin_m, params.window)
+        su, sg, viol = judge(P, Q)
+        if not viol:
+            return done(su, sg, "smoothed_after_projection", attempt + 1, len(pts),
+                        f"verified after projection with {len(pts)} control points")
+        last = viol
+        if len(pts) == n + 1:
+            break
+        pts = _add_points(pts, viol, params.n_point, n)
+    codes = sorted({v.constraint for v in last})
+    return done(raw_u, raw_g, "fallback_raw", attempt + 1, 0,
+                f"no smoothed fit verified in {attempt + 1} tries (last: {', '.join(codes)}); "
+                f"the raw plan is returned")
