@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import secrets
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Optional
 
 import numpy as np
@@ -13,9 +13,10 @@ import numpy as np
 from . import _core, planners
 from .checks import validate_problem, validate_settings
 from .scenario import Margins, Scenario
+from .smoothing import SmoothParams, smooth as smooth_plan
 from .verify import Violation, metrics as compute_metrics, verify
 
-__all__ = ["PlanResult", "plan", "finish", "INITS"]
+__all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
 
 INITS = ("guided", "random")
 OBJECTIVE_KEYS = ("F", "F_plain_sum", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D",
@@ -42,6 +43,11 @@ class PlanResult:
     message: str = ""
     world_source: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)   # planner-specific results, saved as is
+    # The plan before smoothing: uav, ugv, controls, objective, metrics, feasible,
+    # violations (result.json keeps all but the arrays under "raw").
+    raw: dict = field(default_factory=dict)
+    # What smoothing did: enabled, returned ("smoothed" | "raw"), outcome, reason, ...
+    smoothing: dict = field(default_factory=dict)
 
     @property
     def t(self) -> np.ndarray:
@@ -61,11 +67,18 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
          iterations: int = 1000, seed: Optional[int] = None, init: str = "guided",
          guided_fraction: float = 0.15, threads: int = 0, time_limit_s: Optional[float] = None,
          margins: Optional[Margins] = None, lateral_limits: bool = True,
-         progress: Optional[bool] = None, options: Optional[dict] = None) -> PlanResult:
+         progress: Optional[bool] = None, options: Optional[dict] = None,
+         smooth: bool = True, smooth_params: Optional[SmoothParams] = None) -> PlanResult:
     """Plan both vehicles' trajectories for `scenario` on `world` (default: the built-in
     paper world). Raises ValueError on bad input; a well-formed but infeasible problem
-    comes back with `feasible=False` and the violations named."""
+    comes back with `feasible=False` and the violations named.
+
+    `smooth` (default on) runs the PCHIP smoothing of MODEL.md section 6 on every
+    planner's plan and returns the smoothed trajectory when the verifier accepts it, the
+    raw one otherwise; `res.raw` and `res.smoothing` say what happened."""
     t_start = time.perf_counter()
+    smooth_params = smooth_params or SmoothParams()
+    smooth_params.validate()
     if init not in INITS:
         raise ValueError(f"init must be one of {', '.join(INITS)}, got {init!r}")
     if not (0.0 < guided_fraction <= 1.0):
@@ -96,7 +109,8 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     raw = run(ctx)
     if raw.status == "invalid_input":
         raise ValueError(raw.message)
-    return finish(ctx, planner, raw, world_source, lateral_limits, t_start)
+    return finish(ctx, planner, raw, world_source, lateral_limits, t_start,
+                  smooth=smooth, smooth_params=smooth_params)
 
 
 def _exact(world, sc: Scenario, controls: np.ndarray):
@@ -106,28 +120,60 @@ def _exact(world, sc: Scenario, controls: np.ndarray):
 
 
 def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
-           t_start: float) -> PlanResult:
+           t_start: float, *, smooth: bool = True,
+           smooth_params: Optional[SmoothParams] = None) -> PlanResult:
     """Turn a planner's raw output into a verified PlanResult: controls are re-simulated in
-    double precision; finished states are taken as they are."""
+    double precision, finished states are taken as they are; then (if `smooth`) the plan
+    is smoothed, and the smoothed one is returned only if the verifier accepts it."""
     sc, world = ctx.scenario, ctx.world
     N = sc.N
     consistency = 1e-3
+    has_plan = raw.controls is not None or raw.uav is not None
     if raw.controls is not None:
         uav, ugv, controls, objective = _exact(world, sc, raw.controls)
     elif raw.uav is not None:
         from .reference import objective_from_states
         uav, ugv = np.asarray(raw.uav, dtype=float), np.asarray(raw.ugv, dtype=float)
-        controls, objective = objective_from_states(world, sc, uav, ugv)
-        consistency = None  # smoothed states are not an Euler integration
+        controls, objective = objective_from_states(world, sc, uav, ugv,
+                                                    lateral_limits=lateral_limits)
+        consistency = None  # a state planner's states need not be an Euler integration
     else:
         # No plan at all: the start held for the whole horizon stands in, reported infeasible.
         uav, ugv, controls, objective = _exact(world, sc, np.zeros((N, 5)))
     violations = verify(world, sc, uav, ugv, lateral_limits=lateral_limits,
                         consistency_tol_m=consistency)
-    if raw.controls is None and raw.uav is None:
+    if not has_plan:
         violations = [Violation("no_plan", -1, float("nan"), float("nan"),
                                 f"{planner} found no plan ({raw.status}): {raw.message}")] + violations
     mets = compute_metrics(world, sc, uav, ugv)
+    raw_doc = {"uav": uav, "ugv": ugv, "controls": controls, "objective": objective,
+               "metrics": mets, "feasible": not violations, "violations": violations}
+
+    t_smooth = time.perf_counter()
+    params = smooth_params or SmoothParams()
+    smoothing = {"enabled": bool(smooth), "returned": "raw", "outcome": "off", "tries": 0,
+                 "control_points": 0, "params": asdict(params)}
+    if not smooth:
+        smoothing["reason"] = "smoothing switched off (--no-smooth)"
+    elif not has_plan:
+        smoothing["reason"] = "no plan to smooth"
+    else:
+        s = smooth_plan(world, sc, uav, ugv, params, lateral_limits=lateral_limits)
+        smoothing.update(outcome=s.outcome, tries=s.tries, control_points=s.control_points,
+                         reason=s.reason)
+        if s.smoothed:
+            # smooth() has verified it; the verdict that counts is this one.
+            s_viol = verify(world, sc, s.uav, s.ugv, lateral_limits=lateral_limits)
+            if not s_viol:
+                uav, ugv, controls, objective = s.uav, s.ugv, s.controls, s.objective
+                violations, smoothing["returned"] = [], "smoothed"
+                mets = compute_metrics(world, sc, uav, ugv)
+            else:
+                smoothing.update(outcome="fallback_raw",
+                                 reason=f"smoothed plan failed verification: {s_viol[0]}")
+    mets = dict(mets, smoothing_outcome=smoothing["outcome"])
+    raw_doc["metrics"] = dict(raw_doc["metrics"], smoothing_outcome="off")
+
     settings = {
         "particles": ctx.particles, "iterations": ctx.iterations,
         "iterations_run": int(raw.iterations), "N": N, "dt": sc.dt,
@@ -136,14 +182,17 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
         "threads": ctx.threads, "time_limit_s": ctx.time_limit_s,
         "lateral_limits": lateral_limits, "evaluations": int(raw.evaluations),
         "margins": {k: getattr(ctx.margins, k) for k in ("band", "clearance", "nofly", "link", "lat", "bank")},
+        "smooth": bool(smooth),
     }
     settings.update(raw.settings)
-    runtime = {"optimize": float(raw.runtime_s), "total": time.perf_counter() - t_start}
+    now = time.perf_counter()
+    runtime = {"optimize": float(raw.runtime_s), "smooth": now - t_smooth, "total": now - t_start}
     return PlanResult(planner=planner, seed=ctx.seed, status=raw.status, feasible=not violations,
                       violations=violations, scenario=sc, settings=settings, uav=uav, ugv=ugv,
                       controls=controls, objective=objective, metrics=mets, runtime_s=runtime,
                       history=np.asarray(raw.history), message=raw.message,
-                      world_source=world_source, extra=dict(raw.extra))
+                      world_source=world_source, extra=dict(raw.extra), raw=raw_doc,
+                      smoothing=smoothing)
 
 
 def _without_lateral(L):

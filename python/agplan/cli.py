@@ -56,6 +56,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--world", type=Path, default=None, help="a world .npz (default: built-in)")
     pl.add_argument("--no-lateral-limits", action="store_true",
                     help="drop agplan's lateral-acceleration and bank limits (the paper's exact model)")
+    pl.add_argument("--no-smooth", action="store_true",
+                    help="return the raw plan, without PCHIP smoothing (the paper's Experiment 6 ablation)")
     pl.add_argument("--no-plots", action="store_true", help="do not draw the figures")
     pl.add_argument("--out", type=Path, required=True)
     pl.add_argument("--quiet", action="store_true")
@@ -85,6 +87,11 @@ def _print_summary(res) -> None:
         ("goal deviation UAV / UGV", f"{m['goal_deviation_uav_m']:.3f} m / {m['goal_deviation_ugv_m']:.3f} m"),
         ("max link", f"{m['max_link_m']:.2f} m"),
         ("min clearance UAV / UGV", f"{m['min_uav_clearance_m']:.2f} m / {m['min_ugv_clearance_m']:.2f} m"),
+        ("smoothing", f"{res.smoothing.get('outcome')} ({res.smoothing.get('reason', '')})"),
+        ("heading change UGV / UAV", f"{m['heading_change_ugv_rad']:.2f} rad / {m['heading_change_uav_rad']:.2f} rad"
+         + (f" (raw {res.raw['metrics']['heading_change_ugv_rad']:.2f} / "
+            f"{res.raw['metrics']['heading_change_uav_rad']:.2f})" if res.smoothing.get('returned') == 'smoothed' else "")),
+        ("energy UAV (Eq. 7) / UGV (Eq. 12)", f"{m['uav_energy_J']:.4g} J / {m['ugv_energy_J']:.4g} J"),
         ("runtime optimize / total", f"{res.runtime_s['optimize']:.2f} s / {res.runtime_s['total']:.2f} s"),
     ]
     w = max(len(a) for a, _ in rows)
@@ -116,7 +123,7 @@ def _cmd_plan(args) -> int:
     res = plan(sc, world, planner=args.planner, particles=args.particles,
                iterations=args.iterations, seed=args.seed, init=args.init, threads=args.threads,
                time_limit_s=args.time_limit, lateral_limits=not args.no_lateral_limits,
-               progress=None if not args.quiet else False)
+               progress=None if not args.quiet else False, smooth=not args.no_smooth)
     res.save(args.out)
     if not args.no_plots:
         try:

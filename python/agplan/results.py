@@ -67,6 +67,19 @@ def scenario_from_dict(d: dict) -> Scenario:
                     terminal_weight=float(d.get("terminal_weight", 1e7)), name=d.get("name", ""))
 
 
+def _violation_dicts(violations) -> list:
+    return [{"constraint": v.constraint, "step": v.step, "value": v.value,
+             "limit": v.limit, "message": v.message} for v in violations]
+
+
+def _raw_summary(raw: dict) -> dict:
+    """The plan before smoothing, without its arrays (trajectory.csv holds the returned one)."""
+    if not raw:
+        return {}
+    return {"feasible": bool(raw["feasible"]), "violations": _violation_dicts(raw["violations"]),
+            "objective": raw["objective"], "metrics": raw["metrics"]}
+
+
 def save_result(res, out_dir) -> None:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -75,8 +88,7 @@ def save_result(res, out_dir) -> None:
         "seed": res.seed,
         "status": res.status,
         "feasible": bool(res.feasible),
-        "violations": [{"constraint": v.constraint, "step": v.step, "value": v.value,
-                        "limit": v.limit, "message": v.message} for v in res.violations],
+        "violations": _violation_dicts(res.violations),
         "settings": res.settings,
         "scenario": scenario_to_dict(res.scenario),
         "objective": res.objective,
@@ -85,6 +97,8 @@ def save_result(res, out_dir) -> None:
         "world": res.world_source,
         "message": res.message,
         "history": res.history,
+        "raw": _raw_summary(getattr(res, "raw", None) or {}),
+        "smoothing": getattr(res, "smoothing", None) or {},
     }
     for key, value in getattr(res, "extra", {}).items():
         doc[key] = value

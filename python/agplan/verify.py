@@ -17,7 +17,8 @@ import numpy as np
 
 from .scenario import Scenario
 
-__all__ = ["Violation", "verify", "metrics", "CONSTRAINTS", "G"]
+__all__ = ["Violation", "verify", "metrics", "CONSTRAINTS", "G", "EnergyModel",
+           "uav_power_w", "uav_energy_j", "ugv_energy_j"]
 
 G = 9.81
 MAX_PER_CODE = 3          # violations listed per constraint code; the rest are counted
@@ -469,7 +470,58 @@ def _arrival(dist, dt, radius=1.0):
     return float(idx[0] * dt) if len(idx) else None
 
 
-def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5) -> dict:
+@dataclass(frozen=True)
+class EnergyModel:
+    """Constants of the physical energy models, reported only (never optimised).
+
+    UAV, Eq. 7 (rotary-wing power): the paper gives the model without values; these are
+    the ones MODEL.md lists (the usual ones of that model in the UAV literature): blade
+    profile power in hover P0, induced power in hover P_i, rotor tip speed U_tip, mean
+    induced velocity in hover v0, fuselage drag ratio d0, air density rho, rotor solidity
+    s, rotor disc area A. UGV, Eq. 12: mass m and yaw moment of inertia I, agplan's
+    defaults for a small cargo vehicle (the paper gives none)."""
+    p0_w: float = 79.86
+    pi_w: float = 88.63
+    u_tip: float = 120.0
+    v0: float = 4.03
+    d0: float = 0.6
+    rho: float = 1.225
+    solidity: float = 0.05
+    disc_area_m2: float = 0.503
+    ugv_mass_kg: float = 500.0
+    ugv_inertia_kgm2: float = 400.0
+
+
+def uav_power_w(v, em: EnergyModel = EnergyModel()):
+    """Eq. 7: P(V) = P0 (1 + 3V^2/U_tip^2) + P_i (sqrt(1 + V^4/(4 v0^4)) - V^2/(2 v0^2))^(1/2)
+    + 1/2 d0 rho s A V^3, in watts, for horizontal speed(s) V (m/s)."""
+    v = np.asarray(v, dtype=float)
+    induced = np.sqrt(np.maximum(0.0, np.sqrt(1.0 + v ** 4 / (4.0 * em.v0 ** 4))
+                                 - v ** 2 / (2.0 * em.v0 ** 2)))
+    return (em.p0_w * (1.0 + 3.0 * v ** 2 / em.u_tip ** 2) + em.pi_w * induced
+            + 0.5 * em.d0 * em.rho * em.solidity * em.disc_area_m2 * v ** 3)
+
+
+def uav_energy_j(uav, dt: float, until: Optional[int] = None, em: EnergyModel = EnergyModel()):
+    """Eq. 7 integrated over segments 0..until-1 (default: all): segment i is flown at
+    the state's speed v_i for dt (explicit Euler), so the sum is exact for the model."""
+    v = np.asarray(uav, dtype=float)[:-1, 3]
+    n = len(v) if until is None else int(until)
+    return float(np.sum(uav_power_w(v[:n], em)) * dt)
+
+
+def ugv_energy_j(ugv, dt: float, em: EnergyModel = EnergyModel()):
+    """Eq. 12 as the paper writes it, E_K = integral of (1/2 m v^2 + 1/2 I w^2) dt over the
+    horizon, with v the state's speed and w the yaw rate (wrapped heading change / dt) of
+    each segment. (Strictly an integral of kinetic energy over time, J s.)"""
+    g = np.asarray(ugv, dtype=float)
+    v = g[:-1, 2]
+    w = _wrap(np.diff(g[:, 3])) / dt
+    return float(np.sum(0.5 * em.ugv_mass_kg * v ** 2 + 0.5 * em.ugv_inertia_kgm2 * w ** 2) * dt)
+
+
+def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5,
+            energy: EnergyModel = EnergyModel()) -> dict:
     """Summary numbers of a trajectory (MODEL.md section 8), as plain Python floats
     (None where undefined: no no-fly zones, never arrived, non-finite values).
 
@@ -503,6 +555,8 @@ def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5) -> d
             nofly = min(float(sd.min()),
                         _segment_min_distance(uav[:-1, :2], uav[1:, :2], polys))
 
+    acc_u, acc_g = np.diff(uav[:, 3]) / dt, np.diff(ugv[:, 2]) / dt
+    t_uav = _arrival(du, dt)
     return {
         "goal_deviation_uav_m": _json_float(du[-1]),
         "goal_deviation_ugv_m": _json_float(dg[-1]),
@@ -517,8 +571,18 @@ def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5) -> d
         "heading_change_uav_rad": _json_float(np.abs(_wrap(np.diff(uav[:, 6]))).sum()),
         "max_speed_uav": _json_float(uav[:, 3].max()),
         "max_speed_ugv": _json_float(ugv[:, 2].max()),
-        "max_abs_acc_uav": _json_float(np.abs(np.diff(uav[:, 3])).max() / dt),
-        "max_abs_acc_ugv": _json_float(np.abs(np.diff(ugv[:, 2])).max() / dt),
-        "arrival_time_uav_s": _arrival(du, dt),
+        "max_abs_acc_uav": _json_float(np.abs(acc_u).max()),
+        "max_abs_acc_ugv": _json_float(np.abs(acc_g).max()),
+        "min_speed_uav": _json_float(uav[:, 3].min()),
+        "min_speed_ugv": _json_float(ugv[:, 2].min()),
+        "max_acc_uav": _json_float(acc_u.max()),
+        "min_acc_uav": _json_float(acc_u.min()),
+        "max_acc_ugv": _json_float(acc_g.max()),
+        "min_acc_ugv": _json_float(acc_g.min()),
+        "arrival_time_uav_s": t_uav,
         "arrival_time_ugv_s": _arrival(dg, dt),
+        # Eq. 7 over the flight (until the UAV arrives, or the whole horizon), Eq. 12.
+        "uav_energy_J": _json_float(uav_energy_j(
+            uav, dt, None if t_uav is None else int(round(t_uav / dt)), energy)),
+        "ugv_energy_J": _json_float(ugv_energy_j(ugv, dt, energy)),
     }
