@@ -1,0 +1,170 @@
+"""PCHIP smoothing (MODEL.md section 6), objective_from_states and the energy metrics."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+import agplan
+from agplan import reference
+from agplan.guided import guided_plan, resolve_headings
+from agplan.scenario import Margins, experiment
+from agplan.smoothing import SmoothParams, smooth, states_from_positions
+from agplan.verify import EnergyModel, metrics, uav_energy_j, uav_power_w, ugv_energy_j, verify
+
+CHEAP = dict(particles=20, iterations=5, seed=1)
+
+
+@pytest.fixture(scope="module")
+def exp1(world):
+    return resolve_headings(world, experiment(1))
+
+
+@pytest.fixture(scope="module")
+def cheap_plan(world):
+    return agplan.plan(experiment(1), world, **CHEAP)
+
+
+def test_default_plan_is_smoothed_and_feasible(cheap_plan):
+    res = cheap_plan
+    assert res.smoothing["returned"] == "smoothed", res.smoothing
+    assert res.smoothing["outcome"] in ("smoothed", "smoothed_after_projection")
+    assert res.feasible and res.raw["feasible"], [str(v) for v in res.violations]
+    assert res.metrics["smoothing_outcome"] == res.smoothing["outcome"]
+    # The guided plan is already smooth (a pure-pursuit tracker): smoothing keeps it so.
+    for k in ("heading_change_ugv_rad", "heading_change_uav_rad"):
+        assert res.metrics[k] <= 1.05 * res.raw["metrics"][k]
+    # The objective is that of the returned states.
+    _, obj = reference.objective_from_states(agplan.paper_world(), res.scenario, res.uav, res.ugv)
+    assert obj["F"] == pytest.approx(res.objective["F"], rel=1e-12)
+
+
+def _jittery(world, sc, c=0.05):
+    """The guided plan with a period-4 sideways zigzag of c * (step length) on both
+    vehicles while they cruise: an exact Euler plan within the paper's bounds whose
+    heading jitters like a heuristic optimiser's (the paper's exact model, no lateral
+    limits, since a jitter this fast turns at more than 6 m/s^2)."""
+    gp = guided_plan(world, sc)
+    P, Q = gp.uav[:, :3].copy(), gp.ugv[:, :2].copy()
+    pattern = np.resize([0.0, 1.0, 0.0, -1.0], len(P))
+    for X, v, yaw in ((P, gp.uav[:, 3], gp.uav[:, 6]), (Q, gp.ugv[:, 2], gp.ugv[:, 3])):
+        amp = np.where(v > 15.0, c * v * sc.dt, 0.0) * pattern
+        X[:, 0] -= amp * np.sin(yaw)
+        X[:, 1] += amp * np.cos(yaw)
+    return states_from_positions(P, Q, sc.dt, sc.limits.wheelbase_m, yaw0=gp.uav[0, 6],
+                                 heading0=gp.ugv[0, 3])
+
+
+def test_smoothing_removes_optimiser_jitter(world, exp1):
+    uav, ugv = _jittery(world, exp1)
+    assert verify(world, exp1, uav, ugv, lateral_limits=False) == []
+    before = metrics(world, exp1, uav, ugv)
+    s = smooth(world, exp1, uav, ugv, lateral_limits=False)
+    assert s.smoothed, s.reason
+    assert verify(world, exp1, s.uav, s.ugv, lateral_limits=False) == []
+    after = metrics(world, exp1, s.uav, s.ugv)
+    for k in ("heading_change_ugv_rad", "heading_change_uav_rad"):
+        assert after[k] <= 0.5 * before[k], (k, before[k], after[k])
+    # Controls reconstructed and clipped to the box; the energy term falls with the jitter.
+    assert np.all(np.abs(s.controls) <= reference.control_box(exp1.limits) + 1e-12)
+    _, raw_obj = reference.objective_from_states(world, exp1, uav, ugv, lateral_limits=False)
+    assert s.objective["F_UAV_E"] < raw_obj["F_UAV_E"]
+
+
+def test_unsmoothable_plan_falls_back_to_raw(world):
+    # Two control points (plus the ends' anchors) and no retry: the straight cut across
+    # the mountains cannot be made feasible, so the raw plan comes back, feasible.
+    res = agplan.plan(experiment(1), world, **CHEAP,
+                      smooth_params=SmoothParams(m_point=2, t_max=0))
+    assert res.smoothing["outcome"] == "fallback_raw"
+    assert res.smoothing["returned"] == "raw"
+    assert "raw plan is returned" in res.smoothing["reason"]
+    assert res.feasible
+    np.testing.assert_array_equal(res.uav, res.raw["uav"])
+    np.testing.assert_array_equal(res.controls, res.raw["controls"])
+    assert res.objective == res.raw["objective"]
+
+
+def test_no_smooth_returns_the_raw_plan(world, cheap_plan, tmp_path):
+    res = agplan.plan(experiment(1), world, **CHEAP, smooth=False)
+    assert res.smoothing["outcome"] == "off" and res.smoothing["returned"] == "raw"
+    np.testing.assert_array_equal(res.uav, cheap_plan.raw["uav"])
+    res.save(tmp_path)
+    doc = json.loads((tmp_path / "result.json").read_text())
+    assert doc["smoothing"]["outcome"] == "off"
+    assert doc["raw"]["feasible"] is True and "F" in doc["raw"]["objective"]
+    assert doc["metrics"]["arrival_time_uav_s"] is not None
+    assert doc["settings"]["smooth"] is False
+
+
+def test_objective_from_states_matches_the_rollout(world, exp1, rng):
+    box = reference.control_box(exp1.limits)
+    u = rng.uniform(-1.0, 1.0, size=(exp1.N, 5)) * box * 0.3
+    u[:, 0] += 0.4 * box[0]   # move, so that every term is exercised
+    r = reference.simulate(world, exp1, u)
+    expected = reference.objective(world, exp1, u)
+    controls, got = reference.objective_from_states(world, exp1, r.uav, r.ugv)
+    np.testing.assert_allclose(controls, r.controls, rtol=0, atol=1e-9)
+    for k, v in expected.items():
+        assert got[k] == pytest.approx(v, rel=1e-9, abs=1e-6), k
+    with pytest.raises(ValueError, match="N"):
+        reference.objective_from_states(world, exp1, r.uav[:-1], r.ugv[:-1])
+
+
+def test_smoothed_states_are_an_exact_euler_integration(exp1):
+    # Positions along a circle: states_from_positions gives states whose Euler step
+    # reproduces the positions (the verifier's consistency check, to round-off).
+    t = np.arange(exp1.N + 1) * exp1.dt
+    P = np.stack([500 + 80 * np.cos(0.05 * t), 500 + 80 * np.sin(0.05 * t), 20 + 0 * t], axis=1)
+    uav, ugv = states_from_positions(P, P[:, :2], exp1.dt, 2.5)
+    step = uav[:-1, 3, None] * exp1.dt * np.stack(
+        [np.cos(uav[:-1, 5]) * np.cos(uav[:-1, 6]), np.cos(uav[:-1, 5]) * np.sin(uav[:-1, 6]),
+         np.sin(uav[:-1, 5])], axis=1)
+    np.testing.assert_allclose(P[:-1] + step, P[1:], atol=1e-9)
+    np.testing.assert_allclose(ugv[:-1, 3] + ugv[:-1, 2] * np.tan(ugv[:-1, 4]) / 2.5 * exp1.dt,
+                               ugv[1:, 3], atol=1e-12)
+    assert np.allclose(ugv[:-1, 2], 80 * 0.05, rtol=1e-3)
+
+
+def test_energy_by_hand():
+    em = EnergyModel()
+    # Hover: P(0) = P0 + P_i.
+    assert uav_power_w(0.0) == pytest.approx(79.86 + 88.63)
+    # V = 10 m/s, Eq. 7 term by term.
+    profile = 79.86 * (1 + 3 * 100 / 120 ** 2)
+    induced = 88.63 * math.sqrt(math.sqrt(1 + 10 ** 4 / (4 * 4.03 ** 4)) - 100 / (2 * 4.03 ** 2))
+    parasite = 0.5 * 0.6 * 1.225 * 0.05 * 0.503 * 10 ** 3
+    assert uav_power_w(10.0) == pytest.approx(profile + induced + parasite, rel=1e-12)
+    assert uav_power_w(10.0) == pytest.approx(126.0337, abs=1e-3)
+    # 100 segments of 0.2 s at 10 m/s, then 20 hovering ones that the flight leaves out.
+    uav = np.zeros((121, 7))
+    uav[:100, 3] = 10.0
+    assert uav_energy_j(uav, 0.2, until=100) == pytest.approx(126.0337 * 20.0, rel=1e-6)
+    # UGV at 5 m/s turning at 0.1 rad/s for 20 s: (1/2 m v^2 + 1/2 I w^2) T.
+    ugv = np.zeros((101, 5))
+    ugv[:, 2] = 5.0
+    ugv[:, 3] = 0.1 * 0.2 * np.arange(101)
+    expected = (0.5 * em.ugv_mass_kg * 25 + 0.5 * em.ugv_inertia_kgm2 * 0.01) * 20.0
+    assert ugv_energy_j(ugv, 0.2) == pytest.approx(expected, rel=1e-12)
+
+
+def test_metrics_report_energy_and_extremes(cheap_plan):
+    m = cheap_plan.metrics
+    for k in ("uav_energy_J", "ugv_energy_J", "min_acc_uav", "max_acc_ugv",
+              "arrival_time_uav_s", "arrival_time_ugv_s", "heading_change_ugv_rad"):
+        assert m[k] is not None and math.isfinite(m[k]), k
+    assert m["uav_energy_J"] > 168.0 * 10   # at least ten seconds of flight
+    assert m["min_acc_uav"] <= 0 <= m["max_acc_uav"]
+
+
+@pytest.mark.parametrize("kw, field", [
+    (dict(m_point=1), "m_point"), (dict(n_point=0), "n_point"), (dict(t_max=-1), "t_max"),
+    (dict(window=-2), "window"), (dict(margin_m=float("nan")), "margin_m"),
+    (dict(m_point=2.5), "m_point"),
+])
+def test_bad_smooth_params_name_the_field(world, kw, field):
+    with pytest.raises(ValueError, match=field):
+        SmoothParams(**kw).validate()
+    with pytest.raises(ValueError, match=field):
+        agplan.plan(experiment(1), world, particles=4, iterations=1, seed=1,
+                    smooth_params=SmoothParams(**kw))
