@@ -17,7 +17,8 @@ import numpy as np
 
 from .scenario import Scenario
 
-__all__ = ["Violation", "verify", "metrics", "CONSTRAINTS", "G"]
+__all__ = ["Violation", "verify", "metrics", "CONSTRAINTS", "G", "EnergyModel",
+           "uav_power_w", "uav_energy_j", "ugv_energy_j"]
 
 G = 9.81
 MAX_PER_CODE = 3          # violations listed per constraint code; the rest are counted
@@ -248,21 +249,22 @@ def _where(step, frac=0.0):
     return f"between steps {step} and {step + 1} (fraction {frac:.3f})"
 
 
-def _tally(code, count, extra=""):
+def _tally(code, count, listed, extra=""):
     """How many steps violate a code, when more than the one reported."""
     if count <= 1:
         return ""
     parts = [f"{count} steps violate {code}"]
-    if count > MAX_PER_CODE:
-        parts.append(f"the first {MAX_PER_CODE} are listed")
+    if count > listed:
+        parts.append(f"the first {listed} are listed")
     if extra:
         parts.append(extra)
     return " (" + "; ".join(parts) + ")"
 
 
 class _Report:
-    def __init__(self, tol):
+    def __init__(self, tol, listed=MAX_PER_CODE):
         self.tol = tol
+        self.listed = listed
         self.items: List[Violation] = []
 
     def add(self, code, what, unit, steps, values, lo=-np.inf, hi=np.inf, fracs=None):
@@ -281,14 +283,14 @@ class _Report:
         rows = order[first]
         count = len(rows)
         worst = rows[np.argmax(excess[rows])]
-        for k in rows[:MAX_PER_CODE]:
+        for k in rows[:self.listed]:
             v = float(values[k])
             below = lo - v > v - hi
             limit = float(lo if below else hi)
             side = "below its minimum" if below else "above its maximum"
             msg = (f"{code}: {what} = {v:.6g}{unit} {_where(int(steps[k]), float(fracs[k]))} "
                    f"is {side} {limit:.6g}{unit}")
-            msg += _tally(code, count, f"worst {values[worst]:.6g}{unit} "
+            msg += _tally(code, count, self.listed, f"worst {values[worst]:.6g}{unit} "
                                        f"{_where(int(steps[worst]), float(fracs[worst]))}")
             self.items.append(Violation(code, int(steps[k]), v, limit, msg, count))
 
@@ -296,8 +298,8 @@ class _Report:
         """Report the steps where a yes/no condition fails (value 1, limit 0)."""
         idx = np.asarray(steps, dtype=np.int64)[np.asarray(flagged, dtype=bool)]
         count = len(idx)
-        for s in idx[:MAX_PER_CODE]:
-            msg = f"{code}: {describe(int(s))} at step {int(s)}" + _tally(code, count)
+        for s in idx[:self.listed]:
+            msg = f"{code}: {describe(int(s))} at step {int(s)}" + _tally(code, count, self.listed)
             self.items.append(Violation(code, int(s), 1.0, 0.0, msg, count))
 
     def single(self, code, step, value, limit, message):
@@ -310,17 +312,17 @@ class _Report:
 def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
            goal_tolerance_m: float = 1.0, substep_m: float = 0.5,
            consistency_tol_m: Optional[float] = 1e-3, lateral_limits: bool = True,
-           start_tolerance_m: float = 1e-3) -> List[Violation]:
+           start_tolerance_m: float = 1e-3, max_listed: int = MAX_PER_CODE) -> List[Violation]:
     """Check the state sequences uav (N+1, 7) = x, y, z, v, roll, pitch, yaw and
     ugv (N+1, 5) = x, y, v, heading, steer against every constraint of the scenario.
 
-    Returns the violations (empty if the trajectory is feasible), at most MAX_PER_CODE
+    Returns the violations (empty if the trajectory is feasible), at most `max_listed`
     per constraint code, each carrying the total count of violating steps. Every bound
     is relaxed by `tol`. `consistency_tol_m=None` skips the dynamic-consistency check
     (for smoothed trajectories); `lateral_limits=False` skips bank angle and lateral
     acceleration (the paper's exact setting).
     """
-    rep = _Report(tol)
+    rep = _Report(tol, max_listed)
     lim, dt = scenario.limits, float(scenario.dt)
     uav = np.asarray(uav, dtype=float)
     ugv = np.asarray(ugv, dtype=float)
@@ -468,7 +470,58 @@ def _arrival(dist, dt, radius=1.0):
     return float(idx[0] * dt) if len(idx) else None
 
 
-def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5) -> dict:
+@dataclass(frozen=True)
+class EnergyModel:
+    """Constants of the physical energy models, reported only (never optimised).
+
+    UAV, Eq. 7 (rotary-wing power): the paper gives the model without values; these are
+    the ones MODEL.md lists (the usual ones of that model in the UAV literature): blade
+    profile power in hover P0, induced power in hover P_i, rotor tip speed U_tip, mean
+    induced velocity in hover v0, fuselage drag ratio d0, air density rho, rotor solidity
+    s, rotor disc area A. UGV, Eq. 12: mass m and yaw moment of inertia I, agplan's
+    defaults for a small cargo vehicle (the paper gives none)."""
+    p0_w: float = 79.86
+    pi_w: float = 88.63
+    u_tip: float = 120.0
+    v0: float = 4.03
+    d0: float = 0.6
+    rho: float = 1.225
+    solidity: float = 0.05
+    disc_area_m2: float = 0.503
+    ugv_mass_kg: float = 500.0
+    ugv_inertia_kgm2: float = 400.0
+
+
+def uav_power_w(v, em: EnergyModel = EnergyModel()):
+    """Eq. 7: P(V) = P0 (1 + 3V^2/U_tip^2) + P_i (sqrt(1 + V^4/(4 v0^4)) - V^2/(2 v0^2))^(1/2)
+    + 1/2 d0 rho s A V^3, in watts, for horizontal speed(s) V (m/s)."""
+    v = np.asarray(v, dtype=float)
+    induced = np.sqrt(np.maximum(0.0, np.sqrt(1.0 + v ** 4 / (4.0 * em.v0 ** 4))
+                                 - v ** 2 / (2.0 * em.v0 ** 2)))
+    return (em.p0_w * (1.0 + 3.0 * v ** 2 / em.u_tip ** 2) + em.pi_w * induced
+            + 0.5 * em.d0 * em.rho * em.solidity * em.disc_area_m2 * v ** 3)
+
+
+def uav_energy_j(uav, dt: float, until: Optional[int] = None, em: EnergyModel = EnergyModel()):
+    """Eq. 7 integrated over segments 0..until-1 (default: all): segment i is flown at
+    the state's speed v_i for dt (explicit Euler), so the sum is exact for the model."""
+    v = np.asarray(uav, dtype=float)[:-1, 3]
+    n = len(v) if until is None else int(until)
+    return float(np.sum(uav_power_w(v[:n], em)) * dt)
+
+
+def ugv_energy_j(ugv, dt: float, em: EnergyModel = EnergyModel()):
+    """Eq. 12 as the paper writes it, E_K = integral of (1/2 m v^2 + 1/2 I w^2) dt over the
+    horizon, with v the state's speed and w the yaw rate (wrapped heading change / dt) of
+    each segment. (Strictly an integral of kinetic energy over time, J s.)"""
+    g = np.asarray(ugv, dtype=float)
+    v = g[:-1, 2]
+    w = _wrap(np.diff(g[:, 3])) / dt
+    return float(np.sum(0.5 * em.ugv_mass_kg * v ** 2 + 0.5 * em.ugv_inertia_kgm2 * w ** 2) * dt)
+
+
+def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5,
+            energy: EnergyModel = EnergyModel()) -> dict:
     """Summary numbers of a trajectory (MODEL.md section 8), as plain Python floats
     (None where undefined: no no-fly zones, never arrived, non-finite values).
 
@@ -502,6 +555,8 @@ def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5) -> d
             nofly = min(float(sd.min()),
                         _segment_min_distance(uav[:-1, :2], uav[1:, :2], polys))
 
+    acc_u, acc_g = np.diff(uav[:, 3]) / dt, np.diff(ugv[:, 2]) / dt
+    t_uav = _arrival(du, dt)
     return {
         "goal_deviation_uav_m": _json_float(du[-1]),
         "goal_deviation_ugv_m": _json_float(dg[-1]),
@@ -516,8 +571,18 @@ def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5) -> d
         "heading_change_uav_rad": _json_float(np.abs(_wrap(np.diff(uav[:, 6]))).sum()),
         "max_speed_uav": _json_float(uav[:, 3].max()),
         "max_speed_ugv": _json_float(ugv[:, 2].max()),
-        "max_abs_acc_uav": _json_float(np.abs(np.diff(uav[:, 3])).max() / dt),
-        "max_abs_acc_ugv": _json_float(np.abs(np.diff(ugv[:, 2])).max() / dt),
-        "arrival_time_uav_s": _arrival(du, dt),
+        "max_abs_acc_uav": _json_float(np.abs(acc_u).max()),
+        "max_abs_acc_ugv": _json_float(np.abs(acc_g).max()),
+        "min_speed_uav": _json_float(uav[:, 3].min()),
+        "min_speed_ugv": _json_float(ugv[:, 2].min()),
+        "max_acc_uav": _json_float(acc_u.max()),
+        "min_acc_uav": _json_float(acc_u.min()),
+        "max_acc_ugv": _json_float(acc_g.max()),
+        "min_acc_ugv": _json_float(acc_g.min()),
+        "arrival_time_uav_s": t_uav,
         "arrival_time_ugv_s": _arrival(dg, dt),
+        # Eq. 7 over the flight (until the UAV arrives, or the whole horizon), Eq. 12.
+        "uav_energy_J": _json_float(uav_energy_j(
+            uav, dt, None if t_uav is None else int(round(t_uav / dt)), energy)),
+        "ugv_energy_J": _json_float(ugv_energy_j(ugv, dt, energy)),
     }
