@@ -130,9 +130,12 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     return std::chrono::duration<double>(Clock::now() - a).count();
   };
 
+  // Blocks are handed out dynamically: on a shared machine a descheduled thread would
+  // otherwise hold the whole iteration at the barrier. Every particle's numbers depend on
+  // its own stream only, so the assignment of blocks to threads does not change results.
   auto evaluate_all = [&](bool with_update) {
 #ifdef _OPENMP
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
 #endif
     for (long b = 0; b < long(nblocks); ++b) {
 #ifdef _OPENMP
