@@ -13,15 +13,45 @@
 
 namespace agplan::detail {
 
-// Calls that GCC maps onto libmvec under -ffast-math; the float overloads call the C
-// functions directly because std::cos(float) goes through a builtin that does not vectorise.
-inline float k_cos(float x) { return ::cosf(x); }
-inline float k_sin(float x) { return ::sinf(x); }
-inline float k_tan(float x) { return ::tanf(x); }
-inline float k_atan(float x) { return ::atanf(x); }
+// Trigonometry of the float kernel, inline so that the vectorised loop keeps its registers
+// (a libmvec call clobbers all of them): Cody-Waite reduction to |r| <= pi/4 and Taylor
+// polynomials, error below 1e-7 for the angles the model sees (|x| < 1e3). The double
+// instantiation, whose numbers are reported, keeps libm.
+inline void k_sincos(float x, float& s, float& c) {
+  const float t = x * 0.636619772f;                    // 2/pi
+  const int q = static_cast<int>(t + (t >= 0.0f ? 0.5f : -0.5f));
+  const float qf = static_cast<float>(q);
+  const float r = (x - qf * 1.57079601f) - qf * 3.13916473e-07f;  // pi/2 in two parts
+  const float r2 = r * r;
+  const float sr = r + r * r2 * (-1.66666667e-1f + r2 * (8.33333333e-3f +
+                   r2 * (-1.98412698e-4f + r2 * 2.75573192e-6f)));
+  const float cr = 1.0f + r2 * (-0.5f + r2 * (4.16666667e-2f + r2 * (-1.38888889e-3f +
+                   r2 * 2.48015873e-5f)));
+  const bool swap = (q & 1) != 0;
+  const float s0 = swap ? cr : sr, c0 = swap ? sr : cr;
+  s = (q & 2) ? -s0 : s0;
+  c = ((q + 1) & 2) ? -c0 : c0;
+}
+inline float k_tan(float x) {
+  float s, c;
+  k_sincos(x, s, c);
+  return s / c;
+}
+inline float k_atan(float x) {
+  const float ax = x < 0.0f ? -x : x;
+  const bool inv = ax > 1.0f;
+  const float t = inv ? 1.0f / ax : ax;                // [0, 1]
+  const bool big = t > 0.414213562f;                   // tan(pi/8)
+  const float u = big ? (t - 1.0f) / (t + 1.0f) : t;   // |u| <= tan(pi/8)
+  const float u2 = u * u;
+  const float p = u + u * u2 * (-3.33333333e-1f + u2 * (2.0e-1f + u2 * (-1.42857143e-1f +
+                  u2 * (1.11111111e-1f + u2 * (-9.09090909e-2f + u2 * 7.69230769e-2f)))));
+  const float a0 = big ? 0.785398163f + p : p;
+  const float a = inv ? 1.57079633f - a0 : a0;
+  return x < 0.0f ? -a : a;
+}
 inline float k_sqrt(float x) { return ::sqrtf(x); }
-inline double k_cos(double x) { return ::cos(x); }
-inline double k_sin(double x) { return ::sin(x); }
+inline void k_sincos(double x, double& s, double& c) { s = ::sin(x); c = ::cos(x); }
 inline double k_tan(double x) { return ::tan(x); }
 inline double k_atan(double x) { return ::atan(x); }
 inline double k_sqrt(double x) { return ::sqrt(x); }
@@ -168,7 +198,9 @@ void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
       const T q = vmin(vmax(u[ld + p], (-pitch_max - pitch) * inv_dt),
                            (pitch_max - pitch) * inv_dt);
       const T r = u[2 * ld + p];
-      const T cp = k_cos(pitch), sp = k_sin(pitch), cy = k_cos(yaw), sy = k_sin(yaw);
+      T cp, sp, cy, sy;
+      k_sincos(pitch, sp, cp);
+      k_sincos(yaw, sy, cy);
       const T roll = k_atan(v * r * cp * inv_g);  // coordinated turn
       const T roll_rate = (roll - uroll[p]) * inv_dt;
       if constexpr (Record) {
@@ -197,8 +229,10 @@ void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
       const T ts = k_tan(steer);
       // Lateral acceleration of state i; state 0 is at rest, the last state is added below.
       const T lat = vmax(T(0), w_v * w_v * vabs(ts) * inv_wb - lat_max);
-      gx[p] += w_v * k_cos(head) * dt;
-      gy[p] += w_v * k_sin(head) * dt;
+      T ch, sh;
+      k_sincos(head, sh, ch);
+      gx[p] += w_v * ch * dt;
+      gy[p] += w_v * sh * dt;
       gh[p] = head + w_v * ts * inv_wb * dt;
       gv[p] = w_v + ag * dt;
       gs[p] = steer + om * dt;
