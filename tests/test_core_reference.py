@@ -60,3 +60,19 @@ def test_distance_fields_match_scipy(world):
     for x, y in [(515.0, 75.0), (700.3, 600.7), (10.0, 1190.0)]:
         assert cw.height(x, y) == pytest.approx(float(world.height(x, y)), abs=1e-9)
         assert cw.clearance(x, y) == pytest.approx(float(world.clearance(x, y)), abs=1e-9)
+
+
+def test_nonzero_initial_state_matches_reference(world, rng):
+    # APSO's segments start where the previous one ended: moving, pitched, steering.
+    sc = experiment(1).with_(heading_uav=1.1, heading_ugv=1.0, speed_uav=12.5, pitch_uav=-0.2,
+                             speed_ugv=9.0, steer_ugv=0.3, N=120)
+    U = _random_controls(rng, sc, 3, scale=0.5)
+    roll = reference.simulate(world, sc, U)
+    ref = reference.objective(world, sc, U, margins=Margins())
+    assert np.all(roll.uav[:, 0, 3] == 12.5) and np.all(roll.ugv[:, 0, 4] == 0.3)
+    for j in range(U.shape[0]):
+        out = _core.simulate(core_world(world), core_scenario(sc), U[j], core_margins(Margins()))
+        np.testing.assert_allclose(out["uav"], roll.uav[j], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(out["ugv"], roll.ugv[j], rtol=1e-9, atol=1e-9)
+        for k in TERMS:
+            np.testing.assert_allclose(out["terms"][k], ref[k][j], rtol=1e-9, atol=1e-9, err_msg=k)

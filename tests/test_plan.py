@@ -78,6 +78,10 @@ BAD = [
     (dict(dt=0.0), "dt"),
     (dict(dt=float("nan")), "dt"),
     (dict(limits=Limits(link_max_m=-1.0)), "link_max_m"),
+    (dict(speed_uav=-1.0), "speed_uav"),
+    (dict(speed_ugv=50.0), "speed_ugv"),
+    (dict(pitch_uav=0.9), "pitch_uav"),
+    (dict(steer_ugv=float("nan")), "steer_ugv"),
 ]
 
 
@@ -104,3 +108,13 @@ def test_bad_settings_name_the_field(world, kw, field):
     args.update(kw)
     with pytest.raises(ValueError, match=field):
         agplan.plan(experiment(1), world, **args)
+
+
+def test_initial_state_round_trips_through_result_files():
+    from agplan.results import scenario_from_dict, scenario_to_dict
+    sc = experiment(1).with_(speed_uav=3.0, pitch_uav=0.1, speed_ugv=4.0, steer_ugv=-0.2)
+    assert scenario_from_dict(scenario_to_dict(sc)) == sc
+    old = scenario_to_dict(experiment(1))
+    for k in ("speed_uav", "pitch_uav", "speed_ugv", "steer_ugv"):
+        del old[k]  # files written before these fields existed read as starting at rest
+    assert scenario_from_dict(old).speed_ugv == 0.0

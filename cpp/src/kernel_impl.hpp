@@ -148,6 +148,9 @@ void rollout_block(const ModelParams<T>& m, const T* __restrict U, std::size_t l
   const GridView<T> gridH = m.H, gridE = m.edt, gridS = m.sdf;
   for (int i = 0; i < N; ++i) {
     const T* __restrict u = U + std::size_t(i) * kControlDim * ld;
+    // The lateral limit counts states 1..N (docs/discretisation.md): state 0 is the given
+    // start, which may be moving and steering when a plan continues another one.
+    const T lat_on = i > 0 ? T(1) : T(0);
 #pragma GCC ivdep
     for (int p = 0; p < B; ++p) {
       // UAV (Eq. 1) with speed and pitch kept in bounds by clamping the rates.
@@ -183,8 +186,8 @@ void rollout_block(const ModelParams<T>& m, const T* __restrict U, std::size_t l
       const T om = vmin(vmax(u[4 * ld + p], (-steer_max - steer) * inv_dt),
                             (steer_max - steer) * inv_dt);
       const T ts = k_tan(steer);
-      // Lateral acceleration of state i; state 0 is at rest, the last state is added below.
-      const T lat = vmax(T(0), w_v * w_v * vabs(ts) * inv_wb - lat_max);
+      // Lateral acceleration of state i (i >= 1); the last state is added below.
+      const T lat = lat_on * vmax(T(0), w_v * w_v * vabs(ts) * inv_wb - lat_max);
       gx[p] += w_v * k_cos(head) * dt;
       gy[p] += w_v * k_sin(head) * dt;
       gh[p] = head + w_v * ts * inv_wb * dt;

@@ -44,6 +44,11 @@ def validate_problem(world, sc: Scenario) -> None:
     sc.limits.validate()
     sc.weights.validate()
     L = sc.limits
+    for name, lo, hi in (("speed_uav", 0.0, L.uav_v_max), ("pitch_uav", -L.uav_pitch_max, L.uav_pitch_max),
+                         ("speed_ugv", 0.0, L.ugv_v_max), ("steer_ugv", -L.ugv_steer_max, L.ugv_steer_max)):
+        v = getattr(sc, name)
+        if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(f"{name} must be finite and in [{lo:g}, {hi:g}], got {v!r}")
 
     su = _point("start_uav", sc.start_uav, 3)
     gu = _point("goal_uav", sc.goal_uav, 3)

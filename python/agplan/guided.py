@@ -330,8 +330,10 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
     ramp_dn = ramp_dn * ramp_dn * (3 - 2 * ramp_dn)
     zq = zq + ramp_dn * (goal_u[2] - zq)
 
-    uav = np.array([*map(float, sc.start_uav[:3]), 0.0, 0.0, 0.0, float(sc.heading_uav)])
-    ugv = np.array([*map(float, sc.start_ugv[:2]), 0.0, float(sc.heading_ugv), 0.0])
+    uav = np.array([*map(float, sc.start_uav[:3]), float(sc.speed_uav), 0.0, float(sc.pitch_uav),
+                    float(sc.heading_uav)])
+    ugv = np.array([*map(float, sc.start_ugv[:2]), float(sc.speed_ugv), float(sc.heading_ugv),
+                    float(sc.steer_ugv)])
     uav_states = np.empty((N + 1, 7))
     ugv_states = np.empty((N + 1, 5))
     controls = np.empty((N, 5))

@@ -114,6 +114,8 @@ def core_scenario(sc: Scenario) -> "_core.Scenario":
     c.goal_ugv = np.asarray(sc.goal_ugv, dtype=float)
     c.heading_uav = float(sc.heading_uav or 0.0)
     c.heading_ugv = float(sc.heading_ugv or 0.0)
+    c.speed_uav, c.pitch_uav = float(sc.speed_uav), float(sc.pitch_uav)
+    c.speed_ugv, c.steer_ugv = float(sc.speed_ugv), float(sc.steer_ugv)
     c.N = int(sc.N)
     c.dt = float(sc.dt)
     L, cl = sc.limits, _core.Limits()

@@ -112,8 +112,8 @@ def _start_states(scenario: Scenario, n: int):
     theta0 = 0.0 if scenario.heading_ugv is None else float(scenario.heading_ugv)
     x0, y0, z0 = (float(v) for v in scenario.start_uav)
     gx0, gy0 = (float(v) for v in scenario.start_ugv[:2])
-    s0 = np.array([x0, y0, z0, 0.0, 0.0, 0.0, psi0])
-    g0 = np.array([gx0, gy0, 0.0, theta0, 0.0])
+    s0 = np.array([x0, y0, z0, float(scenario.speed_uav), 0.0, float(scenario.pitch_uav), psi0])
+    g0 = np.array([gx0, gy0, float(scenario.speed_ugv), theta0, float(scenario.steer_ugv)])
     return np.broadcast_to(s0, (n, 7)), np.broadcast_to(g0, (n, 5))
 
 

@@ -48,6 +48,8 @@ def scenario_to_dict(sc: Scenario) -> dict:
         "start_ugv": [float(v) for v in sc.start_ugv],
         "goal_ugv": [float(v) for v in sc.goal_ugv],
         "heading_uav": sc.heading_uav, "heading_ugv": sc.heading_ugv,
+        "speed_uav": sc.speed_uav, "pitch_uav": sc.pitch_uav,
+        "speed_ugv": sc.speed_ugv, "steer_ugv": sc.steer_ugv,
         "N": sc.N, "dt": sc.dt,
         "limits": asdict(sc.limits),
         "weights": list(sc.weights.as_tuple()),
@@ -62,6 +64,7 @@ def scenario_from_dict(d: dict) -> Scenario:
                     start_ugv=tuple(d["start_ugv"]), goal_ugv=tuple(d["goal_ugv"]),
                     N=int(d["N"]), dt=float(d["dt"]), heading_uav=d.get("heading_uav"),
                     heading_ugv=d.get("heading_ugv"), limits=Limits(**lim),
+                    **{k: float(d.get(k, 0.0)) for k in ("speed_uav", "pitch_uav", "speed_ugv", "steer_ugv")},
                     weights=Weights.from_sequence(d["weights"]),
                     penalty_weight=float(d.get("penalty_weight", 1e6)),
                     terminal_weight=float(d.get("terminal_weight", 1e7)), name=d.get("name", ""))

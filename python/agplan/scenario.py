@@ -111,6 +111,8 @@ class Scenario:
 
     `start_uav`/`goal_uav` are (x, y, z) with z absolute; `start_ugv`/`goal_ugv` are (x, y).
     Headings in radians (x axis = 0, counter-clockwise); None means "along the road".
+    The rest of the initial state (speeds m/s, UAV pitch, UGV steering, rad) is 0 in the
+    paper; a plan that continues another one (APSO's segments) starts from non-zero values.
     """
     start_uav: tuple
     goal_uav: tuple
@@ -120,6 +122,10 @@ class Scenario:
     dt: float = 0.2
     heading_uav: Optional[float] = None
     heading_ugv: Optional[float] = None
+    speed_uav: float = 0.0
+    pitch_uav: float = 0.0
+    speed_ugv: float = 0.0
+    steer_ugv: float = 0.0
     limits: Limits = field(default_factory=Limits)
     weights: Weights = field(default_factory=Weights)
     penalty_weight: float = 1e6
