@@ -238,21 +238,28 @@ def _stop_speed(d, brake, dt):
 
 # ----------------------------------------------------------------------------- main
 def guided_plan(world, scenario: Scenario, speed_scale: float = 1.0,
-                cruise: float = 20.0, max_cruise: float = 40.0) -> GuidedPlan:
+                cruise: float = 20.0, max_cruise: float = 40.0, road=None,
+                uav_path=None, blend_m: float = 60.0) -> GuidedPlan:
     """Closed-loop guided plan; see guided_controls. If the pair does not arrive within
     the horizon, the cruise speed is raised by 25 % and the plan rebuilt, up to
-    max_cruise m/s; the last attempt is returned even if it does not arrive."""
+    max_cruise m/s; the last attempt is returned even if it does not arrive.
+
+    `road` (k, 2) and `uav_path` (k, 2, the same moment at the same index) replace the
+    road-graph path and its no-fly detour, e.g. for a piece of a longer journey; the UAV
+    path's ends are moved onto the UAV's start and goal over `blend_m` m either way."""
     if not (math.isfinite(speed_scale) and speed_scale > 0):
         raise ValueError(f"speed_scale must be finite and > 0, got {speed_scale!r}")
     sc = resolve_headings(world, scenario)
     lim = sc.limits
-    road = road_path(world, sc.start_ugv[:2], sc.goal_ugv[:2], clearance=lim.ugv_clearance_m)
+    if road is None:
+        road = road_path(world, sc.start_ugv[:2], sc.goal_ugv[:2], clearance=lim.ugv_clearance_m)
+    road = np.asarray(road, dtype=float)
     if len(road) < 3:
         raise ValueError(f"guided: UGV start {tuple(sc.start_ugv[:2])} and goal "
                          f"{tuple(sc.goal_ugv[:2])} are less than 2 m apart along the road")
     z_mid = 0.5 * (lim.h_min_m + lim.h_max_m)
-    qpath, _ = uav_reference_path(world, road, z_mid)
-    qpath = _blend_ends(qpath, sc.start_uav[:2], sc.goal_uav[:2])
+    qpath = uav_reference_path(world, road, z_mid)[0] if uav_path is None else uav_path
+    qpath = _blend_ends(qpath, sc.start_uav[:2], sc.goal_uav[:2], ramp=blend_m)
     c = cruise * speed_scale
     top = max(max_cruise, c)
     while True:

@@ -20,7 +20,8 @@ from .reference import control_box
 from .scenario import Margins, Scenario
 
 __all__ = ["PlanContext", "RawPlan", "register", "get", "names", "run_interruptible",
-           "core_world", "core_scenario", "core_margins"]
+           "core_world", "core_scenario", "core_margins", "guided_seeds", "jittered_seeds",
+           "swarm_config"]
 
 
 @dataclass
@@ -205,8 +206,12 @@ def guided_seeds(ctx: PlanContext, n: int) -> list:
             continue
     if not base:
         raise ValueError("no road path connects start_ugv and goal_ugv with the UGV clearance")
-    rng = np.random.default_rng(ctx.seed)
-    box = control_box(sc.limits)
+    return jittered_seeds(base, k, np.random.default_rng(ctx.seed), sc.limits)
+
+
+def jittered_seeds(base: list, k: int, rng, limits) -> list:
+    """`base` plus copies with 1 % noise (of each control's range) up to k seeds."""
+    box = control_box(limits)
     seeds = list(base)
     while len(seeds) < k:
         u = base[len(seeds) % len(base)] + rng.normal(0.0, 0.01, size=base[0].shape) * box
@@ -224,7 +229,12 @@ def swarm_config(ctx: PlanContext, adaptive: bool) -> "_core.PsoConfig":
 
 def _swarm(adaptive: bool):
     def run(ctx: PlanContext) -> RawPlan:
-        initial = guided_seeds(ctx, ctx.particles) if ctx.init == "guided" else []
+        initial, note = [], ""
+        if ctx.init == "guided":
+            try:
+                initial = guided_seeds(ctx, ctx.particles)
+            except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
+                note = f"guided seeds unavailable ({e}); uniform initialisation only. "
         cfg = swarm_config(ctx, adaptive)
         solver = _core.SwarmPlanner(cfg)
         cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
@@ -239,7 +249,7 @@ def _swarm(adaptive: bool):
         return RawPlan(status=status, controls=np.asarray(out.controls) if _core.has_plan(out.status) else None,
                        history=np.asarray(out.history), iterations=int(out.iterations),
                        evaluations=int(out.evaluations), runtime_s=float(out.runtime_s),
-                       message=out.message, settings=settings)
+                       message=note + out.message, settings=settings)
     return run
 
 
