@@ -44,7 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--experiment", type=int, choices=[1, 2, 3, 4], help="the paper's Experiment N")
     where.add_argument("--start", type=_triple, help="shared start X,Y,Z (with --goal)")
     pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start)")
-    pl.add_argument("--planner", default="aiwpso", choices=["aiwpso", "pso"])
+    from . import planners
+    pl.add_argument("--planner", default="aiwpso", choices=planners.names(),
+                    help="aiwpso (the paper's), pso (Experiment 5) or a baseline such as apso")
     pl.add_argument("--particles", type=int, default=600)
     pl.add_argument("--iterations", type=int, default=1000)
     pl.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")
