@@ -4,8 +4,9 @@ PSO optimises each segment between adjacent key points under the same kinematics
 constraints and five sub-objectives as AIWPSO.
 
 Key-point rule (options in PlanContext.options):
-  1. The A* cell path (drivable cells with EDT >= UGV clearance + `astar_margin_m`) is
-     smoothed inside that corridor and resampled every metre.
+  1. The A* cell path (drivable cells with EDT >= UGV clearance + `astar_margin_m`, the
+     margin halved while that cuts the road) is smoothed inside the corridor and
+     resampled every metre.
   2. Sharp turns: where the path's direction changes by more than `turn_deg` between
      15 m behind and 15 m ahead, the apex (largest change) of each such bend is a key
      point; apexes closer than `min_gap_m` to another key point or an end are dropped.
@@ -41,7 +42,7 @@ OPTIONS = {
     "turn_deg": 45.0,         # direction change over 30 m that makes a bend a key point
     "min_gap_m": 40.0,        # closest two key points may be along the road
     "min_steps": 10,          # fewest steps of any segment
-    "astar_margin_m": 2.0,    # A* corridor: EDT >= UGV clearance + this
+    "astar_margin_m": 4.0,    # A* corridor: EDT >= UGV clearance + this (halved if cut off)
 }
 _TURN_HALF_M = 15
 # cruise speeds of a segment's guided seeds, as multiples of the mean speed it needs
@@ -59,23 +60,30 @@ def _options(ctx) -> dict:
 
 def astar_road(world, sc: Scenario, margin_m: float):
     """The UGV's A* path from start to goal, smoothed within its corridor and resampled
-    every metre; (path (k, 2), A* length m) or (None, message)."""
+    every metre; (path (k, 2), A* length m) or (None, message).
+
+    The corridor is EDT >= clearance + margin_m, halving the margin down to the bare bound
+    where it leaves no path: a shortest path hugs the inside of every bend, and on the
+    bare bound those bends are tighter than a vehicle at speed can follow."""
     cw = planners.core_world(world)
     clr = sc.limits.ugv_clearance_m
-    res = None
-    for need in (clr + margin_m, clr):   # a start on a narrow spot may only have the bare bound
+    margins = [float(margin_m)]
+    while margins[-1] > 0.25:
+        margins.append(margins[-1] / 2)
+    margins.append(0.0)
+    for m in margins:
         res = _core.astar_ugv(cw, tuple(map(float, sc.start_ugv[:2])),
-                              tuple(map(float, sc.goal_ugv[:2])), float(need))
-        if _core.status_name(res.status) != "invalid_input":
+                              tuple(map(float, sc.goal_ugv[:2])), clr + m)
+        if _core.status_name(res.status) == "solved":
             break
-    if _core.status_name(res.status) != "solved":
+    else:
         return None, f"A*: {res.message}"
     P = np.vstack([np.asarray(sc.start_ugv[:2], float), np.asarray(res.path)[1:-1],
                    np.asarray(sc.goal_ugv[:2], float)])
     raw = resample(P, 1.0)
     if len(raw) >= 3:
-        allowed = np.asarray(world.edt_grid) >= need
-        raw = _smooth_within(world, raw, allowed, clr + 0.5 * (need - clr), 8, 1.0)
+        allowed = np.asarray(world.edt_grid) >= clr + 0.5 * m
+        raw = _smooth_within(world, raw, allowed, clr + 0.25 * m, 10, 1.0)
     return raw, float(res.length_m)
 
 
