@@ -10,7 +10,7 @@
 namespace agplan::detail {
 
 // Particles per block: a multiple of every vector width, small enough for L1.
-constexpr int kBlock = 64;
+constexpr int kBlock = 32;
 
 struct SwarmView {
   float* X = nullptr;  // positions  [d][ld]
