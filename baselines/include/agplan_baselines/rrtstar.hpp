@@ -1,0 +1,64 @@
+// RRT* baseline of the paper (Sec. 5.5, MODEL.md section 7) on OMPL 1.5: two stages, the
+// UGV first, then the UAV given the UGV's plan. Every tree edge is 10 steps (2 s) of a
+// proportional controller toward the sampled state, checked at every step.
+#pragma once
+
+#include "agplan/planner.hpp"
+
+#include <cstdint>
+#include <string>
+
+namespace agplan::baselines {
+
+struct RrtStarConfig {
+  // Budget per stage: the tree grows until `iterations` samples or `time_limit_s` (whichever
+  // comes first). Only an iteration-bound run is reproducible: the time limit cuts at a
+  // machine-dependent point.
+  long iterations = 4000;
+  double time_limit_s = 10.0;
+  // Samples farther than `range` (m) from the tree are pulled in to this distance. An edge
+  // covers at most v_edge * 10 dt, so this also caps the edge length.
+  double range = 40.0;
+  double goal_bias = 0.05;          // probability that a sample is the goal
+  double goal_tolerance = 0.5;      // m: a node this close to the goal reaches it
+  int steps_per_edge = 10;
+  double dt = 0.2;                  // s, the controller's step (not the plan's Δt)
+  // Proportional gains (1/s): UGV steering toward the pure-pursuit arc through the target
+  // (the UAV's yaw rate is that arc's directly), speed toward the speed that covers the
+  // remaining distance in the edge, UAV pitch toward the climb angle to the target.
+  double k_steer = 4.0, k_speed = 1.5, k_pitch = 1.5;
+  // Speeds (m/s) the curvature limits are evaluated at (the plan's final speeds come from
+  // the resampling and are checked again by the verifier).
+  double ugv_speed = 20.0, uav_speed = 25.0;
+  // A rewired edge must land this close to the child it connects to (position m, heading
+  // rad); a new node is the controller's landing state itself.
+  double land_tolerance = 1.0, land_heading_tolerance = 0.1;
+  std::uint64_t seed = 1;
+  void validate() const;  // throws std::invalid_argument naming the field
+};
+
+struct RrtStarOutput {
+  Status status = Status::kNoSolution;
+  MatrixRM uav, ugv;            // (N+1) x 7 and (N+1) x 5 states, empty without a plan
+  MatrixRM ugv_path, uav_path;  // the controller trajectories the trees found (rows: x, y[, z])
+  double ugv_length = 0, uav_length = 0;   // m, the trees' path costs
+  long ugv_iterations = 0, uav_iterations = 0, ugv_nodes = 0, uav_nodes = 0;
+  double ugv_runtime_s = 0, uav_runtime_s = 0, runtime_s = 0;
+  std::string message;
+};
+
+class RrtStarPlanner {
+ public:
+  explicit RrtStarPlanner(RrtStarConfig config);
+  std::string name() const { return "rrtstar"; }
+  // Never throws for a well-formed request; bad input gives kInvalidInput and a message.
+  // Uses request.world, scenario, margins (the tightening of every bound), time_limit_s
+  // (the whole run, on top of the per-stage budget) and progress (cancel).
+  RrtStarOutput plan(const PlanRequest& request) const;
+  const RrtStarConfig& config() const { return config_; }
+
+ private:
+  RrtStarConfig config_;
+};
+
+}  // namespace agplan::baselines

@@ -1,0 +1,661 @@
+// RRT* baseline (MODEL.md section 7) on OMPL 1.5's geometric RRTstar.
+//
+// Why geometric RRT* and not a control-based planner: the paper's baseline rewires on path
+// length, which needs a two-point steering function, and OMPL's control planners (RRT,
+// SST, KPIECE, PDST) do not rewire. The steering function here is the proportional
+// controller itself: an edge a -> b is 10 controller steps (2 s) from a toward b, checked
+// at every step, and it "reaches" b when it lands within a tolerance of b's pose. A new
+// node is the landing state of its first edge exactly (the motion validator writes it into
+// the sample OMPL is about to copy), so only rewired edges carry a landing gap, which the
+// dense path spreads over the edge (at most land_tolerance, covered by the clearances).
+//
+// Time along the UAV tree: each UAV position is time-stamped by its projection onto the
+// UGV's resampled path, sigma in [0, 1] (t = sigma N dt). The stamp depends on the
+// position alone, so rewiring never invalidates a descendant's link check; an edge must
+// advance sigma at every step fast enough that the UAV's speed on the schedule stays below
+// its limit, and the band and the 70 m link are checked against the UGV at that sigma.
+// The plan then puts the UGV at equal arc-length steps and the UAV at the points of its
+// path whose stamps are those steps (the time-matched resampling of both paths).
+#include "agplan_baselines/rrtstar.hpp"
+
+#include <ompl/base/OptimizationObjective.h>
+#include <ompl/base/PlannerTerminationCondition.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/StateSampler.h>
+#include <ompl/base/goals/GoalRegion.h>
+#include <ompl/base/objectives/PathLengthOptimizationObjective.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/datastructures/NearestNeighborsLinear.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/util/Console.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace agplan::baselines {
+
+void RrtStarConfig::validate() const {
+  auto fail = [](const std::string& field, double v, const char* need) {
+    std::ostringstream s;
+    s << "RrtStarConfig." << field << " = " << v << " " << need;
+    throw std::invalid_argument(s.str());
+  };
+  if (iterations < 1) fail("iterations", double(iterations), "must be >= 1");
+  if (!(time_limit_s > 0)) fail("time_limit_s", time_limit_s, "must be > 0");
+  if (!(range > 0) || !std::isfinite(range)) fail("range", range, "must be finite and > 0");
+  if (!(goal_bias >= 0 && goal_bias <= 1)) fail("goal_bias", goal_bias, "must be in [0, 1]");
+  if (!(goal_tolerance > 0) || !std::isfinite(goal_tolerance))
+    fail("goal_tolerance", goal_tolerance, "must be finite and > 0");
+  if (steps_per_edge < 1) fail("steps_per_edge", steps_per_edge, "must be >= 1");
+  if (!(dt > 0) || !std::isfinite(dt)) fail("dt", dt, "must be finite and > 0");
+  if (!(k_steer > 0) || !std::isfinite(k_steer)) fail("k_steer", k_steer, "must be finite and > 0");
+  if (!(k_speed > 0) || !std::isfinite(k_speed)) fail("k_speed", k_speed, "must be finite and > 0");
+  if (!(k_pitch > 0) || !std::isfinite(k_pitch)) fail("k_pitch", k_pitch, "must be finite and > 0");
+  if (!(ugv_speed > 0) || !std::isfinite(ugv_speed)) fail("ugv_speed", ugv_speed, "must be finite and > 0");
+  if (!(uav_speed > 0) || !std::isfinite(uav_speed)) fail("uav_speed", uav_speed, "must be finite and > 0");
+  if (!(land_tolerance > 0) || !std::isfinite(land_tolerance))
+    fail("land_tolerance", land_tolerance, "must be finite and > 0");
+  if (!(land_heading_tolerance > 0) || !std::isfinite(land_heading_tolerance))
+    fail("land_heading_tolerance", land_heading_tolerance, "must be finite and > 0");
+}
+
+namespace {
+
+// A sample's heading is free until the controller lands on it (outside [-pi, pi]).
+constexpr double kFree = 100.0;
+
+double wrap(double a) { return std::remainder(a, 2.0 * M_PI); }
+
+// Positions plus a heading as the last coordinate. The distance (and so the path-length
+// objective and the neighbourhoods) is over the positions; the heading is matched by the
+// motion validator. Interpolation leaves the heading free: the controller decides it.
+class PoseSpace : public ob::RealVectorStateSpace {
+ public:
+  explicit PoseSpace(unsigned npos) : ob::RealVectorStateSpace(npos + 1), npos_(npos) {}
+  double distance(const ob::State* a, const ob::State* b) const override {
+    const double* p = a->as<StateType>()->values;
+    const double* q = b->as<StateType>()->values;
+    double s = 0;
+    for (unsigned i = 0; i < npos_; ++i) s += (p[i] - q[i]) * (p[i] - q[i]);
+    return std::sqrt(s);
+  }
+  void interpolate(const ob::State* from, const ob::State* to, double t,
+                   ob::State* out) const override {
+    const double* p = from->as<StateType>()->values;
+    const double* q = to->as<StateType>()->values;
+    double* o = out->as<StateType>()->values;
+    for (unsigned i = 0; i < npos_; ++i) o[i] = p[i] + t * (q[i] - p[i]);
+    o[npos_] = kFree;
+  }
+  // An edge a -> b is not b -> a reversed: RRT* must check rewiring edges separately.
+  bool hasSymmetricInterpolate() const override { return false; }
+  unsigned npos() const { return npos_; }
+
+ private:
+  unsigned npos_;
+};
+
+// Samples from our own seeded stream (OMPL's global seed can be set once per process);
+// goal bias lives here too so that RRTstar's own generator is never drawn from.
+class SeededSampler : public ob::StateSampler {
+ public:
+  using Draw = std::function<void(ompl::RNG&, double*)>;
+  SeededSampler(const ob::StateSpace* space, std::uint32_t seed, Draw draw,
+                std::vector<double> goal, double goal_bias, std::atomic<long>* count)
+      : ob::StateSampler(space), draw_(std::move(draw)), goal_(std::move(goal)),
+        goal_bias_(goal_bias), count_(count) {
+    rng_.setLocalSeed(seed);
+  }
+  void sampleUniform(ob::State* s) override {
+    double* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
+    count_->fetch_add(1);
+    if (rng_.uniform01() < goal_bias_)
+      std::copy(goal_.begin(), goal_.end(), v);
+    else
+      draw_(rng_, v);
+    v[goal_.size()] = kFree;
+  }
+  void sampleUniformNear(ob::State* s, const ob::State*, double) override { sampleUniform(s); }
+  void sampleGaussian(ob::State* s, const ob::State*, double) override { sampleUniform(s); }
+
+ private:
+  Draw draw_;
+  std::vector<double> goal_;
+  double goal_bias_;
+  std::atomic<long>* count_;
+};
+
+class PositionGoal : public ob::GoalRegion {
+ public:
+  PositionGoal(const ob::SpaceInformationPtr& si, std::vector<double> goal, double tol)
+      : ob::GoalRegion(si), goal_(std::move(goal)) {
+    setThreshold(tol);
+  }
+  double distanceGoal(const ob::State* st) const override {
+    const double* v = st->as<ob::RealVectorStateSpace::StateType>()->values;
+    double s = 0;
+    for (std::size_t i = 0; i < goal_.size(); ++i) s += (v[i] - goal_[i]) * (v[i] - goal_[i]);
+    return std::sqrt(s);
+  }
+
+ private:
+  std::vector<double> goal_;
+};
+
+// One controller rollout: poses (npos positions + heading) at every step, and whether
+// every step (and the pieces between steps) passed the checks.
+struct Rollout {
+  std::vector<std::vector<double>> pose;
+  bool ok = false;
+};
+
+using RolloutFn = std::function<Rollout(const double* from, const double* target)>;
+
+class RolloutValidator : public ob::MotionValidator {
+ public:
+  RolloutValidator(const ob::SpaceInformationPtr& si, unsigned npos, RolloutFn roll,
+                   double tol, double heading_tol)
+      : ob::MotionValidator(si), npos_(npos), roll_(std::move(roll)), tol_(tol),
+        heading_tol_(heading_tol) {}
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const double* a = s1->as<ob::RealVectorStateSpace::StateType>()->values;
+    const double* b = s2->as<ob::RealVectorStateSpace::StateType>()->values;
+    if (std::abs(a[npos_]) > M_PI + 1e-9) return false;  // a tree state always has a heading
+    const Rollout r = roll_(a, b);
+    if (!r.ok) {
+      ++invalid_;
+      return false;
+    }
+    const std::vector<double>& land = r.pose.back();
+    if (std::abs(b[npos_]) > M_PI + 1e-9) {
+      // A fresh sample: RRTstar copies it into the new node right after this call, so the
+      // node becomes the landing state and its first edge is the rollout exactly.
+      double* w = const_cast<ob::State*>(s2)->as<ob::RealVectorStateSpace::StateType>()->values;
+      std::copy(land.begin(), land.end(), w);
+      ++valid_;
+      return true;
+    }
+    double d2 = 0;
+    for (unsigned i = 0; i < npos_; ++i) d2 += (land[i] - b[i]) * (land[i] - b[i]);
+    const bool ok = std::sqrt(d2) <= tol_ && std::abs(wrap(land[npos_] - b[npos_])) <= heading_tol_;
+    ok ? ++valid_ : ++invalid_;
+    return ok;
+  }
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last_valid) const override {
+    const bool ok = checkMotion(s1, s2);
+    if (!ok) {
+      if (last_valid.first) si_->copyState(last_valid.first, s1);
+      last_valid.second = 0.0;
+    }
+    return ok;
+  }
+
+ private:
+  unsigned npos_;
+  RolloutFn roll_;
+  double tol_, heading_tol_;
+};
+
+class PointChecker : public ob::StateValidityChecker {
+ public:
+  PointChecker(const ob::SpaceInformationPtr& si, std::function<bool(const double*)> ok)
+      : ob::StateValidityChecker(si), ok_(std::move(ok)) {}
+  bool isValid(const ob::State* s) const override {
+    return ok_(s->as<ob::RealVectorStateSpace::StateType>()->values);
+  }
+
+ private:
+  std::function<bool(const double*)> ok_;
+};
+
+// The UGV's schedule: its resampled path, and the projection of a point onto it.
+struct Schedule {
+  std::vector<Vec2> p;        // N+1 points, equal arc length
+  std::vector<double> ground; // H under each point
+  double sigma_of(const Vec2& q) const {  // in [0, 1]; nearest point of the polyline
+    double best = 1e300, s = 0;
+    const Index n = Index(p.size()) - 1;
+    for (Index i = 0; i < n; ++i) {
+      const Vec2 d = p[i + 1] - p[i];
+      const double L2 = d.squaredNorm();
+      const double t = L2 > 0 ? std::clamp((q - p[i]).dot(d) / L2, 0.0, 1.0) : 0.0;
+      const double e = (p[i] + t * d - q).squaredNorm();
+      if (e < best) best = e, s = (double(i) + t) / double(n);
+    }
+    return s;
+  }
+  void at(double sigma, Vec2& xy, double& h) const {
+    const Index n = Index(p.size()) - 1;
+    const double f = std::clamp(sigma, 0.0, 1.0) * double(n);
+    const Index i = std::min<Index>(Index(f), n - 1);
+    const double t = f - double(i);
+    xy = p[i] + t * (p[i + 1] - p[i]);
+    h = ground[i] + t * (ground[i + 1] - ground[i]);
+  }
+};
+
+struct StageResult {
+  bool found = false;
+  std::vector<std::vector<double>> dense;  // controller trajectory along the solution
+  double length = 0, miss = 0;
+  long iterations = 0, nodes = 0;
+  double runtime_s = 0;
+};
+
+using Clock = std::chrono::steady_clock;
+
+// Grow one tree with OMPL's RRTstar and return the controller trajectory of its best path.
+StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector<double>& hi,
+                 const std::vector<double>& start, const std::vector<double>& goal,
+                 const SeededSampler::Draw& draw, const RolloutFn& roll,
+                 const std::function<bool(const double*)>& point_ok, const RrtStarConfig& cfg,
+                 std::uint32_t seed, double budget_s, Progress* progress) {
+  const auto t0 = Clock::now();
+  StageResult out;
+  auto space = std::make_shared<PoseSpace>(npos);
+  ob::RealVectorBounds b(npos + 1);
+  for (unsigned i = 0; i < npos; ++i) b.setLow(i, lo[i]), b.setHigh(i, hi[i]);
+  b.setLow(npos, -M_PI), b.setHigh(npos, M_PI);
+  space->setBounds(b);
+  std::atomic<long> samples{0};
+  std::vector<double> goal_pos(goal.begin(), goal.begin() + npos);
+  space->setStateSamplerAllocator([&, seed](const ob::StateSpace* sp) -> ob::StateSamplerPtr {
+    return std::make_shared<SeededSampler>(sp, seed, draw, goal_pos, cfg.goal_bias, &samples);
+  });
+  auto si = std::make_shared<ob::SpaceInformation>(space);
+  si->setStateValidityChecker(std::make_shared<PointChecker>(si, point_ok));
+  si->setMotionValidator(std::make_shared<RolloutValidator>(si, npos, roll, cfg.land_tolerance,
+                                                            cfg.land_heading_tolerance));
+  si->setup();
+
+  auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+  ob::ScopedState<> s(space);
+  for (unsigned i = 0; i <= npos; ++i) s[i] = start[i];
+  pdef->addStartState(s);
+  pdef->setGoal(std::make_shared<PositionGoal>(si, goal_pos, cfg.goal_tolerance));
+  auto obj = std::make_shared<ob::PathLengthOptimizationObjective>(si);
+  obj->setCostThreshold(ob::Cost(0.0));  // never "good enough": use the whole budget
+  pdef->setOptimizationObjective(obj);
+
+  auto planner = std::make_shared<og::RRTstar>(si);
+  planner->setRange(cfg.range);
+  planner->setGoalBias(0.0);  // done by SeededSampler from the seeded stream
+  // Linear search: exact and independent of any generator (GNAT picks pivots at random).
+  planner->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+  planner->setProblemDefinition(pdef);
+  planner->setup();
+
+  ob::PlannerTerminationCondition ptc([&] {
+    if (progress) progress->iteration.store(samples.load());
+    return samples.load() >= cfg.iterations ||
+           std::chrono::duration<double>(Clock::now() - t0).count() >= budget_s ||
+           (progress && progress->cancel.load());
+  });
+  const ob::PlannerStatus st = planner->solve(ptc);
+  out.iterations = samples.load();
+  ob::PlannerData pd(si);
+  planner->getPlannerData(pd);
+  out.nodes = long(pd.numVertices());
+  // An approximate solution (closest node, goal not reached) is no solution.
+  if (st == ob::PlannerStatus::EXACT_SOLUTION && pdef->hasExactSolution()) {
+    auto* path = pdef->getSolutionPath()->as<og::PathGeometric>();
+    out.found = true;
+    out.length = path->length();
+    const auto& states = path->getStates();
+    auto vals = [&](std::size_t k) {
+      const double* v = states[k]->as<ob::RealVectorStateSpace::StateType>()->values;
+      return std::vector<double>(v, v + npos + 1);
+    };
+    out.dense.push_back(vals(0));
+    for (std::size_t k = 0; k + 1 < states.size(); ++k) {
+      std::vector<double> to = vals(k + 1);
+      // The end of the path is the goal itself, not the node near it.
+      if (k + 2 == states.size()) std::copy(goal_pos.begin(), goal_pos.end(), to.begin());
+      Rollout r = roll(vals(k).data(), to.data());
+      const std::size_t m = r.pose.size() - 1;
+      // Spread the landing gap over the edge so the trajectory is continuous.
+      for (std::size_t j = 1; j <= m; ++j) {
+        std::vector<double> p = r.pose[j];
+        const double f = double(j) / double(m);
+        for (unsigned i = 0; i < npos; ++i) p[i] += f * (to[i] - r.pose[m][i]);
+        out.dense.push_back(p);
+      }
+    }
+    double miss = 0;
+    for (unsigned i = 0; i < npos; ++i) miss += std::pow(states.back()->as<ob::RealVectorStateSpace::StateType>()->values[i] - goal_pos[i], 2);
+    out.miss = std::sqrt(miss);
+  } else {
+    out.miss = pdef->getSolutionDifference();
+  }
+  out.runtime_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  return out;
+}
+
+// Arc-length positions along a polyline of rows (x, y[, z]).
+std::vector<double> arclength(const std::vector<std::vector<double>>& pts, unsigned npos) {
+  std::vector<double> s(pts.size(), 0.0);
+  for (std::size_t k = 1; k < pts.size(); ++k) {
+    double d = 0;
+    for (unsigned i = 0; i < npos; ++i) d += std::pow(pts[k][i] - pts[k - 1][i], 2);
+    s[k] = s[k - 1] + std::sqrt(d);
+  }
+  return s;
+}
+
+// Linear interpolation of rows at the monotone key `key` (non-decreasing, like arc length).
+std::vector<double> at_key(const std::vector<std::vector<double>>& pts,
+                           const std::vector<double>& key, double q, unsigned npos) {
+  if (q <= key.front()) return std::vector<double>(pts.front().begin(), pts.front().begin() + npos);
+  if (q >= key.back()) return std::vector<double>(pts.back().begin(), pts.back().begin() + npos);
+  const std::size_t k = std::size_t(std::upper_bound(key.begin(), key.end(), q) - key.begin());
+  const double span = key[k] - key[k - 1];
+  const double t = span > 0 ? (q - key[k - 1]) / span : 0.0;
+  std::vector<double> p(npos);
+  for (unsigned i = 0; i < npos; ++i) p[i] = pts[k - 1][i] + t * (pts[k][i] - pts[k - 1][i]);
+  return p;
+}
+
+}  // namespace
+
+RrtStarPlanner::RrtStarPlanner(RrtStarConfig config) : config_(config) { config_.validate(); }
+
+RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
+  const auto t0 = Clock::now();
+  RrtStarOutput out;
+  const RrtStarConfig& cfg = config_;
+  if (!req.world) {
+    out.status = Status::kInvalidInput;
+    out.message = "PlanRequest.world is null";
+    return out;
+  }
+  try {
+    req.scenario.validate();
+  } catch (const std::exception& e) {
+    out.status = Status::kInvalidInput;
+    out.message = e.what();
+    return out;
+  }
+  ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
+  const World& W = *req.world;
+  const Scenario& sc = req.scenario;
+  const Limits& L = sc.limits;
+  const Margins& M = req.margins;
+  const int N = sc.N;
+  const double T = N * sc.dt;
+  const int steps = cfg.steps_per_edge;
+  const double h = cfg.dt, Te = steps * h;
+  const double x0 = W.origin().x(), y0 = W.origin().y();
+  const double x1 = x0 + (W.cols() - 1) * W.cell_size(), y1 = y0 + (W.rows() - 1) * W.cell_size();
+  // Geometric checks keep the landing tolerance in reserve for the gaps spread over edges.
+  const double slack = cfg.land_tolerance;
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  auto remaining = [&] { return std::max(0.0, req.time_limit_s - elapsed()); };
+  auto cancelled = [&] { return req.progress && req.progress->cancel.load(); };
+  const std::uint32_t seed_ugv = std::uint32_t(cfg.seed * 2654435761u + 1u);
+  const std::uint32_t seed_uav = std::uint32_t(cfg.seed * 2246822519u + 7u);
+
+  // ---- Stage 1: the UGV on drivable cells with EDT >= clearance ----------------------
+  const double kappa_ugv = std::min(std::tan(L.ugv_steer_max) / L.wheelbase,
+                                    L.ugv_lat_acc_max / (cfg.ugv_speed * cfg.ugv_speed));
+  const double steer_cap = std::atan(L.wheelbase * kappa_ugv);
+  auto ugv_point_ok = [&](double x, double y) {
+    return W.contains(x, y) && W.clearance(x, y) >= L.ugv_clearance + M.clearance + slack;
+  };
+  RolloutFn ugv_roll = [&](const double* a, const double* tgt) {
+    Rollout r;
+    r.pose.reserve(steps + 1);
+    double x = a[0], y = a[1], th = a[2], v = std::min(cfg.ugv_speed, L.ugv_v_max), phi = 0.0;
+    r.pose.push_back({x, y, th});
+    for (int k = 0; k < steps; ++k) {
+      const double dx = tgt[0] - x, dy = tgt[1] - y, d = std::hypot(dx, dy);
+      // Speed that covers the remaining distance in the remaining time of the edge.
+      const double v_cmd = std::min(d / (Te - k * h), std::min(cfg.ugv_speed, L.ugv_v_max));
+      const double acc = std::clamp(cfg.k_speed * (v_cmd - v), -L.ugv_a_max, L.ugv_a_max);
+      // Pure pursuit: the arc tangent to the heading through the target.
+      const double alpha = d > 1e-9 ? wrap(std::atan2(dy, dx) - th) : 0.0;
+      const double kappa = d > 1e-9 ? 2.0 * std::sin(alpha) / d : 0.0;
+      const double phi_cmd = std::clamp(std::atan(L.wheelbase * kappa), -steer_cap, steer_cap);
+      const double w = std::clamp(cfg.k_steer * (phi_cmd - phi), -L.ugv_steer_rate_max,
+                                  L.ugv_steer_rate_max);
+      const double xn = x + v * std::cos(th) * h, yn = y + v * std::sin(th) * h;
+      th = wrap(th + v * std::tan(phi) / L.wheelbase * h);
+      v = std::clamp(v + acc * h, 0.0, L.ugv_v_max);
+      phi = std::clamp(phi + w * h, -steer_cap, steer_cap);
+      // The step and the pieces between (at most 1 m apart).
+      const int sub = std::max(1, int(std::ceil(std::hypot(xn - x, yn - y))));
+      for (int j = 1; j <= sub; ++j) {
+        const double f = double(j) / sub;
+        if (!ugv_point_ok(x + f * (xn - x), y + f * (yn - y))) return r;
+      }
+      x = xn, y = yn;
+      r.pose.push_back({x, y, th});
+    }
+    r.ok = true;
+    return r;
+  };
+  // Samples: drivable cells with enough clearance, uniform within the cell.
+  std::vector<Vec2> cells;
+  for (Index rr = 0; rr < W.rows(); ++rr)
+    for (Index cc = 0; cc < W.cols(); ++cc)
+      if (W.edt()(rr, cc) >= L.ugv_clearance + M.clearance + slack)
+        cells.emplace_back(x0 + cc * W.cell_size(), y0 + rr * W.cell_size());
+  if (cells.empty()) {
+    out.status = Status::kNoSolution;
+    out.message = "stage 1 (UGV): no cell has the UGV clearance";
+    return out;
+  }
+  SeededSampler::Draw ugv_draw = [&](ompl::RNG& rng, double* v) {
+    const Vec2& c = cells[std::size_t(rng.uniformInt(0, int(cells.size()) - 1))];
+    v[0] = c.x() + rng.uniformReal(-0.5, 0.5) * W.cell_size();
+    v[1] = c.y() + rng.uniformReal(-0.5, 0.5) * W.cell_size();
+  };
+  const std::vector<double> ugv_start{sc.start_ugv.x(), sc.start_ugv.y(), wrap(sc.heading_ugv)};
+  const std::vector<double> ugv_goal{sc.goal_ugv.x(), sc.goal_ugv.y()};
+  StageResult s1 = grow(2, {x0, y0}, {x1, y1}, ugv_start, ugv_goal, ugv_draw, ugv_roll,
+                        [&](const double* v) { return ugv_point_ok(v[0], v[1]); }, cfg,
+                        seed_ugv, std::min(cfg.time_limit_s, remaining()), req.progress);
+  out.ugv_iterations = s1.iterations, out.ugv_nodes = s1.nodes, out.ugv_runtime_s = s1.runtime_s;
+  auto stop_status = [&]() {
+    if (cancelled()) return Status::kInterrupted;
+    return Status::kNoSolution;
+  };
+  if (!s1.found) {
+    out.status = stop_status();
+    std::ostringstream m;
+    m << "stage 1 (UGV): no tree branch reached the goal in " << s1.iterations
+      << " samples (" << s1.nodes << " nodes); closest " << s1.miss << " m";
+    out.message = m.str();
+    out.runtime_s = elapsed();
+    return out;
+  }
+  out.ugv_length = s1.length;
+  out.ugv_path.resize(Index(s1.dense.size()), 2);
+  for (std::size_t k = 0; k < s1.dense.size(); ++k)
+    out.ugv_path(Index(k), 0) = s1.dense[k][0], out.ugv_path(Index(k), 1) = s1.dense[k][1];
+
+  // Resample the UGV to N+1 equal arc-length points: constant speed, arriving at N dt.
+  Schedule sched;
+  {
+    const std::vector<double> s = arclength(s1.dense, 2);
+    for (int i = 0; i <= N; ++i) {
+      auto p = at_key(s1.dense, s, s.back() * double(i) / N, 2);
+      sched.p.emplace_back(p[0], p[1]);
+      sched.ground.push_back(W.height(p[0], p[1]));
+    }
+  }
+
+  // ---- Stage 2: the UAV, time-stamped by its projection onto the UGV's schedule ---------
+  const double v_uav_cap = L.uav_v_max * 0.95;
+  const double yaw_rate_cap = std::min(
+      L.uav_yaw_rate_max, std::isfinite(L.uav_bank_max)
+                              ? kGravity * std::tan(L.uav_bank_max) / cfg.uav_speed
+                              : L.uav_yaw_rate_max);
+  auto uav_point_ok = [&](double x, double y, double z, double sigma) {
+    if (!W.contains(x, y)) return false;
+    if (z - W.height(x, y) < L.uav_clearance + M.clearance + slack) return false;
+    if (W.nofly_distance(x, y) < M.nofly + slack) return false;
+    Vec2 g;
+    double hg;
+    sched.at(sigma, g, hg);
+    const double band = z - hg;
+    if (band < L.h_min + M.band + slack || band > L.h_max - M.band - slack) return false;
+    const double link = std::sqrt((x - g.x()) * (x - g.x()) + (y - g.y()) * (y - g.y()) + band * band);
+    return link <= L.link_max - M.link - slack;
+  };
+  RolloutFn uav_roll = [&](const double* a, const double* tgt) {
+    Rollout r;
+    r.pose.reserve(steps + 1);
+    double x = a[0], y = a[1], z = a[2], psi = a[3], th = 0.0;
+    double v = std::min(cfg.uav_speed, L.uav_v_max);
+    double sig = sched.sigma_of(Vec2(x, y));
+    r.pose.push_back({x, y, z, psi});
+    for (int k = 0; k < steps; ++k) {
+      const double dx = tgt[0] - x, dy = tgt[1] - y, dz = tgt[2] - z;
+      const double dh = std::hypot(dx, dy), d = std::sqrt(dh * dh + dz * dz);
+      const double v_cmd = std::min(d / (Te - k * h), std::min(cfg.uav_speed, L.uav_v_max));
+      const double acc = std::clamp(cfg.k_speed * (v_cmd - v), -L.uav_a_max, L.uav_a_max);
+      const double alpha = dh > 1e-9 ? wrap(std::atan2(dy, dx) - psi) : 0.0;
+      // Pure pursuit again: the yaw rate of the arc through the target, proportional to
+      // the sine of the bearing error.
+      const double r_cmd = dh > 1e-9 ? v * 2.0 * std::sin(alpha) / dh : 0.0;
+      const double rate = std::clamp(r_cmd, -yaw_rate_cap, yaw_rate_cap);
+      const double th_cmd = std::clamp(std::atan2(dz, std::max(dh, 1e-9)), -L.uav_pitch_max, L.uav_pitch_max);
+      const double q = std::clamp(cfg.k_pitch * (th_cmd - th), -L.uav_pitch_rate_max, L.uav_pitch_rate_max);
+      const double xn = x + v * std::cos(th) * std::cos(psi) * h;
+      const double yn = y + v * std::cos(th) * std::sin(psi) * h;
+      const double zn = z + v * std::sin(th) * h;
+      psi = wrap(psi + rate * h);
+      th = std::clamp(th + q * h, -L.uav_pitch_max, L.uav_pitch_max);
+      v = std::clamp(v + acc * h, 0.0, L.uav_v_max);
+      // Time only runs forward, and fast enough for the UAV's speed limit on the schedule.
+      const double sn = sched.sigma_of(Vec2(xn, yn));
+      const double step = std::sqrt((xn - x) * (xn - x) + (yn - y) * (yn - y) + (zn - z) * (zn - z));
+      if (sn < sig || (sn - sig) * T * v_uav_cap < step) return r;
+      const int sub = std::max(1, int(std::ceil(step)));
+      for (int j = 1; j <= sub; ++j) {
+        const double f = double(j) / sub;
+        if (!uav_point_ok(x + f * (xn - x), y + f * (yn - y), z + f * (zn - z), sig + f * (sn - sig)))
+          return r;
+      }
+      x = xn, y = yn, z = zn, sig = sn;
+      r.pose.push_back({x, y, z, psi});
+    }
+    r.ok = true;
+    return r;
+  };
+  // Samples where the link can hold: a random point of the UGV's schedule, a random offset
+  // within the link's reach, a height in the band over the ground under it.
+  SeededSampler::Draw uav_draw = [&](ompl::RNG& rng, double* v) {
+    const std::size_t i = std::size_t(rng.uniformInt(0, N));
+    const double rad = L.link_max * std::sqrt(rng.uniform01()), ang = rng.uniformReal(-M_PI, M_PI);
+    v[0] = std::clamp(sched.p[i].x() + rad * std::cos(ang), x0, x1);
+    v[1] = std::clamp(sched.p[i].y() + rad * std::sin(ang), y0, y1);
+    v[2] = sched.ground[i] + rng.uniformReal(L.h_min, L.h_max);
+  };
+  const std::vector<double> uav_start{sc.start_uav.x(), sc.start_uav.y(), sc.start_uav.z(),
+                                      wrap(sc.heading_uav)};
+  const std::vector<double> uav_goal{sc.goal_uav.x(), sc.goal_uav.y(), sc.goal_uav.z()};
+  double zlo = 1e300, zhi = -1e300;
+  for (double g : sched.ground) zlo = std::min(zlo, g + L.h_min), zhi = std::max(zhi, g + L.h_max);
+  StageResult s2;
+  if (!cancelled())
+    s2 = grow(3, {x0, y0, zlo}, {x1, y1, zhi}, uav_start, uav_goal, uav_draw, uav_roll,
+              [&](const double* v) {
+                return uav_point_ok(v[0], v[1], v[2], sched.sigma_of(Vec2(v[0], v[1])));
+              },
+              cfg, seed_uav, std::min(cfg.time_limit_s, remaining()), req.progress);
+  out.uav_iterations = s2.iterations, out.uav_nodes = s2.nodes, out.uav_runtime_s = s2.runtime_s;
+  if (!s2.found) {
+    out.status = stop_status();
+    std::ostringstream m;
+    m << "stage 2 (UAV): no tree branch reached the goal in " << s2.iterations << " samples ("
+      << s2.nodes << " nodes); closest " << s2.miss << " m";
+    out.message = m.str();
+    out.runtime_s = elapsed();
+    return out;
+  }
+  out.uav_length = s2.length;
+  out.uav_path.resize(Index(s2.dense.size()), 3);
+  for (std::size_t k = 0; k < s2.dense.size(); ++k)
+    for (int i = 0; i < 3; ++i) out.uav_path(Index(k), i) = s2.dense[k][std::size_t(i)];
+
+  // ---- States of the plan ------------------------------------------------------------
+  const double dt = sc.dt;
+  out.ugv.resize(N + 1, kUgvStateDim);
+  {
+    double len = 0;
+    for (int i = 0; i < N; ++i) len += (sched.p[i + 1] - sched.p[i]).norm();
+    const double speed = len / T;
+    for (int i = 0; i <= N; ++i) {
+      const int j = std::min(i, N - 1);
+      const Vec2 d = sched.p[j + 1] - sched.p[j];
+      out.ugv(i, 0) = sched.p[i].x(), out.ugv(i, 1) = sched.p[i].y();
+      out.ugv(i, 2) = speed;
+      out.ugv(i, 3) = std::atan2(d.y(), d.x());
+    }
+    for (int i = 0; i < N; ++i) {
+      const int j = std::min(i + 1, N - 1);
+      const double dth = wrap(out.ugv(j, 3) - out.ugv(i, 3));
+      // Steering that turns the heading of segment i into that of segment i+1.
+      out.ugv(i, 4) = speed > 0 && j != i ? std::atan(L.wheelbase * dth / (speed * dt)) : 0.0;
+    }
+    out.ugv(N, 4) = out.ugv(N - 1, 4);
+    for (int i = 1; i <= N; ++i)  // unwrap the heading so finite differences are rates
+      out.ugv(i, 3) = out.ugv(i - 1, 3) + wrap(out.ugv(i, 3) - out.ugv(i - 1, 3));
+  }
+  out.uav.resize(N + 1, kUavStateDim);
+  {
+    std::vector<double> key(s2.dense.size());
+    for (std::size_t k = 0; k < s2.dense.size(); ++k) {
+      key[k] = sched.sigma_of(Vec2(s2.dense[k][0], s2.dense[k][1]));
+      if (k) key[k] = std::max(key[k], key[k - 1]);  // the spread landing gaps may dip
+    }
+    std::vector<std::vector<double>> P;
+    for (int i = 0; i <= N; ++i) P.push_back(at_key(s2.dense, key, double(i) / N, 3));
+    P.back() = uav_goal;  // the last point is within goal_tolerance of it
+    double yaw_prev = wrap(sc.heading_uav), roll_prev = 0.0;
+    for (int i = 0; i <= N; ++i) {
+      const int j = std::min(i, N - 1);
+      const double dx = P[j + 1][0] - P[j][0], dy = P[j + 1][1] - P[j][1], dz = P[j + 1][2] - P[j][2];
+      const double dh = std::hypot(dx, dy), d = std::sqrt(dh * dh + dz * dz);
+      out.uav(i, 0) = P[i][0], out.uav(i, 1) = P[i][1], out.uav(i, 2) = P[i][2];
+      out.uav(i, 3) = i < N ? d / dt : out.uav(N - 1, 3);
+      out.uav(i, 5) = i < N ? (d > 1e-9 ? std::atan2(dz, dh) : 0.0) : out.uav(N - 1, 5);
+      const double yaw = i < N ? (dh > 1e-6 ? std::atan2(dy, dx) : yaw_prev) : yaw_prev;
+      out.uav(i, 6) = i ? out.uav(i - 1, 6) + wrap(yaw - yaw_prev) : yaw;
+      yaw_prev = yaw;
+    }
+    for (int i = 0; i <= N; ++i) {  // coordinated turn over segment i (docs/discretisation.md)
+      if (i < N) {
+        const double r = (out.uav(i + 1, 6) - out.uav(i, 6)) / dt;
+        roll_prev = std::atan(out.uav(i, 3) * r * std::cos(out.uav(i, 5)) / kGravity);
+      }
+      out.uav(i, 4) = roll_prev;
+    }
+  }
+  const bool cut = s1.iterations < cfg.iterations || s2.iterations < cfg.iterations;
+  out.status = cancelled() ? Status::kInterrupted : (cut ? Status::kTimeout : Status::kSolved);
+  std::ostringstream m;
+  m << "UGV tree " << s1.nodes << " nodes / " << s1.iterations << " samples, path " << s1.length
+    << " m; UAV tree " << s2.nodes << " nodes / " << s2.iterations << " samples, path "
+    << s2.length << " m";
+  out.message = m.str();
+  out.runtime_s = elapsed();
+  return out;
+}
+
+}  // namespace agplan::baselines
