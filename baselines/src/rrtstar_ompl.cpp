@@ -226,18 +226,25 @@ class PointChecker : public ob::StateValidityChecker {
 struct Schedule {
   std::vector<Vec2> p;        // N+1 points, equal arc length
   std::vector<double> ground; // H under each point
-  double sigma_of(const Vec2& q) const {  // in [0, 1]; nearest point of the polyline
-    double best = 1e300, s = 0;
-    const Index n = Index(p.size()) - 1;
-    for (Index i = 0; i < n; ++i) {
-      const Vec2 d = p[i + 1] - p[i];
-      const double L2 = d.squaredNorm();
-      const double t = L2 > 0 ? std::clamp((q - p[i]).dot(d) / L2, 0.0, 1.0) : 0.0;
-      const double e = (p[i] + t * d - q).squaredNorm();
-      if (e < best) best = e, s = (double(i) + t) / double(n);
+  // The stamp of a point: the UGV's path fraction, averaged over the schedule's points with
+  // Gaussian weights in their distance (scale kStamp). Unlike the nearest point, it keeps
+  // increasing as a point moves along a path with kinks (where the nearest point freezes).
+  static constexpr double kStamp = 15.0;
+  double sigma_of(const Vec2& q) const {
+    const std::size_t n = p.size();
+    double dmin = 1e300;
+    d2.resize(n);
+    for (std::size_t i = 0; i < n; ++i) d2[i] = (p[i] - q).squaredNorm(), dmin = std::min(dmin, d2[i]);
+    double sw = 0, s = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double e = (d2[i] - dmin) / (2 * kStamp * kStamp);
+      if (e > 20) continue;
+      const double w = std::exp(-e);
+      sw += w, s += w * double(i);
     }
-    return s;
+    return s / (sw * double(n - 1));
   }
+  mutable std::vector<double> d2;
   void at(double sigma, Vec2& xy, double& h) const {
     const Index n = Index(p.size()) - 1;
     const double f = std::clamp(sigma, 0.0, 1.0) * double(n);
