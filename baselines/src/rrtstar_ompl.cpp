@@ -230,19 +230,33 @@ struct Schedule {
   // Gaussian weights in their distance (scale kStamp). Unlike the nearest point, it keeps
   // increasing as a point moves along a path with kinks (where the nearest point freezes).
   static constexpr double kStamp = 15.0;
+  // The path is extended straight beyond both ends (pad points) so that the stamp does not
+  // saturate near the start and the goal; stamps beyond [0, 1] mean the UGV waits there.
+  std::vector<Vec2> pad;
+  int npad = 0;
+  void build() {
+    const int n = int(p.size());
+    const double step = (p[n - 1] - p[0]).norm() > 0 ? std::max(1e-3, (p[1] - p[0]).norm()) : 1.0;
+    npad = int(std::ceil(4 * kStamp / step));
+    const Vec2 t0 = (p[1] - p[0]).normalized(), t1 = (p[n - 1] - p[n - 2]).normalized();
+    pad.clear();
+    for (int k = npad; k >= 1; --k) pad.push_back(p[0] - k * step * t0);
+    pad.insert(pad.end(), p.begin(), p.end());
+    for (int k = 1; k <= npad; ++k) pad.push_back(p[n - 1] + k * step * t1);
+  }
   double sigma_of(const Vec2& q) const {
-    const std::size_t n = p.size();
+    const std::size_t m = pad.size();
     double dmin = 1e300;
-    d2.resize(n);
-    for (std::size_t i = 0; i < n; ++i) d2[i] = (p[i] - q).squaredNorm(), dmin = std::min(dmin, d2[i]);
+    d2.resize(m);
+    for (std::size_t i = 0; i < m; ++i) d2[i] = (pad[i] - q).squaredNorm(), dmin = std::min(dmin, d2[i]);
     double sw = 0, s = 0;
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t i = 0; i < m; ++i) {
       const double e = (d2[i] - dmin) / (2 * kStamp * kStamp);
       if (e > 20) continue;
       const double w = std::exp(-e);
-      sw += w, s += w * double(i);
+      sw += w, s += w * (double(i) - npad);
     }
-    return s / (sw * double(n - 1));
+    return s / (sw * double(p.size() - 1));
   }
   mutable std::vector<double> d2;
   void at(double sigma, Vec2& xy, double& h) const {
@@ -503,6 +517,7 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
       sched.p.emplace_back(p[0], p[1]);
       sched.ground.push_back(W.height(p[0], p[1]));
     }
+    sched.build();
   }
 
   // ---- Stage 2: the UAV, time-stamped by its projection onto the UGV's schedule ---------

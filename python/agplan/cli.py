@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+from . import planners
 from pathlib import Path
 
 EXIT_FEASIBLE, EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
@@ -44,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--experiment", type=int, choices=[1, 2, 3, 4], help="the paper's Experiment N")
     where.add_argument("--start", type=_triple, help="shared start X,Y,Z (with --goal)")
     pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start)")
-    pl.add_argument("--planner", default="aiwpso", choices=["aiwpso", "pso"])
+    pl.add_argument("--planner", default="aiwpso", choices=planners.names())
     pl.add_argument("--particles", type=int, default=600)
     pl.add_argument("--iterations", type=int, default=1000)
     pl.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")

@@ -14,13 +14,15 @@ struct RrtStarConfig {
   // Budget per stage: the tree grows until `iterations` samples or `time_limit_s` (whichever
   // comes first). Only an iteration-bound run is reproducible: the time limit cuts at a
   // machine-dependent point.
-  long iterations = 4000;
+  long iterations = 200000;
   double time_limit_s = 10.0;
   // Samples farther than `range` (m) from the tree are pulled in to this distance. An edge
   // covers at most v_edge * 10 dt, so this also caps the edge length.
   double range = 40.0;
   double goal_bias = 0.05;          // probability that a sample is the goal
-  double goal_tolerance = 0.5;      // m: a node this close to the goal reaches it
+  // m: a node this close to the goal reaches it; the last edge of the plan is then bent
+  // onto the goal exactly (the gap spread over the edge, checked by the verifier).
+  double goal_tolerance = 6.0;
   int steps_per_edge = 10;
   double dt = 0.2;                  // s, the controller's step (not the plan's Δt)
   // Proportional gains (1/s): UGV steering toward the pure-pursuit arc through the target
@@ -29,10 +31,10 @@ struct RrtStarConfig {
   double k_steer = 4.0, k_speed = 1.5, k_pitch = 1.5;
   // Speeds (m/s) the curvature limits are evaluated at (the plan's final speeds come from
   // the resampling and are checked again by the verifier).
-  double ugv_speed = 20.0, uav_speed = 25.0;
+  double ugv_speed = 10.0, uav_speed = 12.0;
   // A rewired edge must land this close to the child it connects to (position m, heading
   // rad); a new node is the controller's landing state itself.
-  double land_tolerance = 1.0, land_heading_tolerance = 0.1;
+  double land_tolerance = 0.5, land_heading_tolerance = 0.1;
   std::uint64_t seed = 1;
   void validate() const;  // throws std::invalid_argument naming the field
 };
