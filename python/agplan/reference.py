@@ -220,3 +220,21 @@ def objective(world, scenario: Scenario, controls, margins: Margins = Margins.ze
     if single:
         return {k: float(v[0]) for k, v in terms.items()}
     return terms
+
+
+def objective_from_states(world, scenario: Scenario, uav, ugv):
+    """Controls by finite differences and F with its terms, for finished states (planners
+    that return states, such as RRT*). Returns (controls (N, 5), terms dict of floats); the
+    roll rate comes from the states' roll column, as in the forward model."""
+    uav = np.asarray(uav, dtype=float)
+    ugv = np.asarray(ugv, dtype=float)
+    dt = float(scenario.dt)
+    wrap = lambda a: (a + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
+    controls = np.stack([np.diff(uav[:, 3]) / dt, np.diff(uav[:, 5]) / dt,
+                         wrap(np.diff(uav[:, 6])) / dt, np.diff(ugv[:, 2]) / dt,
+                         np.diff(ugv[:, 4]) / dt], axis=1)
+    roll = uav[:-1, 4]
+    roll_rate = np.diff(roll, prepend=0.0) / dt
+    r = Rollout(uav[None], ugv[None], controls[None], roll_rate[None])
+    terms = _terms(world, scenario, r, Margins.zero(), True)
+    return controls, {k: float(v[0]) for k, v in terms.items()}
