@@ -12,6 +12,13 @@ from agplan.scenario import Scenario, experiment
 from agplan.world import World
 
 TINY = dict(particles=12, iterations=3, progress=False)
+# Planners whose budget is not particles x iterations get a small sample budget instead, so
+# that they stop on a count (repeatable) rather than on the clock.
+TINY_OPTIONS = {"rrtstar": {"iterations": 8000, "time_limit_s": 120.0}}
+
+
+def tiny(name):
+    return dict(TINY, options=TINY_OPTIONS.get(name))
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +44,8 @@ def _cut_scenario():
 
 @pytest.mark.parametrize("name", planners.names())
 def test_same_seed_same_result(world, name):
-    a = agplan.plan(experiment(1), world, planner=name, seed=7, **TINY)
-    b = agplan.plan(experiment(1), world, planner=name, seed=7, **TINY)
+    a = agplan.plan(experiment(1), world, planner=name, seed=7, **tiny(name))
+    b = agplan.plan(experiment(1), world, planner=name, seed=7, **tiny(name))
     assert a.status == b.status
     np.testing.assert_array_equal(a.controls, b.controls)
     np.testing.assert_array_equal(a.uav, b.uav)
@@ -47,7 +54,7 @@ def test_same_seed_same_result(world, name):
 
 @pytest.mark.parametrize("name", planners.names())
 def test_best_cost_never_increases(world, name):
-    res = agplan.plan(experiment(1), world, planner=name, seed=3, **TINY)
+    res = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
     h = np.asarray(res.history)
     assert h.size >= 1
     assert np.all(np.diff(h) <= 0), h
@@ -66,7 +73,7 @@ def test_tiny_time_budget_returns_promptly_with_a_status(world, name):
 
 @pytest.mark.parametrize("name", planners.names())
 def test_goal_cut_off_is_never_claimed_feasible(cut_world, name):
-    res = agplan.plan(_cut_scenario(), cut_world, planner=name, seed=2, **TINY)
+    res = agplan.plan(_cut_scenario(), cut_world, planner=name, seed=2, **tiny(name))
     assert res.status in {"no_solution", "solved", "timeout"}
     assert not res.feasible
     assert res.violations
