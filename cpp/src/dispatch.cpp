@@ -72,7 +72,7 @@ std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
   float terms[detail::kNumTerms * kBlock];
   const auto& K = detail::fast_kernels();
   for (std::size_t b = 0; b < ld; b += kBlock) {
-    K.evaluate(m, X.data(), ld, b, terms);
+    K.evaluate(m, X.data() + b, ld, terms);
     for (std::size_t p = b; p < std::min(n, b + kBlock); ++p) F[p] = terms[detail::kF * kBlock + (p - b)];
   }
   return F;

@@ -15,9 +15,8 @@ namespace agplan::detail {
 
 namespace {
 
-void evaluate(const ModelParams<float>& m, const float* X, std::size_t ld, std::size_t p0,
-              float* terms) {
-  StridedControls<float> src{X + p0, ld};
+void evaluate(const ModelParams<float>& m, const float* U, std::size_t stride, float* terms) {
+  StridedControls<float> src{U, stride};
   rollout_block<float, kBlock, false>(m, src, terms, Recorder<float>{});
 }
 
@@ -28,7 +27,7 @@ void evaluate(const ModelParams<float>& m, const float* X, std::size_t ld, std::
 // blocking, so the trajectory of the swarm does not depend on it.
 class SwarmStep {
  public:
-  SwarmStep(const SwarmView& s, std::size_t p0) : s_(s), p0_(p0) {
+  SwarmStep(const SwarmView& s, std::size_t p0) : s_(s), p0_(p0), base_(s.block(p0)) {
     for (int p = 0; p < kBlock; ++p) {
       st_[p] = s.rng[p0 + p];
       w_[p] = s.w[p0 + p];
@@ -47,9 +46,10 @@ class SwarmStep {
     for (int k = 0; k < kControlDim; ++k) {
       const std::size_t d = std::size_t(i) * kControlDim + k;
       const float lo = s_.lo[k], hi = s_.hi[k], vm = s_.vmax[k], g = s_.G[d];
-      float* __restrict x = s_.X + d * s_.ld + p0_;
-      float* __restrict v = s_.V + d * s_.ld + p0_;
-      const float* __restrict pb = s_.P + d * s_.ld + p0_;
+      const std::size_t o = base_ + d * kBlock;
+      float* __restrict x = s_.X + o;
+      float* __restrict v = s_.V + o;
+      const float* __restrict pb = s_.P + o;
       float* __restrict out = buf_ + k * kBlock;
       std::uint32_t* __restrict st = st_;
       const float* __restrict w = w_;
@@ -74,7 +74,7 @@ class SwarmStep {
 
  private:
   const SwarmView& s_;
-  std::size_t p0_;
+  std::size_t p0_, base_;
   alignas(64) std::uint32_t st_[kBlock];
   alignas(64) float w_[kBlock];
   alignas(64) float buf_[kControlDim * kBlock];
@@ -94,8 +94,9 @@ void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved)
   }
   if (!any) return;
   for (std::size_t d = 0; d < s.D; ++d) {
-    const float* __restrict x = s.X + d * s.ld + p0;
-    float* __restrict pb = s.P + d * s.ld + p0;
+    const std::size_t o = s.block(p0) + d * kBlock;
+    const float* __restrict x = s.X + o;
+    float* __restrict pb = s.P + o;
 #pragma GCC ivdep
     for (int p = 0; p < kBlock; ++p) pb[p] = mask[p] > 0.5f ? x[p] : pb[p];
   }

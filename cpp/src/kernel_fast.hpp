@@ -12,23 +12,31 @@ namespace agplan::detail {
 // Particles per block: a multiple of every vector width, small enough for L1.
 constexpr int kBlock = 32;
 
+// X, V and P are stored block by block, [block][d][lane]: the data of one block is
+// contiguous, so the once-per-iteration pass over it streams through memory and the
+// hardware prefetchers keep up (a [d][particle] layout makes every step a fresh miss).
 struct SwarmView {
-  float* X = nullptr;  // positions  [d][ld]
-  float* V = nullptr;  // velocities [d][ld]
-  float* P = nullptr;  // personal bests [d][ld]
+  float* X = nullptr;  // positions      at(d, p)
+  float* V = nullptr;  // velocities     at(d, p)
+  float* P = nullptr;  // personal bests at(d, p)
   const float* G = nullptr;   // global best [d]
   const float* w = nullptr;   // inertia per particle [ld]
   std::uint32_t* rng = nullptr;  // stream per particle [ld]
   float lo[5] = {}, hi[5] = {}, vmax[5] = {};
   float c1 = 2, c2 = 2;
-  std::size_t D = 0, ld = 0;
+  std::size_t D = 0, ld = 0;  // dimensions; particles padded to whole blocks
+
+  std::size_t block(std::size_t p0) const { return p0 / kBlock * D * kBlock; }
+  std::size_t at(std::size_t d, std::size_t p) const {
+    return block(p) + d * kBlock + p % kBlock;
+  }
 };
 
 struct FastKernels {
   const char* isa;
-  // Terms of the kBlock particles starting at p0: terms[t*kBlock + p].
-  void (*evaluate)(const ModelParams<float>& m, const float* X, std::size_t ld,
-                   std::size_t p0, float* terms);
+  // Terms of kBlock particles whose controls are U[(i*5 + k)*stride + p]: terms[t*kBlock + p].
+  void (*evaluate)(const ModelParams<float>& m, const float* U, std::size_t stride,
+                   float* terms);
   // One iteration for the kBlock particles starting at p0: the swarm update (Eq. 24-25,
   // velocity clamping) fused with the evaluation of the moved particles.
   void (*iterate)(const ModelParams<float>& m, const SwarmView& s, std::size_t p0,

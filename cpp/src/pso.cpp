@@ -98,7 +98,7 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     rng[p] = detail::particle_stream(cfg.seed, p);
     for (std::size_t d = 0; d < D; ++d) {
       const int k = int(d % 5);
-      X[d * ld + p] = s.lo[k] + (s.hi[k] - s.lo[k]) * detail::unit_float(detail::xorshift32(rng[p]));
+      X[s.at(d, p)] = s.lo[k] + (s.hi[k] - s.lo[k]) * detail::unit_float(detail::xorshift32(rng[p]));
     }
   }
   const std::size_t nseed = std::min(req.initial.size(), n);
@@ -106,10 +106,10 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     for (int i = 0; i < N; ++i)
       for (int k = 0; k < kControlDim; ++k) {
         const double u = std::clamp(req.initial[j](i, k), double(s.lo[k]), double(s.hi[k]));
-        X[(std::size_t(i) * kControlDim + k) * ld + j] = float(u);
+        X[s.at(std::size_t(i) * kControlDim + k, j)] = float(u);
       }
   for (std::size_t p = n; p < ld; ++p)
-    for (std::size_t d = 0; d < D; ++d) X[d * ld + p] = X[d * ld];
+    for (std::size_t d = 0; d < D; ++d) X[s.at(d, p)] = X[s.at(d, 0)];
   P = X;
 
   int threads = cfg.threads;
@@ -149,7 +149,7 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       if (with_update)
         K.iterate(m, s, p0, terms);
       else
-        K.evaluate(m, X.data(), ld, p0, terms);
+        K.evaluate(m, X.data() + s.block(p0), kBlock, terms);
       for (int p = 0; p < kBlock; ++p) {
         const float fi = float(sane(terms[detail::kF * kBlock + p]));
         f[p0 + p] = fi;
@@ -172,7 +172,7 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       if (pf[p] < pf[j]) j = p;  // strict: ties keep the lowest index, whatever the threads
     if (first || j != best || improved[j]) {
       best = j;
-      for (std::size_t d = 0; d < D; ++d) G[d] = P[d * ld + best];
+      for (std::size_t d = 0; d < D; ++d) G[d] = P[s.at(d, best)];
     }
   };
 
