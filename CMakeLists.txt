@@ -36,9 +36,11 @@ set(AGPLAN_KERNEL_VARIANTS generic)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   list(APPEND AGPLAN_KERNEL_VARIANTS avx2 avx512)
 endif()
+# use_gather: GCC's generic tuning emulates gathers with scalar loads; the bilinear lookups
+# are most of the kernel's time and real gathers make it about 16% faster on AVX-512.
 set(AGPLAN_ISA_FLAGS_generic "")
-set(AGPLAN_ISA_FLAGS_avx2 -march=x86-64-v3)
-set(AGPLAN_ISA_FLAGS_avx512 -march=x86-64-v4 -mprefer-vector-width=512)
+set(AGPLAN_ISA_FLAGS_avx2 -march=x86-64-v3 -mtune-ctrl=use_gather)
+set(AGPLAN_ISA_FLAGS_avx512 -march=x86-64-v4 -mprefer-vector-width=512 -mtune-ctrl=use_gather)
 set(AGPLAN_KERNEL_OBJECTS)
 foreach(isa IN LISTS AGPLAN_KERNEL_VARIANTS)
   add_library(agplan_kernel_${isa} OBJECT cpp/src/kernel_fast.cpp)
