@@ -15,9 +15,18 @@ namespace agplan::detail {
 
 namespace {
 
+// Both no-fly variants are compiled; the choice is made once per block, outside the loop.
+template <class Source>
+void rollout(const ModelParams<float>& m, Source& src, float* terms) {
+  if (m.circles)
+    rollout_block<float, kBlock, false, Source, true>(m, src, terms, Recorder<float>{});
+  else
+    rollout_block<float, kBlock, false, Source, false>(m, src, terms, Recorder<float>{});
+}
+
 void evaluate(const ModelParams<float>& m, const float* U, std::size_t stride, float* terms) {
   StridedControls<float> src{U, stride};
-  rollout_block<float, kBlock, false>(m, src, terms, Recorder<float>{});
+  rollout(m, src, terms);
 }
 
 // The swarm update of Eq. (24)-(25) with velocity clamping, done step by step as the
@@ -82,7 +91,7 @@ class SwarmStep {
 
 void iterate(const ModelParams<float>& m, const SwarmView& s, std::size_t p0, float* terms) {
   SwarmStep src(s, p0);
-  rollout_block<float, kBlock, false>(m, src, terms, Recorder<float>{});
+  rollout(m, src, terms);
 }
 
 void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved) {

@@ -98,6 +98,13 @@ struct ModelParams {
   T b[5] = {};
   T penalty = 0, terminal = 0;
   GridView<T> H, edt, sdf;
+  // The float kernel measures no-fly distance to the zones' circles when every zone is a
+  // circle (World::nofly_circular) and there are at most kMaxCircles of them: a few square
+  // roots instead of a gathered SDF lookup. Unused slots sit far away. The exact double
+  // path always uses the SDF, as the NumPy reference does.
+  static constexpr int kMaxCircles = 8;
+  bool circles = false;
+  T cx[kMaxCircles] = {}, cy[kMaxCircles] = {}, cr[kMaxCircles] = {};
 };
 
 template <class T>
@@ -136,6 +143,17 @@ ModelParams<T> make_params(const World& w, const Scenario& sc, const Margins& m,
     return g;
   };
   p.H = view(H); p.edt = view(edt); p.sdf = view(sdf);
+  const auto& circ = w.nofly_circles();
+  if (std::is_same_v<T, float> && w.nofly_circular() &&
+      circ.size() <= std::size_t(ModelParams<T>::kMaxCircles)) {
+    p.circles = true;
+    for (int z = 0; z < ModelParams<T>::kMaxCircles; ++z) {
+      const bool used = std::size_t(z) < circ.size();
+      p.cx[z] = T(used ? circ[std::size_t(z)].centre.x() : 1e9);
+      p.cy[z] = T(used ? circ[std::size_t(z)].centre.y() : 1e9);
+      p.cr[z] = T(used ? circ[std::size_t(z)].radius : 0.0);
+    }
+  }
   return p;
 }
 
@@ -163,7 +181,7 @@ struct StridedControls {
 
 // Simulates B particles and writes terms[t*B + p]. With Record, also writes every state
 // (the exact path).
-template <class T, int B, bool Record, class Source>
+template <class T, int B, bool Record, class Source, bool Circles = false>
 void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
                    const Recorder<T>& rec) {
   alignas(64) T ux[B], uy[B], uz[B], uv[B], uroll[B], upitch[B], uyaw[B];
@@ -187,6 +205,9 @@ void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
   const T gu0 = m.goal_uav[0], gu1 = m.goal_uav[1], gu2 = m.goal_uav[2];
   const T gg0 = m.goal_ugv[0], gg1 = m.goal_ugv[1];
   const GridView<T> gridH = m.H, gridE = m.edt, gridS = m.sdf;
+  constexpr int NC = ModelParams<T>::kMaxCircles;
+  T zx[NC], zy[NC], zr[NC];
+  for (int z = 0; z < NC; ++z) zx[z] = m.cx[z], zy[z] = m.cy[z], zr[z] = m.cr[z];
   const std::size_t ld = src.stride();
   for (int i = 0; i < N; ++i) {
     const T* __restrict u = src.step(i);
@@ -253,7 +274,18 @@ void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
       const T band = vmax(T(0), band_lo - h) + vmax(T(0), h - band_hi);
       const T clr = vmax(T(0), uav_clr - (uz[p] - bilinear(gridH, ux[p], uy[p])));
       const T gclr = vmax(T(0), ugv_clr - bilinear(gridE, gx[p], gy[p]));
-      const T nf = vmax(T(0), nofly_margin - bilinear(gridS, ux[p], uy[p]));
+      T nfd;
+      if constexpr (Circles) {
+        nfd = T(1e30);
+#pragma GCC unroll 8
+        for (int z = 0; z < NC; ++z) {
+          const T dx = ux[p] - zx[z], dy = uy[p] - zy[z];
+          nfd = vmin(nfd, k_sqrt(dx * dx + dy * dy) - zr[z]);
+        }
+      } else {
+        nfd = bilinear(gridS, ux[p], uy[p]);
+      }
+      const T nf = vmax(T(0), nofly_margin - nfd);
       const T lx = ux[p] - gx[p], ly = uy[p] - gy[p];
       const T link = vmax(T(0), k_sqrt(lx * lx + ly * ly + h * h) - link_max);
       pen[p] += band + clr + gclr + nf + link + lat + bank;

@@ -141,6 +141,22 @@ World::World(GridD elevation, GridB drivable, double cell_size, Vec2 origin,
         sdf_(r, c) = std::isfinite(d) ? d * cell_size_ : (d > 0 ? 1e6 : -1e6);
       }
   }
+  for (const auto& poly : nofly_) {
+    Vec2 c(0, 0);
+    for (const auto& v : poly.vertices) c += v;
+    c /= double(poly.vertices.size());
+    double rmin = std::numeric_limits<double>::infinity(), rmax = 0;
+    for (const auto& v : poly.vertices) {
+      rmin = std::min(rmin, (v - c).norm());
+      rmax = std::max(rmax, (v - c).norm());
+    }
+    if (poly.vertices.size() < 8 || !(rmax > 0) || rmax - rmin > 0.02 * rmax) {
+      nofly_circular_ = false;
+      nofly_circles_.clear();
+      break;
+    }
+    nofly_circles_.push_back({c, rmax});
+  }
   elevation_f_ = to_float(elevation_);
   edt_f_ = to_float(edt_);
   sdf_f_ = to_float(sdf_);

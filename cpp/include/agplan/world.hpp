@@ -13,6 +13,13 @@ struct Polygon {
   bool contains(const Vec2& p) const;  // even-odd rule
 };
 
+// A no-fly polygon that is a regular polygon inscribed in this circle (e.g. the paper's
+// cylinders); the circle contains the polygon, so distances to it are conservative.
+struct Circle {
+  Vec2 centre{0, 0};
+  double radius = 0;
+};
+
 class World {
  public:
   // Throws std::invalid_argument naming the field on bad input.
@@ -37,6 +44,11 @@ class World {
   const GridF& edt_f() const { return edt_f_; }
   const GridF& sdf_f() const { return sdf_f_; }
 
+  // The circles of the no-fly zones when every zone is circular (vertex radii within 2%),
+  // else empty with nofly_circular() false: the float kernel then uses the SDF grid.
+  const std::vector<Circle>& nofly_circles() const { return nofly_circles_; }
+  bool nofly_circular() const { return nofly_circular_; }
+
   double height(double x, double y) const { return bilinear(elevation_, x, y); }
   double clearance(double x, double y) const { return bilinear(edt_, x, y); }
   double nofly_distance(double x, double y) const { return bilinear(sdf_, x, y); }
@@ -52,6 +64,8 @@ class World {
   std::vector<Polygon> nofly_;
   GridD edt_, sdf_;
   GridF elevation_f_, edt_f_, sdf_f_;
+  std::vector<Circle> nofly_circles_;
+  bool nofly_circular_ = true;
 };
 
 // Exact Euclidean distance transform (Felzenszwalb & Huttenlocher): for every cell, the
