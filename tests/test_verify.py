@@ -456,3 +456,21 @@ def test_random_nofly_exact_test_matches_dense_sampling(seed):
         assert m["min_nofly_distance_m"] == pytest.approx(dense_distance(world, P), abs=2e-3)
     else:
         assert m["min_nofly_distance_m"] < 0
+
+
+def test_start_state_must_be_the_scenarios():
+    # A plan that is already moving (or pitched, or steering) at t = 0 when the scenario
+    # starts at rest has jumped its state: flagged even though every later step is fine.
+    for arr, col, value, what in (("uav", 3, 5.0, "UAV speed"), ("uav", 5, 0.1, "UAV pitch"),
+                                  ("ugv", 2, 5.0, "UGV speed"),
+                                  ("ugv", 4, 0.1, "UGV steering angle")):
+        uav, ugv = CLEAN_UAV.copy(), CLEAN_UGV.copy()
+        (uav if arr == "uav" else ugv)[0, col] = value
+        vs = [v for v in check(uav, ugv, consistency_tol_m=None) if v.constraint == "start_state"]
+        assert len(vs) == 1 and vs[0].step == 0 and what in vs[0].message, (what, vs)
+        assert vs[0].value == pytest.approx(value) and vs[0].limit == 0.0
+    # A scenario that starts moving accepts the same state.
+    uav = CLEAN_UAV.copy()
+    uav[0, 3] = 5.0
+    moving = dataclasses.replace(SC, speed_uav=5.0)
+    assert "start_state" not in codes(check(uav, CLEAN_UGV, sc=moving, consistency_tol_m=None))

@@ -127,7 +127,6 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     is smoothed, and the smoothed one is returned only if the verifier accepts it."""
     sc, world = ctx.scenario, ctx.world
     N = sc.N
-    consistency = 1e-3
     has_plan = raw.controls is not None or raw.uav is not None
     if raw.controls is not None:
         uav, ugv, controls, objective = _exact(world, sc, raw.controls)
@@ -136,12 +135,12 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
         uav, ugv = np.asarray(raw.uav, dtype=float), np.asarray(raw.ugv, dtype=float)
         controls, objective = objective_from_states(world, sc, uav, ugv,
                                                     lateral_limits=lateral_limits)
-        consistency = None  # a state planner's states need not be an Euler integration
     else:
         # No plan at all: the start held for the whole horizon stands in, reported infeasible.
         uav, ugv, controls, objective = _exact(world, sc, np.zeros((N, 5)))
-    violations = verify(world, sc, uav, ugv, lateral_limits=lateral_limits,
-                        consistency_tol_m=consistency)
+    # The same checks as `agplan verify DIR`, whatever the planner: finished states must be
+    # an Euler integration of the model too (a path that is not is not drivable as given).
+    violations = verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
     if not has_plan:
         violations = [Violation("no_plan", -1, float("nan"), float("nan"),
                                 f"{planner} found no plan ({raw.status}): {raw.message}")] + violations

@@ -105,13 +105,13 @@ def _fill_index(moving: np.ndarray) -> Optional[np.ndarray]:
 
 
 def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.0,
-                          heading0: float = 0.0, steer0: float = 0.0):
+                          heading0: float = 0.0, steer0: float = 0.0, pitch0: float = 0.0):
     """UAV states (N+1, 7) and UGV states (N+1, 5) whose explicit-Euler integration
     (docs/discretisation.md) gives the positions P (N+1, 3) and Q (N+1, 2) exactly.
 
     State i's speed, pitch and yaw (heading) are those of segment i; a vehicle standing
-    still keeps its last direction (before it first moves: its first direction; never
-    moving: yaw0 / heading0). Roll is the coordinated turn of segment i. The UGV's
+    still keeps its last direction (before it first moves: its first direction, but the
+    start's pitch0; never moving: yaw0 / heading0). Roll is the coordinated turn of segment i. The UGV's
     steering turns the heading of segment i into that of segment i+1; on the last
     segment it is held, and while standing still it keeps its last value (steer0 before
     the first move).
@@ -129,10 +129,13 @@ def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.
     fill = _fill_index(dist > _STILL_M)
     if fill is None:
         yaw = np.full(n, yaw0)
-        pitch = np.zeros(n)
+        pitch = np.full(n, pitch0)
     else:
         yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0])[fill])
         pitch = np.arctan2(d[:, 2], horiz)[fill]
+        # Standing before the first move, the UAV keeps the start's pitch: the start
+        # state is the scenario's, whatever direction it leaves in.
+        pitch[:int(np.argmax(dist > _STILL_M))] = pitch0
     v = dist / dt
     uav[:n, 3], uav[n, 3] = v, v[-1]
     uav[:n, 5], uav[n, 5] = pitch, pitch[-1]
@@ -156,8 +159,10 @@ def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.
     if known.any():
         k = np.where(known, np.arange(n), -1)
         k = np.maximum.accumulate(k)
-        k[k < 0] = int(np.argmax(known))
+        first = int(np.argmax(known))
+        k[k < 0] = first
         steer = steer[k]
+        steer[:first] = steer0    # the start's steering until the wheels first turn
     else:
         steer[:] = steer0
     ugv[:n, 2], ugv[n, 2] = vg, vg[-1]
@@ -315,7 +320,8 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
 
     def judge(P, Q):
         su, sg = states_from_positions(P, Q, dt, lim.wheelbase_m, yaw0=raw_u[0, 6],
-                                       heading0=raw_g[0, 3], steer0=raw_g[0, 4])
+                                       heading0=raw_g[0, 3], steer0=raw_g[0, 4],
+                                       pitch0=raw_u[0, 5])
         return su, sg, verify(world, scenario, su, sg, lateral_limits=lateral_limits,
                               max_listed=n + 1)
 

@@ -27,7 +27,7 @@ _CHUNK = 2_000_000        # elements of a (points x edges) matrix computed at on
 
 # Every code verify() can report, in the order it checks them.
 CONSTRAINTS = (
-    "shape", "horizon", "finite", "start", "uav_map", "ugv_map",
+    "shape", "horizon", "finite", "start", "start_state", "uav_map", "ugv_map",
     "uav_speed", "ugv_speed", "uav_travel_speed", "ugv_travel_speed",
     "uav_acceleration", "ugv_acceleration",
     "uav_pitch", "uav_pitch_rate", "uav_yaw_rate", "uav_bank",
@@ -319,7 +319,7 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
     Returns the violations (empty if the trajectory is feasible), at most `max_listed`
     per constraint code, each carrying the total count of violating steps. Every bound
     is relaxed by `tol`. `consistency_tol_m=None` skips the dynamic-consistency check
-    (for smoothed trajectories); `lateral_limits=False` skips bank angle and lateral
+    (diagnostics only: plan() and `agplan verify` always run it); `lateral_limits=False` skips bank angle and lateral
     acceleration (the paper's exact setting).
     """
     rep = _Report(tol, max_listed)
@@ -352,6 +352,17 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
             rep.single("start", 0, d, start_tolerance_m,
                        f"{who} starts {d:.6g} m from the scenario's start (tolerance "
                        f"{start_tolerance_m:.6g} m)")
+    # The rest of the start state: a plan that starts moving when the scenario starts at
+    # rest has jumped its speed at t = 0, which no bounded acceleration allows.
+    start_state = (("UAV speed", uav[0, 3], scenario.speed_uav, "m/s"),
+                   ("UAV pitch", uav[0, 5], scenario.pitch_uav, "rad"),
+                   ("UGV speed", ugv[0, 2], scenario.speed_ugv, "m/s"),
+                   ("UGV steering angle", ugv[0, 4], scenario.steer_ugv, "rad"))
+    for what, have, want, unit in start_state:
+        if abs(float(have) - float(want)) > 1e-6 + tol:
+            rep.single("start_state", 0, float(have), float(want),
+                       f"{what} at the start is {float(have):.6g} {unit}, the scenario's is "
+                       f"{float(want):.6g} {unit}")
     steps = np.arange(N + 1)
     for code, who, P in (("uav_map", "UAV", uav), ("ugv_map", "UGV", ugv)):
         inside = _lookup(world.contains, P[:, 0], P[:, 1], dtype=bool)
