@@ -44,9 +44,10 @@ def _cut_scenario():
 
 @pytest.mark.parametrize("name", planners.names())
 def test_same_seed_same_result(world, name):
-    a = agplan.plan(experiment(1), world, planner=name, seed=7, **tiny(name))
-    b = agplan.plan(experiment(1), world, planner=name, seed=7, **tiny(name))
+    a = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
+    b = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
     assert a.status == b.status
+    assert a.status != "no_solution", "a plan to compare, not two failures"
     np.testing.assert_array_equal(a.controls, b.controls)
     np.testing.assert_array_equal(a.uav, b.uav)
     np.testing.assert_array_equal(a.ugv, b.ugv)
@@ -87,3 +88,14 @@ def test_apso_reports_no_solution_when_the_road_is_cut(cut_world):
     res = agplan.plan(_cut_scenario(), cut_world, planner="apso", seed=2, **TINY)
     assert res.status == "no_solution"
     assert "A*" in res.message
+
+
+@pytest.mark.parametrize("options,field", [({"min_steps": 0}, "min_steps"),
+                                           ({"key_spacing_m": 0}, "key_spacing_m"),
+                                           ({"turn_deg": "x"}, "turn_deg"),
+                                           ({"astar_margin_m": float("nan")}, "astar_margin_m")])
+def test_apso_bad_option_value_is_named(world, options, field):
+    if "apso" not in planners.names():
+        pytest.skip("APSO not built")
+    with pytest.raises(ValueError, match=field):
+        agplan.plan(experiment(1), world, planner="apso", seed=1, options=options, **TINY)

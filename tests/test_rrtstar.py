@@ -8,7 +8,9 @@ from agplan import planners
 pytestmark = pytest.mark.skipif(not hasattr(agplan._core, "RrtStarPlanner"),
                                 reason="built without OMPL")
 
-FAST = {"iterations": 1500, "time_limit_s": 30.0}
+# Enough samples for both trees to reach their goals on Experiment 1 with seed 3 (about
+# 7 s), stopping on the count so that the run is repeatable.
+FAST = {"iterations": 8000, "time_limit_s": 120.0}
 
 
 def test_rrtstar_registered():
@@ -28,9 +30,9 @@ def test_experiment1_reaches_goals_or_says_so():
 
 def test_same_seed_same_path():
     sc = agplan.experiment(1)
-    a = agplan.plan(sc, planner="rrtstar", seed=5, options=FAST)
-    b = agplan.plan(sc, planner="rrtstar", seed=5, options=FAST)
-    assert a.status == b.status
+    a = agplan.plan(sc, planner="rrtstar", seed=3, options=FAST)
+    b = agplan.plan(sc, planner="rrtstar", seed=3, options=FAST)
+    assert a.status == b.status == "solved"       # a path to compare, not two failures
     np.testing.assert_array_equal(a.ugv, b.ugv)
     np.testing.assert_array_equal(a.uav, b.uav)
 

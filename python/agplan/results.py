@@ -138,6 +138,10 @@ def load_world_for(doc: dict):
     from .world import World
     from .worldgen import paper_world
     src = doc.get("world") or {}
-    if src.get("kind") == "npz":
+    kind = src.get("kind", "builtin")
+    if kind == "npz":
         return World.load(src["path"])
-    return paper_world(**({"cell_size": src["cell_size"]} if "cell_size" in src else {}))
+    if kind == "builtin" and src.get("name", "paper") == "paper":
+        return paper_world(**({"cell_size": src["cell_size"]} if "cell_size" in src else {}))
+    raise ValueError(f"the result was planned on a world it does not record (world = {src!r}); "
+                     f"save that world (World.save) and pass it with --world FILE.npz")

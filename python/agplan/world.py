@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 from functools import cached_property
+from pathlib import Path
 from typing import Iterable, List, Sequence, Tuple
 
 import numpy as np
@@ -257,5 +258,7 @@ class World:
             if missing:
                 raise ValueError(f"{path}: missing keys {sorted(missing)} in the world file")
             nofly = json.loads(str(z["nofly_json"]))
-            return cls(z["elevation"], z["drivable"], float(z["cell_size"]),
-                       tuple(z["origin"].tolist()), nofly)
+            world = cls(z["elevation"], z["drivable"], float(z["cell_size"]),
+                        tuple(z["origin"].tolist()), nofly)
+        world.source = {"kind": "npz", "path": str(Path(path).resolve())}
+        return world

@@ -197,4 +197,7 @@ def paper_world(cell_size: float = 2.0) -> World:
     elev[road] = 0.0
 
     zones = [circle(cx, cy, r, 32) for cx, cy, r in ZONES]
-    return World(elev, road, cell_size, (0.0, 0.0), zones)
+    world = World(elev, road, cell_size, (0.0, 0.0), zones)
+    # Recorded in result.json so that `agplan verify DIR` rebuilds the same world.
+    world.source = {"kind": "builtin", "name": "paper", "cell_size": float(cell_size)}
+    return world

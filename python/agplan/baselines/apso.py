@@ -55,6 +55,20 @@ def _options(ctx) -> dict:
     if unknown:
         raise ValueError(f"apso: unknown option(s) {sorted(unknown)}; known: {sorted(OPTIONS)}")
     opts.update(ctx.options)
+    # Values too: a bad one is bad input, not an infeasible problem.
+    for key, value in opts.items():
+        lo = 0.0 if key == "astar_margin_m" else None
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        if key == "min_steps":
+            ok = ok and float(value).is_integer() and value >= 1
+        elif ok:
+            ok = value >= lo if lo is not None else value > 0
+            ok = ok and (key != "turn_deg" or value < 180)
+        if not ok:
+            need = {"min_steps": "an integer >= 1", "astar_margin_m": "finite and >= 0",
+                    "turn_deg": "in (0, 180)"}.get(key, "finite and > 0")
+            raise ValueError(f"apso option {key} must be {need}, got {value!r}")
+    opts["min_steps"] = int(opts["min_steps"])
     return opts
 
 
