@@ -74,7 +74,12 @@ def time_core(pb: Problem, n: int, K: int, N: int, threads: int, initial) -> tup
     out = _core.SwarmPlanner(cfg).plan(pb.cworld, csc, pb.cmargins, initial, float("inf"), None)
     if _core.status_name(out.status) != "solved":
         raise RuntimeError(f"core run ended {_core.status_name(out.status)}: {out.message}")
+    LAST_PROFILE.clear()
+    LAST_PROFILE.update(out.profile)
     return float(out.runtime_s), float(out.best_cost)
+
+
+LAST_PROFILE: dict = {}
 
 
 def reference_pso(pb: Problem, n: int, K: int, initial, seed: int) -> tuple:
@@ -149,23 +154,28 @@ def main(argv=None) -> int:
     core_med, core_runs, core_best = median_time(
         lambda: time_core(pb, n, K, N, args.threads, initial), args.repeats)
     rss_core = peak_rss_mib()
+    profile = dict(LAST_PROFILE)   # of the last paper-settings run
     core_1t, _ = time_core(pb, n, max(1, K // 10), N, 1, initial)
     core_2t, _ = time_core(pb, n, max(1, K // 10), N, 2, initial)
 
     # 2. Scaling of the core (random initialisation: the cost per step does not depend on
-    # where the particles drive). Sizes stop at the paper's, since each varies alone.
-    sizes = {"n": [n // 4, n // 2, n], "K": [K // 8, K // 4, K // 2], "N": [N // 4, N // 2, N]}
+    # where the particles drive), one size varied at a time around n = 600, K = 400,
+    # N = 500. Particle counts are whole blocks (32): a partial block costs a full one,
+    # which would read as a sub-linear exponent. Each point is the fastest of its repeats
+    # (interference on a shared machine only ever adds time).
+    sizes = {"n": [160, 320, 640], "K": [100, 200, 400], "N": [125, 250, 500]}
+    base = {"n": n, "K": 400, "N": N}
     if args.quick:
         sizes = {"n": [32, 64, 128], "K": [5, 10, 20], "N": [125, 250, 500]}
-    base = {"n": n, "K": K // 4 if not args.quick else 10, "N": N}
+        base = {"n": n, "K": 10, "N": N}
     scaling = {}
     for var, values in sizes.items():
         times = []
         for v in values:
             p = dict(base, **{var: v})
-            t, _, _ = median_time(lambda: time_core(pb, p["n"], p["K"], p["N"], args.threads, []),
-                                  args.scaling_repeats)
-            times.append(t)
+            runs = [time_core(pb, p["n"], p["K"], p["N"], args.threads, [])[0]
+                    for _ in range(args.scaling_repeats)]
+            times.append(min(runs))
         scaling[var] = {"values": values, "seconds": times,
                         "exponent": fit_exponent(values, times)}
 
@@ -193,6 +203,7 @@ def main(argv=None) -> int:
         "peak_rss_mib": {"before_core": rss0, "after_core": rss_core, "end": rss_end},
         "swarm_state_mib": 3 * N * 5 * ((n + 63) // 64 * 64) * 4 / 2**20,
         "scaling": scaling,
+        "profile_last_run_s": profile,
         "paper_matlab_s": 275.08,
     }
     out = Path(args.out)
@@ -213,6 +224,15 @@ def main(argv=None) -> int:
         ("peak RSS after the core runs", f"{rss_core:.0f} MiB",
          f"swarm state {result['swarm_state_mib']:.1f} MiB; {rss_end:.0f} MiB after NumPy"),
     ]
+    wall = core_runs[-1]
+    cpu = profile.get("iterate", 0.0) + profile.get("keep_best", 0.0)
+    rows.append(("profile of the last run (s)",
+                 f"{wall:.3f}",
+                 f"update+rollout {profile.get('iterate', 0):.2f} CPU-s, keep_best "
+                 f"{profile.get('keep_best', 0):.2f} CPU-s (over {profile.get('threads', 0):.0f} "
+                 f"threads: {cpu / max(profile.get('threads', 1), 1):.2f} s each), serial "
+                 f"{profile.get('serial', 0):.3f} s, setup {profile.get('setup', 0):.3f} s, "
+                 f"initial evaluation {profile.get('init_evaluate', 0):.3f} s"))
     for var, s in scaling.items():
         rows.append((f"runtime exponent in {var}", f"{s['exponent']:.3f}",
                      ", ".join(f"{v}: {t:.3f} s" for v, t in zip(s["values"], s["seconds"]))))
