@@ -51,6 +51,7 @@ const char* kernel_isa() { return detail::fast_kernels().isa; }
 std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
                                   const MatrixRM& controls, const Margins& margins) {
   using detail::kBlock;
+  sc.validate();
   if (controls.cols() != kControlDim || controls.rows() % sc.N != 0) {
     std::ostringstream s;
     s << "controls must be (n*N) x 5 with N = " << sc.N << ", got " << controls.rows() << " x "

@@ -16,6 +16,7 @@ constexpr int kExactBlock = 1;  // one sequence at a time: the exact path is not
 
 Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& controls,
                  const Margins& margins) {
+  sc.validate();  // a direct caller (C++ or agplan._core) gets the field named, not a crash
   if (controls.rows() != sc.N || controls.cols() != kControlDim) {
     std::ostringstream s;
     s << "controls must be N x 5 = " << sc.N << " x 5, got " << controls.rows() << " x "

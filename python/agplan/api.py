@@ -92,6 +92,9 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     else:
         world_source = getattr(world, "source", None) or {"kind": "user"}
     margins = margins or Margins()
+    if not isinstance(margins, Margins):
+        raise ValueError(f"margins must be an agplan.Margins, got {margins!r}")
+    margins.validate()
     if not lateral_limits:
         scenario = scenario.with_(limits=_without_lateral(scenario.limits))
     validate_problem(world, scenario)

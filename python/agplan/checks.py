@@ -35,7 +35,7 @@ def validate_problem(world, sc: Scenario) -> None:
         raise ValueError(f"dt must be finite and > 0, got {sc.dt!r}")
     for name in ("penalty_weight", "terminal_weight"):
         v = getattr(sc, name)
-        if not (math.isfinite(v) and v >= 0):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
             raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
     for name in ("heading_uav", "heading_ugv"):
         v = getattr(sc, name)
@@ -98,7 +98,9 @@ def validate_settings(particles, iterations, seed, threads, time_limit_s) -> Non
         raise ValueError(f"iterations must be an integer >= 1, got {iterations!r}")
     if seed is not None and (not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64):
         raise ValueError(f"seed must be an integer in [0, 2^64), got {seed!r}")
-    if not isinstance(threads, (int, np.integer)) or threads < 0:
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
         raise ValueError(f"threads must be an integer >= 0 (0 = all cores), got {threads!r}")
-    if time_limit_s is not None and not (time_limit_s >= 0):
+    if time_limit_s is not None and (isinstance(time_limit_s, bool)
+                                     or not isinstance(time_limit_s, (int, float, np.number))
+                                     or not time_limit_s >= 0):
         raise ValueError(f"time_limit_s must be >= 0, got {time_limit_s!r}")

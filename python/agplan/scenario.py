@@ -47,13 +47,17 @@ class Limits:
     def validate(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if not isinstance(v, (int, float)) or math.isnan(v):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
                 raise ValueError(f"limits.{f.name} must be a number, got {v!r}")
             if f.name in ("ugv_lat_acc_max", "uav_bank_max"):
                 if not v > 0:
                     raise ValueError(f"limits.{f.name} must be > 0 (inf disables it), got {v!r}")
             elif not (math.isfinite(v) and v > 0):
                 raise ValueError(f"limits.{f.name} must be finite and > 0, got {v!r}")
+        # The model takes tan and sec of these angles.
+        for name in ("uav_pitch_max", "ugv_steer_max"):
+            if getattr(self, name) >= math.pi / 2:
+                raise ValueError(f"limits.{name} must be below pi/2 rad, got {getattr(self, name)!r}")
         if self.h_min_m >= self.h_max_m:
             raise ValueError(f"limits.h_min_m ({self.h_min_m}) must be below limits.h_max_m ({self.h_max_m})")
 
@@ -103,6 +107,13 @@ class Margins:
     @classmethod
     def zero(cls) -> "Margins":
         return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+    def validate(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if (isinstance(v, bool) or not isinstance(v, (int, float))
+                    or not (math.isfinite(v) and v >= 0)):
+                raise ValueError(f"margins.{f.name} must be finite and >= 0, got {v!r}")
 
 
 @dataclass(frozen=True)
