@@ -211,7 +211,20 @@ def test_lateral_acceleration():
 def test_heading_turn_at_rest_is_not_curvature():
     uav, ugv = CLEAN_UAV.copy(), CLEAN_UGV.copy()
     ugv[57:, 3] = 0.3                         # standing still at the goal
-    assert check(uav, ugv) == []
+    # Not a curvature or steering violation (no division by a zero speed), but Eq. 2 cannot
+    # turn a vehicle that stands still: the heading column is inconsistent with it.
+    assert codes(check(uav, ugv)) == {"ugv_heading_consistency"}
+    assert check(uav, ugv, consistency_tol_m=None) == []
+
+
+def test_steering_and_roll_columns_must_match_the_motion():
+    uav, ugv = CLEAN_UAV.copy(), CLEAN_UGV.copy()
+    ugv[20, 4] += 0.05                        # a steering angle the heading did not follow
+    uav[30, 4] += 0.05                        # a roll the turn rate does not give
+    vs = check(uav, ugv)
+    assert {"ugv_heading_consistency", "uav_roll_consistency"} <= codes(vs)
+    steps = {v.constraint: v.step for v in vs}
+    assert steps["ugv_heading_consistency"] == 20 and steps["uav_roll_consistency"] == 30
 
 
 def test_dynamic_consistency():

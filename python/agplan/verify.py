@@ -32,7 +32,7 @@ CONSTRAINTS = (
     "uav_acceleration", "ugv_acceleration",
     "uav_pitch", "uav_pitch_rate", "uav_yaw_rate", "uav_bank",
     "ugv_steer", "ugv_steer_rate", "ugv_curvature", "ugv_lateral_acceleration",
-    "uav_consistency", "ugv_consistency",
+    "uav_consistency", "ugv_consistency", "ugv_heading_consistency", "uav_roll_consistency",
     "band", "uav_clearance", "ugv_clearance", "nofly", "link",
     "uav_goal", "ugv_goal",
 )
@@ -428,6 +428,16 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
                 seg, err_u, hi=consistency_tol_m)
         rep.add("ugv_consistency", "UGV |displacement - v dt (direction of heading)|", " m",
                 seg, err_g, hi=consistency_tol_m)
+        # The heading turns by v tan(steer) / L dt (Eq. 2): a steering column that does
+        # not produce the heading change is not the vehicle's.
+        turn = _wrap(np.diff(ugv[:, 3]) - v_g[:-1] * np.tan(ugv[:-1, 4]) / lim.wheelbase_m * dt)
+        rep.add("ugv_heading_consistency", "UGV |heading change - v tan(steer) / L dt|",
+                " rad", seg, np.abs(turn), hi=1e-6)
+        # Roll is the coordinated turn of the segment: atan(v yaw rate cos(pitch) / g).
+        yaw_rate = _wrap(np.diff(uav[:, 6])) / dt
+        roll = np.arctan(v_u[:-1] * yaw_rate * np.cos(pitch[:-1]) / G)
+        rep.add("uav_roll_consistency", "UAV |roll - atan(v yaw rate cos(pitch) / g)|",
+                " rad", seg, np.abs(roll - uav[:-1, 4]), hi=1e-6)
 
     # Geometry at every state and along every segment.
     sseg, sfrac, su, sg = _samples(uav, ugv, substep_m)
