@@ -159,12 +159,12 @@ def main(argv=None) -> int:
     core_2t, _ = time_core(pb, n, max(1, K // 10), N, 2, initial)
 
     # 2. Scaling of the core (random initialisation: the cost per step does not depend on
-    # where the particles drive), one size varied at a time around n = 600, K = 400,
-    # N = 500. Particle counts are whole blocks (32): a partial block costs a full one,
+    # where the particles drive), one size varied at a time around n = 600, K = 800,
+    # N = 500 (long enough that the fixed cost of a run, ~30 ms, does not bend the fit). Particle counts are whole blocks (32): a partial block costs a full one,
     # which would read as a sub-linear exponent. Each point is the fastest of its repeats
     # (interference on a shared machine only ever adds time).
-    sizes = {"n": [160, 320, 640], "K": [100, 200, 400], "N": [125, 250, 500]}
-    base = {"n": n, "K": 400, "N": N}
+    sizes = {"n": [160, 320, 640], "K": [200, 400, 800], "N": [125, 250, 500]}
+    base = {"n": n, "K": 800, "N": N}
     if args.quick:
         sizes = {"n": [32, 64, 128], "K": [5, 10, 20], "N": [125, 250, 500]}
         base = {"n": n, "K": 10, "N": N}
