@@ -102,7 +102,10 @@ def test_uav_in_nofly_zone_is_rejected(world):
 
 @pytest.mark.parametrize("kw,field", [(dict(particles=1), "particles"), (dict(iterations=0), "iterations"),
                                       (dict(planner="astar"), "planner"), (dict(init="zero"), "init"),
-                                      (dict(seed=-3), "seed")])
+                                      (dict(seed=-3), "seed"),
+                                      (dict(margins=agplan.Margins(nofly=float("nan"))), "margins.nofly"),
+                                      (dict(time_limit_s="abc"), "time_limit_s"),
+                                      (dict(threads=True), "threads")])
 def test_bad_settings_name_the_field(world, kw, field):
     args = dict(particles=4, iterations=1, seed=1)
     args.update(kw)
@@ -118,16 +121,6 @@ def test_initial_state_round_trips_through_result_files():
     for k in ("speed_uav", "pitch_uav", "speed_ugv", "steer_ugv"):
         del old[k]  # files written before these fields existed read as starting at rest
     assert scenario_from_dict(old).speed_ugv == 0.0
-
-
-@pytest.mark.parametrize("kw,field", [
-    (dict(margins=agplan.Margins(nofly=float("nan"))), "margins.nofly"),
-    (dict(time_limit_s="abc"), "time_limit_s"),
-    (dict(threads=True), "threads"),
-])
-def test_bad_settings_name_the_field(world, kw, field):
-    with pytest.raises(ValueError, match=field):
-        agplan.plan(agplan.experiment(1), world, particles=4, iterations=1, **kw)
 
 
 def test_angle_limits_must_stay_below_a_right_angle():
