@@ -87,6 +87,10 @@ def test_plan_on_a_saved_world(tmp_path):
     ["plan", "--experiment", "1", "--iterations", "0"],
     ["plan", "--start", "515,75", "--goal", "875,1092,18"],
     ["plan", "--experiment", "9"],
+    ["plan", "--experiment", "1", "--option", "velocity_clamp"],
+    ["plan", "--experiment", "1", "--option", "velocity_clamp=fast"],
+    ["plan", "--experiment", "1", "--option", "velocity_clamp=2"],
+    ["plan", "--experiment", "1", "--option", "bogus=1"],
 ])
 def test_bad_input_exits_2(argv, tmp_path, capsys):
     assert main(argv + ["--out", str(tmp_path / "x"), "--quiet", "--no-plots"]) == 2
@@ -100,3 +104,12 @@ def test_infeasible_plan_exits_3(tmp_path):
     assert code == 3
     doc = json.loads((out / "result.json").read_text())
     assert doc["feasible"] is False and doc["violations"]
+
+
+def test_option_reaches_the_swarm(tmp_path):
+    out = tmp_path / "opt"
+    assert main(["plan", "--experiment", "1", "--particles", "30", "--iterations", "2",
+                 "--seed", "1", "--option", "velocity_clamp=0.05", "--option", "c1=1.5",
+                 "--out", str(out), "--quiet", "--no-plots"]) in (0, 3)
+    settings = json.loads((out / "result.json").read_text())["settings"]
+    assert settings["velocity_clamp"] == 0.05 and settings["c1"] == 1.5

@@ -62,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="drop agplan's lateral-acceleration and bank limits (the paper's exact model)")
     pl.add_argument("--no-smooth", action="store_true",
                     help="return the raw plan, without PCHIP smoothing (the paper's Experiment 6 ablation)")
+    pl.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                    help="a planner option, repeatable (e.g. velocity_clamp=0.001 for the "
+                         "swarms, iterations=8000 for rrtstar)")
     pl.add_argument("--no-plots", action="store_true", help="do not draw the figures")
     pl.add_argument("--out", type=Path, required=True)
     pl.add_argument("--quiet", action="store_true")
@@ -124,10 +127,20 @@ def _cmd_plan(args) -> int:
     if args.world is not None:
         world = World.load(args.world)
         world.source = {"kind": "npz", "path": str(args.world.resolve())}
+    options = {}
+    for item in args.option:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--option must be KEY=VALUE, got {item!r}")
+        try:
+            options[key] = int(text) if text.strip().lstrip("+-").isdigit() else float(text)
+        except ValueError:
+            raise ValueError(f"--option {key}: value must be a number, got {text!r}") from None
     res = plan(sc, world, planner=args.planner, particles=args.particles,
                iterations=args.iterations, seed=args.seed, init=args.init, threads=args.threads,
                time_limit_s=args.time_limit, lateral_limits=not args.no_lateral_limits,
-               progress=None if not args.quiet else False, smooth=not args.no_smooth)
+               progress=None if not args.quiet else False, smooth=not args.no_smooth,
+               options=options)
     res.save(args.out)
     if not args.no_plots:
         try:

@@ -227,6 +227,27 @@ def swarm_config(ctx: PlanContext, adaptive: bool) -> "_core.PsoConfig":
     return cfg
 
 
+# The swarm's own coefficients a run may override through options= (or the CLI's
+# --option KEY=VALUE); PsoConfig.validate() checks the values and names the field.
+SWARM_OPTIONS = ("c1", "c2", "w_max", "w_min", "w_fixed", "velocity_clamp")
+
+
+def swarm_options(ctx: PlanContext, cfg: "_core.PsoConfig") -> "_core.PsoConfig":
+    unknown = sorted(set(ctx.options) - set(SWARM_OPTIONS))
+    if unknown:
+        raise ValueError(f"options {unknown} are not options of the swarm planners; "
+                         f"known: {', '.join(SWARM_OPTIONS)}")
+    for key, value in ctx.options.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"option {key} must be a number, got {value!r}")
+        setattr(cfg, key, float(value))
+    try:
+        cfg.validate()
+    except ValueError as e:
+        raise ValueError(f"option {e}") from None
+    return cfg
+
+
 def _swarm(adaptive: bool):
     def run(ctx: PlanContext) -> RawPlan:
         initial, note = [], ""
@@ -235,7 +256,7 @@ def _swarm(adaptive: bool):
                 initial = guided_seeds(ctx, ctx.particles)
             except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
                 note = f"guided seeds unavailable ({e}); uniform initialisation only. "
-        cfg = swarm_config(ctx, adaptive)
+        cfg = swarm_options(ctx, swarm_config(ctx, adaptive))
         solver = _core.SwarmPlanner(cfg)
         cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
         out = run_interruptible(
