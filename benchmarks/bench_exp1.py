@@ -67,19 +67,15 @@ class Problem:
 
 
 def time_core(pb: Problem, n: int, K: int, N: int, threads: int, initial) -> tuple:
-    """Seconds of one core run (its own clock, setup included) and its best cost."""
+    """Seconds of one core run (its own clock, setup included), its best cost and its
+    per-phase profile."""
     _, csc = pb.core_scenario(N)
     cfg = _core.PsoConfig()
     cfg.particles, cfg.iterations, cfg.threads, cfg.seed = n, K, threads, pb.seed
     out = _core.SwarmPlanner(cfg).plan(pb.cworld, csc, pb.cmargins, initial, float("inf"), None)
     if _core.status_name(out.status) != "solved":
         raise RuntimeError(f"core run ended {_core.status_name(out.status)}: {out.message}")
-    LAST_PROFILE.clear()
-    LAST_PROFILE.update(out.profile)
-    return float(out.runtime_s), float(out.best_cost)
-
-
-LAST_PROFILE: dict = {}
+    return float(out.runtime_s), float(out.best_cost), dict(out.profile)
 
 
 def reference_pso(pb: Problem, n: int, K: int, initial, seed: int) -> tuple:
@@ -123,9 +119,10 @@ def fit_exponent(xs, ys) -> float:
 
 
 def median_time(fn, repeats: int) -> tuple:
+    """Median seconds, every run's seconds, and every run's (best cost, profile)."""
     runs = [fn() for _ in range(repeats)]
     secs = [r[0] for r in runs]
-    return statistics.median(secs), secs, [r[1] for r in runs]
+    return statistics.median(secs), secs, [r[1:] for r in runs]
 
 
 def main(argv=None) -> int:
@@ -151,12 +148,13 @@ def main(argv=None) -> int:
           f"threads {args.threads or os.cpu_count()}, {cpu_model()}", file=sys.stderr)
 
     # 1. The core at the paper's settings.
-    core_med, core_runs, core_best = median_time(
+    core_med, core_runs, core_rest = median_time(
         lambda: time_core(pb, n, K, N, args.threads, initial), args.repeats)
     rss_core = peak_rss_mib()
-    profile = dict(LAST_PROFILE)   # of the last paper-settings run
-    core_1t, _ = time_core(pb, n, max(1, K // 10), N, 1, initial)
-    core_2t, _ = time_core(pb, n, max(1, K // 10), N, 2, initial)
+    core_best = [r[0] for r in core_rest]
+    profile = core_rest[-1][1]   # of the last paper-settings run
+    core_1t = time_core(pb, n, max(1, K // 10), N, 1, initial)[0]
+    core_2t = time_core(pb, n, max(1, K // 10), N, 2, initial)[0]
 
     # 2. Scaling of the core (random initialisation: the cost per step does not depend on
     # where the particles drive), one size varied at a time around n = 600, K = 800,

@@ -22,7 +22,7 @@ from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from .reference import G, objective_from_states
-from .scenario import Scenario
+from .scenario import Margins, Scenario
 from .verify import verify
 
 __all__ = ["SmoothParams", "SmoothResult", "smooth", "states_from_positions", "OUTCOMES"]
@@ -277,7 +277,8 @@ def _project(world, lim, P, Q, raw_u, raw_g, margin: float, w: int):
     # UAV no-fly zones: back toward the raw path.
     if world.nofly:
         sdf_raw = world.nofly_sdf(raw_P[:, 0], raw_P[:, 1])
-        need_u = np.minimum(2.0 + margin, sdf_raw)   # the grid's error, as Margins.nofly
+        # The optimiser's own no-fly margin covers the SDF grid's error here too.
+        need_u = np.minimum(Margins().nofly + margin, sdf_raw)
         bad = world.nofly_sdf(P[:, 0], P[:, 1]) < need_u
         keep = _keep_fraction(lambda X: world.nofly_sdf(X[:, 0], X[:, 1]) >= need_u[bad],
                               raw_P, P, bad)
