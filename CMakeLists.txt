@@ -58,6 +58,7 @@ add_library(agplan_core STATIC
   cpp/src/kernel_exact.cpp
   cpp/src/dispatch.cpp
   cpp/src/pso.cpp
+  cpp/src/route.cpp
   ${AGPLAN_KERNEL_OBJECTS})
 add_library(agplan::core ALIAS agplan_core)
 target_include_directories(agplan_core PUBLIC cpp/include PRIVATE cpp/src)
@@ -99,6 +100,7 @@ if(AGPLAN_BUILD_PYTHON)
     cpp/bindings/module.cpp
     cpp/bindings/bind_world.cpp
     cpp/bindings/bind_model.cpp
+    cpp/bindings/bind_route.cpp
     cpp/bindings/bind_planner.cpp
     ${AGPLAN_BASELINE_BINDINGS}
     WITH_SOABI)

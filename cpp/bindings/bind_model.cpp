@@ -7,7 +7,7 @@
 namespace py = pybind11;
 using namespace agplan;
 
-namespace {
+// Shared with bind_route.cpp.
 py::dict terms_dict(const Terms& t) {
   py::dict d;
   d["F"] = t.F; d["F_plain_sum"] = t.F_plain_sum;
@@ -17,7 +17,6 @@ py::dict terms_dict(const Terms& t) {
   d["punish_constraints"] = t.punish_constraints;
   return d;
 }
-}  // namespace
 
 void init_model(py::module_& m) {
   py::class_<Limits>(m, "Limits")

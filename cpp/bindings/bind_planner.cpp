@@ -24,6 +24,10 @@ void init_planner(py::module_& m) {
       .def_property_readonly("iteration", [](const Progress& p) { return p.iteration.load(); })
       .def_property_readonly("best_cost", [](const Progress& p) { return p.best_cost.load(); });
 
+  py::enum_<Encoding>(m, "Encoding", "What a swarm particle is: per-step controls or tracker knots.")
+      .value("controls", Encoding::kControls)
+      .value("tracker", Encoding::kTracker);
+
   py::class_<PsoConfig>(m, "PsoConfig")
       .def(py::init<>())
       .def_readwrite("particles", &PsoConfig::particles)
@@ -35,6 +39,9 @@ void init_planner(py::module_& m) {
       .def_readwrite("adaptive_inertia", &PsoConfig::adaptive_inertia)
       .def_readwrite("w_fixed", &PsoConfig::w_fixed)
       .def_readwrite("velocity_clamp", &PsoConfig::velocity_clamp)
+      .def_readwrite("encoding", &PsoConfig::encoding)
+      .def_readwrite("tracker", &PsoConfig::tracker)
+      .def_readwrite("exact_candidates", &PsoConfig::exact_candidates)
       .def_readwrite("threads", &PsoConfig::threads)
       .def_readwrite("seed", &PsoConfig::seed)
       .def("validate", &PsoConfig::validate);
@@ -42,6 +49,7 @@ void init_planner(py::module_& m) {
   py::class_<PlanOutput>(m, "PlanOutput")
       .def_readonly("status", &PlanOutput::status)
       .def_readonly("controls", &PlanOutput::controls)
+      .def_readonly("knots", &PlanOutput::knots)
       .def_readonly("best_cost", &PlanOutput::best_cost)
       .def_readonly("history", &PlanOutput::history)
       .def_readonly("iterations", &PlanOutput::iterations)
@@ -64,8 +72,10 @@ void init_planner(py::module_& m) {
       .def(
           "plan",
           [](SwarmPlanner& self, const World& world, const Scenario& sc, const Margins& margins,
-             std::vector<MatrixRM> initial, double time_limit_s, Progress* progress) {
+             std::vector<MatrixRM> initial, double time_limit_s, Progress* progress,
+             const Route* route) {
             PlanRequest req;
+            req.route = route;
             req.world = &world;
             req.scenario = sc;
             req.margins = margins;
@@ -78,5 +88,5 @@ void init_planner(py::module_& m) {
           py::arg("world"), py::arg("scenario"), py::arg("margins"),
           py::arg("initial") = std::vector<MatrixRM>{},
           py::arg("time_limit_s") = std::numeric_limits<double>::infinity(),
-          py::arg("progress") = nullptr);
+          py::arg("progress") = nullptr, py::arg("route") = nullptr);
 }

@@ -7,6 +7,7 @@ namespace py = pybind11;
 
 void init_world(py::module_& m);
 void init_model(py::module_& m);
+void init_route(py::module_& m);
 void init_planner(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
@@ -14,6 +15,7 @@ PYBIND11_MODULE(_core, m) {
   // std::invalid_argument maps to ValueError by pybind11's default translation.
   init_world(m);
   init_model(m);
+  init_route(m);
   init_planner(m);
   // Baselines, after the core types they take as arguments; their order does not matter.
   for (auto& fn : agplan_bindings::extra_binders()) fn(m);

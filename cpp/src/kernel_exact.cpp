@@ -2,6 +2,7 @@
 // here. Compiled without -ffast-math so that it matches the NumPy reference to 1e-9.
 #include "agplan/model.hpp"
 #include "kernel_impl.hpp"
+#include "tracker_impl.hpp"
 
 #include <algorithm>
 #include <sstream>
@@ -12,7 +13,34 @@ namespace agplan {
 
 namespace {
 constexpr int kExactBlock = 1;  // one sequence at a time: the exact path is not hot
+
+// One rollout in double with every state recorded, whatever produces the controls.
+template <class Source>
+Rollout record(const detail::ModelParams<double>& m, Source& src) {
+  const int N = m.N;
+  Rollout out;
+  out.uav.resize(N + 1, kUavStateDim);
+  out.ugv.resize(N + 1, kUgvStateDim);
+  out.controls.resize(N, kControlDim);
+  out.roll_rate.resize(N);
+  detail::Recorder<double> rec{out.uav.data(), out.ugv.data(), out.controls.data(),
+                               out.roll_rate.data()};
+  double t[detail::kNumTerms * kExactBlock];
+  detail::rollout_block<double, kExactBlock, true>(m, src, t, rec);
+  out.terms.F = t[detail::kF];
+  out.terms.F_UAV_H = t[detail::kUavH];
+  out.terms.F_UAV_E = t[detail::kUavE];
+  out.terms.F_UAV_D = t[detail::kUavD];
+  out.terms.F_UGV_E = t[detail::kUgvE];
+  out.terms.F_UGV_D = t[detail::kUgvD];
+  out.terms.punish_uav = t[detail::kPunUav];
+  out.terms.punish_ugv = t[detail::kPunUgv];
+  out.terms.punish_constraints = t[detail::kPunCon];
+  out.terms.F_plain_sum = out.terms.F_UAV_H + out.terms.F_UAV_E + out.terms.F_UAV_D +
+                          out.terms.F_UGV_E + out.terms.F_UGV_D;
+  return out;
 }
+}  // namespace
 
 Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& controls,
                  const Margins& margins) {
@@ -33,28 +61,37 @@ Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& control
   for (int i = 0; i < N; ++i)
     for (int k = 0; k < kControlDim; ++k)
       U[std::size_t(i) * kControlDim + k] = std::clamp(controls(i, k), -box[k], box[k]);
-  Rollout out;
-  out.uav.resize(N + 1, kUavStateDim);
-  out.ugv.resize(N + 1, kUgvStateDim);
-  out.controls.resize(N, kControlDim);
-  out.roll_rate.resize(N);
-  detail::Recorder<double> rec{out.uav.data(), out.ugv.data(), out.controls.data(),
-                               out.roll_rate.data()};
-  double t[detail::kNumTerms * kExactBlock];
   detail::StridedControls<double> src{U.data(), 1};
-  detail::rollout_block<double, kExactBlock, true>(m, src, t, rec);
-  out.terms.F = t[detail::kF];
-  out.terms.F_UAV_H = t[detail::kUavH];
-  out.terms.F_UAV_E = t[detail::kUavE];
-  out.terms.F_UAV_D = t[detail::kUavD];
-  out.terms.F_UGV_E = t[detail::kUgvE];
-  out.terms.F_UGV_D = t[detail::kUgvD];
-  out.terms.punish_uav = t[detail::kPunUav];
-  out.terms.punish_ugv = t[detail::kPunUgv];
-  out.terms.punish_constraints = t[detail::kPunCon];
-  out.terms.F_plain_sum = out.terms.F_UAV_H + out.terms.F_UAV_E + out.terms.F_UAV_D +
-                          out.terms.F_UGV_E + out.terms.F_UGV_D;
-  return out;
+  return record(m, src);
+}
+
+void check_knots(const Scenario& sc, const Route& route, const TrackerConfig& cfg,
+                 const MatrixRM& knots) {
+  sc.validate();
+  cfg.validate();
+  route.validate();
+  if (knots.rows() != cfg.knots || knots.cols() != kTrackerChannels) {
+    std::ostringstream s;
+    s << "knots must be K x 5 = " << cfg.knots << " x 5, got " << knots.rows() << " x "
+      << knots.cols();
+    throw std::invalid_argument(s.str());
+  }
+}
+
+Rollout simulate_tracker(const World& world, const Scenario& sc, const Route& route,
+                         const TrackerConfig& cfg, const MatrixRM& knots,
+                         const Margins& margins) {
+  check_knots(sc, route, cfg, knots);
+  const auto m = detail::make_params<double>(world, sc, margins, world.elevation().data(),
+                                             world.edt().data(), world.sdf().data());
+  const auto data = detail::make_tracker<double>(route, cfg, sc, m);
+  const auto box = tracker_box(cfg, sc.limits, margins);
+  std::vector<double> kv(std::size_t(cfg.knots) * kTrackerChannels);
+  for (int c = 0; c < kTrackerChannels; ++c)
+    for (int j = 0; j < cfg.knots; ++j)
+      kv[std::size_t(c) * cfg.knots + j] = std::clamp(knots(j, c), box.lo[c], box.hi[c]);
+  detail::TrackerControls<double, 1> src(m, data.params, kv.data(), 1);
+  return record(m, src);
 }
 
 }  // namespace agplan

@@ -50,7 +50,8 @@ class SwarmStep {
 
   static constexpr std::size_t stride() { return kBlock; }
 
-  const float* step(int i) {
+  template <class State>
+  const float* step(int i, const State&) {
     const float c1 = s_.c1, c2 = s_.c2;
     for (int k = 0; k < kControlDim; ++k) {
       const std::size_t d = std::size_t(i) * kControlDim + k;
@@ -94,6 +95,48 @@ void iterate(const ModelParams<float>& m, const SwarmView& s, std::size_t p0, fl
   rollout(m, src, terms);
 }
 
+void evaluate_tracker(const ModelParams<float>& m, const TrackerParams<float>& t,
+                      const float* X, float* terms) {
+  TrackerControls<float, kBlock> src(m, t, X, kBlock);
+  rollout(m, src, terms);
+}
+
+// In the tracker encoding a particle has a few dozen dimensions, so the whole block is
+// moved first (Eq. 24-25, clamped as in the controls encoding), then simulated.
+void iterate_tracker(const ModelParams<float>& m, const TrackerParams<float>& t,
+                     const SwarmView& s, std::size_t p0, float* terms) {
+  alignas(64) std::uint32_t st[kBlock];
+  alignas(64) float w[kBlock];
+  for (int p = 0; p < kBlock; ++p) {
+    st[p] = s.rng[p0 + p];
+    w[p] = s.w[p0 + p];
+  }
+  const std::size_t base = s.block(p0);
+  const float c1 = s.c1, c2 = s.c2;
+  for (std::size_t d = 0; d < s.D; ++d) {
+    const int k = s.channel(d);
+    const float lo = s.lo[k], hi = s.hi[k], vm = s.vmax[k], g = s.G[d];
+    float* __restrict x = s.X + base + d * kBlock;
+    float* __restrict v = s.V + base + d * kBlock;
+    const float* __restrict pb = s.P + base + d * kBlock;
+#pragma GCC ivdep
+    for (int p = 0; p < kBlock; ++p) {
+      std::uint32_t r = st[p];
+      r ^= r << 13; r ^= r >> 17; r ^= r << 5;
+      const float r1 = unit_float(r);
+      r ^= r << 13; r ^= r >> 17; r ^= r << 5;
+      const float r2 = unit_float(r);
+      st[p] = r;
+      float vel = w[p] * v[p] + c1 * r1 * (pb[p] - x[p]) + c2 * r2 * (g - x[p]);
+      vel = vmin(vmax(vel, -vm), vm);
+      v[p] = vel;
+      x[p] = vmin(vmax(x[p] + vel, lo), hi);
+    }
+  }
+  for (int p = 0; p < kBlock; ++p) s.rng[p0 + p] = st[p];
+  evaluate_tracker(m, t, s.X + base, terms);
+}
+
 void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved) {
   alignas(64) float mask[kBlock];
   bool any = false;
@@ -114,7 +157,8 @@ void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved)
 }  // namespace
 
 const FastKernels& AGPLAN_CAT(kernels_, AGPLAN_ISA)() {
-  static const FastKernels k{AGPLAN_STR(AGPLAN_ISA), &evaluate, &iterate, &keep_best};
+  static const FastKernels k{AGPLAN_STR(AGPLAN_ISA), &evaluate, &iterate, &evaluate_tracker,
+                             &iterate_tracker, &keep_best};
   return k;
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "kernel_impl.hpp"
+#include "tracker_impl.hpp"
 
 #include <cstddef>
 #include <cstdint>
@@ -25,6 +26,10 @@ struct SwarmView {
   float lo[5] = {}, hi[5] = {}, vmax[5] = {};
   float c1 = 2, c2 = 2;
   std::size_t D = 0, ld = 0;  // dimensions; particles padded to whole blocks
+  // Dimension d belongs to box channel d % 5 in the controls encoding (knots == 0), to
+  // channel d / knots in the tracker encoding.
+  int knots = 0;
+  int channel(std::size_t d) const { return knots ? int(d / std::size_t(knots)) : int(d % 5); }
 
   std::size_t block(std::size_t p0) const { return p0 / kBlock * D * kBlock; }
   std::size_t at(std::size_t d, std::size_t p) const {
@@ -41,6 +46,11 @@ struct FastKernels {
   // velocity clamping) fused with the evaluation of the moved particles.
   void (*iterate)(const ModelParams<float>& m, const SwarmView& s, std::size_t p0,
                   float* terms);
+  // The tracker encoding: the same two entries, the knots of a block read from X.
+  void (*evaluate_tracker)(const ModelParams<float>& m, const TrackerParams<float>& t,
+                           const float* X, float* terms);
+  void (*iterate_tracker)(const ModelParams<float>& m, const TrackerParams<float>& t,
+                          const SwarmView& s, std::size_t p0, float* terms);
   // P <- X for the particles of the block whose mask is set.
   void (*keep_best)(const SwarmView& s, std::size_t p0, const std::uint8_t* improved);
 };

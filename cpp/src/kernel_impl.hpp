@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 namespace agplan::detail {
 
@@ -89,6 +90,7 @@ template <class T>
 struct ModelParams {
   int N = 0;
   T dt = 0, inv_dt = 0;
+  double shift_x = 0, shift_y = 0;  // world position of the kernel frame's origin
   T x0[kUavStateDim] = {};  // UAV start state
   T g0[kUgvStateDim] = {};  // UGV start state
   T goal_uav[3] = {}, goal_ugv[2] = {};
@@ -115,12 +117,20 @@ ModelParams<T> make_params(const World& w, const Scenario& sc, const Margins& m,
   p.N = sc.N;
   p.dt = T(sc.dt);
   p.inv_dt = T(1.0 / sc.dt);
-  p.x0[0] = T(sc.start_uav.x()); p.x0[1] = T(sc.start_uav.y()); p.x0[2] = T(sc.start_uav.z());
+  // The float kernel works in a frame centred on the UGV's goal: near the goals, where the
+  // final approach needs millimetres, float positions then keep about 1e-7 m instead of
+  // the 1e-4 m they have at a kilometre from the map's origin.
+  const double sx = std::is_same_v<T, float> ? sc.goal_ugv.x() : 0.0;
+  const double sy = std::is_same_v<T, float> ? sc.goal_ugv.y() : 0.0;
+  p.shift_x = sx; p.shift_y = sy;
+  p.x0[0] = T(sc.start_uav.x() - sx); p.x0[1] = T(sc.start_uav.y() - sy);
+  p.x0[2] = T(sc.start_uav.z());
   p.x0[3] = T(sc.speed_uav); p.x0[5] = T(sc.pitch_uav); p.x0[6] = T(sc.heading_uav);
-  p.g0[0] = T(sc.start_ugv.x()); p.g0[1] = T(sc.start_ugv.y());
+  p.g0[0] = T(sc.start_ugv.x() - sx); p.g0[1] = T(sc.start_ugv.y() - sy);
   p.g0[2] = T(sc.speed_ugv); p.g0[3] = T(sc.heading_ugv); p.g0[4] = T(sc.steer_ugv);
-  for (int k = 0; k < 3; ++k) p.goal_uav[k] = T(sc.goal_uav[k]);
-  for (int k = 0; k < 2; ++k) p.goal_ugv[k] = T(sc.goal_ugv[k]);
+  p.goal_uav[0] = T(sc.goal_uav.x() - sx); p.goal_uav[1] = T(sc.goal_uav.y() - sy);
+  p.goal_uav[2] = T(sc.goal_uav.z());
+  p.goal_ugv[0] = T(sc.goal_ugv.x() - sx); p.goal_ugv[1] = T(sc.goal_ugv.y() - sy);
   p.uav_v_max = T(L.uav_v_max); p.ugv_v_max = T(L.ugv_v_max);
   p.pitch_max = T(L.uav_pitch_max); p.steer_max = T(L.ugv_steer_max);
   p.inv_wheelbase = T(1.0 / L.wheelbase);
@@ -139,7 +149,7 @@ ModelParams<T> make_params(const World& w, const Scenario& sc, const Margins& m,
   auto view = [&](const T* data) {
     GridView<T> g;
     g.data = data; g.rows = int(w.rows()); g.cols = int(w.cols());
-    g.ox = T(w.origin().x()); g.oy = T(w.origin().y()); g.inv_cs = T(1.0 / w.cell_size());
+    g.ox = T(w.origin().x() - sx); g.oy = T(w.origin().y() - sy); g.inv_cs = T(1.0 / w.cell_size());
     return g;
   };
   p.H = view(H); p.edt = view(edt); p.sdf = view(sdf);
@@ -149,8 +159,8 @@ ModelParams<T> make_params(const World& w, const Scenario& sc, const Margins& m,
     p.circles = true;
     for (int z = 0; z < ModelParams<T>::kMaxCircles; ++z) {
       const bool used = std::size_t(z) < circ.size();
-      p.cx[z] = T(used ? circ[std::size_t(z)].centre.x() : 1e9);
-      p.cy[z] = T(used ? circ[std::size_t(z)].centre.y() : 1e9);
+      p.cx[z] = T(used ? circ[std::size_t(z)].centre.x() - sx : 1e9);
+      p.cy[z] = T(used ? circ[std::size_t(z)].centre.y() - sy : 1e9);
       p.cr[z] = T(used ? circ[std::size_t(z)].radius : 0.0);
     }
   }
@@ -168,14 +178,23 @@ struct Recorder {
   T* roll_rate = nullptr; // [B][N]
 };
 
-// Where a rollout reads the commanded controls of step i: step(i)[k * stride() + p]. This
-// one reads a swarm array laid out [step][component][particle]; the optimiser's source
-// (kernel_fast.cpp) computes each step's controls just before they are used.
+// The states of a block of B particles during a rollout, one array per state component.
+template <class T, int B>
+struct BlockState {
+  alignas(64) T ux[B], uy[B], uz[B], uv[B], uroll[B], upitch[B], uyaw[B];
+  alignas(64) T gx[B], gy[B], gv[B], gh[B], gs[B];
+};
+
+// Where a rollout reads the commanded controls of step i: step(i, state)[k * stride() + p],
+// called before step i is integrated, with the block's state i. This one reads a control
+// array laid out [step][component][particle]; the swarm's update (kernel_fast.cpp) and the
+// tracker (tracker_impl.hpp) compute each step's controls just before they are used.
 template <class T>
 struct StridedControls {
   const T* U;
   std::size_t ld;
-  const T* step(int i) const { return U + std::size_t(i) * kControlDim * ld; }
+  template <class State>
+  const T* step(int i, const State&) const { return U + std::size_t(i) * kControlDim * ld; }
   std::size_t stride() const { return ld; }
 };
 
@@ -184,8 +203,12 @@ struct StridedControls {
 template <class T, int B, bool Record, class Source, bool Circles = false>
 void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
                    const Recorder<T>& rec) {
-  alignas(64) T ux[B], uy[B], uz[B], uv[B], uroll[B], upitch[B], uyaw[B];
-  alignas(64) T gx[B], gy[B], gv[B], gh[B], gs[B];
+  BlockState<T, B> st;
+  T* __restrict ux = st.ux; T* __restrict uy = st.uy; T* __restrict uz = st.uz;
+  T* __restrict uv = st.uv; T* __restrict uroll = st.uroll; T* __restrict upitch = st.upitch;
+  T* __restrict uyaw = st.uyaw;
+  T* __restrict gx = st.gx; T* __restrict gy = st.gy; T* __restrict gv = st.gv;
+  T* __restrict gh = st.gh; T* __restrict gs = st.gs;
   alignas(64) T sH[B], sE[B], sD[B], tE[B], tD[B], pen[B], dU[B], dG[B];
   for (int p = 0; p < B; ++p) {
     ux[p] = m.x0[0]; uy[p] = m.x0[1]; uz[p] = m.x0[2]; uv[p] = m.x0[3];
@@ -210,7 +233,7 @@ void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
   for (int z = 0; z < NC; ++z) zx[z] = m.cx[z], zy[z] = m.cy[z], zr[z] = m.cr[z];
   const std::size_t ld = src.stride();
   for (int i = 0; i < N; ++i) {
-    const T* __restrict u = src.step(i);
+    const T* __restrict u = src.step(i, st);
     // The lateral limit counts states 1..N (docs/discretisation.md): state 0 is the given
     // start, which may be moving and steering when a plan continues another one.
     const T lat_on = i > 0 ? T(1) : T(0);

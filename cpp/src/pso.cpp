@@ -1,4 +1,5 @@
 #include "agplan/planner.hpp"
+#include "agplan/model.hpp"
 #include "kernel_fast.hpp"
 #include "rng.hpp"
 
@@ -29,6 +30,7 @@ void PsoConfig::validate() const {
   if (!std::isfinite(w_fixed)) bad("w_fixed", w_fixed, "finite");
   if (!(velocity_clamp > 0 && velocity_clamp <= 1)) bad("velocity_clamp", velocity_clamp, "in (0, 1]");
   if (threads < 0) bad("threads", threads, ">= 0");
+  if (exact_candidates < 1) bad("exact_candidates", exact_candidates, ">= 1");
 }
 
 namespace {
@@ -55,11 +57,18 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     if (!req.world) throw std::invalid_argument("request.world is null");
     config_.validate();
     req.scenario.validate();
+    const bool tracker = config_.encoding == Encoding::kTracker;
+    if (tracker) {
+      if (!req.route) throw std::invalid_argument("request.route is required by the tracker encoding");
+      config_.tracker.validate();
+      req.route->validate();
+    }
+    const int rows = tracker ? config_.tracker.knots : req.scenario.N;
     for (std::size_t j = 0; j < req.initial.size(); ++j)
-      if (req.initial[j].rows() != req.scenario.N || req.initial[j].cols() != kControlDim) {
+      if (req.initial[j].rows() != rows || req.initial[j].cols() != kControlDim) {
         std::ostringstream s;
-        s << "initial[" << j << "] must be N x 5 = " << req.scenario.N << " x 5, got "
-          << req.initial[j].rows() << " x " << req.initial[j].cols();
+        s << "initial[" << j << "] must be " << (tracker ? "K x 5 = " : "N x 5 = ") << rows
+          << " x 5, got " << req.initial[j].rows() << " x " << req.initial[j].cols();
         throw std::invalid_argument(s.str());
       }
   } catch (const std::exception& e) {
@@ -71,9 +80,12 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   const Scenario& sc = req.scenario;
   const PsoConfig& cfg = config_;
   const int N = sc.N;
+  const bool tracker = cfg.encoding == Encoding::kTracker;
+  const int Kn = tracker ? cfg.tracker.knots : 0;
   const std::size_t n = std::size_t(cfg.particles);
   const std::size_t ld = (n + kBlock - 1) / kBlock * kBlock;
-  const std::size_t D = std::size_t(N) * kControlDim;
+  // A particle: N steps x 5 controls, or 5 channels x K knots (channel-major).
+  const std::size_t D = tracker ? std::size_t(Kn) * kTrackerChannels : std::size_t(N) * kControlDim;
   const std::size_t nblocks = ld / kBlock;
   const auto& K = detail::fast_kernels();
   const auto m = detail::make_params<float>(world, sc, req.margins, world.elevation_f().data(),
@@ -86,27 +98,37 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   detail::SwarmView s;
   s.X = X.data(); s.V = V.data(); s.P = P.data(); s.G = G.data(); s.w = w.data();
   s.rng = rng.data(); s.c1 = float(cfg.c1); s.c2 = float(cfg.c2); s.D = D; s.ld = ld;
-  const auto box = sc.limits.control_box();
-  for (int k = 0; k < kControlDim; ++k) {
-    const double b = box[k];
-    s.lo[k] = float(-b); s.hi[k] = float(b); s.vmax[k] = float(cfg.velocity_clamp * 2 * b);
+  s.knots = Kn;
+  {
+    const auto box = sc.limits.control_box();
+    const auto tbox = tracker_box(cfg.tracker, sc.limits, req.margins);
+    for (int k = 0; k < kControlDim; ++k) {
+      const double lo = tracker ? tbox.lo[k] : -box[k], hi = tracker ? tbox.hi[k] : box[k];
+      s.lo[k] = float(lo); s.hi[k] = float(hi);
+      s.vmax[k] = float(cfg.velocity_clamp * (hi - lo));
+    }
   }
+  detail::TrackerData<float> tdata;
+  if (tracker) tdata = detail::make_tracker<float>(*req.route, cfg.tracker, sc, m);
+  const detail::TrackerParams<float>& tp = tdata.params;
 
   // Initialisation: the paper's uniform sampling inside the control box, with the first
   // particles replaced by the caller's seeds. Padding lanes copy particle 0 and are ignored.
   for (std::size_t p = 0; p < ld; ++p) {
     rng[p] = detail::particle_stream(cfg.seed, p);
     for (std::size_t d = 0; d < D; ++d) {
-      const int k = int(d % 5);
+      const int k = s.channel(d);
       X[s.at(d, p)] = s.lo[k] + (s.hi[k] - s.lo[k]) * detail::unit_float(detail::xorshift32(rng[p]));
     }
   }
   const std::size_t nseed = std::min(req.initial.size(), n);
   for (std::size_t j = 0; j < nseed; ++j)
-    for (int i = 0; i < N; ++i)
+    for (Index i = 0; i < req.initial[j].rows(); ++i)
       for (int k = 0; k < kControlDim; ++k) {
         const double u = std::clamp(req.initial[j](i, k), double(s.lo[k]), double(s.hi[k]));
-        X[s.at(std::size_t(i) * kControlDim + k, j)] = float(u);
+        const std::size_t d = tracker ? std::size_t(k) * Kn + std::size_t(i)
+                                      : std::size_t(i) * kControlDim + k;
+        X[s.at(d, j)] = float(u);
       }
   for (std::size_t p = n; p < ld; ++p)
     for (std::size_t d = 0; d < D; ++d) X[s.at(d, p)] = X[s.at(d, 0)];
@@ -146,10 +168,16 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       const std::size_t p0 = std::size_t(b) * kBlock;
       float terms[detail::kNumTerms * kBlock];
       const double ta = thread_cpu_s();
-      if (with_update)
+      if (tracker) {
+        if (with_update)
+          K.iterate_tracker(m, tp, s, p0, terms);
+        else
+          K.evaluate_tracker(m, tp, X.data() + s.block(p0), terms);
+      } else if (with_update) {
         K.iterate(m, s, p0, terms);
-      else
+      } else {
         K.evaluate(m, X.data() + s.block(p0), kBlock, terms);
+      }
       for (int p = 0; p < kBlock; ++p) {
         const float fi = float(sane(terms[detail::kF * kBlock + p]));
         f[p0 + p] = fi;
@@ -170,9 +198,40 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     std::size_t j = best;
     for (std::size_t p = 0; p < n; ++p)
       if (pf[p] < pf[j]) j = p;  // strict: ties keep the lowest index, whatever the threads
-    if (first || j != best || improved[j]) {
+    const bool changed = first || j != best || improved[j];
+    if (changed) {
       best = j;
       for (std::size_t d = 0; d < D; ++d) G[d] = P[s.at(d, best)];
+    }
+    return changed;
+  };
+
+  // Exact ranking: the float kernel cannot tell apart plans that differ by millimetres
+  // at the goal (10^7 per metre), so every new global best is re-simulated in double and
+  // the plan returned is the best of those, and of the best personal bests at the end.
+  // The history is this exact incumbent's cost.
+  auto as_plan = [&](const float* x, std::size_t stride) {
+    MatrixRM a(tracker ? Kn : N, kControlDim);
+    for (Index i = 0; i < a.rows(); ++i)
+      for (int k = 0; k < kControlDim; ++k) {
+        const std::size_t d = tracker ? std::size_t(k) * Kn + std::size_t(i)
+                                      : std::size_t(i) * kControlDim + k;
+        a(i, k) = double(x[d * stride]);
+      }
+    return a;
+  };
+  auto exact = [&](const MatrixRM& a) {
+    const Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a, req.margins)
+                              : simulate(world, sc, a, req.margins);
+    return std::isfinite(r.terms.F) ? r.terms.F : 1e300;
+  };
+  MatrixRM incumbent;
+  double incumbent_cost = std::numeric_limits<double>::infinity();
+  auto offer = [&](MatrixRM a) {
+    const double c = exact(a);
+    if (c < incumbent_cost) {
+      incumbent_cost = c;
+      incumbent = std::move(a);
     }
   };
 
@@ -205,9 +264,10 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     for (auto& c : clocks) c = PhaseClock{};
   }
   refresh_global(true);
+  offer(as_plan(G.data(), 1));
   out.evaluations = long(n);
-  out.history.push_back(pf[best]);
-  if (req.progress) req.progress->best_cost.store(pf[best]);
+  out.history.push_back(incumbent_cost);
+  if (req.progress) req.progress->best_cost.store(incumbent_cost);
 
   out.status = Status::kSolved;
   for (int it = 0; it < cfg.iterations; ++it) {
@@ -224,21 +284,34 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     serial_s += since(ts);
     evaluate_all(true);
     ts = Clock::now();
-    refresh_global(false);
+    if (refresh_global(false)) offer(as_plan(G.data(), 1));
     serial_s += since(ts);
     out.iterations = it + 1;
     out.evaluations += long(n);
-    out.history.push_back(pf[best]);
+    out.history.push_back(incumbent_cost);
     if (req.progress) {
       req.progress->iteration.store(it + 1);
-      req.progress->best_cost.store(pf[best]);
+      req.progress->best_cost.store(incumbent_cost);
     }
   }
-  out.best_cost = pf[best];
-  out.controls.resize(N, kControlDim);
-  for (int i = 0; i < N; ++i)
-    for (int k = 0; k < kControlDim; ++k)
-      out.controls(i, k) = G[std::size_t(i) * kControlDim + k];
+  {
+    const auto ts = Clock::now();
+    std::vector<std::size_t> order(n);
+    for (std::size_t p = 0; p < n; ++p) order[p] = p;
+    const std::size_t top = std::min<std::size_t>(n, std::size_t(cfg.exact_candidates));
+    std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(top), order.end(),
+                      [&](std::size_t a, std::size_t b) { return pf[a] < pf[b] || (pf[a] == pf[b] && a < b); });
+    for (std::size_t r = 0; r < top; ++r) offer(as_plan(P.data() + s.at(0, order[r]), kBlock));
+    if (!out.history.empty()) out.history.back() = incumbent_cost;
+    serial_s += since(ts);
+  }
+  out.best_cost = incumbent_cost;
+  if (tracker) {
+    out.knots = incumbent;
+    out.controls = simulate_tracker(world, sc, *req.route, cfg.tracker, incumbent).controls;
+  } else {
+    out.controls = incumbent;
+  }
   out.runtime_s = std::chrono::duration<double>(Clock::now() - t0).count();
   PhaseClock sum;
   for (const auto& c : clocks) {

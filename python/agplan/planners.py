@@ -230,47 +230,119 @@ def swarm_config(ctx: PlanContext, adaptive: bool) -> "_core.PsoConfig":
 # The swarm's own coefficients a run may override through options= (or the CLI's
 # --option KEY=VALUE); PsoConfig.validate() checks the values and names the field.
 SWARM_OPTIONS = ("c1", "c2", "w_max", "w_min", "w_fixed", "velocity_clamp")
+# The encoding and the tracker's knots (TrackerConfig.validate() checks them).
+ENCODINGS = ("tracker", "controls")
+TRACKER_OPTIONS = ("knots", "lead_max", "offset_max")
 
 
 def swarm_options(ctx: PlanContext, cfg: "_core.PsoConfig") -> "_core.PsoConfig":
-    unknown = sorted(set(ctx.options) - set(SWARM_OPTIONS))
+    known = SWARM_OPTIONS + TRACKER_OPTIONS + ("encoding",)
+    unknown = sorted(set(ctx.options) - set(known))
     if unknown:
         raise ValueError(f"options {unknown} are not options of the swarm planners; "
-                         f"known: {', '.join(SWARM_OPTIONS)}")
+                         f"known: {', '.join(known)}")
+    enc = ctx.options.get("encoding", "tracker")
+    if enc not in ENCODINGS:
+        raise ValueError(f"option encoding must be one of {', '.join(ENCODINGS)}, got {enc!r}")
+    cfg.encoding = getattr(_core.Encoding, enc)
     for key, value in ctx.options.items():
+        if key == "encoding":
+            continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"option {key} must be a number, got {value!r}")
-        setattr(cfg, key, float(value))
+        if key in TRACKER_OPTIONS:
+            if key == "knots" and float(value) != int(value):
+                raise ValueError(f"option knots must be an integer, got {value!r}")
+            setattr(cfg.tracker, key, int(value) if key == "knots" else float(value))
+        else:
+            setattr(cfg, key, float(value))
     try:
         cfg.validate()
+        cfg.tracker.validate()
     except ValueError as e:
         raise ValueError(f"option {e}") from None
     return cfg
 
 
+def tracker_seeds(ctx: PlanContext, cfg: "_core.PsoConfig", n: int) -> list:
+    """Knots that ride the route's own speed limit at a few scales of it, on the
+    centreline, the UAV over the UGV in the middle of its band; plus jittered copies
+    (2 % of each channel's range) up to guided_fraction of the swarm."""
+    K = cfg.tracker.knots
+    lo, hi = (np.asarray(b) for b in _core.tracker_box(
+        cfg.tracker, core_scenario(ctx.scenario).limits, core_margins(ctx.margins)))
+    base = []
+    for scale in (1.0, 0.8, 0.6, 1.2):
+        kn = np.zeros((K, 5))
+        kn[:, 0] = min(max(scale, lo[0]), hi[0])
+        kn[:, 4] = 0.5 * (lo[4] + hi[4])
+        base.append(kn)
+    k = max(len(base), int(round(ctx.guided_fraction * n)))
+    rng = np.random.default_rng(ctx.seed)
+    seeds = list(base)
+    while len(seeds) < k:
+        kn = base[len(seeds) % len(base)] + rng.normal(0.0, 0.02, size=(K, 5)) * (hi - lo)
+        seeds.append(np.clip(kn, lo, hi))
+    return seeds
+
+
+_ROUTE_CACHE: dict = {}
+
+
+def route_for(ctx: PlanContext):
+    """The scenario's route, built once per (world, start, goal, limits)."""
+    from .route import build_route, core_route
+    sc = ctx.scenario
+    key = (id(ctx.world), tuple(np.round(sc.start_ugv, 9)), tuple(np.round(sc.goal_ugv, 9)),
+           tuple(np.round(sc.start_uav, 9)), tuple(np.round(sc.goal_uav, 9)), repr(sc.limits))
+    hit = _ROUTE_CACHE.get(key)
+    if hit is not None and hit[0] is ctx.world:
+        return hit[1], hit[2]
+    r = build_route(ctx.world, sc)
+    cr = core_route(r)
+    _ROUTE_CACHE.clear()
+    _ROUTE_CACHE[key] = (ctx.world, r, cr)
+    return r, cr
+
+
 def _swarm(adaptive: bool):
     def run(ctx: PlanContext) -> RawPlan:
-        initial, note = [], ""
-        if ctx.init == "guided":
+        cfg = swarm_options(ctx, swarm_config(ctx, adaptive))
+        tracker = cfg.encoding == _core.Encoding.tracker
+        initial, note, route = [], "", None
+        if tracker:
+            try:
+                _, route = route_for(ctx)
+            except ValueError as e:
+                return RawPlan(status="no_solution", message=f"no route for the tracker: {e}")
+            if ctx.init == "guided":
+                initial = tracker_seeds(ctx, cfg, ctx.particles)
+        elif ctx.init == "guided":
             try:
                 initial = guided_seeds(ctx, ctx.particles)
             except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
                 note = f"guided seeds unavailable ({e}); uniform initialisation only. "
-        cfg = swarm_options(ctx, swarm_config(ctx, adaptive))
         solver = _core.SwarmPlanner(cfg)
         cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
         out = run_interruptible(
-            lambda prog: solver.plan(cw, csc, cm, initial, ctx.time_limit, prog),
+            lambda prog: solver.plan(cw, csc, cm, initial, ctx.time_limit, prog, route),
             ctx.iterations, ctx.progress)
         settings = {"c1": cfg.c1, "c2": cfg.c2, "w_max": cfg.w_max, "w_min": cfg.w_min,
                     "w_fixed": None if adaptive else cfg.w_fixed,
                     "velocity_clamp": cfg.velocity_clamp, "kernel": _core.kernel_isa(),
+                    "encoding": "tracker" if tracker else "controls",
                     "guided_seeds": len(initial)}
+        extra = {}
+        if tracker:
+            settings.update(knots=cfg.tracker.knots, lead_max=cfg.tracker.lead_max,
+                            offset_max=cfg.tracker.offset_max)
+            if _core.has_plan(out.status):
+                extra["knots"] = np.asarray(out.knots).tolist()
         status = _core.status_name(out.status)
         return RawPlan(status=status, controls=np.asarray(out.controls) if _core.has_plan(out.status) else None,
                        history=np.asarray(out.history), iterations=int(out.iterations),
                        evaluations=int(out.evaluations), runtime_s=float(out.runtime_s),
-                       message=note + out.message, settings=settings)
+                       message=note + out.message, settings=settings, extra=extra)
     return run
 
 

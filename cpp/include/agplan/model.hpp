@@ -3,6 +3,7 @@
 #pragma once
 
 #include "agplan/problem.hpp"
+#include "agplan/route.hpp"
 #include "agplan/world.hpp"
 
 #include <vector>
@@ -20,6 +21,16 @@ struct Rollout {
 // controls: N x 5 commanded controls. Throws std::invalid_argument on a shape mismatch.
 Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& controls,
                  const Margins& margins = Margins::zero());
+
+// The tracker encoding in double: knots (K x 5, one column per TrackerChannel, clipped to
+// tracker_box) turned into controls by the closed-loop tracker along `route`, recorded.
+// Its `controls` reproduce its states through simulate().
+Rollout simulate_tracker(const World& world, const Scenario& sc, const Route& route,
+                         const TrackerConfig& cfg, const MatrixRM& knots,
+                         const Margins& margins = Margins::zero());
+// Throws std::invalid_argument naming the field when the tracker's inputs do not fit.
+void check_knots(const Scenario& sc, const Route& route, const TrackerConfig& cfg,
+                 const MatrixRM& knots);
 
 // Float kernel, for tests and benchmarks: F of each of n control sequences given as an
 // (n*N) x 5 matrix (sequence-major). Uses the fastest kernel this CPU supports.

@@ -4,6 +4,7 @@
 
 #include "agplan/model.hpp"
 #include "agplan/problem.hpp"
+#include "agplan/route.hpp"
 #include "agplan/world.hpp"
 
 #include <atomic>
@@ -28,7 +29,10 @@ struct PlanRequest {
   const World* world = nullptr;
   Scenario scenario;
   Margins margins;                   // the optimiser's tightening of every bound
-  std::vector<MatrixRM> initial;     // N x 5 control sequences to seed the search with
+  // Particles to seed the search with: N x 5 control sequences (controls encoding) or
+  // K x 5 knots (tracker encoding).
+  std::vector<MatrixRM> initial;
+  const Route* route = nullptr;      // required by the tracker encoding
   double time_limit_s = std::numeric_limits<double>::infinity();
   Progress* progress = nullptr;      // optional
 };
@@ -36,8 +40,10 @@ struct PlanRequest {
 struct PlanOutput {
   Status status = Status::kNoSolution;
   MatrixRM controls;                 // N x 5 commanded controls of the best plan
-  double best_cost = std::numeric_limits<double>::infinity();  // as the optimiser saw it
-  std::vector<double> history;       // best cost after initialisation and each iteration
+  MatrixRM knots;                    // K x 5 knots of the best plan (tracker encoding)
+  // Exact (double) cost of the best plan, with the request's margins.
+  double best_cost = std::numeric_limits<double>::infinity();
+  std::vector<double> history;       // that cost after initialisation and each iteration
   long iterations = 0;
   long evaluations = 0;
   double runtime_s = 0;
@@ -56,6 +62,10 @@ class Planner {
   virtual PlanOutput plan(const PlanRequest& request) = 0;
 };
 
+// What a particle is: the paper's per-step controls (Sec. 4.5, D = 5N), or knots along the
+// route turned into controls by a closed-loop tracker (agplan's default, docs/tracker.md).
+enum class Encoding { kControls, kTracker };
+
 struct PsoConfig {
   int particles = 600;         // n, Table 2
   int iterations = 1000;       // K, Table 2
@@ -65,6 +75,9 @@ struct PsoConfig {
   double w_fixed = 0.9;
   // |V_d| <= velocity_clamp * (ub_d - lb_d): the paper clamps but gives no value.
   double velocity_clamp = 0.2;
+  Encoding encoding = Encoding::kTracker;
+  TrackerConfig tracker;       // the tracker encoding's knots and gains
+  int exact_candidates = 16;   // best personal bests re-simulated in double at the end
   int threads = 0;             // 0: all cores
   std::uint64_t seed = 0;
   void validate() const;

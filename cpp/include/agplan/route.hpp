@@ -1,0 +1,70 @@
+// The route of a scenario and the tracker encoding of the swarm (docs/tracker.md).
+//
+// A route is computed once per scenario (Python: agplan's route builder) and sampled every
+// `ds` metres of the UGV's road path: the centreline with its tangent, the UGV speed limit
+// that the lateral-acceleration and braking limits imply along it, the free width either
+// side, and the UAV's corridor round the no-fly zones at the same sample (the same index is
+// the same moment of the journey). A particle of the tracker encoding is a few knots per
+// channel along this route; a closed-loop tracker turns them into each step's controls.
+#pragma once
+
+#include "agplan/problem.hpp"
+
+#include <array>
+
+#include <vector>
+
+namespace agplan {
+
+struct Route {
+  double ds = 1.0;  // metres between samples; sample k lies at arc length k * ds
+  // UGV centreline, unit tangent, speed limit (m/s), free width left / right of the
+  // centreline (m, how far the centre of the UGV may go and keep its clearance).
+  std::vector<double> x, y, tx, ty, v_limit, width_left, width_right;
+  // The ground under the centreline (m): the UAV's band is measured from it.
+  std::vector<double> ground;
+  // UAV corridor at the same samples, its unit tangent, metres of corridor per metre of
+  // road, and its free width either side (terrain low enough, no-fly zones clear).
+  std::vector<double> uav_x, uav_y, uav_tx, uav_ty, uav_ratio, uav_width_left, uav_width_right;
+
+  Index size() const { return Index(x.size()); }
+  double length() const { return x.empty() ? 0.0 : double(x.size() - 1) * ds; }
+  void validate() const;  // throws std::invalid_argument naming the field
+};
+
+// Channels of a tracker particle, K knots each, stored channel-major: d = channel * K + j,
+// knot j at arc length j * length / (K - 1).
+enum TrackerChannel {
+  kUgvSpeed = 0,    // UGV speed, a multiple of the route's limit there
+  kUgvOffset = 1,   // UGV lateral offset, a fraction of the free width (left > 0)
+  kUavLead = 2,     // UAV's lead along the corridor over the UGV (m)
+  kUavOffset = 3,   // UAV lateral offset, a fraction of the corridor's free width
+  kUavHeight = 4,   // UAV height over the ground under the UGV (m)
+  kTrackerChannels = 5,
+};
+
+struct TrackerConfig {
+  int knots = 16;                 // K per channel
+  double lead_max = 40.0;         // |UAV lead| bound (m)
+  double offset_max = 0.9;        // |offset| bound, as a fraction of the free width
+  double speed_min = 0.2, speed_max = 1.6;  // bounds of the speed knots (x route limit)
+  // Fractions of the limits the tracker commands, so that its transients stay inside
+  // the verifier's bounds.
+  double accel_fraction = 0.9;    // of ugv_a_max / uav_a_max
+  double stop_brake = 3.0;        // m/s^2 of the final approach
+  double lat_fraction = 0.93;     // of ugv_lat_acc_max, the steering clamp
+  double bank_fraction = 0.95;    // of uav_bank_max, the yaw-rate clamp
+  double speed_gain = 1.0;        // 1/s, speed loops
+  double uav_gain = 0.5;          // 1/s, UAV position loop (carrot)
+  double yaw_gain = 2.0;          // 1/s, UAV heading loop
+  double climb_gain = 0.8;        // 1/s, UAV height loop
+  void validate() const;
+};
+
+// The search box of each channel, from the tracker's bounds and the scenario's limits.
+struct TrackerBox {
+  std::array<double, kTrackerChannels> lo{}, hi{};
+};
+TrackerBox tracker_box(const TrackerConfig& cfg, const Limits& limits, const Margins& margins);
+
+}  // namespace agplan

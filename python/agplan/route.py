@@ -1,0 +1,174 @@
+"""The route of a scenario, computed once and shared by every planner that needs one.
+
+A route is the UGV's road path from start to goal sampled every ~1 m of arc length, with
+its tangent, the speed limit its curvature implies (lateral acceleration, and the UAV's
+bank limit on its corridor at the same moment) braked ahead of every slow stretch, the
+free width either side of the centreline, the ground under it, and the UAV's corridor
+round the no-fly zones at the same samples (docs/tracker.md). The swarm's tracker
+encoding and the baselines read it; the C++ core receives it as `_core.Route`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from . import _core
+from .roads import road_path
+
+__all__ = ["Route", "build_route", "core_route", "brake_profile"]
+
+G = 9.81
+
+
+@dataclass(frozen=True)
+class Route:
+    """Route arrays (M,) sampled at s = k * ds; see the module docstring."""
+    ds: float
+    x: np.ndarray
+    y: np.ndarray
+    tx: np.ndarray
+    ty: np.ndarray
+    curvature: np.ndarray
+    v_limit: np.ndarray
+    width_left: np.ndarray
+    width_right: np.ndarray
+    ground: np.ndarray
+    uav_x: np.ndarray
+    uav_y: np.ndarray
+    uav_tx: np.ndarray
+    uav_ty: np.ndarray
+    uav_ratio: np.ndarray
+    uav_width_left: np.ndarray
+    uav_width_right: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return float((len(self.x) - 1) * self.ds)
+
+    @property
+    def s(self) -> np.ndarray:
+        return np.arange(len(self.x)) * self.ds
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.column_stack([self.x, self.y])
+
+    @property
+    def uav_xy(self) -> np.ndarray:
+        return np.column_stack([self.uav_x, self.uav_y])
+
+
+def brake_profile(s, v, brake: float) -> np.ndarray:
+    """Backward pass v[k] <= sqrt(v[k+1]^2 + 2 brake (s[k+1] - s[k])): every slow stretch
+    is braked for in time (the stop at the end is the tracker's own)."""
+    v = np.array(v, dtype=float)
+    ds = np.diff(s)
+    for k in range(len(v) - 2, -1, -1):
+        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * brake * ds[k]))
+    return v
+
+
+def _tangents(P):
+    t = np.gradient(P, axis=0)
+    return t / np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-12)[:, None]
+
+
+def _curvature(P, ds, smooth_pts):
+    t = _tangents(P)
+    ang = np.unwrap(np.arctan2(t[:, 1], t[:, 0]))
+    k = np.gradient(ang, ds)
+    return ndimage.uniform_filter1d(k, 2 * smooth_pts + 1, mode="nearest")
+
+
+def _free_width(ok_fn, P, n, max_w, step=0.25):
+    """How far (m) each point of P may move along n before ok_fn fails (0 if at once)."""
+    d = np.arange(step, max_w + step / 2, step)
+    pts = P[:, None, :] + d[None, :, None] * n[:, None, :]
+    ok = ok_fn(pts[..., 0].ravel(), pts[..., 1].ravel()).reshape(len(P), len(d))
+    first_bad = np.where(ok.all(axis=1), len(d), np.argmin(ok, axis=1))
+    return np.where(first_bad > 0, d[np.maximum(first_bad - 1, 0)], 0.0)
+
+
+def build_route(world, scenario, *, ds: float = 1.0, lat_fraction: float = 0.9,
+                bank_fraction: float = 1.0, brake: float = 6.0, width_margin: float = 0.6,
+                max_width: float = 12.0, uav_max_width: float = 25.0) -> Route:
+    """The route of `scenario` on `world`. Raises ValueError (naming the point) when no
+    road joins the UGV's start and goal, or the UAV cannot pass a no-fly zone."""
+    from .guided import _blend_ends, uav_reference_path  # the corridor round the zones
+    lim = scenario.limits
+    road = road_path(world, scenario.start_ugv[:2], scenario.goal_ugv[:2],
+                     clearance=lim.ugv_clearance_m)
+    if len(road) < 3:
+        raise ValueError(f"route: UGV start {tuple(scenario.start_ugv[:2])} and goal "
+                         f"{tuple(scenario.goal_ugv[:2])} are less than 2 m apart along the road")
+    z_mid = 0.5 * (lim.h_min_m + lim.h_max_m)
+    Q = uav_reference_path(world, road, z_mid)[0]
+    Q = _blend_ends(Q, scenario.start_uav[:2], scenario.goal_uav[:2])
+    # Resample both at the road's arc length: sample k of either is the same moment.
+    s_road = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(road, axis=0).T))])
+    length = float(s_road[-1])
+    M = max(3, int(round(length / ds)) + 1)
+    ds = length / (M - 1)
+    s = np.arange(M) * ds
+    s[-1] = length
+    P = np.column_stack([np.interp(s, s_road, road[:, 0]), np.interp(s, s_road, road[:, 1])])
+    Qs = np.column_stack([np.interp(s, s_road, Q[:, 0]), np.interp(s, s_road, Q[:, 1])])
+    T = _tangents(P)
+    TQ = _tangents(Qs)
+    ratio = np.hypot(*np.gradient(Qs, ds, axis=0).T)
+
+    # Speed limit: lateral acceleration on the road's curvature (its largest over +-15 m,
+    # so that the pursuit's anticipation is covered), the UAV's bank on its corridor at
+    # the same moment, braked ahead.
+    kap = np.abs(_curvature(P, ds, 3))
+    kap = ndimage.maximum_filter1d(kap, int(round(16 / ds)) + 1, mode="nearest")
+    a_lat = lat_fraction * min(lim.ugv_lat_acc_max, 1e6)
+    v = np.minimum(lim.ugv_v_max, np.sqrt(a_lat / np.maximum(kap, 1e-9)))
+    kq = np.abs(_curvature(Qs, ds, 3))
+    kq = ndimage.maximum_filter1d(kq, int(round(40 / ds)) + 1, mode="nearest")
+    bank = min(lim.uav_bank_max, math.radians(80.0))
+    a_bank = bank_fraction * G * math.tan(bank)
+    # The UAV may cut its corridor's bends within the link, so only its bank counts.
+    vq = np.sqrt(a_bank / np.maximum(kq, 1e-9))
+    v = np.minimum(v, np.minimum(vq, lim.uav_v_max) / np.maximum(ratio, 1e-6))
+    v = brake_profile(s, v, brake)
+
+    # Free widths: where the UGV keeps its clearance (with a margin for tracking), and
+    # where the UAV flies over low ground and outside the no-fly zones.
+    N = np.column_stack([-T[:, 1], T[:, 0]])
+    need = lim.ugv_clearance_m + width_margin
+
+    def ugv_ok(x, y):
+        return world.clearance(x, y) >= need
+
+    wl = _free_width(ugv_ok, P, N, max_width)
+    wr = _free_width(ugv_ok, P, -N, max_width)
+    NQ = np.column_stack([-TQ[:, 1], TQ[:, 0]])
+    z_low = z_mid - lim.uav_clearance_m - 4.0
+
+    def uav_ok(x, y):
+        return (world.height(x, y) <= z_low) & (world.nofly_sdf(x, y) >= 6.0) & world.contains(x, y)
+
+    qwl = _free_width(uav_ok, Qs, NQ, uav_max_width, step=0.5)
+    qwr = _free_width(uav_ok, Qs, -NQ, uav_max_width, step=0.5)
+    ground = world.height(P[:, 0], P[:, 1])
+    return Route(ds=float(ds), x=P[:, 0], y=P[:, 1], tx=T[:, 0], ty=T[:, 1],
+                 curvature=_curvature(P, ds, 3), v_limit=v, width_left=wl, width_right=wr,
+                 ground=np.asarray(ground, float), uav_x=Qs[:, 0], uav_y=Qs[:, 1],
+                 uav_tx=TQ[:, 0], uav_ty=TQ[:, 1], uav_ratio=ratio,
+                 uav_width_left=qwl, uav_width_right=qwr)
+
+
+def core_route(route: Route) -> "_core.Route":
+    """The core's copy of a route."""
+    c = _core.Route()
+    c.ds = float(route.ds)
+    for name in ("x", "y", "tx", "ty", "v_limit", "width_left", "width_right", "ground",
+                 "uav_x", "uav_y", "uav_tx", "uav_ty", "uav_ratio", "uav_width_left",
+                 "uav_width_right"):
+        setattr(c, name, np.ascontiguousarray(getattr(route, name), dtype=float).tolist())
+    c.validate()
+    return c
