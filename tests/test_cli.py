@@ -98,9 +98,11 @@ def test_bad_input_exits_2(argv, tmp_path, capsys):
 
 
 def test_infeasible_plan_exits_3(tmp_path):
+    # The paper's set-up (per-step controls, uniform random swarm) stalls at the first bend.
     out = tmp_path / "rand"
-    code = main(["plan", "--experiment", "1", "--init", "random", "--particles", "20",
-                 "--iterations", "3", "--seed", "1", "--out", str(out), "--quiet", "--no-plots"])
+    code = main(["plan", "--experiment", "1", "--init", "random", "--encoding", "controls",
+                 "--particles", "20", "--iterations", "3", "--seed", "1", "--out", str(out),
+                 "--quiet", "--no-plots"])
     assert code == 3
     doc = json.loads((out / "result.json").read_text())
     assert doc["feasible"] is False and doc["violations"]

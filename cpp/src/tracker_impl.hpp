@@ -22,9 +22,9 @@ struct TrackerParams {
   int K = 0, M = 0;              // knots per channel, route samples
   T ds = 1, inv_ds = 1, length = 0, knot_scale = 0, knot_spacing = 0;
   const T *px = nullptr, *py = nullptr, *tx = nullptr, *ty = nullptr, *vlim = nullptr;
-  const T *wl = nullptr, *wr = nullptr, *ground = nullptr;
+  const T *w2 = nullptr, *ground = nullptr;  // widths interleaved: [2k] left, [2k+1] right
   const T *qx = nullptr, *qy = nullptr, *qtx = nullptr, *qty = nullptr, *qratio = nullptr;
-  const T *qwl = nullptr, *qwr = nullptr;
+  const T *qw2 = nullptr;
   T ugv_acc = 0, uav_acc = 0;              // commanded acceleration bounds (m/s^2)
   T stop_brake = 0;
   T tan_steer = 0, lat_hard = 0, steer_rate = 0, steer_hard = 0;
@@ -37,7 +37,7 @@ struct TrackerParams {
 // Owns the route arrays converted to T and moved into the kernel's frame.
 template <class T>
 struct TrackerData {
-  std::vector<T> px, py, tx, ty, vlim, wl, wr, ground, qx, qy, qtx, qty, qratio, qwl, qwr;
+  std::vector<T> px, py, tx, ty, vlim, w2, ground, qx, qy, qtx, qty, qratio, qw2;
   TrackerParams<T> params;
 };
 
@@ -52,10 +52,15 @@ TrackerData<T> make_tracker(const Route& r, const TrackerConfig& c, const Scenar
   };
   d.px = cv(r.x, m.shift_x); d.py = cv(r.y, m.shift_y);
   d.tx = cv(r.tx, 0); d.ty = cv(r.ty, 0); d.vlim = cv(r.v_limit, 0);
-  d.wl = cv(r.width_left, 0); d.wr = cv(r.width_right, 0); d.ground = cv(r.ground, 0);
+  auto interleave = [](const std::vector<double>& a, const std::vector<double>& b) {
+    std::vector<T> o(2 * a.size());
+    for (std::size_t k = 0; k < a.size(); ++k) o[2 * k] = T(a[k]), o[2 * k + 1] = T(b[k]);
+    return o;
+  };
+  d.w2 = interleave(r.width_left, r.width_right); d.ground = cv(r.ground, 0);
   d.qx = cv(r.uav_x, m.shift_x); d.qy = cv(r.uav_y, m.shift_y);
   d.qtx = cv(r.uav_tx, 0); d.qty = cv(r.uav_ty, 0); d.qratio = cv(r.uav_ratio, 0);
-  d.qwl = cv(r.uav_width_left, 0); d.qwr = cv(r.uav_width_right, 0);
+  d.qw2 = interleave(r.uav_width_left, r.uav_width_right);
   TrackerParams<T>& p = d.params;
   const Limits& L = sc.limits;
   p.K = c.knots; p.M = int(r.size());
@@ -63,9 +68,9 @@ TrackerData<T> make_tracker(const Route& r, const TrackerConfig& c, const Scenar
   p.knot_scale = T(double(c.knots - 1) / r.length());
   p.knot_spacing = T(r.length() / double(c.knots - 1));
   p.px = d.px.data(); p.py = d.py.data(); p.tx = d.tx.data(); p.ty = d.ty.data();
-  p.vlim = d.vlim.data(); p.wl = d.wl.data(); p.wr = d.wr.data(); p.ground = d.ground.data();
+  p.vlim = d.vlim.data(); p.w2 = d.w2.data(); p.ground = d.ground.data();
   p.qx = d.qx.data(); p.qy = d.qy.data(); p.qtx = d.qtx.data(); p.qty = d.qty.data();
-  p.qratio = d.qratio.data(); p.qwl = d.qwl.data(); p.qwr = d.qwr.data();
+  p.qratio = d.qratio.data(); p.qw2 = d.qw2.data();
   p.ugv_acc = T(c.accel_fraction * L.ugv_a_max);
   p.uav_acc = T(c.accel_fraction * L.uav_a_max);
   p.stop_brake = T(c.stop_brake);
@@ -119,8 +124,21 @@ class TrackerControls {
 
   static constexpr std::size_t stride() { return B; }
 
+  // The final approach's laws are only evaluated (vectorised, branch-free) for blocks
+  // where some particle is near its goal; elsewhere they are compiled out.
   template <class State>
-  const T* step(int /*i*/, const State& st) {
+  __attribute__((always_inline)) inline const T* step(int /*i*/, const State& st) {
+    bool near = false;
+    const T far = t_.length - T(45);  // > 25 m plus a step at top speed
+    for (int p = 0; p < B; ++p) near = near | (phase_g_[p] != T(0)) | (s_[p] > far);
+    return near ? run<true>(st) : run<false>(st);
+  }
+
+ private:
+  // Inlined into the rollout: called out of line, the block's state escapes and the
+  // rollout loop around it runs several times slower.
+  template <bool Final, class State>
+  __attribute__((always_inline)) inline const T* run(const State& st) {
     const TrackerParams<T>& t = t_;
     const T dt = m_.dt, inv_dt = m_.inv_dt, inv_L = m_.inv_wheelbase, Lw = T(1) / inv_L;
     const T gval = T(kGravity);
@@ -148,13 +166,11 @@ class TrackerControls {
     const T* __restrict t_qratio = t.qratio;
     const T* __restrict t_qtx = t.qtx;
     const T* __restrict t_qty = t.qty;
-    const T* __restrict t_qwl = t.qwl;
-    const T* __restrict t_qwr = t.qwr;
+    const T* __restrict t_qw2 = t.qw2;
     const T* __restrict t_qx = t.qx;
     const T* __restrict t_qy = t.qy;
     const T t_sin_pitch_hard = t.sin_pitch_hard;
     const T t_speed_gain = t.speed_gain;
-    const T t_steer_hard = t.steer_hard;
     const T t_steer_rate = t.steer_rate;
     const T t_tan_bank = t.tan_bank;
     const T t_tan_steer = t.tan_steer;
@@ -164,8 +180,7 @@ class TrackerControls {
     const T t_uav_v_cmd = t.uav_v_cmd;
     const T t_ugv_v_cmd = t.ugv_v_cmd;
     const T* __restrict t_vlim = t.vlim;
-    const T* __restrict t_wl = t.wl;
-    const T* __restrict t_wr = t.wr;
+    const T* __restrict t_w2 = t.w2;
     const T t_yaw_gain = t.yaw_gain;
     const T t_yaw_rate = t.yaw_rate;
 #pragma GCC ivdep
@@ -186,7 +201,6 @@ class TrackerControls {
       const T s1 = vclamp(T(k0) * ds + (x1 - t_px[k0]) * t_tx[k0] + (y1 - t_py[k0]) * t_ty[k0],
                           T(0), length);
       sarr[p] = s1;
-      const int k1 = vmin(static_cast<int>(s1 * inv_ds + T(0.5)), Mmax);
       const T rem = length - s1;
       const T egx = gg0 - x1, egy = gg1 - y1;
       const T dist_g = k_sqrt(egx * egx + egy * egy);
@@ -200,7 +214,7 @@ class TrackerControls {
       // Speed: the knots scale the route's limit (above 1 where a wide line allows it);
       // a braked stop at the goal.
       const T rem_g = vmax(rem, dist_g);
-      T vt = vmin(v_scale * t_vlim[k1], k_sqrt(T(2) * stop_b * rem_g));
+      T vt = vmin(v_scale * t_vlim[k0], k_sqrt(T(2) * stop_b * rem_g));
       vt = vmin(vt, t_ugv_v_cmd);
       const T dv = vt - gv;
       T ag = dv < T(0) ? dv * inv_dt : dv * t_speed_gain;
@@ -209,20 +223,18 @@ class TrackerControls {
       // Steering: pure pursuit of the offset line, Ld ahead.
       const T Ld = vclamp(T(4) + T(0.45) * v1, T(4), T(16));
       const T sL = vmin(s1 + Ld, length);
-      const T fL = sL * inv_ds;
-      const int kL = vmin(static_cast<int>(fL), Mmax - 1);
-      const T tL = fL - T(kL);
-      const T cxL = t_px[kL] * (T(1) - tL) + t_px[kL + 1] * tL;
-      const T cyL = t_py[kL] * (T(1) - tL) + t_py[kL + 1] * tL;
-      const T kuL = sL * kscale;
-      const int kjL = vmin(static_cast<int>(kuL), Kmax);
-      const T ktL = kuL - T(kjL);
-      const T offL = vclamp(kn[(kUgvOffset * K + kjL) * ks + p] * (T(1) - ktL) +
-                                kn[(kUgvOffset * K + kjL + 1) * ks + p] * ktL,
+      // Route samples are 1 m apart: the tangent line of the nearest one is as good as an
+      // interpolation and needs fewer lookups (gathers are most of the tracker's cost).
+      const int kL = vmin(static_cast<int>(sL * inv_ds + T(0.5)), Mmax);
+      const T aL = sL - T(kL) * ds;
+      const T cxL = t_px[kL] + aL * t_tx[kL];
+      const T cyL = t_py[kL] + aL * t_ty[kL];
+      // The offset knot at the vehicle's own progress (the knots are tens of metres apart).
+      const T offL = vclamp(kn[(kUgvOffset * K + kj) * ks + p] * (T(1) - kt) +
+                                kn[(kUgvOffset * K + kj + 1) * ks + p] * kt,
                             -t_offset_max, t_offset_max) *
                      vclamp((length - sL) * T(1.0 / 40.0), T(0), T(1));
-      const T wide = offL > T(0) ? t_wl[kL] : t_wr[kL];
-      const T dL = offL * wide;
+      const T dL = offL * t_w2[2 * kL + (offL > T(0) ? 0 : 1)];
       const T nLx = -t_ty[kL], nLy = t_tx[kL];
       const bool to_goal = (dist_g < Ld) | (s1 + Ld >= length);
       const T tgx = to_goal ? gg0 : cxL + dL * nLx;
@@ -239,25 +251,28 @@ class TrackerControls {
       // from its position to the goal with a steering that can be zeroed in the next step,
       // the UGV is aligned: from then on it drives a straight line onto the goal, its speed
       // chosen so that the last hop ends on it (d / dt), and stops.
-      const T ph = phg[p];
-      const T p2x = x1 + v1 * ch1 * dt, p2y = y1 + v1 * sh1 * dt;
-      const T bx = gg0 - p2x, by = gg1 - p2y;
-      const T b_along = ch1 * bx + sh1 * by;
-      const T b_err = k_atan2(ch1 * by - sh1 * bx, b_along);
-      const T tanA = b_err * Lw / vmax(v1 * dt, T(1e-6));
-      const T phiA = k_atan(tanA);
-      const T zero_step = t_steer_rate * dt;
-      const bool align = (ph == T(0)) & (rem_g < T(25)) & (b_along > T(0)) & (v1 > T(0.05)) &
-                         (vabs(phiA - gs) <= zero_step) & (vabs(phiA) <= zero_step) &
-                         (v1 * v1 * vabs(tanA) * inv_L <= t_lat_hard);
-      om = align ? (phiA - gs) * inv_dt : om;
-      om = ph >= T(1) ? -gs * inv_dt : om;
-      // Along the heading, not the distance: a rounding error past the goal must not be
-      // driven to (that doubles it every step).
-      const T d_line = vmax(T(0), egx * ch1 + egy * sh1);
-      const T v_line = vmin(k_sqrt(T(2) * stop_b * d_line), d_line * inv_dt);
-      ag = ph >= T(1) ? vclamp((v_line - gv) * inv_dt, -a_g, a_g) : ag;
-      phg[p] = align ? T(1) : (ph >= T(1) ? T(2) : ph);
+      T ph = T(0);
+      if constexpr (Final) {
+        ph = phg[p];
+        const T p2x = x1 + v1 * ch1 * dt, p2y = y1 + v1 * sh1 * dt;
+        const T bx = gg0 - p2x, by = gg1 - p2y;
+        const T b_along = ch1 * bx + sh1 * by;
+        const T b_err = k_atan2(ch1 * by - sh1 * bx, b_along);
+        const T tanA = b_err * Lw / vmax(v1 * dt, T(1e-6));
+        const T phiA = k_atan(tanA);
+        const T zero_step = t_steer_rate * dt;
+        const bool align = (ph == T(0)) & (rem_g < T(25)) & (b_along > T(0)) & (v1 > T(0.05)) &
+                           (vabs(phiA - gs) <= zero_step) & (vabs(phiA) <= zero_step) &
+                           (v1 * v1 * vabs(tanA) * inv_L <= t_lat_hard);
+        om = align ? (phiA - gs) * inv_dt : om;
+        om = ph >= T(1) ? -gs * inv_dt : om;
+        // Along the heading, not the distance: a rounding error past the goal must not be
+        // driven to (that doubles it every step).
+        const T d_line = vmax(T(0), egx * ch1 + egy * sh1);
+        const T v_line = vmin(k_sqrt(T(2) * stop_b * d_line), d_line * inv_dt);
+        ag = ph >= T(1) ? vclamp((v_line - gv) * inv_dt, -a_g, a_g) : ag;
+        phg[p] = align ? T(1) : (ph >= T(1) ? T(2) : ph);
+      }
 
       // ------------------------------------------------------------------ UAV
       const T ux = st.ux[p], uy = st.uy[p], uz = st.uz[p], uv = st.uv[p];
@@ -271,16 +286,14 @@ class TrackerControls {
                                 kn[(kUavLead * K + kj + 1) * ks + p] * kt,
                             -t_lead_max, t_lead_max) * end_taper;
       const T st_ = vclamp(s1 + lead, T(0), length);
-      const T fq = st_ * inv_ds;
-      const int kq = vmin(static_cast<int>(fq), Mmax - 1);
-      const T tq = fq - T(kq);
-      const T cqx = t_qx[kq] * (T(1) - tq) + t_qx[kq + 1] * tq;
-      const T cqy = t_qy[kq] * (T(1) - tq) + t_qy[kq + 1] * tq;
+      const int kq = vmin(static_cast<int>(st_ * inv_ds + T(0.5)), Mmax);
+      const T aq = st_ - T(kq) * ds;
       const T qtx = t_qtx[kq], qty = t_qty[kq];
+      const T cqx = t_qx[kq] + aq * qtx, cqy = t_qy[kq] + aq * qty;
       const T uoff = vclamp(kn[(kUavOffset * K + kj) * ks + p] * (T(1) - kt) +
                                 kn[(kUavOffset * K + kj + 1) * ks + p] * kt,
                             -t_offset_max, t_offset_max) * end_taper;
-      const T e = uoff * (uoff > T(0) ? t_qwl[kq] : t_qwr[kq]);
+      const T e = uoff * t_qw2[2 * kq + (uoff > T(0) ? 0 : 1)];
       const T tqx = cqx - e * qty, tqy = cqy + e * qtx;
       const T ff = v1 * t_qratio[kq];
       T vdx = ff * qtx + t_uav_gain * (tqx - ux1);
@@ -306,7 +319,7 @@ class TrackerControls {
       // The goal's height is reached well before the goal: the last hop can only climb as
       // steeply as the pitch bound allows.
       const T wend = smoothstep((s1 - (length - T(160))) * T(1.0 / 100.0));
-      const T zt = (t_ground[k1] + hk) * (T(1) - wend) + gu2 * wend;
+      const T zt = (t_ground[k0] + hk) * (T(1) - wend) + gu2 * wend;
       const T cos_err = vmax(T(0), cy * vdx + sy * vdy) / vmax(vh, T(1e-6));
       T v_cmd = vmin(vh * cos_err, t_uav_v_cmd);
       const T climb = vclamp(t_climb_gain * (zt - uz1), T(-4), T(4));
@@ -314,8 +327,12 @@ class TrackerControls {
                                   t_sin_pitch_hard);
       // Parked: fly straight at the goal in 3-D.
       const T pitch_cruise = k_atan(sin_cruise / k_sqrt(T(1) - sin_cruise * sin_cruise));
-      const T pitch_goal = vclamp(k_atan2(euz, k_sqrt(dxy2)), -t_pitch_hard, t_pitch_hard);
-      const T pitch_des = parked ? pitch_goal : pitch_cruise;
+      T pitch_des = pitch_cruise;
+      T pitch_f = T(0);
+      if constexpr (Final) {
+        pitch_f = k_atan2(euz, k_sqrt(dxy2));
+        pitch_des = parked ? vclamp(pitch_f, -t_pitch_hard, t_pitch_hard) : pitch_cruise;
+      }
       T q = vclamp((pitch_des - pitch) * inv_dt, -t_pitch_rate, t_pitch_rate);
       const T cp1 = vmax(T(0.5), T(1) - T(0.5) * (pitch + q * dt) * (pitch + q * dt));
       v_cmd = vmin(v_cmd / cp1, t_uav_v_cmd);
@@ -326,26 +343,27 @@ class TrackerControls {
       // Final approach, exact, as the UGV's: once the UGV is on its final line and the
       // UAV can point state i+1 at its goal within its rate and bank bounds, it flies a
       // straight line onto the goal and stops.
-      const T pu = phu[p];
-      const T e_along = cy * eux + sy * euy;
-      const T dyaw = k_atan2(cy * euy - sy * eux, e_along);
-      const T r_f = dyaw * inv_dt;
-      const T pitch_f = k_atan2(euz, k_sqrt(dxy2));
-      const bool ufin = (pu == T(0)) & parked & (dist_u < T(30)) & (e_along > T(0)) &
-                        (vabs(r_f) <= t_yaw_rate) & (vabs(uv * r_f * cp) <= t_tan_bank * gval) &
-                        (vabs(pitch_f - pitch) <= t_pitch_rate * dt) &
-                        (vabs(pitch_f) <= t_pitch_hard);
-      // Along the direction state i+1 will have: pitch_f and dyaw at alignment, the
-      // current one on the line.
-      const T du_line = vmax(T(0), ufin ? dist_u : (e_along * cp + euz * sp));
-      const T vu_line = vmin(k_sqrt(T(2) * stop_b * du_line), du_line * inv_dt);
-      const bool on_line = ufin | (pu >= T(1));
-      au = on_line ? vclamp((vu_line - uv) * inv_dt, -a_u, a_u) : au;
-      q = ufin ? (pitch_f - pitch) * inv_dt : q;
-      r = ufin ? r_f : r;
-      q = pu >= T(1) ? T(0) : q;
-      r = pu >= T(1) ? T(0) : r;
-      phu[p] = on_line ? T(1) : pu;
+      if constexpr (Final) {
+        const T pu = phu[p];
+        const T e_along = cy * eux + sy * euy;
+        const T dyaw = k_atan2(cy * euy - sy * eux, e_along);
+        const T r_f = dyaw * inv_dt;
+        const bool ufin = (pu == T(0)) & parked & (dist_u < T(30)) & (e_along > T(0)) &
+                          (vabs(r_f) <= t_yaw_rate) & (vabs(uv * r_f * cp) <= t_tan_bank * gval) &
+                          (vabs(pitch_f - pitch) <= t_pitch_rate * dt) &
+                          (vabs(pitch_f) <= t_pitch_hard);
+        // Along the direction state i+1 will have: pitch_f and dyaw at alignment, the
+        // current one on the line.
+        const T du_line = vmax(T(0), ufin ? dist_u : (e_along * cp + euz * sp));
+        const T vu_line = vmin(k_sqrt(T(2) * stop_b * du_line), du_line * inv_dt);
+        const bool on_line = ufin | (pu >= T(1));
+        au = on_line ? vclamp((vu_line - uv) * inv_dt, -a_u, a_u) : au;
+        q = ufin ? (pitch_f - pitch) * inv_dt : q;
+        r = ufin ? r_f : r;
+        q = pu >= T(1) ? T(0) : q;
+        r = pu >= T(1) ? T(0) : r;
+        phu[p] = on_line ? T(1) : pu;
+      }
 
       out[0 * B + p] = au;
       out[1 * B + p] = q;
@@ -356,7 +374,6 @@ class TrackerControls {
     return buf_;
   }
 
- private:
   const ModelParams<T>& m_;
   const TrackerParams<T>& t_;
   const T* knots_;

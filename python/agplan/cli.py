@@ -55,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--weights", type=_weights, default=None, help="b1,b2,b3,b4,b5 (sum 1)")
     pl.add_argument("--init", default="guided", choices=["guided", "random"],
                     help="guided (default): part of the swarm seeded from the road; random: the paper's")
+    pl.add_argument("--encoding", choices=["tracker", "controls"], default=None,
+                    help="what a swarm particle is (aiwpso, pso): knots along the route turned "
+                         "into controls by a tracker (default), or the paper's per-step controls")
     pl.add_argument("--threads", type=int, default=0, help="0 = all cores")
     pl.add_argument("--time-limit", type=float, default=None, help="seconds; best so far after it")
     pl.add_argument("--world", type=Path, default=None, help="a world .npz (default: built-in)")
@@ -136,6 +139,8 @@ def _cmd_plan(args) -> int:
             options[key] = int(text) if text.strip().lstrip("+-").isdigit() else float(text)
         except ValueError:
             raise ValueError(f"--option {key}: value must be a number, got {text!r}") from None
+    if args.encoding is not None:
+        options["encoding"] = args.encoding
     res = plan(sc, world, planner=args.planner, particles=args.particles,
                iterations=args.iterations, seed=args.seed, init=args.init, threads=args.threads,
                time_limit_s=args.time_limit, lateral_limits=not args.no_lateral_limits,
