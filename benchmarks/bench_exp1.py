@@ -26,8 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from agplan import _core, experiment, paper_world, planners, reference
-from agplan.guided import resolve_headings
+from agplan import _core, experiment, paper_world, planners
+from agplan.model import reference
+from agplan.planners.guided import resolve_headings
 from agplan.scenario import Margins
 
 

@@ -164,7 +164,7 @@ def main(argv=None) -> int:
         firsts.setdefault((r["planner"], r["init"]), r["dir"])
     keys = [k for k in firsts if k[1] in ("guided", "-")]
     if keys:
-        from agplan.plots import plot_comparison
+        from agplan.report.plots import plot_comparison
         plot_comparison([firsts[k] for k in keys], [k[0] for k in keys], out / "topview_compare.png",
                         title=f"Experiment {args.experiment}, seed {seeds[0]}: every planner")
     print(md)

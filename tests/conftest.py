@@ -4,7 +4,7 @@ import pytest
 
 @pytest.fixture(scope="session")
 def world():
-    from agplan.worldgen import paper_world
+    from agplan.world.worldgen import paper_world
     return paper_world()
 
 

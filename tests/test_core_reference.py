@@ -1,9 +1,10 @@
-"""The C++ core against the independent NumPy reference (agplan.reference)."""
+"""The C++ core against the independent NumPy reference (agplan.model.reference)."""
 import numpy as np
 import pytest
 
-from agplan import _core, reference
-from agplan.planners import core_margins, core_scenario, core_world
+from agplan import _core
+from agplan.model import reference
+from agplan.model.core import core_margins, core_scenario, core_world
 from agplan.scenario import Margins, experiment
 
 TERMS = ["F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D", "punish_uav", "punish_ugv",

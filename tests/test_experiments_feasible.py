@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from agplan.guided import guided_controls, guided_plan, resolve_headings
-from agplan.reference import control_box, simulate
-from agplan.roads import road_heading, road_path
+from agplan.planners.guided import guided_controls, guided_plan, resolve_headings
+from agplan.model.reference import control_box, simulate
+from agplan.world.roads import road_heading, road_path
 from agplan.scenario import EXPERIMENTS, Scenario, experiment
-from agplan.verify import metrics, verify
+from agplan.check.verify import metrics, verify
 from agplan.world import World
-from agplan.worldgen import ROUTES, ZONES, paper_world, route_centreline
+from agplan.world.worldgen import ROUTES, ZONES, paper_world, route_centreline
 
 
 def road_point(route, metres_from_end):

@@ -114,7 +114,7 @@ def test_bad_settings_name_the_field(world, kw, field):
 
 
 def test_initial_state_round_trips_through_result_files():
-    from agplan.results import scenario_from_dict, scenario_to_dict
+    from agplan.report.results import scenario_from_dict, scenario_to_dict
     sc = experiment(1).with_(speed_uav=3.0, pitch_uav=0.1, speed_ugv=4.0, steer_ugv=-0.2)
     assert scenario_from_dict(scenario_to_dict(sc)) == sc
     old = scenario_to_dict(experiment(1))

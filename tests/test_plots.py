@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from agplan.results import save_result
+from agplan.report.results import save_result
 from agplan.scenario import Limits, Scenario
 from agplan.world import World, circle
 
@@ -84,7 +84,7 @@ def fake_run(tmp_path, name="run", feasible=True, history=None, wiggle=0.0):
 @pytest.fixture(scope="module")
 def plotted(tmp_path_factory):
     """One fake run, drawn once (PNG and SVG, plus scene.html when plotly is there)."""
-    from agplan.plots import plot_run
+    from agplan.report.plots import plot_run
     run_dir = fake_run(tmp_path_factory.mktemp("plots"))
     return run_dir, plot_run(run_dir, formats=("png", "svg"))
 
@@ -128,7 +128,7 @@ def test_other_formats_and_html(plotted):
 def test_degenerate_history_and_infeasible_run(tmp_path):
     """An empty history and an infeasible run still draw; so does a flat history."""
     import matplotlib.pyplot as plt
-    from agplan.plots import _fig_convergence, _Run, plot_run
+    from agplan.report.plots import _fig_convergence, _Run, plot_run
     out = fake_run(tmp_path, name="empty", feasible=False, history=[])
     paths = plot_run(out, html=False)
     assert len(paths) == len(FIGURES) and all(p.stat().st_size > 10_000 for p in paths)
@@ -141,7 +141,7 @@ def test_degenerate_history_and_infeasible_run(tmp_path):
 
 
 def test_world_override_and_saved_world_key(plotted):
-    from agplan.plots import _Run
+    from agplan.report.plots import _Run
     run_dir = plotted[0]
     doc = json.loads((run_dir / "result.json").read_text())
     assert doc["world"]["kind"] == "npz"
@@ -151,7 +151,7 @@ def test_world_override_and_saved_world_key(plotted):
 
 
 def test_plot_comparison(tmp_path):
-    from agplan.plots import plot_comparison
+    from agplan.report.plots import plot_comparison
     a = fake_run(tmp_path, "a")
     b = fake_run(tmp_path, "b", wiggle=8.0, feasible=False)
     out = plot_comparison([a, b], ["AIWPSO", "PSO"], tmp_path / "figs" / "compare.png")
@@ -167,7 +167,7 @@ def test_plot_comparison(tmp_path):
 
 
 def test_link_distance_uses_height_over_the_ground_under_the_ugv(plotted):
-    from agplan.plots import _Run
+    from agplan.report.plots import _Run
     run = _Run(plotted[0])
     d = run.link_distance()
     ground = run.world.height(run.ugv[:, 0], run.ugv[:, 1])

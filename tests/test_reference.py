@@ -1,10 +1,10 @@
-"""The NumPy oracle (agplan.reference) against hand-computed steps and objective terms."""
+"""The NumPy oracle (agplan.model.reference) against hand-computed steps and objective terms."""
 import math
 
 import numpy as np
 import pytest
 
-from agplan.reference import G, TERM_KEYS, objective, simulate, step
+from agplan.model.reference import G, TERM_KEYS, objective, simulate, step
 from agplan.scenario import Limits, Margins, Scenario
 
 DT = 0.2

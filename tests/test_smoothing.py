@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 import agplan
-from agplan import reference
-from agplan.guided import guided_plan, resolve_headings
+from agplan.model import reference
+from agplan.planners.guided import guided_plan, resolve_headings
 from agplan.scenario import Margins, experiment
-from agplan.smoothing import SmoothParams, smooth, states_from_positions
-from agplan.verify import EnergyModel, metrics, uav_energy_j, uav_power_w, ugv_energy_j, verify
+from agplan.planners.smoothing import SmoothParams, smooth, states_from_positions
+from agplan.check.verify import EnergyModel, metrics, uav_energy_j, uav_power_w, ugv_energy_j, verify
 
 CHEAP = dict(particles=20, iterations=5, seed=1)
 

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from agplan.reference import simulate
+from agplan.model.reference import simulate
 from agplan.scenario import Limits, Scenario
-from agplan.verify import CONSTRAINTS, MAX_PER_CODE, Violation, metrics, verify
+from agplan.check.verify import CONSTRAINTS, MAX_PER_CODE, Violation, metrics, verify
 from agplan.world import World
 
 DT = 0.2

@@ -2,14 +2,25 @@
 
 The reference implementation of Huang, Qi & Zheng (Symmetry 2026, 18, 672): the model,
 the AIWPSO solver in a C++ core, baselines, and an independent verifier.
+
+Layout by area: agplan.model (the problem and its bridge to the core), agplan.world
+(grids, roads, the built-in world), agplan.planners (registry, runner, swarm planners,
+baselines, smoothing), agplan.check (verifier, metrics), agplan.report (result files,
+figures); agplan.api holds plan(), agplan.cli the command line.
 """
+import sys as _sys
+
 from ._core import Status, kernel_isa
 from .api import PlanResult, plan
-from .scenario import EXPERIMENTS, WEIGHT_GROUPS, Limits, Margins, Scenario, Weights, experiment
-from .smoothing import SmoothParams, SmoothResult, smooth
-from .verify import Violation, metrics, verify
-from .world import World
-from .worldgen import paper_world
+from .check import Violation, metrics, verify
+from .model import EXPERIMENTS, WEIGHT_GROUPS, Limits, Margins, Scenario, Weights, experiment
+from .model import scenario
+from .planners.smoothing import SmoothParams, SmoothResult, smooth
+from .world import World, paper_world
+
+# `from agplan.scenario import ...` is public (the scenario types predate the layout by
+# area); it names the same module, so the classes are the same objects.
+_sys.modules[__name__ + ".scenario"] = scenario
 
 __all__ = [
     "EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "PlanResult", "Scenario", "SmoothParams",

@@ -11,10 +11,10 @@ from typing import Optional
 import numpy as np
 
 from . import _core, planners
-from .checks import validate_problem, validate_settings
-from .scenario import Margins, Scenario
-from .smoothing import SmoothParams, smooth as smooth_plan
-from .verify import Violation, metrics as compute_metrics, verify
+from .model.checks import validate_problem, validate_settings
+from .model.scenario import Margins, Scenario
+from .planners.smoothing import SmoothParams, smooth as smooth_plan
+from .check.verify import Violation, metrics as compute_metrics, verify
 
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
 
@@ -59,7 +59,7 @@ class PlanResult:
                 f"violations={len(self.violations)}>")
 
     def save(self, out_dir) -> None:
-        from .results import save_result
+        from .report.results import save_result
         save_result(self, out_dir)
 
 
@@ -86,7 +86,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     run = planners.get(planner)
     validate_settings(particles, iterations, seed, threads, time_limit_s)
     if world is None:
-        from .worldgen import paper_world
+        from .world import paper_world
         world = paper_world()
         world_source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
     else:
@@ -98,7 +98,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     if not lateral_limits:
         scenario = scenario.with_(limits=_without_lateral(scenario.limits))
     validate_problem(world, scenario)
-    from .guided import resolve_headings
+    from .planners.guided import resolve_headings
     scenario = resolve_headings(world, scenario)
     if seed is None:
         seed = secrets.randbits(63)
@@ -134,7 +134,7 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     if raw.controls is not None:
         uav, ugv, controls, objective = _exact(world, sc, raw.controls)
     elif raw.uav is not None:
-        from .reference import objective_from_states
+        from .model.reference import objective_from_states
         uav, ugv = np.asarray(raw.uav, dtype=float), np.asarray(raw.ugv, dtype=float)
         controls, objective = objective_from_states(world, sc, uav, ugv,
                                                     lateral_limits=lateral_limits)

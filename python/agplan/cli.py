@@ -110,7 +110,7 @@ def _print_summary(res) -> None:
 
 def _cmd_plan(args) -> int:
     from .api import plan
-    from .scenario import Scenario, Weights, experiment
+    from .model.scenario import Scenario, Weights, experiment
     from .world import World
     if args.experiment is None and args.start is None:
         args.experiment = 1
@@ -144,7 +144,7 @@ def _cmd_plan(args) -> int:
     res.save(args.out)
     if not args.no_plots:
         try:
-            from .plots import plot_run
+            from .report.plots import plot_run
         except ImportError:
             plot_run = None
         if plot_run is not None:
@@ -158,8 +158,8 @@ def _cmd_plan(args) -> int:
 
 
 def _cmd_verify(args) -> int:
-    from .results import load_result, load_world_for, scenario_from_dict
-    from .verify import verify
+    from .report.results import load_result, load_world_for, scenario_from_dict
+    from .check.verify import verify
     from .world import World
     doc, uav, ugv = load_result(args.dir)
     world = World.load(args.world) if args.world else load_world_for(doc)
@@ -176,14 +176,14 @@ def _cmd_verify(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from .plots import plot_run
+    from .report.plots import plot_run
     for path in plot_run(args.dir):
         print(path)
     return 0
 
 
 def _cmd_world(args) -> int:
-    from .worldgen import paper_world
+    from .world import paper_world
     w = paper_world(cell_size=args.cell_size)
     if args.save is not None:
         w.save(args.save)

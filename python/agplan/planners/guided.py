@@ -20,10 +20,10 @@ from typing import Optional
 import numpy as np
 from scipy import ndimage
 
-from .reference import G, step
-from .roads import path_heading, road_path
-from .scenario import Scenario
-from .world import points_in_polygon
+from ..model.reference import G, step
+from ..world.roads import path_heading, road_path
+from ..model.scenario import Scenario
+from ..world.grid import points_in_polygon
 
 __all__ = ["guided_controls", "guided_plan", "resolve_headings", "GuidedPlan",
            "uav_reference_path"]

@@ -33,9 +33,9 @@ import time
 import numpy as np
 
 from .. import _core, planners
-from ..guided import guided_plan, uav_reference_path
-from ..roads import _smooth_within, resample
-from ..scenario import Scenario
+from .guided import guided_plan, uav_reference_path
+from ..world.roads import _smooth_within, resample
+from ..model.scenario import Scenario
 
 OPTIONS = {
     "key_spacing_m": 150.0,   # longest segment along the road

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scenario import Limits, Scenario, Weights
+from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for"]
@@ -135,8 +135,8 @@ def load_result(out_dir):
 
 def load_world_for(doc: dict):
     """The world a saved result was planned on."""
-    from .world import World
-    from .worldgen import paper_world
+    from ..world import World
+    from ..world import paper_world
     src = doc.get("world") or {}
     kind = src.get("kind", "builtin")
     if kind == "npz":

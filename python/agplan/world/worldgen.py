@@ -17,7 +17,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .world import World, circle
+from .grid import World, circle
 
 __all__ = ["paper_world", "ROUTES", "ZONES", "route_centreline", "fillet_polyline",
            "MAP_SIZE", "SEED"]

@@ -15,7 +15,7 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from .scenario import Scenario
+from ..model.scenario import Scenario
 
 __all__ = ["Violation", "verify", "metrics", "CONSTRAINTS", "G", "EnergyModel",
            "uav_power_w", "uav_energy_j", "ugv_energy_j"]

@@ -21,9 +21,9 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
-from .reference import G, objective_from_states
-from .scenario import Margins, Scenario
-from .verify import verify
+from ..model.reference import G, objective_from_states
+from ..model.scenario import Margins, Scenario
+from ..check.verify import verify
 
 __all__ = ["SmoothParams", "SmoothResult", "smooth", "states_from_positions", "OUTCOMES"]
 

@@ -1,0 +1,20 @@
+"""The planners behind agplan.plan: the registry every planner joins, the runner that
+drives the core off the main thread, the swarm planners (AIWPSO, PSO) with their guided
+seeds, the baselines (APSO, RRT*) and the smoothing applied to every plan.
+
+A planner is registered only when the part of the core it needs was built: RRT* needs
+the OMPL part of _core, APSO the A* part."""
+from .. import _core
+from ..model.core import core_margins, core_scenario, core_world
+from .registry import PlanContext, RawPlan, get, names, register
+from .runner import run_interruptible
+from .swarm import SWARM_OPTIONS, guided_seeds, jittered_seeds, swarm_config, swarm_options
+
+if hasattr(_core, "astar_ugv"):
+    from . import apso  # noqa: F401  (registers "apso")
+if hasattr(_core, "RrtStarPlanner"):
+    from . import rrtstar  # noqa: F401  (registers "rrtstar")
+
+__all__ = ["PlanContext", "RawPlan", "register", "get", "names", "run_interruptible",
+           "guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "SWARM_OPTIONS",
+           "core_world", "core_scenario", "core_margins"]

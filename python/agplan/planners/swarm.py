@@ -1,0 +1,100 @@
+"""The swarm planners: AIWPSO (the paper's, default) and standard PSO (Experiment 5),
+with the guided initialisation that seeds part of the swarm."""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _core
+from ..model.core import core_margins, core_scenario, core_world
+from ..model.reference import control_box
+from .registry import PlanContext, RawPlan, register
+from .runner import run_interruptible
+
+__all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "SWARM_OPTIONS"]
+
+
+def guided_seeds(ctx: PlanContext, n: int) -> list:
+    """The guided initialisation: closed-loop tracking of the road path at several cruise
+    speeds (distinct seeds are what a swarm can combine), plus jittered copies."""
+    from .guided import guided_controls
+    sc = ctx.scenario
+    k = max(1, int(round(ctx.guided_fraction * n)))
+    scales = np.linspace(0.7, 1.6, min(k, 7))
+    base = []
+    for s in scales:
+        try:
+            base.append(guided_controls(ctx.world, sc, speed_scale=float(s)))
+        except ValueError:
+            continue
+    if not base:
+        raise ValueError("no road path connects start_ugv and goal_ugv with the UGV clearance")
+    return jittered_seeds(base, k, np.random.default_rng(ctx.seed), sc.limits)
+
+
+def jittered_seeds(base: list, k: int, rng, limits) -> list:
+    """`base` plus copies with 1 % noise (of each control's range) up to k seeds."""
+    box = control_box(limits)
+    seeds = list(base)
+    while len(seeds) < k:
+        u = base[len(seeds) % len(base)] + rng.normal(0.0, 0.01, size=base[0].shape) * box
+        seeds.append(np.clip(u, -box, box))
+    return seeds
+
+
+def swarm_config(ctx: PlanContext, adaptive: bool) -> "_core.PsoConfig":
+    cfg = _core.PsoConfig()
+    cfg.particles, cfg.iterations, cfg.threads, cfg.seed = (
+        ctx.particles, ctx.iterations, ctx.threads, ctx.seed)
+    cfg.adaptive_inertia = adaptive
+    return cfg
+
+
+# The swarm's own coefficients a run may override through options= (or the CLI's
+# --option KEY=VALUE); PsoConfig.validate() checks the values and names the field.
+SWARM_OPTIONS = ("c1", "c2", "w_max", "w_min", "w_fixed", "velocity_clamp")
+
+
+def swarm_options(ctx: PlanContext, cfg: "_core.PsoConfig") -> "_core.PsoConfig":
+    unknown = sorted(set(ctx.options) - set(SWARM_OPTIONS))
+    if unknown:
+        raise ValueError(f"options {unknown} are not options of the swarm planners; "
+                         f"known: {', '.join(SWARM_OPTIONS)}")
+    for key, value in ctx.options.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"option {key} must be a number, got {value!r}")
+        setattr(cfg, key, float(value))
+    try:
+        cfg.validate()
+    except ValueError as e:
+        raise ValueError(f"option {e}") from None
+    return cfg
+
+
+def _swarm(adaptive: bool):
+    def run(ctx: PlanContext) -> RawPlan:
+        initial, note = [], ""
+        if ctx.init == "guided":
+            try:
+                initial = guided_seeds(ctx, ctx.particles)
+            except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
+                note = f"guided seeds unavailable ({e}); uniform initialisation only. "
+        cfg = swarm_options(ctx, swarm_config(ctx, adaptive))
+        solver = _core.SwarmPlanner(cfg)
+        cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
+        out = run_interruptible(
+            lambda prog: solver.plan(cw, csc, cm, initial, ctx.time_limit, prog),
+            ctx.iterations, ctx.progress)
+        settings = {"c1": cfg.c1, "c2": cfg.c2, "w_max": cfg.w_max, "w_min": cfg.w_min,
+                    "w_fixed": None if adaptive else cfg.w_fixed,
+                    "velocity_clamp": cfg.velocity_clamp, "kernel": _core.kernel_isa(),
+                    "guided_seeds": len(initial)}
+        status = _core.status_name(out.status)
+        return RawPlan(status=status, controls=np.asarray(out.controls) if _core.has_plan(out.status) else None,
+                       history=np.asarray(out.history), iterations=int(out.iterations),
+                       evaluations=int(out.evaluations), runtime_s=float(out.runtime_s),
+                       message=note + out.message, settings=settings)
+    return run
+
+
+register("aiwpso", _swarm(True))
+register("pso", _swarm(False))
