@@ -435,11 +435,11 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   const std::uint32_t seed_uav = std::uint32_t(cfg.seed * 2246822519u + 7u);
 
   // ---- Stage 1: the UGV on drivable cells with EDT >= clearance ----------------------
-  const double kappa_ugv = std::min(std::tan(L.ugv_steer_max) / L.wheelbase,
+  const double kappa_ugv = std::min(std::tan(L.ugv_steer_max) / L.wheelbase_m,
                                     L.ugv_lat_acc_max / (cfg.ugv_speed * cfg.ugv_speed));
-  const double steer_cap = std::atan(L.wheelbase * kappa_ugv);
+  const double steer_cap = std::atan(L.wheelbase_m * kappa_ugv);
   auto ugv_point_ok = [&](double x, double y) {
-    return W.contains(x, y) && W.clearance(x, y) >= L.ugv_clearance + M.clearance + slack;
+    return W.contains(x, y) && W.clearance(x, y) >= L.ugv_clearance_m + M.clearance + slack;
   };
   RolloutFn ugv_roll = [&](const double* a, const double* tgt) {
     Rollout r;
@@ -454,11 +454,11 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
       // Pure pursuit: the arc tangent to the heading through the target.
       const double alpha = d > 1e-9 ? wrap(std::atan2(dy, dx) - th) : 0.0;
       const double kappa = d > 1e-9 ? 2.0 * std::sin(alpha) / d : 0.0;
-      const double phi_cmd = std::clamp(std::atan(L.wheelbase * kappa), -steer_cap, steer_cap);
+      const double phi_cmd = std::clamp(std::atan(L.wheelbase_m * kappa), -steer_cap, steer_cap);
       const double w = std::clamp(cfg.k_steer * (phi_cmd - phi), -L.ugv_steer_rate_max,
                                   L.ugv_steer_rate_max);
       const double xn = x + v * std::cos(th) * h, yn = y + v * std::sin(th) * h;
-      th = wrap(th + v * std::tan(phi) / L.wheelbase * h);
+      th = wrap(th + v * std::tan(phi) / L.wheelbase_m * h);
       v = std::clamp(v + acc * h, 0.0, L.ugv_v_max);
       phi = std::clamp(phi + w * h, -steer_cap, steer_cap);
       // The step and the pieces between (at most 1 m apart).
@@ -477,7 +477,7 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   std::vector<Vec2> cells;
   for (Index rr = 0; rr < W.rows(); ++rr)
     for (Index cc = 0; cc < W.cols(); ++cc)
-      if (W.edt()(rr, cc) >= L.ugv_clearance + M.clearance + slack)
+      if (W.edt()(rr, cc) >= L.ugv_clearance_m + M.clearance + slack)
         cells.emplace_back(x0 + cc * W.cell_size(), y0 + rr * W.cell_size());
   if (cells.empty()) {
     out.status = Status::kNoSolution;
@@ -536,15 +536,15 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
                               : L.uav_yaw_rate_max);
   auto uav_point_ok = [&](double x, double y, double z, double sigma) {
     if (!W.contains(x, y)) return false;
-    if (z - W.height(x, y) < L.uav_clearance + M.clearance + slack) return false;
+    if (z - W.height(x, y) < L.uav_clearance_m + M.clearance + slack) return false;
     if (W.nofly_distance(x, y) < M.nofly + slack) return false;
     Vec2 g;
     double hg;
     sched.at(sigma, g, hg);
     const double band = z - hg;
-    if (band < L.h_min + M.band + slack || band > L.h_max - M.band - slack) return false;
+    if (band < L.h_min_m + M.band + slack || band > L.h_max_m - M.band - slack) return false;
     const double link = std::sqrt((x - g.x()) * (x - g.x()) + (y - g.y()) * (y - g.y()) + band * band);
-    return link <= L.link_max - M.link - slack;
+    return link <= L.link_max_m - M.link - slack;
   };
   RolloutFn uav_roll = [&](const double* a, const double* tgt) {
     Rollout r;
@@ -591,16 +591,16 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   // within the link's reach, a height in the band over the ground under it.
   SeededSampler::Draw uav_draw = [&](ompl::RNG& rng, double* v) {
     const std::size_t i = std::size_t(rng.uniformInt(0, N));
-    const double rad = L.link_max * std::sqrt(rng.uniform01()), ang = rng.uniformReal(-M_PI, M_PI);
+    const double rad = L.link_max_m * std::sqrt(rng.uniform01()), ang = rng.uniformReal(-M_PI, M_PI);
     v[0] = std::clamp(sched.p[i].x() + rad * std::cos(ang), x0, x1);
     v[1] = std::clamp(sched.p[i].y() + rad * std::sin(ang), y0, y1);
-    v[2] = sched.ground[i] + rng.uniformReal(L.h_min, L.h_max);
+    v[2] = sched.ground[i] + rng.uniformReal(L.h_min_m, L.h_max_m);
   };
   const std::vector<double> uav_start{sc.start_uav.x(), sc.start_uav.y(), sc.start_uav.z(),
                                       wrap(sc.heading_uav)};
   const std::vector<double> uav_goal{sc.goal_uav.x(), sc.goal_uav.y(), sc.goal_uav.z()};
   double zlo = 1e300, zhi = -1e300;
-  for (double g : sched.ground) zlo = std::min(zlo, g + L.h_min), zhi = std::max(zhi, g + L.h_max);
+  for (double g : sched.ground) zlo = std::min(zlo, g + L.h_min_m), zhi = std::max(zhi, g + L.h_max_m);
   StageResult s2;
   if (!cancelled())
     s2 = grow(3, {x0, y0, zlo}, {x1, y1, zhi}, uav_start, uav_goal, uav_draw, uav_roll,
@@ -634,7 +634,7 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
       const int j = std::min(i + 1, N - 1);
       const double dth = wrap(out.ugv(j, 3) - out.ugv(i, 3));
       // Steering that turns the heading of segment i into that of segment i+1.
-      out.ugv(i, 4) = speed > 0 && j != i ? std::atan(L.wheelbase * dth / (speed * dt)) : 0.0;
+      out.ugv(i, 4) = speed > 0 && j != i ? std::atan(L.wheelbase_m * dth / (speed * dt)) : 0.0;
     }
     out.ugv(N, 4) = out.ugv(N - 1, 4);
     for (int i = 1; i <= N; ++i)  // unwrap the heading so finite differences are rates

@@ -51,18 +51,18 @@ TEST(RrtStar, GoesAroundTheWallAndEveryStepHoldsTheConstraints) {
   const Limits L;
   for (Index k = 0; k < out.ugv_path.rows(); ++k) {
     const double x = out.ugv_path(k, 0), y = out.ugv_path(k, 1);
-    EXPECT_GE(w.clearance(x, y), L.ugv_clearance) << "UGV path point " << k;
+    EXPECT_GE(w.clearance(x, y), L.ugv_clearance_m) << "UGV path point " << k;
     top = std::max(top, y);
     if (k) EXPECT_LE((out.ugv_path.row(k) - out.ugv_path.row(k - 1)).norm(), 10.0 * 0.2 + 1.0);
   }
   EXPECT_GT(top, 140.0);  // through the gap, over the wall's end
   for (Index k = 0; k < out.uav_path.rows(); ++k)
     EXPECT_GE(out.uav_path(k, 2) - w.height(out.uav_path(k, 0), out.uav_path(k, 1)),
-              L.uav_clearance) << "UAV path point " << k;
+              L.uav_clearance_m) << "UAV path point " << k;
   for (Index i = 0; i <= 100; ++i) {
     const double h = out.uav(i, 2) - w.height(out.ugv(i, 0), out.ugv(i, 1));
     const Vec3 d(out.uav(i, 0) - out.ugv(i, 0), out.uav(i, 1) - out.ugv(i, 1), h);
-    EXPECT_LE(d.norm(), L.link_max + 1.0) << "step " << i;
+    EXPECT_LE(d.norm(), L.link_max_m + 1.0) << "step " << i;
   }
 }
 

@@ -123,12 +123,12 @@ ModelParams<T> make_params(const World& w, const Scenario& sc, const Margins& m,
   for (int k = 0; k < 2; ++k) p.goal_ugv[k] = T(sc.goal_ugv[k]);
   p.uav_v_max = T(L.uav_v_max); p.ugv_v_max = T(L.ugv_v_max);
   p.pitch_max = T(L.uav_pitch_max); p.steer_max = T(L.ugv_steer_max);
-  p.inv_wheelbase = T(1.0 / L.wheelbase);
-  p.h_mid = T(0.5 * (L.h_min + L.h_max));
-  p.band_lo = T(L.h_min + m.band); p.band_hi = T(L.h_max - m.band);
-  p.uav_clr = T(L.uav_clearance + m.clearance); p.ugv_clr = T(L.ugv_clearance + m.clearance);
+  p.inv_wheelbase = T(1.0 / L.wheelbase_m);
+  p.h_mid = T(0.5 * (L.h_min_m + L.h_max_m));
+  p.band_lo = T(L.h_min_m + m.band); p.band_hi = T(L.h_max_m - m.band);
+  p.uav_clr = T(L.uav_clearance_m + m.clearance); p.ugv_clr = T(L.ugv_clearance_m + m.clearance);
   p.nofly_margin = T(m.nofly);
-  p.link_max = T(L.link_max - m.link);
+  p.link_max = T(L.link_max_m - m.link);
   // An infinite limit must stay infinite after subtracting its margin (max(0, x - inf) = 0).
   p.lat_max = T(std::isinf(L.ugv_lat_acc_max) ? L.ugv_lat_acc_max : L.ugv_lat_acc_max - m.lat);
   p.bank_max = T(std::isinf(L.uav_bank_max) ? L.uav_bank_max : L.uav_bank_max - m.bank);

@@ -24,20 +24,20 @@ void Limits::validate() const {
   positive("ugv_v_max", ugv_v_max);
   positive("uav_a_max", uav_a_max);
   positive("ugv_a_max", ugv_a_max);
-  positive("h_min", h_min);
-  positive("h_max", h_max);
-  positive("uav_clearance", uav_clearance);
-  positive("ugv_clearance", ugv_clearance);
-  positive("link_max", link_max);
+  positive("h_min_m", h_min_m);
+  positive("h_max_m", h_max_m);
+  positive("uav_clearance_m", uav_clearance_m);
+  positive("ugv_clearance_m", ugv_clearance_m);
+  positive("link_max_m", link_max_m);
   positive("uav_pitch_rate_max", uav_pitch_rate_max);
   positive("uav_yaw_rate_max", uav_yaw_rate_max);
   positive("uav_pitch_max", uav_pitch_max);
   positive("ugv_steer_max", ugv_steer_max);
   positive("ugv_steer_rate_max", ugv_steer_rate_max);
-  positive("wheelbase", wheelbase);
+  positive("wheelbase_m", wheelbase_m);
   if (!(ugv_lat_acc_max > 0)) fail("limits.ugv_lat_acc_max", ugv_lat_acc_max, "> 0 (inf disables it)");
   if (!(uav_bank_max > 0)) fail("limits.uav_bank_max", uav_bank_max, "> 0 (inf disables it)");
-  if (!(h_min < h_max)) fail("limits.h_min", h_min, "below limits.h_max");
+  if (!(h_min_m < h_max_m)) fail("limits.h_min_m", h_min_m, "below limits.h_max_m");
 }
 
 void Weights::validate() const {

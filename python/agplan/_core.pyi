@@ -32,9 +32,9 @@ class World:
 
 class Limits:
     uav_v_max: float; ugv_v_max: float; uav_a_max: float; ugv_a_max: float
-    h_min: float; h_max: float; uav_clearance: float; ugv_clearance: float; link_max: float
+    h_min_m: float; h_max_m: float; uav_clearance_m: float; ugv_clearance_m: float; link_max_m: float
     uav_pitch_rate_max: float; uav_yaw_rate_max: float; uav_pitch_max: float
-    ugv_steer_max: float; ugv_steer_rate_max: float; wheelbase: float
+    ugv_steer_max: float; ugv_steer_rate_max: float; wheelbase_m: float
     ugv_lat_acc_max: float; uav_bank_max: float
     def validate(self) -> None: ...
 

@@ -14,12 +14,12 @@ namespace agplan {
 struct Limits {
   double uav_v_max = 45.0, ugv_v_max = 45.0;      // m/s
   double uav_a_max = 20.0, ugv_a_max = 10.0;      // m/s^2, symmetric
-  double h_min = 10.0, h_max = 35.0;              // UAV band over the ground under the UGV
-  double uav_clearance = 2.0;                     // vertical, z - H(x, y)
-  double ugv_clearance = 5.0;                     // EDT
-  double link_max = 70.0;                         // 3-D UAV-UGV distance
+  double h_min_m = 10.0, h_max_m = 35.0;          // UAV band over the ground under the UGV
+  double uav_clearance_m = 2.0;                   // vertical, z - H(x, y)
+  double ugv_clearance_m = 5.0;                   // EDT
+  double link_max_m = 70.0;                       // 3-D UAV-UGV distance
   double uav_pitch_rate_max = 0.5, uav_yaw_rate_max = 1.0, uav_pitch_max = 0.5;
-  double ugv_steer_max = 0.6, ugv_steer_rate_max = 0.8, wheelbase = 2.5;
+  double ugv_steer_max = 0.6, ugv_steer_rate_max = 0.8, wheelbase_m = 2.5;
   // agplan's additions (MODEL.md section 4); infinity switches a limit off.
   double ugv_lat_acc_max = 6.0;
   double uav_bank_max = 35.0 * M_PI / 180.0;

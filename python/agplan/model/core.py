@@ -41,12 +41,12 @@ def core_scenario(sc: Scenario) -> "_core.Scenario":
     L, cl = sc.limits, _core.Limits()
     cl.uav_v_max, cl.ugv_v_max = L.uav_v_max, L.ugv_v_max
     cl.uav_a_max, cl.ugv_a_max = L.uav_a_max, L.ugv_a_max
-    cl.h_min, cl.h_max = L.h_min_m, L.h_max_m
-    cl.uav_clearance, cl.ugv_clearance = L.uav_clearance_m, L.ugv_clearance_m
-    cl.link_max = L.link_max_m
+    cl.h_min_m, cl.h_max_m = L.h_min_m, L.h_max_m
+    cl.uav_clearance_m, cl.ugv_clearance_m = L.uav_clearance_m, L.ugv_clearance_m
+    cl.link_max_m = L.link_max_m
     cl.uav_pitch_rate_max, cl.uav_yaw_rate_max = L.uav_pitch_rate_max, L.uav_yaw_rate_max
     cl.uav_pitch_max, cl.ugv_steer_max = L.uav_pitch_max, L.ugv_steer_max
-    cl.ugv_steer_rate_max, cl.wheelbase = L.ugv_steer_rate_max, L.wheelbase_m
+    cl.ugv_steer_rate_max, cl.wheelbase_m = L.ugv_steer_rate_max, L.wheelbase_m
     cl.ugv_lat_acc_max, cl.uav_bank_max = L.ugv_lat_acc_max, L.uav_bank_max
     c.limits = cl
     w = _core.Weights()
