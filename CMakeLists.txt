@@ -67,7 +67,7 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   target_compile_definitions(agplan_core PRIVATE AGPLAN_HAVE_X86_VARIANTS)
 endif()
 
-# Baselines (issue 4): every .cpp under baselines/src joins one library; sources that need
+# Baselines: every .cpp under baselines/src joins one library; sources that need
 # OMPL end in _ompl.cpp and are built only when OMPL was found.
 file(GLOB AGPLAN_BASELINE_SOURCES CONFIGURE_DEPENDS baselines/src/*.cpp)
 file(GLOB AGPLAN_BASELINE_BINDINGS CONFIGURE_DEPENDS baselines/bindings/*.cpp)

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
-"""Speed of the optimiser on Experiment 1 at the paper's settings (issue 5).
+"""Speed of the optimiser on Experiment 1 at the paper's settings.
 
 Times, in one process and one run so that the ratios are fair on a shared machine:
 
 * the C++ core's AIWPSO loop (600 particles x 1000 iterations x 500 steps), median of
   --repeats runs, guided seeds prepared beforehand (not timed);
-* the NumPy reference of the same algorithm (agplan.reference's objective, vectorised over
+* the NumPy reference of the same algorithm (agplan.model.reference's objective, vectorised over
   particles, and the same swarm update in NumPy) for --reference-iterations iterations,
   scaled to the full budget by its measured per-iteration time (it is linear in K);
 * the core at smaller n, K and N, to fit the exponent of runtime against each.

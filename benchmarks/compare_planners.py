@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Every planner on the same problem, seeds and verifier (issue 4, Experiments 5 and 7).
+"""Every planner on the same problem, seeds and verifier (Experiments 5 and 7).
 
 Runs each planner for each seed (the PSO family both with the paper's random
 initialisation and with agplan's guided default), saves every run under OUT/runs/, and

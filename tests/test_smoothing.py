@@ -1,4 +1,4 @@
-"""PCHIP smoothing (MODEL.md section 6), objective_from_states and the energy metrics."""
+"""PCHIP smoothing (docs/model.md §6), objective_from_states and the energy metrics."""
 import json
 import math
 

@@ -1,4 +1,4 @@
-// agplan._core.RrtStarPlanner: the OMPL RRT* baseline (issue 4).
+// agplan._core.RrtStarPlanner: the OMPL RRT* baseline (docs/model.md §7).
 #include "agplan_baselines/rrtstar.hpp"
 
 #include <pybind11/eigen.h>

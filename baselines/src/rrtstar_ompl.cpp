@@ -1,4 +1,4 @@
-// RRT* baseline (MODEL.md section 7) on OMPL 1.5's geometric RRTstar.
+// RRT* baseline (docs/model.md §7) on OMPL 1.5's geometric RRTstar.
 //
 // Why geometric RRT* and not a control-based planner: the paper's baseline rewires on path
 // length, which needs a two-point steering function, and OMPL's control planners (RRT,

@@ -73,7 +73,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     paper world). Raises ValueError on bad input; a well-formed but infeasible problem
     comes back with `feasible=False` and the violations named.
 
-    `smooth` (default on) runs the PCHIP smoothing of MODEL.md section 6 on every
+    `smooth` (default on) runs the PCHIP smoothing of docs/model.md §6 on every
     planner's plan and returns the smoothed trajectory when the verifier accepts it, the
     raw one otherwise; `res.raw` and `res.smoothing` say what happened."""
     t_start = time.perf_counter()

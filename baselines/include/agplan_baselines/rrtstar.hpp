@@ -1,4 +1,4 @@
-// RRT* baseline of the paper (Sec. 5.5, MODEL.md section 7) on OMPL 1.5: two stages, the
+// RRT* baseline of the paper (Sec. 5.5, docs/model.md §7) on OMPL 1.5: two stages, the
 // UGV first, then the UAV given the UGV's plan. Every tree edge is 10 steps (2 s) of a
 // proportional controller toward the sampled state, checked at every step.
 #pragma once

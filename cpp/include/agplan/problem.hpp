@@ -1,5 +1,6 @@
 // Plain input structs of a planning problem: limits, weights, margins, scenario.
-// Defaults are MODEL.md's (Table 1 of the paper plus the documented additions).
+// Defaults are Table 1 of the paper plus the limits it leaves out (docs/model.md §4);
+// Python reads them from here.
 #pragma once
 
 #include "agplan/types.hpp"
@@ -20,7 +21,7 @@ struct Limits {
   double link_max_m = 70.0;                       // 3-D UAV-UGV distance
   double uav_pitch_rate_max = 0.5, uav_yaw_rate_max = 1.0, uav_pitch_max = 0.5;
   double ugv_steer_max = 0.6, ugv_steer_rate_max = 0.8, wheelbase_m = 2.5;
-  // agplan's additions (MODEL.md section 4); infinity switches a limit off.
+  // agplan's additions (docs/model.md §4); infinity switches a limit off.
   double ugv_lat_acc_max = 6.0;
   double uav_bank_max = 35.0 * M_PI / 180.0;
 
@@ -49,8 +50,8 @@ struct Scenario {
   Vec3 start_uav{0, 0, 0}, goal_uav{0, 0, 0};
   Vec2 start_ugv{0, 0}, goal_ugv{0, 0};
   double heading_uav = 0.0, heading_ugv = 0.0;  // rad, x axis = 0
-  // The rest of the initial state (MODEL.md starts both at rest, level, wheels straight);
-  // non-zero when a plan continues another one, e.g. APSO's segments.
+  // The rest of the initial state (at rest, level, wheels straight by default,
+  // docs/model.md §2); non-zero when a plan continues another one, e.g. APSO's segments.
   double speed_uav = 0.0, pitch_uav = 0.0, speed_ugv = 0.0, steer_ugv = 0.0;
   int N = 500;                                  // steps
   double dt = 0.2;                              // s

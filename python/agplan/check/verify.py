@@ -1,6 +1,6 @@
 """Independent verifier: checks a finished trajectory from its states alone.
 
-It never re-simulates controls (and does not import agplan.reference): rates, curvature,
+It never re-simulates controls (and does not import agplan.model.reference): rates, curvature,
 bank angle and accelerations are re-derived from the states by finite differences, so a
 trajectory that no bounded control could produce is caught, whoever produced it. The
 geometric constraints (band, clearances, link, no-fly zones) are checked at every state
@@ -496,7 +496,7 @@ class EnergyModel:
     """Constants of the physical energy models, reported only (never optimised).
 
     UAV, Eq. 7 (rotary-wing power): the paper gives the model without values; these are
-    the ones MODEL.md lists (the usual ones of that model in the UAV literature): blade
+    the usual ones of that model in the UAV literature (docs/model.md §3): blade
     profile power in hover P0, induced power in hover P_i, rotor tip speed U_tip, mean
     induced velocity in hover v0, fuselage drag ratio d0, air density rho, rotor solidity
     s, rotor disc area A. UGV, Eq. 12: mass m and yaw moment of inertia I, agplan's
@@ -543,7 +543,7 @@ def ugv_energy_j(ugv, dt: float, em: EnergyModel = EnergyModel()):
 
 def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5,
             energy: EnergyModel = EnergyModel()) -> dict:
-    """Summary numbers of a trajectory (MODEL.md section 8), as plain Python floats
+    """Summary numbers of a trajectory (docs/model.md §8), as plain Python floats
     (None where undefined: no no-fly zones, never arrived, non-finite values).
 
     Clearances, heights, link distance and the no-fly distance are taken over the same

@@ -1,7 +1,7 @@
 """Scenario, limits and weights: the plain data every planner takes.
 
-Field names follow docs/discretisation.md; defaults are MODEL.md's (Table 1 of the paper
-plus the documented additions for the limits the paper leaves out).
+Field names follow docs/discretisation.md; defaults are Table 1 of the paper plus the
+limits it leaves out (docs/model.md §4).
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ def _finite(name: str, value) -> None:
 
 @dataclass(frozen=True)
 class Limits:
-    """Bounds of Table 1 (paper) and the ones MODEL.md adds (marked)."""
+    """Bounds of Table 1 of the paper and the ones docs/model.md adds (marked)."""
     uav_v_max: float = 45.0          # m/s
     ugv_v_max: float = 45.0          # m/s
     uav_a_max: float = 20.0          # m/s^2, symmetric
@@ -35,12 +35,12 @@ class Limits:
     uav_clearance_m: float = 2.0     # vertical, z - H(x, y)
     ugv_clearance_m: float = 5.0     # EDT to the nearest non-drivable cell
     link_max_m: float = 70.0         # 3-D UAV-UGV distance
-    uav_pitch_rate_max: float = 0.5  # rad/s (MODEL.md default, not in the paper)
-    uav_yaw_rate_max: float = 1.0    # rad/s (MODEL.md default)
-    uav_pitch_max: float = 0.5       # rad (MODEL.md default)
-    ugv_steer_max: float = 0.6       # rad (MODEL.md default)
-    ugv_steer_rate_max: float = 0.8  # rad/s (MODEL.md default)
-    wheelbase_m: float = 2.5         # L_W (MODEL.md default)
+    uav_pitch_rate_max: float = 0.5  # rad/s (paper silent)
+    uav_yaw_rate_max: float = 1.0    # rad/s (paper silent)
+    uav_pitch_max: float = 0.5       # rad (paper silent)
+    ugv_steer_max: float = 0.6       # rad (paper silent)
+    ugv_steer_rate_max: float = 0.8  # rad/s (paper silent)
+    wheelbase_m: float = 2.5         # L_W (paper silent)
     ugv_lat_acc_max: float = 6.0     # m/s^2, agplan addition; inf switches it off
     uav_bank_max: float = math.radians(35.0)  # rad, agplan addition; inf switches it off
 
@@ -154,7 +154,7 @@ class Scenario:
         return replace(self, **kw)
 
 
-# MODEL.md section 9: start/goal (x, y, z) shared by both vehicles.
+# Start and goal (x, y, z) shared by both vehicles (Sec. 5.2 and Table 5; docs/model.md §9).
 EXPERIMENTS = {
     1: ((515.0, 75.0, 15.0), (875.0, 1092.0, 18.0)),
     2: ((742.0, 60.0, 18.0), (803.0, 1079.0, 15.0)),

@@ -18,7 +18,7 @@ Key-point rule (options in PlanContext.options):
 
 Per-segment budget: segment k gets N_k steps in proportion to its share of the road's
 length (sum N_k = N) and the run's particles n and iterations K. The swarm's work is
-O(K n N_k) per segment (MODEL.md section 5), so the whole run costs the same
+O(K n N_k) per segment (docs/model.md §5), so the whole run costs the same
 K n N step evaluations as one AIWPSO run on the full horizon.
 
 Each segment starts from the exact end state of the previous one (positions, speeds,

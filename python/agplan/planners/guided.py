@@ -4,12 +4,12 @@ The UGV follows `road_path` with pure pursuit under a speed profile limited by t
 curvature ahead (lateral acceleration), by the UAV's path and by braking to the goal. The
 UAV follows its own path: the UGV's road path pushed sideways round the no-fly zones by a
 smooth lateral offset, flown at the UGV's progress so the pair stays together. Both are
-simulated with agplan.reference.step (the one implementation of docs/discretisation.md in
+simulated with agplan.model.reference.step (the one implementation of docs/discretisation.md in
 the package), so the returned controls reproduce the simulated states exactly.
 
-FACTS.md ("How the paper's algorithm behaves on a winding road"): random initial swarms
-stall at the first bend; seeding part of the swarm with this kind of tracked plan is what
-makes the paper's optimiser reach the goal.
+On a winding road a uniformly random swarm stalls at the first bend; seeding part of it
+with tracked plans like these is what makes the paper's optimiser reach the goal
+(docs/model.md §5).
 """
 from __future__ import annotations
 

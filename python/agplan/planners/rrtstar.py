@@ -1,4 +1,4 @@
-"""The RRT* baseline (MODEL.md section 7) as planner "rrtstar": OMPL's RRTstar in two stages,
+"""The RRT* baseline (docs/model.md §7) as planner "rrtstar": OMPL's RRTstar in two stages,
 the UGV first, then the UAV given the UGV's plan. Returns finished states (no controls);
 plan() verifies them as they are (and smooths them where a smoother is installed)."""
 from __future__ import annotations

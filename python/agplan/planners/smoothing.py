@@ -1,4 +1,4 @@
-"""PCHIP smoothing of a finished plan (MODEL.md section 6, the paper's Sec. 4.4).
+"""PCHIP smoothing of a finished plan (docs/model.md §6, the paper's Sec. 4.4).
 
 Control points are states of the raw plan picked by time index; a PCHIP per coordinate
 (UAV x, y, z and UGV x, y) through them, over time, is resampled at the N+1 step times.

@@ -1,4 +1,4 @@
-"""A deterministic world with the features of the paper's map (MODEL.md section 1).
+"""A deterministic world with the features of the paper's map (docs/model.md §1).
 
 The paper's map is not published. This generator builds one of the same size and kind:
 mountains as a sum of smooth bumps (a few low ones the UAV could top, most far above its
