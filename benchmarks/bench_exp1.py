@@ -84,7 +84,7 @@ def reference_pso(pb: Problem, n: int, K: int, initial, seed: int) -> tuple:
     defaults). Returns (seconds of the K iterations, seconds of the initial evaluation)."""
     sc = pb.scenario
     box = reference.control_box(sc.limits)            # (5,)
-    lo, hi, vmax = -box, box, 0.2 * 2 * box
+    lo, hi, vmax = -box, box, planners.PSO_DEFAULTS.velocity_clamp * 2 * box
     rng = np.random.default_rng(seed)
     X = rng.uniform(lo, hi, size=(n, sc.N, 5))
     for j, u in enumerate(initial[:n]):
@@ -95,7 +95,8 @@ def reference_pso(pb: Problem, n: int, K: int, initial, seed: int) -> tuple:
     t_init = time.perf_counter() - t0
     P, pf = X.copy(), f.copy()
     g = int(np.argmin(pf))
-    w_max, w_min, c1, c2 = 0.9, 0.4, 2.0, 2.0
+    pso = planners.PSO_DEFAULTS
+    w_max, w_min, c1, c2 = pso.w_max, pso.w_min, pso.c1, pso.c2
     t0 = time.perf_counter()
     for _ in range(K):
         fmin, favg = f.min(), f.mean()

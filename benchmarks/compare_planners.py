@@ -21,7 +21,7 @@ import numpy as np
 import agplan
 from agplan import planners
 
-TERMS = ("F", "F_plain_sum", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")
+TERMS = agplan._core.TERM_KEYS[:7]   # F, F_plain_sum and the five sub-objectives
 METRICS = ("goal_deviation_uav_m", "goal_deviation_ugv_m", "heading_change_ugv_rad",
            "heading_change_uav_rad", "max_link_m")
 PSO_FAMILY = ("aiwpso", "pso", "apso")
@@ -125,8 +125,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default="1-5")
     ap.add_argument("--planners", default=None, help="comma list (default: every registered)")
     ap.add_argument("--inits", default="guided,random")
-    ap.add_argument("--particles", type=int, default=600)
-    ap.add_argument("--iterations", type=int, default=1000)
+    ap.add_argument("--particles", type=int, default=planners.PSO_DEFAULTS.particles)
+    ap.add_argument("--iterations", type=int, default=planners.PSO_DEFAULTS.iterations)
     ap.add_argument("--time-limit", type=float, default=None, help="RRT* budget (s)")
     ap.add_argument("--out", default="out/compare")
     args = ap.parse_args(argv)

@@ -49,7 +49,7 @@ namespace agplan::baselines {
 void RrtStarConfig::validate() const {
   auto fail = [](const std::string& field, double v, const char* need) {
     std::ostringstream s;
-    s << "RrtStarConfig." << field << " = " << v << " " << need;
+    s << field << " " << need << ", got " << v;
     throw std::invalid_argument(s.str());
   };
   if (iterations < 1) fail("iterations", double(iterations), "must be >= 1");

@@ -10,16 +10,17 @@ using namespace agplan;
 namespace {
 py::dict terms_dict(const Terms& t) {
   py::dict d;
-  d["F"] = t.F; d["F_plain_sum"] = t.F_plain_sum;
-  d["F_UAV_H"] = t.F_UAV_H; d["F_UAV_E"] = t.F_UAV_E; d["F_UAV_D"] = t.F_UAV_D;
-  d["F_UGV_E"] = t.F_UGV_E; d["F_UGV_D"] = t.F_UGV_D;
-  d["punish_uav"] = t.punish_uav; d["punish_ugv"] = t.punish_ugv;
-  d["punish_constraints"] = t.punish_constraints;
+  for (const auto& f : kTermFields) d[f.key] = t.*f.value;
   return d;
 }
 }  // namespace
 
 void init_model(py::module_& m) {
+  py::tuple keys(kTermFields.size());
+  for (std::size_t k = 0; k < kTermFields.size(); ++k) keys[k] = kTermFields[k].key;
+  m.attr("TERM_KEYS") = keys;
+  m.attr("GRAVITY") = kGravity;
+
   py::class_<Limits>(m, "Limits")
       .def(py::init<>())
       .def_readwrite("uav_v_max", &Limits::uav_v_max)
@@ -51,7 +52,8 @@ void init_model(py::module_& m) {
       .def_readwrite("band", &Margins::band).def_readwrite("clearance", &Margins::clearance)
       .def_readwrite("nofly", &Margins::nofly).def_readwrite("link", &Margins::link)
       .def_readwrite("lat", &Margins::lat).def_readwrite("bank", &Margins::bank)
-      .def_static("zero", &Margins::zero);
+      .def_static("zero", &Margins::zero)
+      .def("validate", &Margins::validate);
   py::class_<Scenario>(m, "Scenario")
       .def(py::init<>())
       .def_readwrite("start_uav", &Scenario::start_uav)

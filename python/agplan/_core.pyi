@@ -13,6 +13,9 @@ class Status:
     name: str
     value: int
 
+TERM_KEYS: tuple[str, ...]
+GRAVITY: float
+
 def status_name(status: Status) -> str: ...
 def has_plan(status: Status) -> bool: ...
 def kernel_isa() -> str: ...
@@ -46,6 +49,7 @@ class Margins:
     band: float; clearance: float; nofly: float; link: float; lat: float; bank: float
     @staticmethod
     def zero() -> "Margins": ...
+    def validate(self) -> None: ...
 
 class Scenario:
     start_uav: npt.NDArray[np.float64]; goal_uav: npt.NDArray[np.float64]

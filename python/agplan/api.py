@@ -14,13 +14,13 @@ from . import _core, planners
 from .model.checks import validate_problem, validate_settings
 from .model.scenario import Margins, Scenario
 from .planners.smoothing import SmoothParams, smooth as smooth_plan
+from .planners.swarm import PSO_DEFAULTS
 from .check.verify import Violation, metrics as compute_metrics, verify
 
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
 
 INITS = ("guided", "random")
-OBJECTIVE_KEYS = ("F", "F_plain_sum", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D",
-                  "punish_uav", "punish_ugv", "punish_constraints")
+OBJECTIVE_KEYS = tuple(_core.TERM_KEYS)
 
 
 @dataclass
@@ -63,8 +63,9 @@ class PlanResult:
         save_result(self, out_dir)
 
 
-def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: int = 600,
-         iterations: int = 1000, seed: Optional[int] = None, init: str = "guided",
+def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
+         particles: int = PSO_DEFAULTS.particles, iterations: int = PSO_DEFAULTS.iterations,
+         seed: Optional[int] = None, init: str = "guided",
          guided_fraction: float = 0.15, threads: int = 0, time_limit_s: Optional[float] = None,
          margins: Optional[Margins] = None, lateral_limits: bool = True,
          progress: Optional[bool] = None, options: Optional[dict] = None,

@@ -49,8 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     from . import planners
     pl.add_argument("--planner", default="aiwpso", choices=planners.names(),
                     help="aiwpso (the paper's), pso (Experiment 5) or a baseline such as apso")
-    pl.add_argument("--particles", type=int, default=600)
-    pl.add_argument("--iterations", type=int, default=1000)
+    pl.add_argument("--particles", type=int, default=planners.PSO_DEFAULTS.particles)
+    pl.add_argument("--iterations", type=int, default=planners.PSO_DEFAULTS.iterations)
     pl.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")
     pl.add_argument("--weights", type=_weights, default=None, help="b1,b2,b3,b4,b5 (sum 1)")
     pl.add_argument("--init", default="guided", choices=["guided", "random"],

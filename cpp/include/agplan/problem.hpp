@@ -44,6 +44,7 @@ struct Weights {
 struct Margins {
   double band = 0.1, clearance = 0.1, nofly = 2.0, link = 0.2, lat = 0.05, bank = 0.005;
   static Margins zero() { return {0, 0, 0, 0, 0, 0}; }
+  void validate() const;  // throws std::invalid_argument naming the field
 };
 
 struct Scenario {
@@ -68,5 +69,24 @@ struct Terms {
   double F_UAV_H = 0, F_UAV_E = 0, F_UAV_D = 0, F_UGV_E = 0, F_UGV_D = 0;
   double punish_uav = 0, punish_ugv = 0, punish_constraints = 0;
 };
+
+// Every term by the name result.json, the bindings and the NumPy reference use: the one
+// list of those names (Python reads it as agplan._core.TERM_KEYS).
+struct TermField {
+  const char* key;
+  double Terms::*value;
+};
+inline constexpr std::array<TermField, 10> kTermFields{{
+    {"F", &Terms::F},
+    {"F_plain_sum", &Terms::F_plain_sum},
+    {"F_UAV_H", &Terms::F_UAV_H},
+    {"F_UAV_E", &Terms::F_UAV_E},
+    {"F_UAV_D", &Terms::F_UAV_D},
+    {"F_UGV_E", &Terms::F_UGV_E},
+    {"F_UGV_D", &Terms::F_UGV_D},
+    {"punish_uav", &Terms::punish_uav},
+    {"punish_ugv", &Terms::punish_ugv},
+    {"punish_constraints", &Terms::punish_constraints},
+}};
 
 }  // namespace agplan

@@ -15,12 +15,14 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
+from .. import _core
+from ..model.angles import wrap
 from ..model.scenario import Scenario
 
 __all__ = ["Violation", "verify", "metrics", "CONSTRAINTS", "G", "EnergyModel",
            "uav_power_w", "uav_energy_j", "ugv_energy_j"]
 
-G = 9.81
+G = _core.GRAVITY  # m/s^2, the g of the coordinated turn
 MAX_PER_CODE = 3          # violations listed per constraint code; the rest are counted
 _MAX_SAMPLES = 2_000_000  # samples along a whole trajectory, at most
 _CHUNK = 2_000_000        # elements of a (points x edges) matrix computed at once
@@ -52,11 +54,6 @@ class Violation:
 
     def __str__(self) -> str:
         return self.message
-
-
-def _wrap(a):
-    """Angle difference wrapped to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 def _lookup(fn, x, y, dtype=float):
@@ -388,7 +385,7 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
 
     # UAV attitude: pitch, its rate, the wrapped yaw rate and the coordinated-turn bank.
     pitch, yaw = uav[:, 5], uav[:, 6]
-    yaw_rate = _wrap(np.diff(yaw)) / dt
+    yaw_rate = wrap(np.diff(yaw)) / dt
     rep.add("uav_pitch", "UAV pitch", " rad", steps, pitch,
             lo=-lim.uav_pitch_max, hi=lim.uav_pitch_max)
     rep.add("uav_pitch_rate", "UAV pitch rate", " rad/s", seg, np.diff(pitch) / dt,
@@ -402,7 +399,7 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
 
     # UGV steering, its rate, the curvature and lateral acceleration of the heading change.
     steer = ugv[:, 4]
-    dhead = np.abs(_wrap(np.diff(ugv[:, 3])))
+    dhead = np.abs(wrap(np.diff(ugv[:, 3])))
     rep.add("ugv_steer", "UGV steering angle", " rad", steps, steer,
             lo=-lim.ugv_steer_max, hi=lim.ugv_steer_max)
     rep.add("ugv_steer_rate", "UGV steering rate", " rad/s", seg, np.diff(steer) / dt,
@@ -430,11 +427,11 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
                 seg, err_g, hi=consistency_tol_m)
         # The heading turns by v tan(steer) / L dt (Eq. 2): a steering column that does
         # not produce the heading change is not the vehicle's.
-        turn = _wrap(np.diff(ugv[:, 3]) - v_g[:-1] * np.tan(ugv[:-1, 4]) / lim.wheelbase_m * dt)
+        turn = wrap(np.diff(ugv[:, 3]) - v_g[:-1] * np.tan(ugv[:-1, 4]) / lim.wheelbase_m * dt)
         rep.add("ugv_heading_consistency", "UGV |heading change - v tan(steer) / L dt|",
                 " rad", seg, np.abs(turn), hi=1e-6)
         # Roll is the coordinated turn of the segment: atan(v yaw rate cos(pitch) / g).
-        yaw_rate = _wrap(np.diff(uav[:, 6])) / dt
+        yaw_rate = wrap(np.diff(uav[:, 6])) / dt
         roll = np.arctan(v_u[:-1] * yaw_rate * np.cos(pitch[:-1]) / G)
         rep.add("uav_roll_consistency", "UAV |roll - atan(v yaw rate cos(pitch) / g)|",
                 " rad", seg, np.abs(roll - uav[:-1, 4]), hi=1e-6)
@@ -537,7 +534,7 @@ def ugv_energy_j(ugv, dt: float, em: EnergyModel = EnergyModel()):
     each segment. (Strictly an integral of kinetic energy over time, J s.)"""
     g = np.asarray(ugv, dtype=float)
     v = g[:-1, 2]
-    w = _wrap(np.diff(g[:, 3])) / dt
+    w = wrap(np.diff(g[:, 3])) / dt
     return float(np.sum(0.5 * em.ugv_mass_kg * v ** 2 + 0.5 * em.ugv_inertia_kgm2 * w ** 2) * dt)
 
 
@@ -588,8 +585,8 @@ def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5,
         "min_uav_height_m": _json_float(h.min()),
         "max_uav_height_m": _json_float(h.max()),
         "min_nofly_distance_m": None if nofly is None else _json_float(nofly),
-        "heading_change_ugv_rad": _json_float(np.abs(_wrap(np.diff(ugv[:, 3]))).sum()),
-        "heading_change_uav_rad": _json_float(np.abs(_wrap(np.diff(uav[:, 6]))).sum()),
+        "heading_change_ugv_rad": _json_float(np.abs(wrap(np.diff(ugv[:, 3]))).sum()),
+        "heading_change_uav_rad": _json_float(np.abs(wrap(np.diff(uav[:, 6]))).sum()),
         "max_speed_uav": _json_float(uav[:, 3].max()),
         "max_speed_ugv": _json_float(ugv[:, 2].max()),
         "max_abs_acc_uav": _json_float(np.abs(acc_u).max()),

@@ -1,5 +1,8 @@
-"""Input validation done in Python before the core is called: every error names the
-field and the value (the C++ core validates again, for its own users)."""
+"""Input validation before the core is called: every error names the field and the value.
+
+The bounds of a scenario are the core's to check (Scenario.validate() calls it); what is
+checked here is what needs the world (points on the map, on the road, clear of terrain
+and no-fly zones, within the link) and the run's settings."""
 from __future__ import annotations
 
 import math
@@ -15,45 +18,14 @@ def _fmt(p) -> str:
     return "(" + ", ".join(f"{float(v):g}" for v in p) + ")"
 
 
-def _point(name: str, p, dim: int) -> np.ndarray:
-    try:
-        arr = np.asarray(p, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {dim} numbers, got {p!r}") from None
-    if arr.size != dim:
-        raise ValueError(f"{name} must have {dim} coordinates, got {arr.size}: {p!r}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {_fmt(arr)}")
-    return arr
-
-
 def validate_problem(world, sc: Scenario) -> None:
-    """Raise ValueError naming the field when `sc` cannot be planned on `world`."""
-    if not isinstance(sc.N, (int, np.integer)) or isinstance(sc.N, bool) or sc.N <= 0:
-        raise ValueError(f"N must be a positive integer, got {sc.N!r}")
-    if not (isinstance(sc.dt, (int, float)) and math.isfinite(sc.dt) and sc.dt > 0):
-        raise ValueError(f"dt must be finite and > 0, got {sc.dt!r}")
-    for name in ("penalty_weight", "terminal_weight"):
-        v = getattr(sc, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
-            raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
-    for name in ("heading_uav", "heading_ugv"):
-        v = getattr(sc, name)
-        if v is not None and not math.isfinite(v):
-            raise ValueError(f"{name} must be finite, got {v!r}")
-    sc.limits.validate()
-    sc.weights.validate()
+    """Raise ValueError naming the field when `sc` cannot be planned on `world`: first the
+    scenario's own bounds (the core's validate(), the one definition of them), then its
+    points against the world."""
+    sc.validate()
     L = sc.limits
-    for name, lo, hi in (("speed_uav", 0.0, L.uav_v_max), ("pitch_uav", -L.uav_pitch_max, L.uav_pitch_max),
-                         ("speed_ugv", 0.0, L.ugv_v_max), ("steer_ugv", -L.ugv_steer_max, L.ugv_steer_max)):
-        v = getattr(sc, name)
-        if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and lo <= v <= hi):
-            raise ValueError(f"{name} must be finite and in [{lo:g}, {hi:g}], got {v!r}")
-
-    su = _point("start_uav", sc.start_uav, 3)
-    gu = _point("goal_uav", sc.goal_uav, 3)
-    sg = _point("start_ugv", sc.start_ugv, 2)
-    gg = _point("goal_ugv", sc.goal_ugv, 2)
+    su, gu, sg, gg = (np.asarray(p, dtype=float).reshape(-1)
+                      for p in (sc.start_uav, sc.goal_uav, sc.start_ugv, sc.goal_ugv))
     xmin, xmax, ymin, ymax = world.bounds
     for name, p in (("start_uav", su), ("goal_uav", gu), ("start_ugv", sg), ("goal_ugv", gg)):
         if not (xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):

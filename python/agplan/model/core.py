@@ -1,12 +1,25 @@
-"""The bridge to the C++ core: the core's copies of a World, a Scenario and Margins."""
+"""The bridge to the C++ core: the core's copies of a World, a Scenario and Margins.
+
+The model's dataclasses (Scenario, Limits, Weights, Margins) and the core's structs carry
+the same field names, so one function copies any of them field by field. It checks only
+that each value is of the kind the core stores (a number, an integer, a point of the right
+size); the bounds are checked once, by the core's validate(), whose messages name the
+fields as they are written here.
+"""
 from __future__ import annotations
+
+import numbers
+from dataclasses import fields, is_dataclass
 
 import numpy as np
 
 from .. import _core
-from .scenario import Margins, Scenario
 
-__all__ = ["core_world", "core_scenario", "core_margins"]
+__all__ = ["core_world", "core_scenario", "core_margins", "to_core", "core_value",
+           "PYTHON_ONLY"]
+
+# Dataclass fields the core has no use for.
+PYTHON_ONLY = {"Scenario": ("name",)}
 
 _WORLD_CACHE: dict = {}
 
@@ -26,40 +39,57 @@ def core_world(world) -> "_core.World":
     return cw
 
 
-def core_scenario(sc: Scenario) -> "_core.Scenario":
-    c = _core.Scenario()
-    c.start_uav = np.asarray(sc.start_uav, dtype=float)
-    c.goal_uav = np.asarray(sc.goal_uav, dtype=float)
-    c.start_ugv = np.asarray(sc.start_ugv, dtype=float)
-    c.goal_ugv = np.asarray(sc.goal_ugv, dtype=float)
-    c.heading_uav = float(sc.heading_uav or 0.0)
-    c.heading_ugv = float(sc.heading_ugv or 0.0)
-    c.speed_uav, c.pitch_uav = float(sc.speed_uav), float(sc.pitch_uav)
-    c.speed_ugv, c.steer_ugv = float(sc.speed_ugv), float(sc.steer_ugv)
-    c.N = int(sc.N)
-    c.dt = float(sc.dt)
-    L, cl = sc.limits, _core.Limits()
-    cl.uav_v_max, cl.ugv_v_max = L.uav_v_max, L.ugv_v_max
-    cl.uav_a_max, cl.ugv_a_max = L.uav_a_max, L.ugv_a_max
-    cl.h_min_m, cl.h_max_m = L.h_min_m, L.h_max_m
-    cl.uav_clearance_m, cl.ugv_clearance_m = L.uav_clearance_m, L.ugv_clearance_m
-    cl.link_max_m = L.link_max_m
-    cl.uav_pitch_rate_max, cl.uav_yaw_rate_max = L.uav_pitch_rate_max, L.uav_yaw_rate_max
-    cl.uav_pitch_max, cl.ugv_steer_max = L.uav_pitch_max, L.ugv_steer_max
-    cl.ugv_steer_rate_max, cl.wheelbase_m = L.ugv_steer_rate_max, L.wheelbase_m
-    cl.ugv_lat_acc_max, cl.uav_bank_max = L.ugv_lat_acc_max, L.uav_bank_max
-    c.limits = cl
-    w = _core.Weights()
-    w.b1, w.b2, w.b3, w.b4, w.b5 = sc.weights.as_tuple()
-    c.weights = w
-    c.penalty_weight = float(sc.penalty_weight)
-    c.terminal_weight = float(sc.terminal_weight)
-    return c
+def to_core(obj, prefix: str = ""):
+    """The core struct of the same name as the dataclass `obj`, field by field.
+
+    Raises ValueError naming the field (`prefix` + its name, e.g. "limits.h_min_m") when a
+    value is not of the kind the core's field holds. A field whose default is None (the
+    headings: "along the road", which plan() resolves first) takes the core's default
+    when unset (0.0, as the reference reads it).
+    """
+    kind = type(obj).__name__
+    out = getattr(_core, kind)()
+    skip = PYTHON_ONLY.get(kind, ())
+    for f in fields(obj):
+        if f.name in skip:
+            continue
+        name, value = prefix + f.name, getattr(obj, f.name)
+        proto = getattr(out, f.name)  # AttributeError here: the two schemas have drifted
+        if is_dataclass(value):
+            setattr(out, f.name, to_core(value, name + "."))
+        elif not (value is None and f.default is None):
+            setattr(out, f.name, core_value(name, value, proto))
+    return out
 
 
-def core_margins(m: Margins) -> "_core.Margins":
-    c = _core.Margins()
-    c.band, c.clearance, c.nofly, c.link, c.lat, c.bank = (
-        m.band, m.clearance, m.nofly, m.link, m.lat, m.bank)
-    return c
+def core_value(name: str, value, proto):
+    """`value` as the kind of `proto` (the core field's current value): a point of its
+    size, a bool, an integer or a number; ValueError naming `name` otherwise."""
+    if isinstance(proto, np.ndarray):
+        dim = proto.shape[0]
+        try:
+            arr = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be {dim} numbers, got {value!r}") from None
+        if arr.size != dim:
+            raise ValueError(f"{name} must have {dim} coordinates, got {arr.size}: {value!r}")
+        return arr
+    if isinstance(proto, bool):
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{name} must be true or false, got {value!r}")
+        return bool(value)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if isinstance(proto, int):
+        if not isinstance(value, numbers.Integral):
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+        return int(value)
+    return float(value)
 
+
+def core_scenario(sc) -> "_core.Scenario":
+    return to_core(sc)
+
+
+def core_margins(m) -> "_core.Margins":
+    return to_core(m)

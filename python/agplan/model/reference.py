@@ -10,17 +10,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _core
+from .angles import wrap
 from .scenario import Limits, Margins, Scenario
 
 __all__ = ["G", "Rollout", "control_box", "step", "simulate", "objective",
            "objective_from_states", "controls_from_states", "TERM_KEYS"]
 
-G = 9.81  # m/s^2, the doc's g of the coordinated turn
+G = _core.GRAVITY  # m/s^2, the g of the coordinated turn
 
-TERM_KEYS = (
-    "F", "F_plain_sum", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D",
-    "punish_uav", "punish_ugv", "punish_constraints",
-)
+# The terms' names are the core's (one list, cpp/include/agplan/problem.hpp); their
+# values here are computed independently.
+TERM_KEYS = tuple(_core.TERM_KEYS)
 
 
 def control_box(limits: Limits) -> np.ndarray:
@@ -230,7 +231,6 @@ def controls_from_states(scenario: Scenario, uav, ugv):
     s = np.asarray(uav, dtype=float)
     g = np.asarray(ugv, dtype=float)
     dt = float(scenario.dt)
-    wrap = lambda a: (a + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
     u = np.stack([np.diff(s[:, 3]), np.diff(s[:, 5]), wrap(np.diff(s[:, 6])),
                   np.diff(g[:, 2]), np.diff(g[:, 4])], axis=1) / dt
     box = control_box(scenario.limits)

@@ -1,15 +1,15 @@
 """Scenario, limits and weights: the plain data every planner takes.
 
 Field names follow docs/discretisation.md; defaults are Table 1 of the paper plus the
-limits it leaves out (docs/model.md §4).
+limits it leaves out (docs/model.md §4), defined once, in the core.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence
 
-import numpy as np
+from .. import _core
+from .core import to_core
 
 __all__ = [
     "Limits", "Weights", "Margins", "Scenario", "EXPERIMENTS", "WEIGHT_GROUPS",
@@ -17,60 +17,46 @@ __all__ = [
 ]
 
 
-def _finite(name: str, value) -> None:
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+# The defaults are the core's: one definition of each (cpp/include/agplan/problem.hpp).
+_LIMITS, _WEIGHTS, _MARGINS, _SCENARIO = _core.Limits(), _core.Weights(), _core.Margins(), _core.Scenario()
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Bounds of Table 1 of the paper and the ones docs/model.md adds (marked)."""
-    uav_v_max: float = 45.0          # m/s
-    ugv_v_max: float = 45.0          # m/s
-    uav_a_max: float = 20.0          # m/s^2, symmetric
-    ugv_a_max: float = 10.0          # m/s^2, symmetric
-    h_min_m: float = 10.0            # UAV band over the ground under the UGV
-    h_max_m: float = 35.0
-    uav_clearance_m: float = 2.0     # vertical, z - H(x, y)
-    ugv_clearance_m: float = 5.0     # EDT to the nearest non-drivable cell
-    link_max_m: float = 70.0         # 3-D UAV-UGV distance
-    uav_pitch_rate_max: float = 0.5  # rad/s (paper silent)
-    uav_yaw_rate_max: float = 1.0    # rad/s (paper silent)
-    uav_pitch_max: float = 0.5       # rad (paper silent)
-    ugv_steer_max: float = 0.6       # rad (paper silent)
-    ugv_steer_rate_max: float = 0.8  # rad/s (paper silent)
-    wheelbase_m: float = 2.5         # L_W (paper silent)
-    ugv_lat_acc_max: float = 6.0     # m/s^2, agplan addition; inf switches it off
-    uav_bank_max: float = math.radians(35.0)  # rad, agplan addition; inf switches it off
+    """Bounds of Table 1 of the paper and the ones docs/model.md adds where the paper is
+    silent. Defaults are the core's (cpp/include/agplan/problem.hpp)."""
+    uav_v_max: float = _LIMITS.uav_v_max                    # m/s
+    ugv_v_max: float = _LIMITS.ugv_v_max                    # m/s
+    uav_a_max: float = _LIMITS.uav_a_max                    # m/s^2, symmetric
+    ugv_a_max: float = _LIMITS.ugv_a_max                    # m/s^2, symmetric
+    h_min_m: float = _LIMITS.h_min_m                        # UAV band over the ground under the UGV
+    h_max_m: float = _LIMITS.h_max_m
+    uav_clearance_m: float = _LIMITS.uav_clearance_m        # vertical, z - H(x, y)
+    ugv_clearance_m: float = _LIMITS.ugv_clearance_m        # EDT to the nearest non-drivable cell
+    link_max_m: float = _LIMITS.link_max_m                  # 3-D UAV-UGV distance
+    uav_pitch_rate_max: float = _LIMITS.uav_pitch_rate_max  # rad/s (paper silent)
+    uav_yaw_rate_max: float = _LIMITS.uav_yaw_rate_max      # rad/s (paper silent)
+    uav_pitch_max: float = _LIMITS.uav_pitch_max            # rad (paper silent)
+    ugv_steer_max: float = _LIMITS.ugv_steer_max            # rad (paper silent)
+    ugv_steer_rate_max: float = _LIMITS.ugv_steer_rate_max  # rad/s (paper silent)
+    wheelbase_m: float = _LIMITS.wheelbase_m                # L_W (paper silent)
+    ugv_lat_acc_max: float = _LIMITS.ugv_lat_acc_max        # m/s^2, agplan addition; inf switches it off
+    uav_bank_max: float = _LIMITS.uav_bank_max              # rad, agplan addition; inf switches it off
 
     def validate(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
-                raise ValueError(f"limits.{f.name} must be a number, got {v!r}")
-            if f.name in ("ugv_lat_acc_max", "uav_bank_max"):
-                if not v > 0:
-                    raise ValueError(f"limits.{f.name} must be > 0 (inf disables it), got {v!r}")
-            elif not (math.isfinite(v) and v > 0):
-                raise ValueError(f"limits.{f.name} must be finite and > 0, got {v!r}")
-        # The model takes tan and sec of these angles.
-        for name in ("uav_pitch_max", "ugv_steer_max"):
-            if getattr(self, name) >= math.pi / 2:
-                raise ValueError(f"limits.{name} must be below pi/2 rad, got {getattr(self, name)!r}")
-        if self.h_min_m >= self.h_max_m:
-            raise ValueError(f"limits.h_min_m ({self.h_min_m}) must be below limits.h_max_m ({self.h_max_m})")
+        """ValueError naming the field (limits.<name>) when a bound is out of range."""
+        to_core(self, "limits.").validate()
 
 
 @dataclass(frozen=True)
 class Weights:
     """beta_1..beta_5 of Eq. (4), (10): UAV height, UAV energy, UAV distance, UGV energy,
     UGV distance. They must be >= 0 and sum to 1 (Eq. 18). Default: the paper's Group 4."""
-    b1: float = 0.1
-    b2: float = 0.1
-    b3: float = 0.3
-    b4: float = 0.2
-    b5: float = 0.3
+    b1: float = _WEIGHTS.b1
+    b2: float = _WEIGHTS.b2
+    b3: float = _WEIGHTS.b3
+    b4: float = _WEIGHTS.b4
+    b5: float = _WEIGHTS.b5
 
     def as_tuple(self) -> tuple:
         return (self.b1, self.b2, self.b3, self.b4, self.b5)
@@ -83,37 +69,27 @@ class Weights:
         return cls(*[float(v) for v in seq])
 
     def validate(self) -> None:
-        vals = self.as_tuple()
-        for i, v in enumerate(vals, 1):
-            if not math.isfinite(v):
-                raise ValueError(f"weights.b{i} must be finite, got {v!r}")
-            if v < 0:
-                raise ValueError(f"weights.b{i} must be >= 0, got {v!r}")
-        if abs(sum(vals) - 1.0) > 1e-6:
-            raise ValueError(f"weights must sum to 1 (Eq. 18), got {vals!r} summing to {sum(vals):.6g}")
+        """ValueError naming the weight when one is negative or they do not sum to 1."""
+        to_core(self, "weights.").validate()
 
 
 @dataclass(frozen=True)
 class Margins:
     """How much the optimiser tightens each bound so that its (float) plan passes the
     exact verifier. Reported objectives use zero margins."""
-    band: float = 0.1
-    clearance: float = 0.1
-    nofly: float = 2.0
-    link: float = 0.2
-    lat: float = 0.05
-    bank: float = 0.005
+    band: float = _MARGINS.band
+    clearance: float = _MARGINS.clearance
+    nofly: float = _MARGINS.nofly
+    link: float = _MARGINS.link
+    lat: float = _MARGINS.lat
+    bank: float = _MARGINS.bank
 
     @classmethod
     def zero(cls) -> "Margins":
         return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def validate(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if (isinstance(v, bool) or not isinstance(v, (int, float))
-                    or not (math.isfinite(v) and v >= 0)):
-                raise ValueError(f"margins.{f.name} must be finite and >= 0, got {v!r}")
+        to_core(self, "margins.").validate()
 
 
 @dataclass(frozen=True)
@@ -129,8 +105,8 @@ class Scenario:
     goal_uav: tuple
     start_ugv: tuple
     goal_ugv: tuple
-    N: int = 500
-    dt: float = 0.2
+    N: int = _SCENARIO.N
+    dt: float = _SCENARIO.dt
     heading_uav: Optional[float] = None
     heading_ugv: Optional[float] = None
     speed_uav: float = 0.0
@@ -139,8 +115,8 @@ class Scenario:
     steer_ugv: float = 0.0
     limits: Limits = field(default_factory=Limits)
     weights: Weights = field(default_factory=Weights)
-    penalty_weight: float = 1e6
-    terminal_weight: float = 1e7
+    penalty_weight: float = _SCENARIO.penalty_weight
+    terminal_weight: float = _SCENARIO.terminal_weight
     name: str = ""
 
     @classmethod
@@ -152,6 +128,11 @@ class Scenario:
 
     def with_(self, **kw) -> "Scenario":
         return replace(self, **kw)
+
+    def validate(self) -> None:
+        """ValueError naming the field when a value is out of its bounds (the world is
+        not consulted; model.checks.validate_problem does that too)."""
+        to_core(self).validate()
 
 
 # Start and goal (x, y, z) shared by both vehicles (Sec. 5.2 and Table 5; docs/model.md §9).

@@ -6,15 +6,16 @@ A planner is registered only when the part of the core it needs was built: RRT* 
 the OMPL part of _core, APSO the A* part."""
 from .. import _core
 from ..model.core import core_margins, core_scenario, core_world
-from .registry import PlanContext, RawPlan, get, names, register
+from .registry import PlanContext, RawPlan, apply_options, get, names, register, unregister
 from .runner import run_interruptible
-from .swarm import SWARM_OPTIONS, guided_seeds, jittered_seeds, swarm_config, swarm_options
+from .swarm import PSO_DEFAULTS, SWARM_OPTIONS, guided_seeds, jittered_seeds, swarm_config
 
 if hasattr(_core, "astar_ugv"):
     from . import apso  # noqa: F401  (registers "apso")
 if hasattr(_core, "RrtStarPlanner"):
     from . import rrtstar  # noqa: F401  (registers "rrtstar")
 
-__all__ = ["PlanContext", "RawPlan", "register", "get", "names", "run_interruptible",
-           "guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "SWARM_OPTIONS",
-           "core_world", "core_scenario", "core_margins"]
+__all__ = ["PlanContext", "RawPlan", "register", "unregister", "get", "names",
+           "apply_options", "run_interruptible", "guided_seeds", "jittered_seeds",
+           "swarm_config", "SWARM_OPTIONS", "PSO_DEFAULTS", "core_world", "core_scenario",
+           "core_margins"]

@@ -29,47 +29,45 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
 from .. import _core, planners
 from .guided import guided_plan, uav_reference_path
-from ..world.roads import _smooth_within, resample
+from ..world.roads import smooth_within, resample
 from ..model.scenario import Scenario
 
-OPTIONS = {
-    "key_spacing_m": 150.0,   # longest segment along the road
-    "turn_deg": 45.0,         # direction change over 30 m that makes a bend a key point
-    "min_gap_m": 40.0,        # closest two key points may be along the road
-    "min_steps": 10,          # fewest steps of any segment
-    "astar_margin_m": 4.0,    # A* corridor: EDT >= UGV clearance + this (halved if cut off)
-}
+@dataclass
+class ApsoOptions:
+    """APSO's options (plan(options=...), --option KEY=VALUE); see the key-point rule."""
+    key_spacing_m: float = 150.0   # longest segment along the road
+    turn_deg: float = 45.0         # direction change over 30 m that makes a bend a key point
+    min_gap_m: float = 40.0        # closest two key points may be along the road
+    min_steps: int = 10            # fewest steps of any segment
+    astar_margin_m: float = 4.0    # A* corridor: EDT >= UGV clearance + this (halved if cut off)
+
+    def validate(self) -> None:
+        # A bad value is bad input, not an infeasible problem.
+        for key in ("key_spacing_m", "min_gap_m"):
+            if not (math.isfinite(getattr(self, key)) and getattr(self, key) > 0):
+                raise ValueError(f"{key} must be finite and > 0, got {getattr(self, key)!r}")
+        if not 0 < self.turn_deg < 180:
+            raise ValueError(f"turn_deg must be in (0, 180), got {self.turn_deg!r}")
+        if self.min_steps < 1:
+            raise ValueError(f"min_steps must be an integer >= 1, got {self.min_steps!r}")
+        if not (math.isfinite(self.astar_margin_m) and self.astar_margin_m >= 0):
+            raise ValueError(f"astar_margin_m must be finite and >= 0, got {self.astar_margin_m!r}")
+
+
+OPTIONS = tuple(f.name for f in fields(ApsoOptions))
 _TURN_HALF_M = 15
 # cruise speeds of a segment's guided seeds, as multiples of the mean speed it needs
 _SPEED_SCALES = (0.9, 1.05, 1.2, 1.4, 1.7, 2.0)
 
 
 def _options(ctx) -> dict:
-    opts = dict(OPTIONS)
-    unknown = set(ctx.options) - set(OPTIONS)
-    if unknown:
-        raise ValueError(f"apso: unknown option(s) {sorted(unknown)}; known: {sorted(OPTIONS)}")
-    opts.update(ctx.options)
-    # Values too: a bad one is bad input, not an infeasible problem.
-    for key, value in opts.items():
-        lo = 0.0 if key == "astar_margin_m" else None
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-        if key == "min_steps":
-            ok = ok and float(value).is_integer() and value >= 1
-        elif ok:
-            ok = value >= lo if lo is not None else value > 0
-            ok = ok and (key != "turn_deg" or value < 180)
-        if not ok:
-            need = {"min_steps": "an integer >= 1", "astar_margin_m": "finite and >= 0",
-                    "turn_deg": "in (0, 180)"}.get(key, "finite and > 0")
-            raise ValueError(f"apso option {key} must be {need}, got {value!r}")
-    opts["min_steps"] = int(opts["min_steps"])
-    return opts
+    return asdict(planners.apply_options("apso", ctx.options, ApsoOptions(), OPTIONS))
 
 
 def astar_road(world, sc: Scenario, margin_m: float):
@@ -97,7 +95,7 @@ def astar_road(world, sc: Scenario, margin_m: float):
     raw = resample(P, 1.0)
     if len(raw) >= 3:
         allowed = np.asarray(world.edt_grid) >= clr + 0.5 * m
-        raw = _smooth_within(world, raw, allowed, clr + 0.25 * m, 10, 1.0)
+        raw = smooth_within(world, raw, allowed, clr + 0.25 * m, 10, 1.0)
     return raw, float(res.length_m)
 
 
@@ -248,6 +246,7 @@ def plan_apso(ctx) -> planners.RawPlan:
 
     cw, cm = planners.core_world(ctx.world), planners.core_margins(ctx.margins)
     deadline = t0 + ctx.time_limit
+    swarm = planners.swarm_config(ctx, adaptive=False)   # each segment's, but for its seed
 
     def run_segments(prog):
         uav = np.array([*map(float, sc.start_uav[:3]), sc.speed_uav, 0.0, sc.pitch_uav, sc.heading_uav])
@@ -294,7 +293,8 @@ def plan_apso(ctx) -> planners.RawPlan:
                 "min_gap_m": opts["min_gap_m"], "astar_margin_m": opts["astar_margin_m"],
                 "segments": len(steps), "segment_steps": steps,
                 "particles_per_segment": ctx.particles, "iterations_per_segment": ctx.iterations,
-                "w_fixed": 0.9, "c1": 2.0, "c2": 2.0, "kernel": _core.kernel_isa()}
+                "w_fixed": swarm.w_fixed, "c1": swarm.c1, "c2": swarm.c2,
+                "kernel": _core.kernel_isa()}
     extra = {"apso": {
         "astar_length_m": astar_len,
         "key_points_ugv": keys_ugv, "key_points_uav": keys_uav,

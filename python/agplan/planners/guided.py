@@ -20,6 +20,7 @@ from typing import Optional
 import numpy as np
 from scipy import ndimage
 
+from ..model.angles import wrap
 from ..model.reference import G, step
 from ..world.roads import path_heading, road_path
 from ..model.scenario import Scenario
@@ -57,10 +58,6 @@ _UAV_BANK_HARD = math.radians(33.0)
 _ZONE_MARGIN = 6.0           # m between the UAV's path and a no-fly polygon
 _OFFSET_HALF = 22            # m, half-width of the boxes that smooth the lateral offset
 _FINAL_M = 3.0               # m from the goal: deadbeat final approach
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def resolve_headings(world, scenario: Scenario) -> Scenario:
@@ -381,7 +378,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
             dx, dy = tx - x1, ty - y1
             ld = math.hypot(dx, dy)
             if ld > 0.2:
-                alpha = _wrap(math.atan2(dy, dx) - h1)
+                alpha = wrap(math.atan2(dy, dx) - h1)
                 tan_des = L * 2.0 * math.sin(alpha) / ld
             else:
                 tan_des = 0.0          # on the goal: keep the wheels straight
@@ -421,7 +418,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
                 # Deadbeat: point the next state's direction straight at the goal.
                 yaw_des = math.atan2(ey, ex) if math.hypot(ex, ey) > 1e-9 else yaw
                 pitch_des = math.atan2(ez, math.hypot(ex, ey)) if dist3 > 1e-9 else 0.0
-                r_u = _wrap(yaw_des - yaw) / dt
+                r_u = wrap(yaw_des - yaw) / dt
             else:
                 Ld = min(max(6.0 + 0.8 * v, 6.0), 30.0)
                 if Q.length - sig1 <= Ld:
@@ -430,7 +427,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
                     tx, ty = Q.point_at(sig1 + Ld)
                 dx, dy = tx - x1, ty - y1
                 ld = max(math.hypot(dx, dy), 1e-6)
-                alpha = _wrap(math.atan2(dy, dx) - yaw)
+                alpha = wrap(math.atan2(dy, dx) - yaw)
                 r_u = 2.0 * max(vh, v * cp) * math.sin(alpha) / ld
                 zt = float(np.interp(sig1 + 0.5 * Ld, Q.s, zq))
                 w_des = min(max(0.8 * (zt - z1), -4.0), 4.0)

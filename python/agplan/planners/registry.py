@@ -13,9 +13,10 @@ from typing import Callable, Dict, Optional
 
 import numpy as np
 
+from ..model.core import core_value
 from ..model.scenario import Margins, Scenario
 
-__all__ = ["PlanContext", "RawPlan", "register", "get", "names"]
+__all__ = ["PlanContext", "RawPlan", "register", "unregister", "get", "names", "apply_options"]
 
 
 @dataclass
@@ -61,6 +62,10 @@ def register(name: str, fn: Callable[[PlanContext], RawPlan]) -> None:
     _REGISTRY[name] = fn
 
 
+def unregister(name: str) -> None:
+    _REGISTRY.pop(name, None)
+
+
 def get(name: str) -> Callable[[PlanContext], RawPlan]:
     if name not in _REGISTRY:
         raise ValueError(f"planner must be one of {', '.join(names())}, got {name!r}")
@@ -70,3 +75,23 @@ def get(name: str) -> Callable[[PlanContext], RawPlan]:
 def names() -> list:
     return sorted(_REGISTRY)
 
+
+
+def apply_options(planner: str, options: dict, target, known):
+    """Set a run's planner options (plan(options=...), the CLI's --option KEY=VALUE) on
+    `target`, the planner's option struct (a core config or a dataclass), and return it.
+
+    The one scheme every planner uses: a key not in `known` is refused, each value must
+    be of the kind of the target's current value (number, integer), then
+    target.validate() checks the bounds; every message names the planner and the key."""
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ValueError(f"{planner} has no option {', '.join(map(repr, unknown))}; "
+                         f"its options: {', '.join(known)}")
+    for key, value in options.items():
+        setattr(target, key, core_value(f"{planner} option {key}", value, getattr(target, key)))
+    try:
+        target.validate()
+    except ValueError as e:
+        raise ValueError(f"{planner} option {e}") from None
+    return target

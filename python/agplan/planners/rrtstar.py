@@ -20,15 +20,7 @@ def config(ctx: planners.PlanContext) -> "_core.RrtStarConfig":
     cfg.seed = int(ctx.seed) % (1 << 63)
     cfg.time_limit_s = (DEFAULT_STAGE_TIME_S if ctx.time_limit_s is None
                         else max(1e-3, float(ctx.time_limit_s) / 2))
-    for key, value in ctx.options.items():
-        if key not in OPTIONS:
-            raise ValueError(f"rrtstar option must be one of {', '.join(OPTIONS)}, got {key!r}")
-        try:
-            setattr(cfg, key, type(getattr(cfg, key))(value))
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"rrtstar option {key} = {value!r}: {e}") from None
-    cfg.validate()  # ValueError naming the field
-    return cfg
+    return planners.apply_options("rrtstar", ctx.options, cfg, OPTIONS)
 
 
 def run(ctx: planners.PlanContext) -> planners.RawPlan:

@@ -7,10 +7,10 @@ import numpy as np
 from .. import _core
 from ..model.core import core_margins, core_scenario, core_world
 from ..model.reference import control_box
-from .registry import PlanContext, RawPlan, register
+from .registry import PlanContext, RawPlan, apply_options, register
 from .runner import run_interruptible
 
-__all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "SWARM_OPTIONS"]
+__all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "SWARM_OPTIONS", "PSO_DEFAULTS"]
 
 
 def guided_seeds(ctx: PlanContext, n: int) -> list:
@@ -53,32 +53,21 @@ def swarm_config(ctx: PlanContext, adaptive: bool) -> "_core.PsoConfig":
 # --option KEY=VALUE); PsoConfig.validate() checks the values and names the field.
 SWARM_OPTIONS = ("c1", "c2", "w_max", "w_min", "w_fixed", "velocity_clamp")
 
-
-def swarm_options(ctx: PlanContext, cfg: "_core.PsoConfig") -> "_core.PsoConfig":
-    unknown = sorted(set(ctx.options) - set(SWARM_OPTIONS))
-    if unknown:
-        raise ValueError(f"options {unknown} are not options of the swarm planners; "
-                         f"known: {', '.join(SWARM_OPTIONS)}")
-    for key, value in ctx.options.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"option {key} must be a number, got {value!r}")
-        setattr(cfg, key, float(value))
-    try:
-        cfg.validate()
-    except ValueError as e:
-        raise ValueError(f"option {e}") from None
-    return cfg
+# The core's defaults (Table 2 of the paper), for plan()'s and the CLI's defaults.
+PSO_DEFAULTS = _core.PsoConfig()
 
 
 def _swarm(adaptive: bool):
+    name = "aiwpso" if adaptive else "pso"
+
     def run(ctx: PlanContext) -> RawPlan:
+        cfg = apply_options(name, ctx.options, swarm_config(ctx, adaptive), SWARM_OPTIONS)
         initial, note = [], ""
         if ctx.init == "guided":
             try:
                 initial = guided_seeds(ctx, ctx.particles)
             except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
                 note = f"guided seeds unavailable ({e}); uniform initialisation only. "
-        cfg = swarm_options(ctx, swarm_config(ctx, adaptive))
         solver = _core.SwarmPlanner(cfg)
         cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
         out = run_interruptible(

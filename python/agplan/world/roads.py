@@ -14,7 +14,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
-__all__ = ["road_path", "road_heading", "path_heading", "resample", "moving_average"]
+__all__ = ["road_path", "road_heading", "path_heading", "resample", "moving_average", "smooth_within"]
 
 # Neighbour offsets (d_row, d_col) of half the 8-neighbourhood; the graph is undirected.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -149,11 +149,11 @@ def road_path(world, start_xy, goal_xy, clearance: float = 5.0, margin: float = 
     raw = resample(np.vstack([start, centres, goal]), spacing)
     if len(raw) < 3:
         return raw
-    return _smooth_within(world, raw, allowed, clearance + 0.5 * margin,
+    return smooth_within(world, raw, allowed, clearance + 0.5 * margin,
                           max(1, int(round(smooth_m / spacing))), spacing)
 
 
-def _smooth_within(world, raw, allowed, min_edt, half, spacing):
+def smooth_within(world, raw, allowed, min_edt, half, spacing):
     """Smooth `raw` (resampled cell path) by a 3-pass moving average, keeping each point
     on an allowed cell with bilinear EDT >= min_edt; where smoothing breaks that, blend
     back towards the raw path (alpha -> 0) with a smooth taper."""
