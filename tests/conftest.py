@@ -11,3 +11,19 @@ def world():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def cut_world():
+    """A straight 24 m road along x in a valley, cut by 20 m of rock halfway: the UGV
+    cannot reach the goal, the UAV could fly over."""
+    from agplan.world import World
+    rows, cols = 40, 150
+    y = np.arange(rows)[:, None] * 2.0
+    x = np.arange(cols)[None, :] * 2.0
+    off = np.abs(y - 40.0)
+    road = (off <= 12.0) & np.ones_like(x, dtype=bool)
+    gap = (x >= 140.0) & (x <= 160.0)
+    elev = np.where(road, 0.0, 0.02 * (off - 12.0) ** 2)
+    elev = np.where(road & gap, 3.0, elev) * np.ones_like(x)
+    return World(elev, road & ~gap, 2.0, (0.0, 0.0), [])

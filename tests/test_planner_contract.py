@@ -1,6 +1,7 @@
 """The contract every registered planner keeps (cf. OMPL's PlannerTest): repeatable with a
 seed, prompt on a tiny budget, honest on a world where the goal is cut off, and a best-cost
-history that never increases. New planners join by registering themselves."""
+history that never increases. New planners join by registering themselves; CONTRACT lets a
+planner registered elsewhere run the same checks."""
 import time
 
 import numpy as np
@@ -9,7 +10,6 @@ import pytest
 import agplan
 from agplan import planners
 from agplan.scenario import Scenario, experiment
-from agplan.world import World
 
 TINY = dict(particles=12, iterations=3, progress=False)
 # Planners whose budget is not particles x iterations get a small sample budget instead, so
@@ -21,29 +21,17 @@ def tiny(name):
     return dict(TINY, options=TINY_OPTIONS.get(name))
 
 
-@pytest.fixture(scope="module")
-def cut_world():
-    """A straight 24 m road along x in a valley, cut by 20 m of rock halfway: the UGV
-    cannot reach the goal, the UAV could fly over."""
-    rows, cols = 40, 150
-    y = np.arange(rows)[:, None] * 2.0
-    x = np.arange(cols)[None, :] * 2.0
-    off = np.abs(y - 40.0)
-    road = (off <= 12.0) & np.ones_like(x, dtype=bool)
-    gap = (x >= 140.0) & (x <= 160.0)
-    elev = np.where(road, 0.0, 0.02 * (off - 12.0) ** 2)
-    elev = np.where(road & gap, 3.0, elev) * np.ones_like(x)
-    return World(elev, road & ~gap, 2.0, (0.0, 0.0), [])
-
-
 def _cut_scenario():
     # Headings given: the road graph is never asked for a path that does not exist.
     return Scenario.from_points((20.0, 40.0, 20.0), (270.0, 40.0, 20.0), N=80,
                                 heading_uav=0.0, heading_ugv=0.0)
 
 
-@pytest.mark.parametrize("name", planners.names())
-def test_same_seed_same_result(world, name):
+# The contract, one function per promise; a planner defined elsewhere (tests/
+# test_tiny_planner.py) runs the same functions. Each takes the planner's name and the
+# world it needs.
+
+def check_same_seed_same_result(name, world):
     a = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
     b = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
     assert a.status == b.status
@@ -53,16 +41,14 @@ def test_same_seed_same_result(world, name):
     np.testing.assert_array_equal(a.ugv, b.ugv)
 
 
-@pytest.mark.parametrize("name", planners.names())
-def test_best_cost_never_increases(world, name):
+def check_best_cost_never_increases(name, world):
     res = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
     h = np.asarray(res.history)
     assert h.size >= 1
     assert np.all(np.diff(h) <= 0), h
 
 
-@pytest.mark.parametrize("name", planners.names())
-def test_tiny_time_budget_returns_promptly_with_a_status(world, name):
+def check_tiny_time_budget_returns_promptly_with_a_status(name, world):
     t = time.perf_counter()
     res = agplan.plan(experiment(1), world, planner=name, seed=1, particles=40,
                       iterations=100000, time_limit_s=0.01, progress=False)
@@ -72,14 +58,25 @@ def test_tiny_time_budget_returns_promptly_with_a_status(world, name):
         assert res.uav.shape == (experiment(1).N + 1, 7)
 
 
-@pytest.mark.parametrize("name", planners.names())
-def test_goal_cut_off_is_never_claimed_feasible(cut_world, name):
+def check_goal_cut_off_is_never_claimed_feasible(name, cut_world):
     res = agplan.plan(_cut_scenario(), cut_world, planner=name, seed=2, **tiny(name))
     assert res.status in {"no_solution", "solved", "timeout"}
     assert not res.feasible
     assert res.violations
     if res.status == "no_solution":
         assert any(v.constraint == "no_plan" for v in res.violations)
+
+
+# (check, the fixture that gives its world)
+CONTRACT = [(check_same_seed_same_result, "world"), (check_best_cost_never_increases, "world"),
+            (check_tiny_time_budget_returns_promptly_with_a_status, "world"),
+            (check_goal_cut_off_is_never_claimed_feasible, "cut_world")]
+
+
+@pytest.mark.parametrize("check,world_fixture", CONTRACT, ids=[c.__name__[6:] for c, _ in CONTRACT])
+@pytest.mark.parametrize("name", planners.names())
+def test_contract(request, name, check, world_fixture):
+    check(name, request.getfixturevalue(world_fixture))
 
 
 def test_apso_reports_no_solution_when_the_road_is_cut(cut_world):
