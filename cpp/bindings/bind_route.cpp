@@ -43,6 +43,7 @@ void init_route(py::module_& m) {
       .def_readwrite("accel_fraction", &TrackerConfig::accel_fraction)
       .def_readwrite("speed_max", &TrackerConfig::speed_max)
       .def_readwrite("stop_brake", &TrackerConfig::stop_brake)
+      .def_readwrite("uav_stop_brake", &TrackerConfig::uav_stop_brake)
       .def_readwrite("lat_fraction", &TrackerConfig::lat_fraction)
       .def_readwrite("bank_fraction", &TrackerConfig::bank_fraction)
       .def_readwrite("speed_gain", &TrackerConfig::speed_gain)

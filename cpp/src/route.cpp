@@ -52,7 +52,7 @@ void TrackerConfig::validate() const {
   if (!(lat_fraction > 0 && lat_fraction <= 1)) bad("lat_fraction", "in (0, 1]", lat_fraction);
   if (!(bank_fraction > 0 && bank_fraction <= 1)) bad("bank_fraction", "in (0, 1]", bank_fraction);
   const std::pair<const char*, double> positive[] = {
-      {"stop_brake", stop_brake}, {"speed_gain", speed_gain},
+      {"stop_brake", stop_brake}, {"uav_stop_brake", uav_stop_brake}, {"speed_gain", speed_gain},
       {"uav_gain", uav_gain}, {"yaw_gain", yaw_gain}, {"climb_gain", climb_gain}};
   for (const auto& [name, v] : positive)
     if (!(std::isfinite(v) && v > 0)) bad(name, "finite and > 0", v);
@@ -66,9 +66,9 @@ TrackerBox tracker_box(const TrackerConfig& c, const Limits& L, const Margins& m
   b.lo[kUavLead] = -c.lead_max; b.hi[kUavLead] = c.lead_max;
   b.lo[kUavOffset] = -c.offset_max; b.hi[kUavOffset] = c.offset_max;
   // Inside the band by its margin and half a metre more, for the height loop's transients.
-  const double lo = L.h_min + m.band + 0.5, hi = L.h_max - m.band - 0.5;
-  b.lo[kUavHeight] = std::min(lo, 0.5 * (L.h_min + L.h_max));
-  b.hi[kUavHeight] = std::max(hi, 0.5 * (L.h_min + L.h_max));
+  const double lo = L.h_min_m + m.band + 0.5, hi = L.h_max_m - m.band - 0.5;
+  b.lo[kUavHeight] = std::min(lo, 0.5 * (L.h_min_m + L.h_max_m));
+  b.hi[kUavHeight] = std::max(hi, 0.5 * (L.h_min_m + L.h_max_m));
   return b;
 }
 

@@ -26,7 +26,7 @@ struct TrackerParams {
   const T *qx = nullptr, *qy = nullptr, *qtx = nullptr, *qty = nullptr, *qratio = nullptr;
   const T *qw2 = nullptr;
   T ugv_acc = 0, uav_acc = 0;              // commanded acceleration bounds (m/s^2)
-  T stop_brake = 0;
+  T stop_brake = 0, uav_stop_brake = 0;
   T tan_steer = 0, lat_hard = 0, steer_rate = 0, steer_hard = 0;
   T yaw_rate = 0, tan_bank = 0, pitch_rate = 0, pitch_hard = 0, sin_pitch_hard = 0;
   T ugv_v_cmd = 0, uav_v_cmd = 0;
@@ -73,7 +73,7 @@ TrackerData<T> make_tracker(const Route& r, const TrackerConfig& c, const Scenar
   p.qratio = d.qratio.data(); p.qw2 = d.qw2.data();
   p.ugv_acc = T(c.accel_fraction * L.ugv_a_max);
   p.uav_acc = T(c.accel_fraction * L.uav_a_max);
-  p.stop_brake = T(c.stop_brake);
+  p.stop_brake = T(c.stop_brake); p.uav_stop_brake = T(c.uav_stop_brake);
   p.steer_hard = T(0.97 * L.ugv_steer_max);
   p.tan_steer = T(std::tan(0.97 * L.ugv_steer_max));
   p.lat_hard = T(std::isinf(L.ugv_lat_acc_max) ? 1e6 : c.lat_fraction * L.ugv_lat_acc_max);
@@ -102,6 +102,13 @@ inline T k_atan2(T y, T x) {
   return y < T(0) ? -a : a;
 }
 template <class T> inline T vclamp(T x, T lo, T hi) { return vmin(vmax(x, lo), hi); }
+// The highest speed from which d metres can be covered by Euler hops whose speed drops by
+// at most b*dt per step down to rest: the discrete counterpart of sqrt(2 b d), whose last
+// hop would otherwise be too fast to stop from in one step.
+template <class T> inline T stop_speed(T d, T b, T dt) {
+  const T bdt = b * dt;
+  return bdt * (k_sqrt(T(0.25) + T(2) * vmax(d, T(0)) / (bdt * dt)) - T(0.5));
+}
 template <class T> inline T smoothstep(T t) {
   t = vclamp(t, T(0), T(1));
   return t * t * (T(3) - T(2) * t);
@@ -146,7 +153,7 @@ class TrackerControls {
     const T gu0 = m_.goal_uav[0], gu1 = m_.goal_uav[1], gu2 = m_.goal_uav[2];
     const int K = t.K, Mmax = t.M - 1, Kmax = t.K - 2;
     const T ds = t.ds, inv_ds = t.inv_ds, length = t.length, kscale = t.knot_scale;
-    const T a_g = t.ugv_acc, a_u = t.uav_acc, stop_b = t.stop_brake;
+    const T a_g = t.ugv_acc, a_u = t.uav_acc, stop_b = t.stop_brake, stop_u = t.uav_stop_brake;
     T* __restrict out = buf_;
     T* __restrict sarr = s_;
     T* __restrict phg = phase_g_;
@@ -214,7 +221,7 @@ class TrackerControls {
       // Speed: the knots scale the route's limit (above 1 where a wide line allows it);
       // a braked stop at the goal.
       const T rem_g = vmax(rem, dist_g);
-      T vt = vmin(v_scale * t_vlim[k0], k_sqrt(T(2) * stop_b * rem_g));
+      T vt = vmin(v_scale * t_vlim[k0], stop_speed(rem_g, stop_b, dt));
       vt = vmin(vt, t_ugv_v_cmd);
       const T dv = vt - gv;
       T ag = dv < T(0) ? dv * inv_dt : dv * t_speed_gain;
@@ -269,7 +276,7 @@ class TrackerControls {
         // Along the heading, not the distance: a rounding error past the goal must not be
         // driven to (that doubles it every step).
         const T d_line = vmax(T(0), egx * ch1 + egy * sh1);
-        const T v_line = vmin(k_sqrt(T(2) * stop_b * d_line), d_line * inv_dt);
+        const T v_line = vmin(stop_speed(d_line, stop_b, dt), d_line * inv_dt);
         ag = ph >= T(1) ? vclamp((v_line - gv) * inv_dt, -a_g, a_g) : ag;
         phg[p] = align ? T(1) : (ph >= T(1) ? T(2) : ph);
       }
@@ -307,7 +314,7 @@ class TrackerControls {
       vdy = parked ? t_uav_gain * euy : vdy;
       T vh = k_sqrt(vdx * vdx + vdy * vdy);
       vh = parked ? t_uav_gain * dist_u : vh;
-      vh = vmin(vh, k_sqrt(T(2) * stop_b * dist_u));
+      vh = vmin(vh, stop_speed(dist_u, stop_u, dt));
       // Heading error to the desired velocity, as an angle in (-pi, pi].
       const T herr = k_atan2(cy * vdy - sy * vdx, cy * vdx + sy * vdy);
       const T rbank = t_tan_bank * gval / vmax(uv * cp, T(1e-6));
@@ -337,7 +344,7 @@ class TrackerControls {
       const T cp1 = vmax(T(0.5), T(1) - T(0.5) * (pitch + q * dt) * (pitch + q * dt));
       v_cmd = vmin(v_cmd / cp1, t_uav_v_cmd);
       const T du = v_cmd - uv;
-      T au = du < T(0) ? du * inv_dt : du * t_speed_gain * T(2);
+      T au = du < T(0) ? du * inv_dt : du * t_speed_gain;
       au = vclamp(au, -a_u, a_u);
 
       // Final approach, exact, as the UGV's: once the UGV is on its final line and the
@@ -355,7 +362,7 @@ class TrackerControls {
         // Along the direction state i+1 will have: pitch_f and dyaw at alignment, the
         // current one on the line.
         const T du_line = vmax(T(0), ufin ? dist_u : (e_along * cp + euz * sp));
-        const T vu_line = vmin(k_sqrt(T(2) * stop_b * du_line), du_line * inv_dt);
+        const T vu_line = vmin(stop_speed(du_line, stop_u, dt), du_line * inv_dt);
         const bool on_line = ufin | (pu >= T(1));
         au = on_line ? vclamp((vu_line - uv) * inv_dt, -a_u, a_u) : au;
         q = ufin ? (pitch_f - pitch) * inv_dt : q;

@@ -11,16 +11,16 @@ from typing import Optional
 import numpy as np
 
 from . import _core, planners
-from .checks import validate_problem, validate_settings
-from .scenario import Margins, Scenario
-from .smoothing import SmoothParams, smooth as smooth_plan
-from .verify import Violation, metrics as compute_metrics, verify
+from .model.checks import validate_problem, validate_settings
+from .model.scenario import Margins, Scenario
+from .planners.smoothing import SmoothParams, smooth as smooth_plan
+from .planners.swarm import PSO_DEFAULTS
+from .check.verify import Violation, metrics as compute_metrics, verify
 
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
 
 INITS = ("guided", "random")
-OBJECTIVE_KEYS = ("F", "F_plain_sum", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D",
-                  "punish_uav", "punish_ugv", "punish_constraints")
+OBJECTIVE_KEYS = tuple(_core.TERM_KEYS)
 
 
 @dataclass
@@ -59,12 +59,13 @@ class PlanResult:
                 f"violations={len(self.violations)}>")
 
     def save(self, out_dir) -> None:
-        from .results import save_result
+        from .report.results import save_result
         save_result(self, out_dir)
 
 
-def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: int = 600,
-         iterations: int = 1000, seed: Optional[int] = None, init: str = "guided",
+def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
+         particles: int = PSO_DEFAULTS.particles, iterations: int = PSO_DEFAULTS.iterations,
+         seed: Optional[int] = None, init: str = "guided",
          guided_fraction: float = 0.15, threads: int = 0, time_limit_s: Optional[float] = None,
          margins: Optional[Margins] = None, lateral_limits: bool = True,
          progress: Optional[bool] = None, options: Optional[dict] = None,
@@ -73,7 +74,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     paper world). Raises ValueError on bad input; a well-formed but infeasible problem
     comes back with `feasible=False` and the violations named.
 
-    `smooth` (default on) runs the PCHIP smoothing of MODEL.md section 6 on every
+    `smooth` (default on) runs the PCHIP smoothing of docs/model.md §6 on every
     planner's plan and returns the smoothed trajectory when the verifier accepts it, the
     raw one otherwise; `res.raw` and `res.smoothing` say what happened."""
     t_start = time.perf_counter()
@@ -86,7 +87,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     run = planners.get(planner)
     validate_settings(particles, iterations, seed, threads, time_limit_s)
     if world is None:
-        from .worldgen import paper_world
+        from .world import paper_world
         world = paper_world()
         world_source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
     else:
@@ -98,7 +99,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     if not lateral_limits:
         scenario = scenario.with_(limits=_without_lateral(scenario.limits))
     validate_problem(world, scenario)
-    from .guided import resolve_headings
+    from .planners.guided import resolve_headings
     scenario = resolve_headings(world, scenario)
     if seed is None:
         seed = secrets.randbits(63)
@@ -134,7 +135,7 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     if raw.controls is not None:
         uav, ugv, controls, objective = _exact(world, sc, raw.controls)
     elif raw.uav is not None:
-        from .reference import objective_from_states
+        from .model.reference import objective_from_states
         uav, ugv = np.asarray(raw.uav, dtype=float), np.asarray(raw.ugv, dtype=float)
         controls, objective = objective_from_states(world, sc, uav, ugv,
                                                     lateral_limits=lateral_limits)

@@ -47,14 +47,15 @@ struct TrackerConfig {
   int knots = 16;                 // K per channel
   double lead_max = 40.0;         // |UAV lead| bound (m)
   double offset_max = 0.9;        // |offset| bound, as a fraction of the free width
-  double speed_min = 0.2, speed_max = 1.6;  // bounds of the speed knots (x route limit)
+  double speed_min = 0.2, speed_max = 3.0;  // bounds of the speed knots (x route limit)
   // Fractions of the limits the tracker commands, so that its transients stay inside
   // the verifier's bounds.
   double accel_fraction = 0.9;    // of ugv_a_max / uav_a_max
-  double stop_brake = 3.0;        // m/s^2 of the final approach
-  double lat_fraction = 0.93;     // of ugv_lat_acc_max, the steering clamp
+  double stop_brake = 7.0;        // m/s^2 of the UGV's final approach
+  double uav_stop_brake = 10.0;   // m/s^2 of the UAV's
+  double lat_fraction = 0.97;     // of ugv_lat_acc_max, the steering clamp
   double bank_fraction = 0.95;    // of uav_bank_max, the yaw-rate clamp
-  double speed_gain = 1.0;        // 1/s, speed loops
+  double speed_gain = 3.0;        // 1/s, speed loops
   double uav_gain = 0.5;          // 1/s, UAV position loop (carrot)
   double yaw_gain = 2.0;          // 1/s, UAV heading loop
   double climb_gain = 0.8;        // 1/s, UAV height loop

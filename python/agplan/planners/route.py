@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from . import _core
-from .roads import road_path
+from .. import _core
+from ..world.roads import road_path
 
 __all__ = ["Route", "build_route", "core_route", "brake_profile"]
 
@@ -92,8 +92,8 @@ def _free_width(ok_fn, P, n, max_w, step=0.25):
     return np.where(first_bad > 0, d[np.maximum(first_bad - 1, 0)], 0.0)
 
 
-def build_route(world, scenario, *, ds: float = 1.0, lat_fraction: float = 0.9,
-                bank_fraction: float = 1.0, brake: float = 6.0, width_margin: float = 0.6,
+def build_route(world, scenario, *, ds: float = 1.0, lat_fraction: float = 0.97,
+                bank_fraction: float = 1.0, brake: float = 7.5, width_margin: float = 0.6,
                 max_width: float = 12.0, uav_max_width: float = 25.0) -> Route:
     """The route of `scenario` on `world`. Raises ValueError (naming the point) when no
     road joins the UGV's start and goal, or the UAV cannot pass a no-fly zone."""

@@ -1,4 +1,4 @@
-"""PCHIP smoothing of a finished plan (MODEL.md section 6, the paper's Sec. 4.4).
+"""PCHIP smoothing of a finished plan (docs/model.md §6, the paper's Sec. 4.4).
 
 Control points are states of the raw plan picked by time index; a PCHIP per coordinate
 (UAV x, y, z and UGV x, y) through them, over time, is resampled at the N+1 step times.
@@ -21,9 +21,9 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
-from .reference import G, objective_from_states
-from .scenario import Margins, Scenario
-from .verify import verify
+from ..model.reference import G, objective_from_states
+from ..model.scenario import Margins, Scenario
+from ..check.verify import verify
 
 __all__ = ["SmoothParams", "SmoothResult", "smooth", "states_from_positions", "OUTCOMES"]
 

@@ -1,0 +1,97 @@
+"""The planner registry: every algorithm agplan runs sits behind one function signature,
+so that plan() validates, verifies and reports all of them the same way.
+
+A planner is `fn(ctx: PlanContext) -> RawPlan`. It returns either a control sequence (the
+usual case: plan() re-simulates it exactly) or finished states (planners whose output is a
+geometric path smoothed afterwards, such as RRT*), never both.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Dict, Optional
+
+import numpy as np
+
+from ..model.core import core_value
+from ..model.scenario import Margins, Scenario
+
+__all__ = ["PlanContext", "RawPlan", "register", "unregister", "get", "names", "apply_options"]
+
+
+@dataclass
+class PlanContext:
+    """What a planner receives: the validated problem and the run's settings."""
+    world: object
+    scenario: Scenario            # headings resolved
+    particles: int
+    iterations: int
+    seed: int
+    init: str                     # "guided" | "random"
+    guided_fraction: float
+    threads: int
+    time_limit_s: Optional[float]
+    margins: Margins
+    progress: Optional[bool]      # None: a bar when stderr is a terminal
+    options: dict = field(default_factory=dict)  # planner-specific keyword options
+
+    @property
+    def time_limit(self) -> float:
+        return math.inf if self.time_limit_s is None else float(self.time_limit_s)
+
+
+@dataclass
+class RawPlan:
+    status: str                               # a Status name (types.hpp)
+    controls: Optional[np.ndarray] = None     # (N, 5) commanded controls, or
+    uav: Optional[np.ndarray] = None          # (N+1, 7) and
+    ugv: Optional[np.ndarray] = None          # (N+1, 5) finished states
+    history: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    iterations: int = 0
+    evaluations: int = 0
+    runtime_s: float = 0.0
+    message: str = ""
+    settings: dict = field(default_factory=dict)  # planner-specific settings to record
+    extra: dict = field(default_factory=dict)     # planner-specific results to record
+
+
+_REGISTRY: Dict[str, Callable[[PlanContext], RawPlan]] = {}
+
+
+def register(name: str, fn: Callable[[PlanContext], RawPlan]) -> None:
+    _REGISTRY[name] = fn
+
+
+def unregister(name: str) -> None:
+    _REGISTRY.pop(name, None)
+
+
+def get(name: str) -> Callable[[PlanContext], RawPlan]:
+    if name not in _REGISTRY:
+        raise ValueError(f"planner must be one of {', '.join(names())}, got {name!r}")
+    return _REGISTRY[name]
+
+
+def names() -> list:
+    return sorted(_REGISTRY)
+
+
+
+def apply_options(planner: str, options: dict, target, known):
+    """Set a run's planner options (plan(options=...), the CLI's --option KEY=VALUE) on
+    `target`, the planner's option struct (a core config or a dataclass), and return it.
+
+    The one scheme every planner uses: a key not in `known` is refused, each value must
+    be of the kind of the target's current value (number, integer), then
+    target.validate() checks the bounds; every message names the planner and the key."""
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ValueError(f"{planner} has no option {', '.join(map(repr, unknown))}; "
+                         f"its options: {', '.join(known)}")
+    for key, value in options.items():
+        setattr(target, key, core_value(f"{planner} option {key}", value, getattr(target, key)))
+    try:
+        target.validate()
+    except ValueError as e:
+        raise ValueError(f"{planner} option {e}") from None
+    return target
