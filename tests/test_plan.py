@@ -48,7 +48,9 @@ def test_zero_time_budget_returns_promptly_with_status(world):
 
 
 def test_papers_random_initialisation_is_reported_infeasible(world):
-    res = agplan.plan(experiment(1), world, seed=5, init="random", **SMALL)
+    # The paper's set-up: per-step controls from a uniform random swarm.
+    res = agplan.plan(experiment(1), world, seed=5, init="random",
+                      options={"encoding": "controls"}, **SMALL)
     assert res.status == "solved"
     assert not res.feasible
     codes = {v.constraint for v in res.violations}
