@@ -56,6 +56,7 @@ add_library(agplan_core STATIC
   cpp/src/world.cpp
   cpp/src/problem.cpp
   cpp/src/kernel_exact.cpp
+  cpp/src/evaluate.cpp
   cpp/src/dispatch.cpp
   cpp/src/pso.cpp
   ${AGPLAN_KERNEL_OBJECTS})

@@ -22,6 +22,7 @@ def test_exact_path_matches_reference(world, rng, exp, margins):
     U = _random_controls(rng, sc, 12, scale=0.4)
     U[0] *= 5.0  # commands outside the box are clipped by both
     ref = reference.objective(world, sc, U, margins=margins)
+    judged = reference.objective(world, sc, U, margins=margins, penalty="verifier")
     roll = reference.simulate(world, sc, U)
     for j in range(U.shape[0]):
         out = _core.simulate(core_world(world), core_scenario(sc), U[j], core_margins(margins))
@@ -30,7 +31,10 @@ def test_exact_path_matches_reference(world, rng, exp, margins):
         np.testing.assert_allclose(out["controls"], roll.controls[j], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(out["roll_rate"], roll.roll_rate[j], rtol=1e-9, atol=1e-12)
         for k in TERMS:
-            np.testing.assert_allclose(out["terms"][k], ref[k][j], rtol=1e-9, atol=1e-9, err_msg=k)
+            np.testing.assert_allclose(out["optimiser_terms"][k], ref[k][j], rtol=1e-9, atol=1e-9,
+                                       err_msg=k)
+            np.testing.assert_allclose(out["terms"][k], judged[k][j], rtol=1e-9, atol=1e-9,
+                                       err_msg=k)
 
 
 def test_lateral_limits_off_matches_reference(world, rng):
@@ -39,9 +43,14 @@ def test_lateral_limits_off_matches_reference(world, rng):
     sc = sc.with_(limits=dataclasses.replace(sc.limits, ugv_lat_acc_max=math.inf, uav_bank_max=math.inf))
     U = _random_controls(rng, sc, 4)
     ref = reference.objective(world, sc, U, lateral_limits=False)
+    judged = reference.objective(world, sc, U, lateral_limits=False, penalty="verifier")
     for j in range(4):
         out = _core.simulate(core_world(world), core_scenario(sc), U[j])
-        assert out["terms"]["punish_constraints"] == pytest.approx(ref["punish_constraints"][j], rel=1e-9, abs=1e-6)
+        assert out["optimiser_terms"]["punish_constraints"] == pytest.approx(
+            ref["punish_constraints"][j], rel=1e-9, abs=1e-6)
+        assert out["terms"]["punish_constraints"] == pytest.approx(
+            judged["punish_constraints"][j], rel=1e-9, abs=1e-6)
+        assert out["excess"]["uav_bank"] == out["excess"]["ugv_lateral_acceleration"] == 0.0
 
 
 def test_float_kernel_tracks_exact_path(world, rng):
@@ -51,6 +60,9 @@ def test_float_kernel_tracks_exact_path(world, rng):
                                           U.reshape(-1, 5), core_margins(Margins())))
     exact = reference.objective(world, sc, U, margins=Margins())["F"]
     np.testing.assert_allclose(fast, exact, rtol=2e-3)
+    double = [_core.simulate(core_world(world), core_scenario(sc), u,
+                             core_margins(Margins()))["optimiser_terms"]["F"] for u in U[:10]]
+    np.testing.assert_allclose(fast[:10], double, rtol=2e-3)
 
 
 def test_distance_fields_match_scipy(world):
@@ -69,10 +81,14 @@ def test_nonzero_initial_state_matches_reference(world, rng):
     U = _random_controls(rng, sc, 3, scale=0.5)
     roll = reference.simulate(world, sc, U)
     ref = reference.objective(world, sc, U, margins=Margins())
+    judged = reference.objective(world, sc, U, margins=Margins(), penalty="verifier")
     assert np.all(roll.uav[:, 0, 3] == 12.5) and np.all(roll.ugv[:, 0, 4] == 0.3)
     for j in range(U.shape[0]):
         out = _core.simulate(core_world(world), core_scenario(sc), U[j], core_margins(Margins()))
         np.testing.assert_allclose(out["uav"], roll.uav[j], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(out["ugv"], roll.ugv[j], rtol=1e-9, atol=1e-9)
         for k in TERMS:
-            np.testing.assert_allclose(out["terms"][k], ref[k][j], rtol=1e-9, atol=1e-9, err_msg=k)
+            np.testing.assert_allclose(out["optimiser_terms"][k], ref[k][j], rtol=1e-9, atol=1e-9,
+                                       err_msg=k)
+            np.testing.assert_allclose(out["terms"][k], judged[k][j], rtol=1e-9, atol=1e-9,
+                                       err_msg=k)

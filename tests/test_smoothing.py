@@ -102,7 +102,7 @@ def test_objective_from_states_matches_the_rollout(world, exp1, rng):
     u = rng.uniform(-1.0, 1.0, size=(exp1.N, 5)) * box * 0.3
     u[:, 0] += 0.4 * box[0]   # move, so that every term is exercised
     r = reference.simulate(world, exp1, u)
-    expected = reference.objective(world, exp1, u)
+    expected = reference.objective(world, exp1, u, penalty="verifier")
     controls, got = reference.objective_from_states(world, exp1, r.uav, r.ugv)
     np.testing.assert_allclose(controls, r.controls, rtol=0, atol=1e-9)
     for k, v in expected.items():

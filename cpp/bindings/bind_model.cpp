@@ -17,6 +17,12 @@ py::dict terms_dict(const Terms& t) {
   d["punish_constraints"] = t.punish_constraints;
   return d;
 }
+
+py::dict excess_dict(const Excess& e) {
+  py::dict d;
+  for (const auto& [code, value] : e) d[py::str(code)] = value;
+  return d;
+}
 }  // namespace
 
 void init_model(py::module_& m) {
@@ -39,7 +45,9 @@ void init_model(py::module_& m) {
       .def_readwrite("wheelbase", &Limits::wheelbase)
       .def_readwrite("ugv_lat_acc_max", &Limits::ugv_lat_acc_max)
       .def_readwrite("uav_bank_max", &Limits::uav_bank_max)
-      .def("validate", &Limits::validate);
+      .def("validate", &Limits::validate)
+      .def("control_box", &Limits::control_box,
+           "Half-widths of the search box of (a_uav, pitch_rate, yaw_rate, a_ugv, steer_rate).");
   py::class_<Weights>(m, "Weights")
       .def(py::init<>())
       .def_readwrite("b1", &Weights::b1).def_readwrite("b2", &Weights::b2)
@@ -72,6 +80,19 @@ void init_model(py::module_& m) {
       .def_readwrite("terminal_weight", &Scenario::terminal_weight)
       .def("validate", &Scenario::validate);
 
+  py::class_<Tolerances>(m, "Tolerances")
+      .def(py::init<>())
+      .def_readonly("bound", &Tolerances::bound)
+      .def_readonly("substep", &Tolerances::substep)
+      .def_readonly("consistency", &Tolerances::consistency)
+      .def_readonly("angle_consistency", &Tolerances::angle_consistency)
+      .def_readonly("start", &Tolerances::start)
+      .def_readonly("start_state", &Tolerances::start_state)
+      .def_readonly("goal", &Tolerances::goal)
+      .def_readonly("parked_speed", &Tolerances::parked_speed)
+      .def_readonly("max_samples", &Tolerances::max_samples);
+  m.attr("GRAVITY") = kGravity;
+
   m.def(
       "simulate",
       [](const World& w, const Scenario& sc, const MatrixRM& controls, const Margins& margins) {
@@ -83,10 +104,31 @@ void init_model(py::module_& m) {
         py::dict d;
         d["uav"] = r.uav; d["ugv"] = r.ugv; d["controls"] = r.controls;
         d["roll_rate"] = r.roll_rate; d["terms"] = terms_dict(r.terms);
+        d["optimiser_terms"] = terms_dict(r.optimiser_terms);
+        d["excess"] = excess_dict(r.excess);
         return d;
       },
       py::arg("world"), py::arg("scenario"), py::arg("controls"), py::arg("margins") = Margins::zero(),
-      "Exact (double) rollout of N x 5 controls: states, effective controls and terms.");
+      "Exact (double) rollout of N x 5 controls: states, effective controls, the reported terms "
+      "(penalty as the verifier measures it), the optimiser's terms and the excess per check.");
+  m.def(
+      "evaluate_states",
+      [](const World& w, const Scenario& sc, const MatrixRM& uav, const MatrixRM& ugv,
+         const Margins& margins) {
+        StateEvaluation e;
+        {
+          py::gil_scoped_release release;
+          e = evaluate_states(w, sc, uav, ugv, margins);
+        }
+        py::dict d;
+        d["controls"] = e.controls; d["roll_rate"] = e.roll_rate;
+        d["terms"] = terms_dict(e.terms); d["excess"] = excess_dict(e.excess);
+        return d;
+      },
+      py::arg("world"), py::arg("scenario"), py::arg("uav"), py::arg("ugv"),
+      py::arg("margins") = Margins::zero(),
+      "The reported objective of finished states (N+1 x 7, N+1 x 5): controls by finite "
+      "differences, terms, and the excess per verifier check.");
   m.def(
       "evaluate_fast",
       [](const World& w, const Scenario& sc, const MatrixRM& controls, const Margins& margins) {

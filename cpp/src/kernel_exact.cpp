@@ -1,5 +1,6 @@
-// The double-precision instantiation of the model: every number agplan reports comes from
-// here. Compiled without -ffast-math so that it matches the NumPy reference to 1e-9.
+// The double-precision instantiation of the model: every state agplan reports comes from
+// here, judged by evaluate.cpp. Compiled without -ffast-math so that it matches the NumPy
+// reference to 1e-9.
 #include "agplan/model.hpp"
 #include "kernel_impl.hpp"
 
@@ -43,17 +44,20 @@ Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& control
   double t[detail::kNumTerms * kExactBlock];
   detail::StridedControls<double> src{U.data(), 1};
   detail::rollout_block<double, kExactBlock, true>(m, src, t, rec);
-  out.terms.F = t[detail::kF];
-  out.terms.F_UAV_H = t[detail::kUavH];
-  out.terms.F_UAV_E = t[detail::kUavE];
-  out.terms.F_UAV_D = t[detail::kUavD];
-  out.terms.F_UGV_E = t[detail::kUgvE];
-  out.terms.F_UGV_D = t[detail::kUgvD];
-  out.terms.punish_uav = t[detail::kPunUav];
-  out.terms.punish_ugv = t[detail::kPunUgv];
-  out.terms.punish_constraints = t[detail::kPunCon];
-  out.terms.F_plain_sum = out.terms.F_UAV_H + out.terms.F_UAV_E + out.terms.F_UAV_D +
-                          out.terms.F_UGV_E + out.terms.F_UGV_D;
+  Terms& k = out.optimiser_terms;
+  k.F = t[detail::kF];
+  k.F_UAV_H = t[detail::kUavH];
+  k.F_UAV_E = t[detail::kUavE];
+  k.F_UAV_D = t[detail::kUavD];
+  k.F_UGV_E = t[detail::kUgvE];
+  k.F_UGV_D = t[detail::kUgvD];
+  k.punish_uav = t[detail::kPunUav];
+  k.punish_ugv = t[detail::kPunUgv];
+  k.punish_constraints = t[detail::kPunCon];
+  k.F_plain_sum = k.F_UAV_H + k.F_UAV_E + k.F_UAV_D + k.F_UGV_E + k.F_UGV_D;
+  // The reported terms: the same states and controls, the penalty as the verifier measures.
+  out.terms = judge(world, sc, out.uav, out.ugv, out.controls, out.roll_rate, margins,
+                    &out.excess);
   return out;
 }
 

@@ -37,7 +37,8 @@ TEST(Simulate, FloatKernelAgreesWithExactPath) {
   const auto fast = evaluate_fast(w, sc, all, Margins{});
   for (int p = 0; p < n; ++p) {
     const Rollout r = simulate(w, sc, all.block(p * sc.N, 0, sc.N, 5), Margins{});
-    EXPECT_NEAR(fast[p], r.terms.F, 2e-3 * std::abs(r.terms.F) + 1e-3) << "particle " << p;
+    EXPECT_NEAR(fast[p], r.optimiser_terms.F, 2e-3 * std::abs(r.optimiser_terms.F) + 1e-3)
+        << "particle " << p;
   }
 }
 
@@ -45,4 +46,77 @@ TEST(Simulate, RejectsWrongShape) {
   const World w = test::valley_world();
   const Scenario sc = test::valley_scenario(10);
   EXPECT_THROW(simulate(w, sc, MatrixRM::Zero(9, 5)), std::invalid_argument);
+}
+
+namespace {
+double excess_of(const Excess& e, const std::string& code) {
+  for (const auto& [c, v] : e)
+    if (c == code) return v;
+  ADD_FAILURE() << "no check named " << code;
+  return 0;
+}
+}  // namespace
+
+TEST(EvaluateStates, GivesSimulatesTermsOnItsStates) {
+  const World w = test::valley_world();
+  const Scenario sc = test::valley_scenario(90);
+  for (std::uint64_t seed = 0; seed < 20; ++seed) {
+    const Rollout r = simulate(w, sc, test::random_controls(sc.N, 300 + seed) * 0.4);
+    const StateEvaluation e = evaluate_states(w, sc, r.uav, r.ugv);
+    EXPECT_LT((e.controls - r.controls).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((e.roll_rate - r.roll_rate).cwiseAbs().maxCoeff(), 1e-9);
+    const double pairs[][2] = {{e.terms.F, r.terms.F}, {e.terms.F_UAV_E, r.terms.F_UAV_E},
+                               {e.terms.F_UGV_E, r.terms.F_UGV_E},
+                               {e.terms.punish_constraints, r.terms.punish_constraints}};
+    for (const auto& p : pairs) EXPECT_NEAR(p[0], p[1], 1e-9 * std::abs(p[1]) + 1e-9);
+    // Only the penalty differs between the reported and the optimiser's terms.
+    EXPECT_NEAR(r.terms.F_UAV_H, r.optimiser_terms.F_UAV_H, 1e-9 * r.terms.F_UAV_H);
+    EXPECT_NEAR(r.terms.punish_uav, r.optimiser_terms.punish_uav, 1e-6);
+  }
+}
+
+// Hovering next to the no-fly square (x from 180 m): the exact polygon decides, not the
+// 2 m distance grid, which reads negative up to about a metre outside.
+TEST(Judge, NoFlyIsMeasuredAgainstThePolygon) {
+  const World w = test::valley_world();
+  Scenario sc = test::valley_scenario(10);
+  sc.start_uav = Vec3(179.5, 60, 20);
+  sc.start_ugv = Vec2(179.5, 60);
+  const Rollout out = simulate(w, sc, MatrixRM::Zero(sc.N, 5));
+  EXPECT_EQ(out.terms.punish_constraints, 0.0);
+  EXPECT_GT(out.optimiser_terms.punish_constraints, 0.0);  // the grid's view
+  sc.start_uav.x() = sc.start_ugv.x() = 180.5;
+  const Rollout in = simulate(w, sc, MatrixRM::Zero(sc.N, 5));
+  EXPECT_NEAR(excess_of(in.excess, "nofly"), (sc.N + 1) * (0.5 - 1e-6), 1e-9);
+  EXPECT_NEAR(in.terms.punish_constraints, sc.penalty_weight * (sc.N + 1) * (0.5 - 1e-6), 1e-3);
+}
+
+// A parked UGV whose speed and heading carry rounding noise is not turning on the spot.
+TEST(Judge, ParkedVehicleIsNotACurvature) {
+  const World w = test::valley_world();
+  const Scenario sc = test::valley_scenario(20);
+  Rollout r = simulate(w, sc, MatrixRM::Zero(sc.N, 5));
+  for (int i = 0; i <= sc.N; ++i) {
+    r.ugv(i, 2) = i > 0 ? 1e-15 : 0.0;
+    r.ugv(i, 3) = sc.heading_ugv + (i % 2) * 4.4e-16;
+  }
+  const StateEvaluation e = evaluate_states(w, sc, r.uav, r.ugv);
+  EXPECT_EQ(e.terms.punish_constraints, 0.0);
+  // Turning it on the spot is caught, by Eq. (2)'s heading consistency.
+  r.ugv(10, 3) += 0.3;
+  const StateEvaluation turned = evaluate_states(w, sc, r.uav, r.ugv);
+  EXPECT_EQ(excess_of(turned.excess, "ugv_curvature"), 0.0);
+  EXPECT_GT(excess_of(turned.excess, "ugv_heading_consistency"), 0.29);
+}
+
+TEST(EvaluateStates, RejectsWrongShapesAndChargesNonFiniteStates) {
+  const World w = test::valley_world();
+  const Scenario sc = test::valley_scenario(10);
+  Rollout r = simulate(w, sc, MatrixRM::Zero(sc.N, 5));
+  EXPECT_THROW(evaluate_states(w, sc, r.uav.topRows(10), r.ugv.topRows(10)),
+               std::invalid_argument);
+  EXPECT_THROW(evaluate_states(w, sc, r.uav.leftCols(6), r.ugv), std::invalid_argument);
+  r.uav(4, 0) = std::numeric_limits<double>::quiet_NaN();
+  const StateEvaluation e = evaluate_states(w, sc, r.uav, r.ugv);
+  EXPECT_TRUE(std::isinf(e.terms.F) && std::isinf(e.terms.punish_constraints));
 }

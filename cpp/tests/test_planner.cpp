@@ -65,7 +65,7 @@ TEST(SwarmPlanner, SeedsAreUsedAndInvalidInputIsAStatus) {
   req.initial.push_back(MatrixRM::Zero(60, 5));  // standing still: no constraint violation
   const PlanOutput o = SwarmPlanner(small(3, 1)).plan(req);
   const Rollout still = simulate(w, req.scenario, MatrixRM::Zero(60, 5), req.margins);
-  EXPECT_LE(o.history.front(), still.terms.F * (1 + 1e-5));
+  EXPECT_LE(o.history.front(), still.optimiser_terms.F * (1 + 1e-5));
   req.initial[0] = MatrixRM::Zero(59, 5);
   const PlanOutput bad = SwarmPlanner(small(3, 1)).plan(req);
   EXPECT_EQ(bad.status, Status::kInvalidInput);

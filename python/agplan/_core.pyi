@@ -37,6 +37,7 @@ class Limits:
     ugv_steer_max: float; ugv_steer_rate_max: float; wheelbase: float
     ugv_lat_acc_max: float; uav_bank_max: float
     def validate(self) -> None: ...
+    def control_box(self) -> list[float]: ...
 
 class Weights:
     b1: float; b2: float; b3: float; b4: float; b5: float
@@ -55,8 +56,16 @@ class Scenario:
     limits: Limits; weights: Weights; penalty_weight: float; terminal_weight: float
     def validate(self) -> None: ...
 
+class Tolerances:
+    bound: float; substep: float; consistency: float; angle_consistency: float
+    start: float; start_state: float; goal: float; parked_speed: float; max_samples: int
+
+GRAVITY: float
+
 def simulate(world: World, scenario: Scenario, controls: npt.NDArray[np.float64],
              margins: Margins = ...) -> dict: ...
+def evaluate_states(world: World, scenario: Scenario, uav: npt.NDArray[np.float64],
+                    ugv: npt.NDArray[np.float64], margins: Margins = ...) -> dict: ...
 def evaluate_fast(world: World, scenario: Scenario, controls: npt.NDArray[np.float64],
                   margins: Margins) -> list[float]: ...
 

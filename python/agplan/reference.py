@@ -2,7 +2,9 @@
 
 Written independently of the C++ core so that the two can be compared number for number;
 it favours being obviously the doc over being fast, but is vectorised over particles
-(a leading axis) so that whole swarms can be checked.
+(a leading axis) so that whole swarms can be checked. The reported constraint penalty is
+the verifier's own measurement (agplan.verify.excess), so that the core's is held to what
+the verifier checks, not to a second copy of it.
 """
 from __future__ import annotations
 
@@ -11,9 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .scenario import Limits, Margins, Scenario
+from .verify import excess as verifier_excess
 
 __all__ = ["G", "Rollout", "control_box", "step", "simulate", "objective",
-           "objective_from_states", "controls_from_states", "TERM_KEYS"]
+           "objective_from_states", "controls_from_states", "TERM_KEYS", "PENALTIES"]
 
 G = 9.81  # m/s^2, the doc's g of the coordinated turn
 
@@ -160,7 +163,21 @@ def _lookup(fn, x, y):
     return out.reshape(x.shape)
 
 
-def _terms(world, scenario: Scenario, r: Rollout, margins: Margins, lateral_limits: bool):
+PENALTIES = ("optimiser", "verifier")
+
+
+def _verifier_penalty(world, scenario: Scenario, r: Rollout, margins: Margins,
+                      lateral_limits: bool) -> np.ndarray:
+    # The reported penalty: every bound as the verifier checks it, summed per particle.
+    return np.array([sum(verifier_excess(world, scenario, u, g, margins=margins,
+                                         lateral_limits=lateral_limits).values())
+                     for u, g in zip(r.uav, r.ugv)])
+
+
+def _terms(world, scenario: Scenario, r: Rollout, margins: Margins, lateral_limits: bool,
+           penalty: str):
+    if penalty not in PENALTIES:
+        raise ValueError(f"penalty must be one of {', '.join(PENALTIES)}, got {penalty!r}")
     lim, w = scenario.limits, scenario.weights
     s, g = r.uav[:, 1:], r.ugv[:, 1:]          # states i = 1..N
     goal_uav = np.asarray(scenario.goal_uav, dtype=float)[:3]
@@ -179,7 +196,12 @@ def _terms(world, scenario: Scenario, r: Rollout, margins: Margins, lateral_limi
     t["punish_uav"] = tw * np.linalg.norm(r.uav[:, -1, :3] - goal_uav, axis=-1)
     t["punish_ugv"] = tw * np.linalg.norm(r.ugv[:, -1, :2] - goal_ugv, axis=-1)
 
-    # Constraint penalties, metres (or m/s^2, rad) of violation summed over steps.
+    if penalty == "verifier":
+        t["punish_constraints"] = scenario.penalty_weight * _verifier_penalty(
+            world, scenario, r, margins, lateral_limits)
+        return _total(scenario, t)
+    # The optimiser's penalty: metres (or m/s^2, rad) of violation at the states 1..N,
+    # no-fly zones through the SDF grid.
     zero = 0.0
     band = (np.maximum(zero, lim.h_min_m + margins.band - h)
             + np.maximum(zero, h - (lim.h_max_m - margins.band)))
@@ -199,7 +221,11 @@ def _terms(world, scenario: Scenario, r: Rollout, margins: Margins, lateral_limi
         bank = np.maximum(zero, np.abs(roll) - (lim.uav_bank_max - margins.bank))
         total = total + np.sum(lat, axis=1) + np.sum(bank, axis=1)
     t["punish_constraints"] = scenario.penalty_weight * total
+    return _total(scenario, t)
 
+
+def _total(scenario: Scenario, t: dict) -> dict:
+    w = scenario.weights
     t["F"] = (w.b1 * t["F_UAV_H"] + w.b2 * t["F_UAV_E"] + w.b3 * t["F_UAV_D"]
               + w.b4 * t["F_UGV_E"] + w.b5 * t["F_UGV_D"]
               + t["punish_uav"] + t["punish_ugv"] + t["punish_constraints"])
@@ -208,16 +234,18 @@ def _terms(world, scenario: Scenario, r: Rollout, margins: Margins, lateral_limi
 
 
 def objective(world, scenario: Scenario, controls, margins: Margins = Margins.zero(),
-              lateral_limits: bool = True) -> dict:
+              lateral_limits: bool = True, penalty: str = "optimiser") -> dict:
     """F and its terms (docs/discretisation.md) of controls (N, 5) or (n, N, 5).
 
     Returns a dict keyed by TERM_KEYS of (n,) float arrays, or of floats for 2-D input.
     `lateral_limits=False` drops the lateral-acceleration and bank penalties (the paper's
-    exact setting).
+    exact setting). `penalty="optimiser"` is the penalty the optimiser's kernel computes
+    (the core's optimiser_terms), `"verifier"` the reported one (the core's terms), which
+    measures every bound as agplan.verify checks it (world must then be an agplan World).
     """
     c, single = _as_batch(scenario, controls)
     r = _simulate_batch(scenario, c)
-    terms = _terms(world, scenario, r, margins, lateral_limits)
+    terms = _terms(world, scenario, r, margins, lateral_limits, penalty)
     if single:
         return {k: float(v[0]) for k, v in terms.items()}
     return terms
@@ -240,10 +268,12 @@ def controls_from_states(scenario: Scenario, uav, ugv):
 
 
 def objective_from_states(world, scenario: Scenario, uav, ugv,
-                          margins: Margins = Margins.zero(), lateral_limits: bool = True):
+                          margins: Margins = Margins.zero(), lateral_limits: bool = True,
+                          penalty: str = "verifier"):
     """(controls (N, 5), objective dict keyed by TERM_KEYS) of finished states uav
-    (N+1, 7), ugv (N+1, 5): Eq. 3 with the controls recovered by controls_from_states.
-    On the states of simulate() it gives objective() of their controls."""
+    (N+1, 7), ugv (N+1, 5): Eq. 3 with the controls recovered by controls_from_states,
+    the oracle of the core's evaluate_states (hence the reported penalty by default). On
+    the states of simulate() it gives objective() of their controls, same penalty."""
     s = np.asarray(uav, dtype=float)
     g = np.asarray(ugv, dtype=float)
     if s.ndim != 2 or s.shape[1] != 7 or g.shape != (len(s), 5) or len(s) != scenario.N + 1:
@@ -251,5 +281,5 @@ def objective_from_states(world, scenario: Scenario, uav, ugv,
                          f"{scenario.N}, got {s.shape} and {g.shape}")
     controls, roll_rate = controls_from_states(scenario, s, g)
     r = Rollout(s[None], g[None], controls[None], roll_rate[None])
-    terms = _terms(world, scenario, r, margins, lateral_limits)
+    terms = _terms(world, scenario, r, margins, lateral_limits, penalty)
     return controls, {k: float(v[0]) for k, v in terms.items()}

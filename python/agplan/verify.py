@@ -6,6 +6,10 @@ trajectory that no bounded control could produce is caught, whoever produced it.
 geometric constraints (band, clearances, link, no-fly zones) are checked at every state
 and on every segment between states, and no-fly zones are checked against the exact
 polygons, not the optimiser's signed-distance grid.
+
+The reported objective's constraint penalty (agplan._core.evaluate_states) measures the
+same checks with the same tolerances, which this module takes from the core; excess()
+sums them here, as the tests' oracle of that penalty.
 """
 from __future__ import annotations
 
@@ -15,14 +19,18 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from .scenario import Scenario
+from . import _core
+from .scenario import Margins, Scenario
 
-__all__ = ["Violation", "verify", "metrics", "CONSTRAINTS", "G", "EnergyModel",
+__all__ = ["Violation", "verify", "excess", "metrics", "CONSTRAINTS", "G", "EnergyModel",
            "uav_power_w", "uav_energy_j", "ugv_energy_j"]
 
 G = 9.81
+# The tolerances are the core's (agplan._core.Tolerances), whose reported penalty applies
+# the same ones: a plan verify() accepts is charged no penalty, one it rejects always is.
+_TOL = _core.Tolerances()
 MAX_PER_CODE = 3          # violations listed per constraint code; the rest are counted
-_MAX_SAMPLES = 2_000_000  # samples along a whole trajectory, at most
+_MAX_SAMPLES = _TOL.max_samples  # samples along a whole trajectory, at most
 _CHUNK = 2_000_000        # elements of a (points x edges) matrix computed at once
 
 # Every code verify() can report, in the order it checks them.
@@ -294,25 +302,66 @@ class _Report:
                                        f"{_where(int(steps[worst]), float(fracs[worst]))}")
             self.items.append(Violation(code, int(steps[k]), v, limit, msg, count))
 
-    def flags(self, code, steps, flagged, describe: Callable[[int], str]):
-        """Report the steps where a yes/no condition fails (value 1, limit 0)."""
+    def flags(self, code, steps, flagged, describe: Callable[[int], str], amount=None):
+        """Report the steps where a yes/no condition fails (value 1, limit 0). `amount`
+        (per step) is how far it fails, for _Excess."""
         idx = np.asarray(steps, dtype=np.int64)[np.asarray(flagged, dtype=bool)]
         count = len(idx)
         for s in idx[:self.listed]:
             msg = f"{code}: {describe(int(s))} at step {int(s)}" + _tally(code, count, self.listed)
             self.items.append(Violation(code, int(s), 1.0, 0.0, msg, count))
 
-    def single(self, code, step, value, limit, message):
+    def single(self, code, step, value, limit, message, amount=None):
         self.items.append(Violation(code, int(step), float(value), float(limit),
                                     f"{code}: {message}", 1))
 
 
+class _Excess:
+    """Takes the checks _Report takes and sums, per code, how far each step breaks its bound
+    beyond tol (by the step's worst entry, as _Report counts it), with the bounds tightened
+    by `margins`: what the core's reported penalty measures, from the same checks."""
+
+    # Which margin tightens the lower and the upper bound of a code.
+    _TIGHTEN = {"band": ("band", "band"), "uav_clearance": ("clearance", None),
+                "ugv_clearance": ("clearance", None), "nofly": ("nofly", None),
+                "link": (None, "link"), "ugv_lateral_acceleration": (None, "lat"),
+                "uav_bank": ("bank", "bank")}
+    # A goal miss is charged by the terminal terms (Eq. 9, 14), not the penalty.
+    _UNCHARGED = ("uav_goal", "ugv_goal")
+
+    def __init__(self, tol, margins: Margins):
+        self.tol = tol
+        self.margins = margins
+        self.total: dict = {}
+
+    def _charge(self, code, amount):
+        self.total[code] = self.total.get(code, 0.0) + float(amount)
+
+    def add(self, code, what, unit, steps, values, lo=-np.inf, hi=np.inf, fracs=None):
+        m_lo, m_hi = self._TIGHTEN.get(code, (None, None))
+        lo = lo + (getattr(self.margins, m_lo) if m_lo else 0.0)
+        hi = hi - (getattr(self.margins, m_hi) if m_hi else 0.0)
+        steps = np.asarray(steps, dtype=np.int64).ravel()
+        values = np.asarray(values, dtype=float).ravel()
+        worst = np.zeros(int(steps.max()) + 1 if len(steps) else 0)
+        np.maximum.at(worst, steps, np.maximum(lo - values, values - hi) - self.tol)
+        self._charge(code, worst.sum())
+
+    def flags(self, code, steps, flagged, describe, amount=None):
+        flagged = np.asarray(flagged, dtype=bool)
+        self._charge(code, np.sum(np.asarray(amount, dtype=float)[flagged]))
+
+    def single(self, code, step, value, limit, message, amount=None):
+        if code not in self._UNCHARGED:
+            self._charge(code, max(0.0, amount))
+
+
 # ---------------------------------------------------------------------------------------
 
-def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
-           goal_tolerance_m: float = 1.0, substep_m: float = 0.5,
-           consistency_tol_m: Optional[float] = 1e-3, lateral_limits: bool = True,
-           start_tolerance_m: float = 1e-3, max_listed: int = MAX_PER_CODE) -> List[Violation]:
+def verify(world, scenario: Scenario, uav, ugv, *, tol: float = _TOL.bound,
+           goal_tolerance_m: float = _TOL.goal, substep_m: float = _TOL.substep,
+           consistency_tol_m: Optional[float] = _TOL.consistency, lateral_limits: bool = True,
+           start_tolerance_m: float = _TOL.start, max_listed: int = MAX_PER_CODE) -> List[Violation]:
     """Check the state sequences uav (N+1, 7) = x, y, z, v, roll, pitch, yaw and
     ugv (N+1, 5) = x, y, v, heading, steer against every constraint of the scenario.
 
@@ -323,6 +372,38 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
     acceleration (the paper's exact setting).
     """
     rep = _Report(tol, max_listed)
+    _check(rep, world, scenario, uav, ugv, goal_tolerance_m=goal_tolerance_m,
+           substep_m=substep_m, consistency_tol_m=consistency_tol_m,
+           lateral_limits=lateral_limits, start_tolerance_m=start_tolerance_m)
+    return rep.items
+
+
+def excess(world, scenario: Scenario, uav, ugv, *, margins: Optional[Margins] = None,
+           lateral_limits: bool = True) -> dict:
+    """How far the states uav (N+1, 7), ugv (N+1, 5) break each bound verify() checks, per
+    constraint code: the sum over steps of each step's worst excess beyond verify()'s
+    default tolerances, with the bounds tightened by `margins` (default none). The goal
+    checks are not included (the terminal terms charge a miss). Zero everywhere exactly
+    when verify() finds nothing but goal misses; the core's evaluate_states() reports the
+    same sums (its penalty is their total times the penalty weight). Raises ValueError on
+    a shape that does not fit the scenario."""
+    uav = np.asarray(uav, dtype=float)
+    ugv = np.asarray(ugv, dtype=float)
+    n1 = scenario.N + 1
+    if uav.shape != (n1, 7) or ugv.shape != (n1, 5):
+        raise ValueError(f"uav must be (N+1, 7) and ugv (N+1, 5) with N = scenario.N = "
+                         f"{scenario.N}, got {uav.shape} and {ugv.shape}")
+    sink = _Excess(_TOL.bound, margins or Margins.zero())
+    _check(sink, world, scenario, uav, ugv, goal_tolerance_m=_TOL.goal, substep_m=_TOL.substep,
+           consistency_tol_m=_TOL.consistency, lateral_limits=lateral_limits,
+           start_tolerance_m=_TOL.start)
+    return sink.total
+
+
+def _check(rep, world, scenario: Scenario, uav, ugv, *, goal_tolerance_m, substep_m,
+           consistency_tol_m, lateral_limits, start_tolerance_m):
+    """Every check of verify(), handed to `rep` (a _Report or an _Excess)."""
+    tol = rep.tol
     lim, dt = scenario.limits, float(scenario.dt)
     uav = np.asarray(uav, dtype=float)
     ugv = np.asarray(ugv, dtype=float)
@@ -331,18 +412,19 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
             or len(uav) != len(ugv) or len(uav) < 2):
         rep.single("shape", -1, np.nan, np.nan,
                    f"uav must be (N+1, 7) and ugv (N+1, 5) with N >= 1, got "
-                   f"{uav.shape} and {ugv.shape}")
-        return rep.items
+                   f"{uav.shape} and {ugv.shape}", amount=np.inf)
+        return
     N = len(uav) - 1
     if N != scenario.N:
         rep.single("horizon", -1, N, scenario.N,
-                   f"the trajectory has {N} steps, the scenario {scenario.N}")
+                   f"the trajectory has {N} steps, the scenario {scenario.N}", amount=np.inf)
 
     bad = ~(np.isfinite(uav).all(axis=1) & np.isfinite(ugv).all(axis=1))
     if bad.any():
         rep.flags("finite", np.arange(N + 1), bad, lambda k: (
-            f"non-finite state values (NaN or inf): uav {uav[k].tolist()}, ugv {ugv[k].tolist()}"))
-        return rep.items      # every other check would be meaningless
+            f"non-finite state values (NaN or inf): uav {uav[k].tolist()}, ugv {ugv[k].tolist()}"),
+            amount=np.full(N + 1, np.inf))
+        return                # every other check would be meaningless
 
     # Start and map.
     d0u = float(np.linalg.norm(uav[0, :3] - np.asarray(scenario.start_uav, float)[:3]))
@@ -351,7 +433,7 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
         if d > start_tolerance_m + tol:
             rep.single("start", 0, d, start_tolerance_m,
                        f"{who} starts {d:.6g} m from the scenario's start (tolerance "
-                       f"{start_tolerance_m:.6g} m)")
+                       f"{start_tolerance_m:.6g} m)", amount=d - start_tolerance_m - tol)
     # The rest of the start state: a plan that starts moving when the scenario starts at
     # rest has jumped its speed at t = 0, which no bounded acceleration allows.
     start_state = (("UAV speed", uav[0, 3], scenario.speed_uav, "m/s"),
@@ -359,15 +441,19 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
                    ("UGV speed", ugv[0, 2], scenario.speed_ugv, "m/s"),
                    ("UGV steering angle", ugv[0, 4], scenario.steer_ugv, "rad"))
     for what, have, want, unit in start_state:
-        if abs(float(have) - float(want)) > 1e-6 + tol:
+        off = abs(float(have) - float(want))
+        if off > _TOL.start_state + tol:
             rep.single("start_state", 0, float(have), float(want),
                        f"{what} at the start is {float(have):.6g} {unit}, the scenario's is "
-                       f"{float(want):.6g} {unit}")
+                       f"{float(want):.6g} {unit}", amount=off - _TOL.start_state - tol)
     steps = np.arange(N + 1)
+    xmin, xmax, ymin, ymax = world.bounds
     for code, who, P in (("uav_map", "UAV", uav), ("ugv_map", "UGV", ugv)):
         inside = _lookup(world.contains, P[:, 0], P[:, 1], dtype=bool)
+        off = np.max([xmin - P[:, 0], P[:, 0] - xmax, ymin - P[:, 1], P[:, 1] - ymax], axis=0)
         rep.flags(code, steps, ~inside, lambda k, who=who, P=P: (
-            f"{who} position ({P[k, 0]:.6g}, {P[k, 1]:.6g}) is outside the map {world.bounds}"))
+            f"{who} position ({P[k, 0]:.6g}, {P[k, 1]:.6g}) is outside the map {world.bounds}"),
+            amount=np.maximum(off, 0.0))
 
     seg = np.arange(N)
     v_u, v_g = uav[:, 3], ugv[:, 2]
@@ -407,7 +493,9 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
             lo=-lim.ugv_steer_max, hi=lim.ugv_steer_max)
     rep.add("ugv_steer_rate", "UGV steering rate", " rad/s", seg, np.diff(steer) / dt,
             lo=-lim.ugv_steer_rate_max, hi=lim.ugv_steer_rate_max)
-    moving = v_g[:-1] > 0
+    # A parked UGV's heading change is no curvature: rounding noise over a speed of
+    # 1e-15 m/s would be a tight turn. Heading consistency still holds it to Eq. 2.
+    moving = v_g[:-1] > _TOL.parked_speed
     with np.errstate(divide="ignore", invalid="ignore"):
         curv = np.where(moving, dhead / (v_g[:-1] * dt), 0.0)
     rep.add("ugv_curvature", "UGV curvature |heading change| / (v dt)", " 1/m", seg, curv,
@@ -432,12 +520,12 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
         # not produce the heading change is not the vehicle's.
         turn = _wrap(np.diff(ugv[:, 3]) - v_g[:-1] * np.tan(ugv[:-1, 4]) / lim.wheelbase_m * dt)
         rep.add("ugv_heading_consistency", "UGV |heading change - v tan(steer) / L dt|",
-                " rad", seg, np.abs(turn), hi=1e-6)
+                " rad", seg, np.abs(turn), hi=_TOL.angle_consistency)
         # Roll is the coordinated turn of the segment: atan(v yaw rate cos(pitch) / g).
         yaw_rate = _wrap(np.diff(uav[:, 6])) / dt
         roll = np.arctan(v_u[:-1] * yaw_rate * np.cos(pitch[:-1]) / G)
         rep.add("uav_roll_consistency", "UAV |roll - atan(v yaw rate cos(pitch) / g)|",
-                " rad", seg, np.abs(roll - uav[:-1, 4]), hi=1e-6)
+                " rad", seg, np.abs(roll - uav[:-1, 4]), hi=_TOL.angle_consistency)
 
     # Geometry at every state and along every segment.
     sseg, sfrac, su, sg = _samples(uav, ugv, substep_m)
@@ -475,7 +563,6 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
             rep.single(code, N, d, goal_tolerance_m,
                        f"{who} ends {d:.6g} m from its goal at step {N}, more than the "
                        f"tolerance {goal_tolerance_m:.6g} m")
-    return rep.items
 
 
 def _json_float(x):
@@ -541,7 +628,7 @@ def ugv_energy_j(ugv, dt: float, em: EnergyModel = EnergyModel()):
     return float(np.sum(0.5 * em.ugv_mass_kg * v ** 2 + 0.5 * em.ugv_inertia_kgm2 * w ** 2) * dt)
 
 
-def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5,
+def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = _TOL.substep,
             energy: EnergyModel = EnergyModel()) -> dict:
     """Summary numbers of a trajectory (MODEL.md section 8), as plain Python floats
     (None where undefined: no no-fly zones, never arrived, non-finite values).
