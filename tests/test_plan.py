@@ -22,6 +22,7 @@ def test_guided_plan_is_feasible_and_reaches_the_goal(world):
     # The reported objective is the exact re-simulation without the optimiser's margins:
     # never above what the optimiser saw with them.
     assert res.objective["F"] <= res.history[-1] * (1 + 1e-4)
+    assert res.objective["punish_constraints"] == 0.0   # accepted: charged nothing
     assert res.objective["F_plain_sum"] == pytest.approx(sum(
         res.objective[k] for k in ("F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")))
 

@@ -42,6 +42,15 @@ def _cut_scenario():
                                 heading_uav=0.0, heading_ugv=0.0)
 
 
+def assert_penalty_is_the_verifiers_verdict(res):
+    """Raw and returned plans alike: a constraint penalty exactly when the verifier finds a
+    violation (goal misses aside: the terminal terms charge those)."""
+    for objective, violations in ((res.objective, res.violations),
+                                  (res.raw["objective"], res.raw["violations"])):
+        codes = {v.constraint for v in violations} - {"uav_goal", "ugv_goal", "no_plan"}
+        assert (objective["punish_constraints"] == 0.0) == (not codes), (objective, codes)
+
+
 @pytest.mark.parametrize("name", planners.names())
 def test_same_seed_same_result(world, name):
     a = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
@@ -59,6 +68,7 @@ def test_best_cost_never_increases(world, name):
     h = np.asarray(res.history)
     assert h.size >= 1
     assert np.all(np.diff(h) <= 0), h
+    assert_penalty_is_the_verifiers_verdict(res)
 
 
 @pytest.mark.parametrize("name", planners.names())
@@ -78,6 +88,7 @@ def test_goal_cut_off_is_never_claimed_feasible(cut_world, name):
     assert res.status in {"no_solution", "solved", "timeout"}
     assert not res.feasible
     assert res.violations
+    assert_penalty_is_the_verifiers_verdict(res)
     if res.status == "no_solution":
         assert any(v.constraint == "no_plan" for v in res.violations)
 

@@ -2,7 +2,6 @@
 re-simulates its best controls in double precision and lets the verifier judge them."""
 from __future__ import annotations
 
-import math
 import secrets
 import time
 from dataclasses import asdict, dataclass, field
@@ -10,7 +9,7 @@ from typing import Optional
 
 import numpy as np
 
-from . import _core, planners
+from . import planners
 from .checks import validate_problem, validate_settings
 from .scenario import Margins, Scenario
 from .smoothing import SmoothParams, smooth as smooth_plan
@@ -19,8 +18,7 @@ from .verify import Violation, metrics as compute_metrics, verify
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
 
 INITS = ("guided", "random")
-OBJECTIVE_KEYS = ("F", "F_plain_sum", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D",
-                  "punish_uav", "punish_ugv", "punish_constraints")
+OBJECTIVE_KEYS = planners.OBJECTIVE_KEYS
 
 
 @dataclass
@@ -96,7 +94,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
         raise ValueError(f"margins must be an agplan.Margins, got {margins!r}")
     margins.validate()
     if not lateral_limits:
-        scenario = scenario.with_(limits=_without_lateral(scenario.limits))
+        scenario = scenario.with_(limits=planners.without_lateral(scenario.limits))
     validate_problem(world, scenario)
     from .guided import resolve_headings
     scenario = resolve_headings(world, scenario)
@@ -116,31 +114,25 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
                   smooth=smooth, smooth_params=smooth_params)
 
 
-def _exact(world, sc: Scenario, controls: np.ndarray):
-    roll = _core.simulate(planners.core_world(world), planners.core_scenario(sc),
-                          np.ascontiguousarray(controls, dtype=float), _core.Margins.zero())
-    return roll["uav"], roll["ugv"], roll["controls"], {k: float(roll["terms"][k]) for k in OBJECTIVE_KEYS}
-
-
 def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
            t_start: float, *, smooth: bool = True,
            smooth_params: Optional[SmoothParams] = None) -> PlanResult:
     """Turn a planner's raw output into a verified PlanResult: controls are re-simulated in
-    double precision, finished states are taken as they are; then (if `smooth`) the plan
-    is smoothed, and the smoothed one is returned only if the verifier accepts it."""
+    double precision, finished states are taken as they are, and the core judges either
+    (its penalty measures what the verifier checks); then (if `smooth`) the plan is
+    smoothed, and the smoothed one is returned only if the verifier accepts it."""
     sc, world = ctx.scenario, ctx.world
     N = sc.N
     has_plan = raw.controls is not None or raw.uav is not None
     if raw.controls is not None:
-        uav, ugv, controls, objective = _exact(world, sc, raw.controls)
+        uav, ugv, controls, objective = planners.exact_rollout(world, sc, raw.controls)
     elif raw.uav is not None:
-        from .reference import objective_from_states
         uav, ugv = np.asarray(raw.uav, dtype=float), np.asarray(raw.ugv, dtype=float)
-        controls, objective = objective_from_states(world, sc, uav, ugv,
-                                                    lateral_limits=lateral_limits)
+        controls, objective = planners.evaluate_states(world, sc, uav, ugv,
+                                                       lateral_limits=lateral_limits)
     else:
         # No plan at all: the start held for the whole horizon stands in, reported infeasible.
-        uav, ugv, controls, objective = _exact(world, sc, np.zeros((N, 5)))
+        uav, ugv, controls, objective = planners.exact_rollout(world, sc, np.zeros((N, 5)))
     # The same checks as `agplan verify DIR`, whatever the planner: finished states must be
     # an Euler integration of the model too (a path that is not is not drivable as given).
     violations = verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
@@ -196,7 +188,3 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
                       world_source=world_source, extra=dict(raw.extra), raw=raw_doc,
                       smoothing=smoothing)
 
-
-def _without_lateral(L):
-    from dataclasses import replace
-    return replace(L, ugv_lat_acc_max=math.inf, uav_bank_max=math.inf)

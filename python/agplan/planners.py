@@ -10,18 +10,22 @@ from __future__ import annotations
 import math
 import sys
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Dict, Optional
 
 import numpy as np
 
 from . import _core
-from .reference import control_box
-from .scenario import Margins, Scenario
+from .scenario import Limits, Margins, Scenario
 
 __all__ = ["PlanContext", "RawPlan", "register", "get", "names", "run_interruptible",
-           "core_world", "core_scenario", "core_margins", "guided_seeds", "jittered_seeds",
-           "swarm_config"]
+           "core_world", "core_scenario", "core_limits", "core_margins", "exact_rollout",
+           "evaluate_states", "without_lateral", "guided_seeds", "jittered_seeds",
+           "swarm_config", "OBJECTIVE_KEYS"]
+
+# The objective's terms, as result.json's "objective" lists them.
+OBJECTIVE_KEYS = ("F", "F_plain_sum", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D",
+                  "punish_uav", "punish_ugv", "punish_constraints")
 
 
 @dataclass
@@ -119,7 +123,17 @@ def core_scenario(sc: Scenario) -> "_core.Scenario":
     c.speed_ugv, c.steer_ugv = float(sc.speed_ugv), float(sc.steer_ugv)
     c.N = int(sc.N)
     c.dt = float(sc.dt)
-    L, cl = sc.limits, _core.Limits()
+    c.limits = core_limits(sc.limits)
+    w = _core.Weights()
+    w.b1, w.b2, w.b3, w.b4, w.b5 = sc.weights.as_tuple()
+    c.weights = w
+    c.penalty_weight = float(sc.penalty_weight)
+    c.terminal_weight = float(sc.terminal_weight)
+    return c
+
+
+def core_limits(L: Limits) -> "_core.Limits":
+    cl = _core.Limits()
     cl.uav_v_max, cl.ugv_v_max = L.uav_v_max, L.ugv_v_max
     cl.uav_a_max, cl.ugv_a_max = L.uav_a_max, L.ugv_a_max
     cl.h_min, cl.h_max = L.h_min_m, L.h_max_m
@@ -129,13 +143,7 @@ def core_scenario(sc: Scenario) -> "_core.Scenario":
     cl.uav_pitch_max, cl.ugv_steer_max = L.uav_pitch_max, L.ugv_steer_max
     cl.ugv_steer_rate_max, cl.wheelbase = L.ugv_steer_rate_max, L.wheelbase_m
     cl.ugv_lat_acc_max, cl.uav_bank_max = L.ugv_lat_acc_max, L.uav_bank_max
-    c.limits = cl
-    w = _core.Weights()
-    w.b1, w.b2, w.b3, w.b4, w.b5 = sc.weights.as_tuple()
-    c.weights = w
-    c.penalty_weight = float(sc.penalty_weight)
-    c.terminal_weight = float(sc.terminal_weight)
-    return c
+    return cl
 
 
 def core_margins(m: Margins) -> "_core.Margins":
@@ -143,6 +151,37 @@ def core_margins(m: Margins) -> "_core.Margins":
     c.band, c.clearance, c.nofly, c.link, c.lat, c.bank = (
         m.band, m.clearance, m.nofly, m.link, m.lat, m.bank)
     return c
+
+
+def without_lateral(L: Limits) -> Limits:
+    """The limits with the lateral-acceleration and bank limits switched off (the paper's
+    exact setting, `lateral_limits=False`): infinity switches a limit off in the core."""
+    return replace(L, ugv_lat_acc_max=math.inf, uav_bank_max=math.inf)
+
+
+def _objective(terms) -> dict:
+    return {k: float(terms[k]) for k in OBJECTIVE_KEYS}
+
+
+def exact_rollout(world, sc: Scenario, controls):
+    """The core's double-precision rollout of commanded controls (N, 5): (uav, ugv,
+    effective controls, objective dict keyed by OBJECTIVE_KEYS), the objective as
+    reported (its penalty measured as the verifier checks)."""
+    roll = _core.simulate(core_world(world), core_scenario(sc),
+                          np.ascontiguousarray(controls, dtype=float), _core.Margins.zero())
+    return roll["uav"], roll["ugv"], roll["controls"], _objective(roll["terms"])
+
+
+def evaluate_states(world, sc: Scenario, uav, ugv, lateral_limits: bool = True):
+    """(controls (N, 5) by finite differences, objective dict keyed by OBJECTIVE_KEYS) of
+    finished states uav (N+1, 7), ugv (N+1, 5), judged by the core exactly as
+    exact_rollout judges a rollout. Raises ValueError on a shape that does not fit."""
+    if not lateral_limits:
+        sc = sc.with_(limits=without_lateral(sc.limits))
+    out = _core.evaluate_states(core_world(world), core_scenario(sc),
+                                np.ascontiguousarray(uav, dtype=float),
+                                np.ascontiguousarray(ugv, dtype=float), _core.Margins.zero())
+    return np.asarray(out["controls"]), _objective(out["terms"])
 
 
 # --- running the core off the main thread -----------------------------------------------
@@ -211,7 +250,7 @@ def guided_seeds(ctx: PlanContext, n: int) -> list:
 
 def jittered_seeds(base: list, k: int, rng, limits) -> list:
     """`base` plus copies with 1 % noise (of each control's range) up to k seeds."""
-    box = control_box(limits)
+    box = np.asarray(core_limits(limits).control_box())
     seeds = list(base)
     while len(seeds) < k:
         u = base[len(seeds) % len(base)] + rng.normal(0.0, 0.01, size=base[0].shape) * box

@@ -21,7 +21,8 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
-from .reference import G, objective_from_states
+from . import planners
+from ._core import GRAVITY as G
 from .scenario import Margins, Scenario
 from .verify import verify
 
@@ -73,7 +74,7 @@ class SmoothParams:
 @dataclass(frozen=True)
 class SmoothResult:
     """uav (N+1, 7), ugv (N+1, 5), controls (N, 5) reconstructed and clipped, objective
-    (api.OBJECTIVE_KEYS) of the returned states; outcome one of OUTCOMES; tries = fits
+    (planners.OBJECTIVE_KEYS) of the returned states; outcome one of OUTCOMES; tries = fits
     made; control_points of the returned fit (0 when raw); reason in words."""
     uav: np.ndarray
     ugv: np.ndarray
@@ -327,8 +328,8 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
                               max_listed=n + 1)
 
     def done(su, sg, outcome, tries, count, reason):
-        controls, objective = objective_from_states(world, scenario, su, sg,
-                                                    lateral_limits=lateral_limits)
+        controls, objective = planners.evaluate_states(world, scenario, su, sg,
+                                                       lateral_limits=lateral_limits)
         return SmoothResult(su, sg, controls, objective, outcome, tries, count, reason)
 
     pts = _initial_points(raw_u, raw_g, params.m_point)
