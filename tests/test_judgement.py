@@ -6,10 +6,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from agplan import _core, reference
-from agplan.planners import core_margins, core_scenario, core_world
-from agplan.scenario import Limits, Margins, Scenario, experiment
-from agplan.verify import excess, verify
+from agplan import _core
+from agplan.check.verify import excess, verify
+from agplan.model import reference
+from agplan.model.core import core_margins, core_scenario, core_world
+from agplan.scenario import Margins, Scenario, experiment
 from agplan.world import World
 
 DT = 0.2

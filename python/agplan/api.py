@@ -10,15 +10,16 @@ from typing import Optional
 import numpy as np
 
 from . import planners
-from .checks import validate_problem, validate_settings
-from .scenario import Margins, Scenario
-from .smoothing import SmoothParams, smooth as smooth_plan
-from .verify import Violation, metrics as compute_metrics, verify
+from .model import core
+from .model.checks import validate_problem, validate_settings
+from .model.scenario import Margins, Scenario
+from .planners.smoothing import SmoothParams, smooth as smooth_plan
+from .check.verify import Violation, metrics as compute_metrics, verify
 
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
 
 INITS = ("guided", "random")
-OBJECTIVE_KEYS = planners.OBJECTIVE_KEYS
+OBJECTIVE_KEYS = core.OBJECTIVE_KEYS
 
 
 @dataclass
@@ -57,7 +58,7 @@ class PlanResult:
                 f"violations={len(self.violations)}>")
 
     def save(self, out_dir) -> None:
-        from .results import save_result
+        from .report.results import save_result
         save_result(self, out_dir)
 
 
@@ -84,7 +85,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     run = planners.get(planner)
     validate_settings(particles, iterations, seed, threads, time_limit_s)
     if world is None:
-        from .worldgen import paper_world
+        from .world import paper_world
         world = paper_world()
         world_source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
     else:
@@ -94,9 +95,9 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
         raise ValueError(f"margins must be an agplan.Margins, got {margins!r}")
     margins.validate()
     if not lateral_limits:
-        scenario = scenario.with_(limits=planners.without_lateral(scenario.limits))
+        scenario = scenario.with_(limits=core.without_lateral(scenario.limits))
     validate_problem(world, scenario)
-    from .guided import resolve_headings
+    from .planners.guided import resolve_headings
     scenario = resolve_headings(world, scenario)
     if seed is None:
         seed = secrets.randbits(63)
@@ -125,14 +126,14 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     N = sc.N
     has_plan = raw.controls is not None or raw.uav is not None
     if raw.controls is not None:
-        uav, ugv, controls, objective = planners.exact_rollout(world, sc, raw.controls)
+        uav, ugv, controls, objective = core.exact_rollout(world, sc, raw.controls)
     elif raw.uav is not None:
         uav, ugv = np.asarray(raw.uav, dtype=float), np.asarray(raw.ugv, dtype=float)
-        controls, objective = planners.evaluate_states(world, sc, uav, ugv,
+        controls, objective = core.evaluate_states(world, sc, uav, ugv,
                                                        lateral_limits=lateral_limits)
     else:
         # No plan at all: the start held for the whole horizon stands in, reported infeasible.
-        uav, ugv, controls, objective = planners.exact_rollout(world, sc, np.zeros((N, 5)))
+        uav, ugv, controls, objective = core.exact_rollout(world, sc, np.zeros((N, 5)))
     # The same checks as `agplan verify DIR`, whatever the planner: finished states must be
     # an Euler integration of the model too (a path that is not is not drivable as given).
     violations = verify(world, sc, uav, ugv, lateral_limits=lateral_limits)

@@ -12,9 +12,9 @@
 
 namespace agplan {
 
-// The tolerances of the independent verifier (Python agplan.verify takes its defaults from
-// here). The reported penalty charges a bound only beyond them, so that a plan the verifier
-// accepts is never charged and one it rejects always is.
+// The tolerances of the independent verifier (Python agplan.check.verify takes its
+// defaults from here). The reported penalty charges a bound only beyond them, so that a
+// plan the verifier accepts is never charged and one it rejects always is.
 struct Tolerances {
   double bound = 1e-6;               // every bound is relaxed by this
   double substep = 0.5;              // m: geometry is sampled along segments this densely

@@ -1,6 +1,6 @@
 """Independent verifier: checks a finished trajectory from its states alone.
 
-It never re-simulates controls (and does not import agplan.reference): rates, curvature,
+It never re-simulates controls (and does not import agplan.model.reference): rates, curvature,
 bank angle and accelerations are re-derived from the states by finite differences, so a
 trajectory that no bounded control could produce is caught, whoever produced it. The
 geometric constraints (band, clearances, link, no-fly zones) are checked at every state
@@ -19,8 +19,8 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from . import _core
-from .scenario import Margins, Scenario
+from .. import _core
+from ..model.scenario import Margins, Scenario
 
 __all__ = ["Violation", "verify", "excess", "metrics", "CONSTRAINTS", "G", "EnergyModel",
            "uav_power_w", "uav_energy_j", "ugv_energy_j"]

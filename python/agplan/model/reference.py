@@ -3,7 +3,7 @@
 Written independently of the C++ core so that the two can be compared number for number;
 it favours being obviously the doc over being fast, but is vectorised over particles
 (a leading axis) so that whole swarms can be checked. The reported constraint penalty is
-the verifier's own measurement (agplan.verify.excess), so that the core's is held to what
+the verifier's own measurement (agplan.check.verify.excess), so that the core's is held to what
 the verifier checks, not to a second copy of it.
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .scenario import Limits, Margins, Scenario
-from .verify import excess as verifier_excess
+from ..check.verify import excess as verifier_excess
 
 __all__ = ["G", "Rollout", "control_box", "step", "simulate", "objective",
            "objective_from_states", "controls_from_states", "TERM_KEYS", "PENALTIES"]
@@ -241,7 +241,7 @@ def objective(world, scenario: Scenario, controls, margins: Margins = Margins.ze
     `lateral_limits=False` drops the lateral-acceleration and bank penalties (the paper's
     exact setting). `penalty="optimiser"` is the penalty the optimiser's kernel computes
     (the core's optimiser_terms), `"verifier"` the reported one (the core's terms), which
-    measures every bound as agplan.verify checks it (world must then be an agplan World).
+    measures every bound as agplan.verify() checks it (world must then be an agplan World).
     """
     c, single = _as_batch(scenario, controls)
     r = _simulate_batch(scenario, c)
