@@ -1,4 +1,4 @@
-// RRT* baseline (MODEL.md section 7) on OMPL 1.5's geometric RRTstar.
+// RRT* baseline (docs/model.md §7) on OMPL 1.5's geometric RRTstar.
 //
 // Why geometric RRT* and not a control-based planner: the paper's baseline rewires on path
 // length, which needs a two-point steering function, and OMPL's control planners (RRT,
@@ -49,7 +49,7 @@ namespace agplan::baselines {
 void RrtStarConfig::validate() const {
   auto fail = [](const std::string& field, double v, const char* need) {
     std::ostringstream s;
-    s << "RrtStarConfig." << field << " = " << v << " " << need;
+    s << field << " " << need << ", got " << v;
     throw std::invalid_argument(s.str());
   };
   if (iterations < 1) fail("iterations", double(iterations), "must be >= 1");

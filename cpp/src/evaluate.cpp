@@ -190,8 +190,9 @@ void measure(const World& world, const Scenario& sc, const MatrixRM& uav, const 
     ex[kStartState] += pos(std::abs(s[0] - s[1]) - tl.start_state - tol);
 
   // The map: how far outside the cell-centre bounds (the verifier allows no tolerance).
-  const double xmin = world.origin().x(), xmax = xmin + double(world.cols() - 1) * world.cell_size();
-  const double ymin = world.origin().y(), ymax = ymin + double(world.rows() - 1) * world.cell_size();
+  const double cs = world.cell_size();
+  const double xmin = world.origin().x(), xmax = xmin + double(world.cols() - 1) * cs;
+  const double ymin = world.origin().y(), ymax = ymin + double(world.rows() - 1) * cs;
   auto off_map = [&](double x, double y) {
     return pos(std::max({xmin - x, x - xmax, ymin - y, y - ymax}));
   };
@@ -205,7 +206,7 @@ void measure(const World& world, const Scenario& sc, const MatrixRM& uav, const 
   }
 
   // Rates by finite differences of the states, and the model's consistency.
-  const double curvature_max = std::tan(L.ugv_steer_max) / L.wheelbase;
+  const double curvature_max = std::tan(L.ugv_steer_max) / L.wheelbase_m;
   const double bank_lo = -L.uav_bank_max + m.bank, bank_hi = L.uav_bank_max - m.bank;
   const double lat_hi = L.ugv_lat_acc_max - m.lat;
   for (Index i = 0; i < N; ++i) {
@@ -237,15 +238,15 @@ void measure(const World& world, const Scenario& sc, const MatrixRM& uav, const 
     charge(kUgvLateralAcceleration, gv * dhead / dt, -kInf, lat_hi);
     const double ex_g = gx - gv * dt * std::cos(head), ey_g = gy - gv * dt * std::sin(head);
     charge(kUgvConsistency, std::sqrt(ex_g * ex_g + ey_g * ey_g), -kInf, tl.consistency);
-    const double turn = wrap((ugv(i + 1, 3) - head) - gv * std::tan(steer) / L.wheelbase * dt);
+    const double turn = wrap((ugv(i + 1, 3) - head) - gv * std::tan(steer) / L.wheelbase_m * dt);
     charge(kUgvHeadingConsistency, std::abs(turn), -kInf, tl.angle_consistency);
   }
 
   // Geometry at every state and along every segment, both vehicles interpolated with the
   // same fraction, samples at most tl.substep apart for each.
-  const double band_lo = L.h_min + m.band, band_hi = L.h_max - m.band;
-  const double uav_clr = L.uav_clearance + m.clearance, ugv_clr = L.ugv_clearance + m.clearance;
-  const double link_hi = L.link_max - m.link;
+  const double band_lo = L.h_min_m + m.band, band_hi = L.h_max_m - m.band;
+  const double uav_clr = L.uav_clearance_m + m.clearance, ugv_clr = L.ugv_clearance_m + m.clearance;
+  const double link_hi = L.link_max_m - m.link;
   const auto zones = zones_of(world);
   // Beyond the margin only the sign of a no-fly distance matters (and nothing that far
   // can contain the point); the 1 m is slack for the box test.
@@ -311,7 +312,7 @@ Terms judge(const World& world, const Scenario& sc, const MatrixRM& uav, const M
     ex[kFinite] = kInf;
   } else {
     const Limits& L = sc.limits;
-    const double h_mid = 0.5 * (L.h_min + L.h_max);
+    const double h_mid = 0.5 * (L.h_min_m + L.h_max_m);
     for (Index i = 1; i <= N; ++i) {
       const double h = uav(i, 2) - world.height(ugv(i, 0), ugv(i, 1));
       t.F_UAV_H += (h - h_mid) * (h - h_mid);

@@ -14,6 +14,7 @@ from .model import core
 from .model.checks import validate_problem, validate_settings
 from .model.scenario import Margins, Scenario
 from .planners.smoothing import SmoothParams, smooth as smooth_plan
+from .planners.swarm import PSO_DEFAULTS
 from .check.verify import Violation, metrics as compute_metrics, verify
 
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
@@ -62,8 +63,9 @@ class PlanResult:
         save_result(self, out_dir)
 
 
-def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: int = 600,
-         iterations: int = 1000, seed: Optional[int] = None, init: str = "guided",
+def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
+         particles: int = PSO_DEFAULTS.particles, iterations: int = PSO_DEFAULTS.iterations,
+         seed: Optional[int] = None, init: str = "guided",
          guided_fraction: float = 0.15, threads: int = 0, time_limit_s: Optional[float] = None,
          margins: Optional[Margins] = None, lateral_limits: bool = True,
          progress: Optional[bool] = None, options: Optional[dict] = None,
@@ -72,7 +74,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     paper world). Raises ValueError on bad input; a well-formed but infeasible problem
     comes back with `feasible=False` and the violations named.
 
-    `smooth` (default on) runs the PCHIP smoothing of MODEL.md section 6 on every
+    `smooth` (default on) runs the PCHIP smoothing of docs/model.md §6 on every
     planner's plan and returns the smoothed trajectory when the verifier accepts it, the
     raw one otherwise; `res.raw` and `res.smoothing` say what happened."""
     t_start = time.perf_counter()
