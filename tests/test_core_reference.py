@@ -23,13 +23,13 @@ def test_exact_path_matches_reference(world, rng, exp, margins):
     U = _random_controls(rng, sc, 12, scale=0.4)
     U[0] *= 5.0  # commands outside the box are clipped by both
     ref = reference.objective(world, sc, U, margins=margins)
-    roll = reference.simulate(world, sc, U)
+    rollout = reference.simulate(world, sc, U)
     for j in range(U.shape[0]):
         out = _core.simulate(core_world(world), core_scenario(sc), U[j], core_margins(margins))
-        np.testing.assert_allclose(out["uav"], roll.uav[j], rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(out["ugv"], roll.ugv[j], rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(out["controls"], roll.controls[j], rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(out["roll_rate"], roll.roll_rate[j], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(out["uav"], rollout.uav[j], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(out["ugv"], rollout.ugv[j], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(out["controls"], rollout.controls[j], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(out["roll_rate"], rollout.roll_rate[j], rtol=1e-9, atol=1e-12)
         for k in TERMS:
             np.testing.assert_allclose(out["terms"][k], ref[k][j], rtol=1e-9, atol=1e-9, err_msg=k)
 
@@ -68,12 +68,12 @@ def test_nonzero_initial_state_matches_reference(world, rng):
     sc = experiment(1).with_(heading_uav=1.1, heading_ugv=1.0, speed_uav=12.5, pitch_uav=-0.2,
                              speed_ugv=9.0, steer_ugv=0.3, N=120)
     U = _random_controls(rng, sc, 3, scale=0.5)
-    roll = reference.simulate(world, sc, U)
+    rollout = reference.simulate(world, sc, U)
     ref = reference.objective(world, sc, U, margins=Margins())
-    assert np.all(roll.uav[:, 0, 3] == 12.5) and np.all(roll.ugv[:, 0, 4] == 0.3)
+    assert np.all(rollout.uav[:, 0, 3] == 12.5) and np.all(rollout.ugv[:, 0, 4] == 0.3)
     for j in range(U.shape[0]):
         out = _core.simulate(core_world(world), core_scenario(sc), U[j], core_margins(Margins()))
-        np.testing.assert_allclose(out["uav"], roll.uav[j], rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(out["ugv"], roll.ugv[j], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(out["uav"], rollout.uav[j], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(out["ugv"], rollout.ugv[j], rtol=1e-9, atol=1e-9)
         for k in TERMS:
             np.testing.assert_allclose(out["terms"][k], ref[k][j], rtol=1e-9, atol=1e-9, err_msg=k)

@@ -154,27 +154,27 @@ class PositionGoal : public ob::GoalRegion {
   std::vector<double> goal_;
 };
 
-// One controller rollout: poses (npos positions + heading) at every step, and whether
-// every step (and the pieces between steps) passed the checks.
-struct Rollout {
+// The controller's motion along one edge: poses (npos positions + heading) at every step,
+// and whether every step (and the pieces between steps) passed the checks.
+struct EdgeMotion {
   std::vector<std::vector<double>> pose;
   bool ok = false;
 };
 
-using RolloutFn = std::function<Rollout(const double* from, const double* target)>;
+using EdgeMotionFn = std::function<EdgeMotion(const double* from, const double* target)>;
 
-class RolloutValidator : public ob::MotionValidator {
+class EdgeValidator : public ob::MotionValidator {
  public:
-  RolloutValidator(const ob::SpaceInformationPtr& si, unsigned npos, RolloutFn roll,
-                   double tol, double heading_tol)
-      : ob::MotionValidator(si), npos_(npos), roll_(std::move(roll)), tol_(tol),
+  EdgeValidator(const ob::SpaceInformationPtr& si, unsigned npos, EdgeMotionFn motion,
+                double tol, double heading_tol)
+      : ob::MotionValidator(si), npos_(npos), motion_(std::move(motion)), tol_(tol),
         heading_tol_(heading_tol) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const double* a = s1->as<ob::RealVectorStateSpace::StateType>()->values;
     const double* b = s2->as<ob::RealVectorStateSpace::StateType>()->values;
     if (std::abs(a[npos_]) > M_PI + 1e-9) return false;  // a tree state always has a heading
-    const Rollout r = roll_(a, b);
+    const EdgeMotion r = motion_(a, b);
     if (!r.ok) {
       ++invalid_;
       return false;
@@ -182,7 +182,7 @@ class RolloutValidator : public ob::MotionValidator {
     const std::vector<double>& land = r.pose.back();
     if (std::abs(b[npos_]) > M_PI + 1e-9) {
       // A fresh sample: RRTstar copies it into the new node right after this call, so the
-      // node becomes the landing state and its first edge is the rollout exactly.
+      // node becomes the landing state and its first edge is that motion exactly.
       double* w = const_cast<ob::State*>(s2)->as<ob::RealVectorStateSpace::StateType>()->values;
       std::copy(land.begin(), land.end(), w);
       ++valid_;
@@ -206,7 +206,7 @@ class RolloutValidator : public ob::MotionValidator {
 
  private:
   unsigned npos_;
-  RolloutFn roll_;
+  EdgeMotionFn motion_;
   double tol_, heading_tol_;
 };
 
@@ -283,7 +283,7 @@ using Clock = std::chrono::steady_clock;
 // Grow one tree with OMPL's RRTstar and return the controller trajectory of its best path.
 StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector<double>& hi,
                  const std::vector<double>& start, const std::vector<double>& goal,
-                 const SeededSampler::Draw& draw, const RolloutFn& roll,
+                 const SeededSampler::Draw& draw, const EdgeMotionFn& motion,
                  const std::function<bool(const double*)>& point_ok, const RrtStarConfig& cfg,
                  std::uint32_t seed, double budget_s, Progress* progress) {
   const auto t0 = Clock::now();
@@ -300,7 +300,7 @@ StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector
   });
   auto si = std::make_shared<ob::SpaceInformation>(space);
   si->setStateValidityChecker(std::make_shared<PointChecker>(si, point_ok));
-  si->setMotionValidator(std::make_shared<RolloutValidator>(si, npos, roll, cfg.land_tolerance,
+  si->setMotionValidator(std::make_shared<EdgeValidator>(si, npos, motion, cfg.land_tolerance,
                                                             cfg.land_heading_tolerance));
   si->setup();
 
@@ -351,7 +351,7 @@ StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector
       std::vector<double> to = vals(k + 1);
       // The end of the path is the goal itself, not the node near it.
       if (k + 2 == states.size()) std::copy(goal_pos.begin(), goal_pos.end(), to.begin());
-      Rollout r = roll(vals(k).data(), to.data());
+      EdgeMotion r = motion(vals(k).data(), to.data());
       const std::size_t m = r.pose.size() - 1;
       // Spread the landing gap over the edge so the trajectory is continuous.
       for (std::size_t j = 1; j <= m; ++j) {
@@ -441,8 +441,8 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   auto ugv_point_ok = [&](double x, double y) {
     return W.contains(x, y) && W.clearance(x, y) >= L.ugv_clearance_m + M.clearance + slack;
   };
-  RolloutFn ugv_roll = [&](const double* a, const double* tgt) {
-    Rollout r;
+  EdgeMotionFn ugv_motion = [&](const double* a, const double* tgt) {
+    EdgeMotion r;
     r.pose.reserve(steps + 1);
     double x = a[0], y = a[1], th = a[2], v = std::min(cfg.ugv_speed, L.ugv_v_max), phi = 0.0;
     r.pose.push_back({x, y, th});
@@ -491,7 +491,7 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   };
   const std::vector<double> ugv_start{sc.start_ugv.x(), sc.start_ugv.y(), wrap(sc.heading_ugv)};
   const std::vector<double> ugv_goal{sc.goal_ugv.x(), sc.goal_ugv.y()};
-  StageResult s1 = grow(2, {x0, y0}, {x1, y1}, ugv_start, ugv_goal, ugv_draw, ugv_roll,
+  StageResult s1 = grow(2, {x0, y0}, {x1, y1}, ugv_start, ugv_goal, ugv_draw, ugv_motion,
                         [&](const double* v) { return ugv_point_ok(v[0], v[1]); }, cfg,
                         seed_ugv, std::min(cfg.time_limit_s, remaining()), req.progress);
   out.ugv_iterations = s1.iterations, out.ugv_nodes = s1.nodes, out.ugv_runtime_s = s1.runtime_s;
@@ -546,8 +546,8 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
     const double link = std::sqrt((x - g.x()) * (x - g.x()) + (y - g.y()) * (y - g.y()) + band * band);
     return link <= L.link_max_m - M.link - slack;
   };
-  RolloutFn uav_roll = [&](const double* a, const double* tgt) {
-    Rollout r;
+  EdgeMotionFn uav_motion = [&](const double* a, const double* tgt) {
+    EdgeMotion r;
     r.pose.reserve(steps + 1);
     double x = a[0], y = a[1], z = a[2], psi = a[3], th = 0.0;
     double v = std::min(cfg.uav_speed, L.uav_v_max);
@@ -603,7 +603,7 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   for (double g : sched.ground) zlo = std::min(zlo, g + L.h_min_m), zhi = std::max(zhi, g + L.h_max_m);
   StageResult s2;
   if (!cancelled())
-    s2 = grow(3, {x0, y0, zlo}, {x1, y1, zhi}, uav_start, uav_goal, uav_draw, uav_roll,
+    s2 = grow(3, {x0, y0, zlo}, {x1, y1, zhi}, uav_start, uav_goal, uav_draw, uav_motion,
               [&](const double* v) {
                 return uav_point_ok(v[0], v[1], v[2], sched.sigma_of(Vec2(v[0], v[1])));
               },

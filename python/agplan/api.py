@@ -118,9 +118,9 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
 
 
 def _exact(world, sc: Scenario, controls: np.ndarray):
-    roll = _core.simulate(planners.core_world(world), planners.core_scenario(sc),
+    rollout = _core.simulate(planners.core_world(world), planners.core_scenario(sc),
                           np.ascontiguousarray(controls, dtype=float), _core.Margins.zero())
-    return roll["uav"], roll["ugv"], roll["controls"], {k: float(roll["terms"][k]) for k in OBJECTIVE_KEYS}
+    return rollout["uav"], rollout["ugv"], rollout["controls"], {k: float(rollout["terms"][k]) for k in OBJECTIVE_KEYS}
 
 
 def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,

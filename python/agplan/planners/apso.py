@@ -106,10 +106,10 @@ def key_indices(road: np.ndarray, opts: dict) -> list:
     d = np.diff(road, axis=0)
     ang = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
     ang = np.append(ang, ang[-1])
-    h = _TURN_HALF_M
+    half = _TURN_HALF_M
     turn = np.zeros(n)
-    if n > 2 * h:
-        turn[h:n - h] = np.abs(ang[2 * h:] - ang[:n - 2 * h])
+    if n > 2 * half:
+        turn[half:n - half] = np.abs(ang[2 * half:] - ang[:n - 2 * half])
     gap = float(opts["min_gap_m"])
     keys = [0, n - 1]
     sharp = turn > math.radians(float(opts["turn_deg"]))
@@ -276,8 +276,8 @@ def plan_apso(ctx) -> planners.RawPlan:
             if not _core.has_plan(out.status):
                 return controls, segs, status, out.message
             u = np.asarray(out.controls)
-            roll = _core.simulate(cw, planners.core_scenario(seg), u, _core.Margins.zero())
-            uav, ugv = np.asarray(roll["uav"])[-1], np.asarray(roll["ugv"])[-1]
+            rollout = _core.simulate(cw, planners.core_scenario(seg), u, _core.Margins.zero())
+            uav, ugv = np.asarray(rollout["uav"])[-1], np.asarray(rollout["ugv"])[-1]
             controls.append(u)
             segs.append({"status": status, "steps": int(n_k), "iterations": int(out.iterations),
                          "evaluations": int(out.evaluations), "guided_seeds": len(initial),

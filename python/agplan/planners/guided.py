@@ -45,7 +45,7 @@ class GuidedPlan:
     arrival_uav: Optional[int]
 
 
-# Tracking settings: fractions of the limits the controller plans with, so that its
+# Tracking constants: fractions of the limits the controller plans with, so that its
 # transients stay inside the verifier's bounds.
 _UGV_LAT_PLAN = 4.0          # m/s^2 planned lateral acceleration (limit 6)
 _UGV_LAT_HARD = 5.5          # m/s^2 steering is clipped to this (limit 6)
@@ -293,7 +293,7 @@ def _blend_ends(Q, start_xy, goal_xy, ramp=60.0):
 
 def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
     lim, dt, N = sc.limits, float(sc.dt), int(sc.N)
-    L = lim.wheelbase_m
+    wheelbase = lim.wheelbase_m
     P, Q = _Track(road), _Track(qpath)
     goal_g = np.asarray(sc.goal_ugv, float)[:2]
     goal_u = np.asarray(sc.goal_uav, float)[:3]
@@ -359,7 +359,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
         if not done_g:
             x1 = gx + gv * math.cos(gh) * dt
             y1 = gy + gv * math.sin(gh) * dt
-            h1 = gh + gv * math.tan(gs) / L * dt
+            h1 = gh + gv * math.tan(gs) / wheelbase * dt
             s1, hint_p = P.project(x1, y1, hint_p)
             ex, ey = goal_g[0] - x1, goal_g[1] - y1
             dist = math.hypot(ex, ey)
@@ -379,12 +379,12 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
             ld = math.hypot(dx, dy)
             if ld > 0.2:
                 alpha = wrap(math.atan2(dy, dx) - h1)
-                tan_des = L * 2.0 * math.sin(alpha) / ld
+                tan_des = wheelbase * 2.0 * math.sin(alpha) / ld
             else:
                 tan_des = 0.0          # on the goal: keep the wheels straight
             tmax = tan_hard
             if v1 > 1e-6:
-                tmax = min(tmax, lat_hard * L / (v1 * v1))
+                tmax = min(tmax, lat_hard * wheelbase / (v1 * v1))
             steer_des = math.atan(min(max(tan_des, -tmax), tmax))
             w_g = min(max((steer_des - gs) / dt, -lim.ugv_steer_rate_max),
                       lim.ugv_steer_rate_max)

@@ -14,7 +14,7 @@ OPTIONS = ("iterations", "time_limit_s", "range", "goal_bias", "goal_tolerance",
 
 
 def config(ctx: planners.PlanContext) -> "_core.RrtStarConfig":
-    """The core's settings from the context: the seed, a per-stage time budget of half of
+    """The core's options struct for the run: the seed, a per-stage time budget of half of
     ctx.time_limit_s (default DEFAULT_STAGE_TIME_S per stage) and ctx.options."""
     cfg = _core.RrtStarConfig()
     cfg.seed = int(ctx.seed) % (1 << 63)

@@ -104,10 +104,11 @@ def _fill_index(moving: np.ndarray) -> Optional[np.ndarray]:
     return idx
 
 
-def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.0,
+def states_from_positions(xyz, xy, dt: float, wheelbase: float, *, yaw0: float = 0.0,
                           heading0: float = 0.0, steer0: float = 0.0, pitch0: float = 0.0):
     """UAV states (N+1, 7) and UGV states (N+1, 5) whose explicit-Euler integration
-    (docs/discretisation.md) gives the positions P (N+1, 3) and Q (N+1, 2) exactly.
+    (docs/discretisation.md) gives the UAV positions xyz (N+1, 3) and the UGV positions
+    xy (N+1, 2) exactly.
 
     State i's speed, pitch and yaw (heading) are those of segment i; a vehicle standing
     still keeps its last direction (before it first moves: its first direction, but the
@@ -116,14 +117,14 @@ def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.
     segment it is held, and while standing still it keeps its last value (steer0 before
     the first move).
     """
-    P = np.asarray(P, dtype=float)
-    Q = np.asarray(Q, dtype=float)
-    n = len(P) - 1
+    xyz = np.asarray(xyz, dtype=float)
+    xy = np.asarray(xy, dtype=float)
+    n = len(xyz) - 1
     uav = np.empty((n + 1, 7))
     ugv = np.empty((n + 1, 5))
-    uav[:, :3], ugv[:, :2] = P, Q
+    uav[:, :3], ugv[:, :2] = xyz, xy
 
-    d = np.diff(P, axis=0)
+    d = np.diff(xyz, axis=0)
     horiz = np.hypot(d[:, 0], d[:, 1])
     dist = np.hypot(horiz, d[:, 2])
     fill = _fill_index(dist > _STILL_M)
@@ -144,7 +145,7 @@ def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.
     roll = np.arctan(v * yaw_rate * np.cos(pitch) / G)
     uav[:n, 4], uav[n, 4] = roll, roll[-1]
 
-    e = np.diff(Q, axis=0)
+    e = np.diff(xy, axis=0)
     dg = np.hypot(e[:, 0], e[:, 1])
     moving = dg > _STILL_M
     fill = _fill_index(moving)
@@ -262,48 +263,48 @@ def _keep_fraction(ok, raw: np.ndarray, new: np.ndarray, bad: np.ndarray) -> np.
     return keep
 
 
-def _project(world, lim, P, Q, raw_u, raw_g, margin: float, w: int):
+def _project(world, lim, xyz, xy, raw_u, raw_g, margin: float, w: int):
     """Move the smoothed positions back inside the geometric bounds, smoothly."""
-    P, Q = P.copy(), Q.copy()
-    raw_P, raw_Q = raw_u[:, :3], raw_g[:, :2]
+    xyz, xy = xyz.copy(), xy.copy()
+    raw_xyz, raw_xy = raw_u[:, :3], raw_g[:, :2]
 
     # UGV clearance: back toward the raw path (which is on the road).
-    need_g = np.minimum(lim.ugv_clearance_m + margin, world.clearance(raw_Q[:, 0], raw_Q[:, 1]))
-    bad = world.clearance(Q[:, 0], Q[:, 1]) < need_g
+    need_g = np.minimum(lim.ugv_clearance_m + margin, world.clearance(raw_xy[:, 0], raw_xy[:, 1]))
+    bad = world.clearance(xy[:, 0], xy[:, 1]) < need_g
     keep = _keep_fraction(lambda X: world.clearance(X[:, 0], X[:, 1]) >= need_g[bad],
-                          raw_Q, Q, bad)
-    Q = raw_Q + _spread_at_most(keep, w)[:, None] * (Q - raw_Q)
+                          raw_xy, xy, bad)
+    xy = raw_xy + _spread_at_most(keep, w)[:, None] * (xy - raw_xy)
 
     # UAV no-fly zones: back toward the raw path.
     if world.nofly:
-        sdf_raw = world.nofly_sdf(raw_P[:, 0], raw_P[:, 1])
+        sdf_raw = world.nofly_sdf(raw_xyz[:, 0], raw_xyz[:, 1])
         # The optimiser's own no-fly margin covers the SDF grid's error here too.
         need_u = np.minimum(Margins().nofly + margin, sdf_raw)
-        bad = world.nofly_sdf(P[:, 0], P[:, 1]) < need_u
+        bad = world.nofly_sdf(xyz[:, 0], xyz[:, 1]) < need_u
         keep = _keep_fraction(lambda X: world.nofly_sdf(X[:, 0], X[:, 1]) >= need_u[bad],
-                              raw_P, P, bad)
-        P = raw_P + _spread_at_most(keep, w)[:, None] * (P - raw_P)
+                              raw_xyz, xyz, bad)
+        xyz = raw_xyz + _spread_at_most(keep, w)[:, None] * (xyz - raw_xyz)
 
     for _ in range(2):
         # Link: the UAV toward the UGV horizontally.
-        ground_g = world.height(Q[:, 0], Q[:, 1])
-        h = P[:, 2] - ground_g
-        dh = np.hypot(P[:, 0] - Q[:, 0], P[:, 1] - Q[:, 1])
+        ground_g = world.height(xy[:, 0], xy[:, 1])
+        h = xyz[:, 2] - ground_g
+        dh = np.hypot(xyz[:, 0] - xy[:, 0], xyz[:, 1] - xy[:, 1])
         allowed = np.sqrt(np.maximum(0.0, (lim.link_max_m - margin) ** 2 - h ** 2))
         with np.errstate(divide="ignore", invalid="ignore"):
             pull = np.where(dh > allowed, 1.0 - allowed / np.where(dh > 0, dh, 1.0), 0.0)
         pull = np.clip(_spread_at_least(pull, w), 0.0, 1.0)
-        P[:, :2] += pull[:, None] * (Q - P[:, :2])
+        xyz[:, :2] += pull[:, None] * (xy - xyz[:, :2])
         # Band and terrain clearance: the UAV up (or down into its band).
-        lo = np.maximum(world.height(P[:, 0], P[:, 1]) + lim.uav_clearance_m,
+        lo = np.maximum(world.height(xyz[:, 0], xyz[:, 1]) + lim.uav_clearance_m,
                         ground_g + lim.h_min_m) + margin
-        P[:, 2] += _spread_at_least(np.maximum(0.0, lo - P[:, 2]), w)
+        xyz[:, 2] += _spread_at_least(np.maximum(0.0, lo - xyz[:, 2]), w)
         hi = ground_g + lim.h_max_m - margin
-        P[:, 2] -= _spread_at_least(np.maximum(0.0, P[:, 2] - hi), w)
+        xyz[:, 2] -= _spread_at_least(np.maximum(0.0, xyz[:, 2] - hi), w)
     # The ends stay exactly where the raw plan has them.
-    for A, R in ((P, raw_P), (Q, raw_Q)):
+    for A, R in ((xyz, raw_xyz), (xy, raw_xy)):
         A[0], A[-1] = R[0], R[-1]
-    return P, Q
+    return xyz, xy
 
 
 # --------------------------------------------------------------------------- driver
@@ -319,8 +320,8 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
     n = len(raw_u) - 1
     dt, lim = float(scenario.dt), scenario.limits
 
-    def judge(P, Q):
-        su, sg = states_from_positions(P, Q, dt, lim.wheelbase_m, yaw0=raw_u[0, 6],
+    def judge(xyz, xy):
+        su, sg = states_from_positions(xyz, xy, dt, lim.wheelbase_m, yaw0=raw_u[0, 6],
                                        heading0=raw_g[0, 3], steer0=raw_g[0, 4],
                                        pitch0=raw_u[0, 5])
         return su, sg, verify(world, scenario, su, sg, lateral_limits=lateral_limits,
@@ -334,14 +335,14 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
     pts = _initial_points(raw_u, raw_g, params.m_point)
     last = []
     for attempt in range(params.t_max + 1):
-        P, Q = _fit(raw_u[:, :3], pts), _fit(raw_g[:, :2], pts)
-        su, sg, viol = judge(P, Q)
+        xyz, xy = _fit(raw_u[:, :3], pts), _fit(raw_g[:, :2], pts)
+        su, sg, viol = judge(xyz, xy)
         if not viol:
             outcome = "smoothed" if attempt == 0 else "smoothed_after_projection"
             return done(su, sg, outcome, attempt + 1, len(pts),
                         f"verified with {len(pts)} control points")
-        P, Q = _project(world, lim, P, Q, raw_u, raw_g, params.margin_m, params.window)
-        su, sg, viol = judge(P, Q)
+        xyz, xy = _project(world, lim, xyz, xy, raw_u, raw_g, params.margin_m, params.window)
+        su, sg, viol = judge(xyz, xy)
         if not viol:
             return done(su, sg, "smoothed_after_projection", attempt + 1, len(pts),
                         f"verified after projection with {len(pts)} control points")

@@ -177,7 +177,7 @@ def paper_world(cell_size: float = 2.0) -> World:
     low_sigma = rng.uniform(18.0, 28.0, nl)
     low = _bumps(X1, Y1, low_c, rng.uniform(15.0, 28.0, nl), low_sigma, low_sigma)
     # Broad rolling ground so that no valley floor is perfectly flat.
-    roll = (4.0 + 3.0 * np.sin(X / 170.0 + 0.7) * np.sin(Y / 230.0 + 1.9)) * hollow
+    rolling = (4.0 + 3.0 * np.sin(X / 170.0 + 0.7) * np.sin(Y / 230.0 + 1.9)) * hollow
 
     # Shape near roads: a low shoulder (<= 5 m) over the first 25 m from the edge, the
     # mountains fading in beyond 30 m (so within 40 m of a centreline H stays < 8 m).
@@ -189,7 +189,7 @@ def paper_world(cell_size: float = 2.0) -> World:
         rho = np.hypot(X - cx, Y - cy)
         keep = np.minimum(keep, _smoothstep((rho - (r + 25.0)) / 50.0))
     # Soft cap: overlapping bumps would otherwise pile up far beyond 150 m.
-    mountains = 150.0 * np.tanh((high + roll) / 150.0)
+    mountains = 150.0 * np.tanh((high + rolling) / 150.0)
     # The low hills stand 60-120 m from a road edge, where the fade is partial: they
     # fade in over a shorter distance so that they keep their 15-28 m.
     fade_low = _smoothstep((d_edge - 30.0) / 25.0)
