@@ -119,9 +119,10 @@ def exact_rollout(world, sc, controls):
     """The core's double-precision rollout of commanded controls (N, 5): (uav, ugv,
     effective controls, objective dict keyed by OBJECTIVE_KEYS), the objective as
     reported (its penalty measured as the verifier checks)."""
-    roll = _core.simulate(core_world(world), core_scenario(sc),
-                          np.ascontiguousarray(controls, dtype=float), _core.Margins.zero())
-    return roll["uav"], roll["ugv"], roll["controls"], _objective(roll["terms"])
+    rollout = _core.simulate(core_world(world), core_scenario(sc),
+                             np.ascontiguousarray(controls, dtype=float), _core.Margins.zero())
+    return (rollout["uav"], rollout["ugv"], rollout["controls"],
+            _objective(rollout["terms"]))
 
 
 def evaluate_states(world, sc, uav, ugv, lateral_limits: bool = True):
