@@ -215,6 +215,18 @@ def _chord_points(P0, P1, polys):
 # ---------------------------------------------------------------------------------------
 # Samples along the segments.
 
+def _nofly_distances(world, uav, su, polys):
+    """Signed distance (m, negative inside) of the UAV to the zones at the samples `su`,
+    then at the points where its segments cross a zone's edges; and those crossings'
+    segment indices and fractions along the segment."""
+    in_w = _lookup(world.in_nofly, su[:, 0], su[:, 1], dtype=bool)
+    sd = _signed_nofly(su[:, :2], polys, in_w)
+    cseg, cpts, cfrac = _chord_points(uav[:-1, :2], uav[1:, :2], polys)
+    if len(cseg):
+        sd = np.concatenate([sd, _signed_nofly(cpts, polys)])
+    return sd, cseg, cfrac
+
+
 def _samples(uav, ugv, substep_m):
     """Both vehicles at every state and inside every segment, interpolated linearly with
     the same fraction, consecutive samples at most substep_m apart for each vehicle.
@@ -452,11 +464,8 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
 
     polys = _zones(world)
     if polys:
-        in_w = _lookup(world.in_nofly, su[:, 0], su[:, 1], dtype=bool)
-        sd = _signed_nofly(su[:, :2], polys, in_w)
-        cseg, cpts, cfrac = _chord_points(uav[:-1, :2], uav[1:, :2], polys)
+        sd, cseg, cfrac = _nofly_distances(world, uav, su, polys)
         if len(cseg):
-            sd = np.concatenate([sd, _signed_nofly(cpts, polys)])
             sseg_nf = np.concatenate([sseg, cseg])
             sfrac_nf = np.concatenate([sfrac, cfrac])
         else:
@@ -562,11 +571,7 @@ def metrics(world, scenario: Scenario, uav, ugv, *, substep_m: float = 0.5,
     polys = _zones(world)
     nofly = None
     if polys:
-        in_w = _lookup(world.in_nofly, su[:, 0], su[:, 1], dtype=bool)
-        sd = _signed_nofly(su[:, :2], polys, in_w)
-        _, cpts, _ = _chord_points(uav[:-1, :2], uav[1:, :2], polys)
-        if len(cpts):
-            sd = np.concatenate([sd, _signed_nofly(cpts, polys)])
+        sd = _nofly_distances(world, uav, su, polys)[0]
         if sd.min() < 0:
             nofly = float(sd.min())
         else:   # never inside: the exact distance of the polyline to the boundaries
