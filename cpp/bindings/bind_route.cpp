@@ -73,6 +73,7 @@ void init_route(py::module_& m) {
         py::dict d;
         d["uav"] = r.uav; d["ugv"] = r.ugv; d["controls"] = r.controls;
         d["roll_rate"] = r.roll_rate; d["terms"] = terms_dict(r.terms);
+        d["optimiser_terms"] = terms_dict(r.optimiser_terms);
         return d;
       },
       py::arg("world"), py::arg("scenario"), py::arg("route"), py::arg("config"),

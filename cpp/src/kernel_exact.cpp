@@ -1,5 +1,6 @@
-// The double-precision instantiation of the model: every number agplan reports comes from
-// here. Compiled without -ffast-math so that it matches the NumPy reference to 1e-9.
+// The double-precision instantiation of the model: every state agplan reports comes from
+// here, judged by evaluate.cpp. Compiled without -ffast-math so that it matches the NumPy
+// reference to 1e-9.
 #include "agplan/model.hpp"
 #include "kernel_impl.hpp"
 #include "tracker_impl.hpp"
@@ -14,9 +15,13 @@ namespace agplan {
 namespace {
 constexpr int kExactBlock = 1;  // one sequence at a time: the exact path is not hot
 
-// One rollout in double with every state recorded, whatever produces the controls.
+// One rollout in double with every state recorded, whatever produces the controls: the
+// kernel's own terms as optimiser_terms, and (when `judged`) the reported terms, the same
+// states judged as the verifier measures them. Unjudged, terms = optimiser_terms (the
+// swarm's exact ranking, which must be cheap and see the optimiser's margins).
 template <class Source>
-Rollout record(const detail::ModelParams<double>& m, Source& src) {
+Rollout record(const World& world, const Scenario& sc, const Margins& margins,
+               const detail::ModelParams<double>& m, Source& src, bool judged) {
   const int N = m.N;
   Rollout out;
   out.uav.resize(N + 1, kUavStateDim);
@@ -27,23 +32,26 @@ Rollout record(const detail::ModelParams<double>& m, Source& src) {
                                out.roll_rate.data()};
   double t[detail::kNumTerms * kExactBlock];
   detail::rollout_block<double, kExactBlock, true>(m, src, t, rec);
-  out.terms.F = t[detail::kF];
-  out.terms.F_UAV_H = t[detail::kUavH];
-  out.terms.F_UAV_E = t[detail::kUavE];
-  out.terms.F_UAV_D = t[detail::kUavD];
-  out.terms.F_UGV_E = t[detail::kUgvE];
-  out.terms.F_UGV_D = t[detail::kUgvD];
-  out.terms.punish_uav = t[detail::kPunUav];
-  out.terms.punish_ugv = t[detail::kPunUgv];
-  out.terms.punish_constraints = t[detail::kPunCon];
-  out.terms.F_plain_sum = out.terms.F_UAV_H + out.terms.F_UAV_E + out.terms.F_UAV_D +
-                          out.terms.F_UGV_E + out.terms.F_UGV_D;
+  Terms& k = out.optimiser_terms;
+  k.F = t[detail::kF];
+  k.F_UAV_H = t[detail::kUavH];
+  k.F_UAV_E = t[detail::kUavE];
+  k.F_UAV_D = t[detail::kUavD];
+  k.F_UGV_E = t[detail::kUgvE];
+  k.F_UGV_D = t[detail::kUgvD];
+  k.punish_uav = t[detail::kPunUav];
+  k.punish_ugv = t[detail::kPunUgv];
+  k.punish_constraints = t[detail::kPunCon];
+  k.F_plain_sum = k.F_UAV_H + k.F_UAV_E + k.F_UAV_D + k.F_UGV_E + k.F_UGV_D;
+  out.terms = judged ? judge(world, sc, out.uav, out.ugv, out.controls, out.roll_rate,
+                             margins, &out.excess)
+                     : k;
   return out;
 }
 }  // namespace
 
 Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& controls,
-                 const Margins& margins) {
+                 const Margins& margins, bool judged) {
   sc.validate();  // a direct caller (C++ or agplan._core) gets the field named, not a crash
   if (controls.rows() != sc.N || controls.cols() != kControlDim) {
     std::ostringstream s;
@@ -62,7 +70,7 @@ Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& control
     for (int k = 0; k < kControlDim; ++k)
       U[std::size_t(i) * kControlDim + k] = std::clamp(controls(i, k), -box[k], box[k]);
   detail::StridedControls<double> src{U.data(), 1};
-  return record(m, src);
+  return record(world, sc, margins, m, src, judged);
 }
 
 void check_knots(const Scenario& sc, const Route& route, const TrackerConfig& cfg,
@@ -80,7 +88,7 @@ void check_knots(const Scenario& sc, const Route& route, const TrackerConfig& cf
 
 Rollout simulate_tracker(const World& world, const Scenario& sc, const Route& route,
                          const TrackerConfig& cfg, const MatrixRM& knots,
-                         const Margins& margins) {
+                         const Margins& margins, bool judged) {
   check_knots(sc, route, cfg, knots);
   const auto m = detail::make_params<double>(world, sc, margins, world.elevation().data(),
                                              world.edt().data(), world.sdf().data());
@@ -91,7 +99,7 @@ Rollout simulate_tracker(const World& world, const Scenario& sc, const Route& ro
     for (int j = 0; j < cfg.knots; ++j)
       kv[std::size_t(c) * cfg.knots + j] = std::clamp(knots(j, c), box.lo[c], box.hi[c]);
   detail::TrackerControls<double, 1> src(m, data.params, kv.data(), 1);
-  return record(m, src);
+  return record(world, sc, margins, m, src, judged);
 }
 
 }  // namespace agplan

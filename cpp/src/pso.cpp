@@ -221,8 +221,9 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     return a;
   };
   auto exact = [&](const MatrixRM& a) {
-    const Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a, req.margins)
-                              : simulate(world, sc, a, req.margins);
+    const Rollout r = tracker
+        ? simulate_tracker(world, sc, *req.route, cfg.tracker, a, req.margins, false)
+        : simulate(world, sc, a, req.margins, false);
     return std::isfinite(r.terms.F) ? r.terms.F : 1e300;
   };
   MatrixRM incumbent;

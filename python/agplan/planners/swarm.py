@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _core
-from ..model.core import core_margins, core_scenario, core_world
-from ..model.reference import control_box
+from ..model.core import core_limits, core_margins, core_scenario, core_world
 from .registry import PlanContext, RawPlan, apply_options, register
 from .runner import run_interruptible
 
@@ -34,7 +33,7 @@ def guided_seeds(ctx: PlanContext, n: int) -> list:
 
 def jittered_seeds(base: list, k: int, rng, limits) -> list:
     """`base` plus copies with 1 % noise (of each control's range) up to k seeds."""
-    box = control_box(limits)
+    box = np.asarray(core_limits(limits).control_box())
     seeds = list(base)
     while len(seeds) < k:
         u = base[len(seeds) % len(base)] + rng.normal(0.0, 0.01, size=base[0].shape) * box
