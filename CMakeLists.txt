@@ -122,6 +122,7 @@ if(AGPLAN_BUILD_TESTS)
     cpp/tests/test_world.cpp
     cpp/tests/test_model.cpp
     cpp/tests/test_planner.cpp
+    cpp/tests/test_tracker.cpp
     ${AGPLAN_BASELINE_TESTS})
   target_link_libraries(agplan_tests PRIVATE agplan_baselines agplan::core GTest::gtest
                         GTest::gtest_main)

@@ -22,10 +22,25 @@ def exp1(world):
 
 @pytest.fixture(scope="module")
 def cheap_plan(world):
-    return agplan.plan(experiment(1), world, **CHEAP)
+    # The paper's per-step encoding from the guided seeds: a pure-pursuit plan at moderate
+    # speed, which PCHIP smoothing keeps smooth.
+    return agplan.plan(experiment(1), world, options={"encoding": "controls"}, **CHEAP)
 
 
-def test_default_plan_is_smoothed_and_feasible(cheap_plan):
+def test_default_plan_is_feasible_and_smoothing_says_what_it_returned(world):
+    # The tracker's plans sit at the lateral limits; when the smoothed curve breaks one,
+    # the raw plan (an exact rollout of bounded controls) comes back, with the reason.
+    res = agplan.plan(experiment(1), world, **CHEAP)
+    assert res.feasible, [str(v) for v in res.violations]
+    assert res.smoothing["returned"] in ("smoothed", "raw")
+    if res.smoothing["returned"] == "raw":
+        assert res.smoothing["outcome"] == "fallback_raw" and res.smoothing["reason"]
+        np.testing.assert_array_equal(res.uav, res.raw["uav"])
+    _, obj = reference.objective_from_states(world, res.scenario, res.uav, res.ugv)
+    assert obj["F"] == pytest.approx(res.objective["F"], rel=1e-9)
+
+
+def test_guided_plan_is_smoothed_and_feasible(cheap_plan):
     res = cheap_plan
     assert res.smoothing["returned"] == "smoothed", res.smoothing
     assert res.smoothing["outcome"] in ("smoothed", "smoothed_after_projection")
@@ -86,7 +101,7 @@ def test_unsmoothable_plan_falls_back_to_raw(world):
 
 
 def test_no_smooth_returns_the_raw_plan(world, cheap_plan, tmp_path):
-    res = agplan.plan(experiment(1), world, **CHEAP, smooth=False)
+    res = agplan.plan(experiment(1), world, options={"encoding": "controls"}, **CHEAP, smooth=False)
     assert res.smoothing["outcome"] == "off" and res.smoothing["returned"] == "raw"
     np.testing.assert_array_equal(res.uav, cheap_plan.raw["uav"])
     res.save(tmp_path)

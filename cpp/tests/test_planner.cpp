@@ -18,6 +18,7 @@ PsoConfig small(std::uint64_t seed, int threads) {
   c.iterations = 30;
   c.seed = seed;
   c.threads = threads;
+  c.encoding = Encoding::kControls;  // the paper's per-step encoding; test_tracker.cpp has the other
   return c;
 }
 }  // namespace

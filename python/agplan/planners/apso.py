@@ -267,6 +267,7 @@ def plan_apso(ctx) -> planners.RawPlan:
                 initial = _segment_seeds(ctx, seg, track, piece, qpiece,
                                          float(bounds[k + 1] - bounds[k]), k, last)
             cfg = planners.swarm_config(ctx, adaptive=False)
+            cfg.encoding = _core.Encoding.controls  # the paper's per-step segments
             cfg.seed = _seed_of(ctx.seed, k)
             remaining = deadline - time.perf_counter()
             limit = math.inf if math.isinf(remaining) else max(0.0, remaining) * n_k / left
