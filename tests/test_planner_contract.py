@@ -14,7 +14,8 @@ from agplan.world import World
 TINY = dict(particles=12, iterations=3, progress=False)
 # Planners whose budget is not particles x iterations get a small sample budget instead, so
 # that they stop on a count (repeatable) rather than on the clock.
-TINY_OPTIONS = {"rrtstar": {"iterations": 8000, "time_limit_s": 120.0}}
+TINY_OPTIONS = {"rrtstar": {"iterations": 8000, "time_limit_s": 120.0},
+                "ipopt": {"max_iter": 5}}
 
 
 def tiny(name):

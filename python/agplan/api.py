@@ -68,14 +68,21 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
          guided_fraction: float = 0.15, threads: int = 0, time_limit_s: Optional[float] = None,
          margins: Optional[Margins] = None, lateral_limits: bool = True,
          progress: Optional[bool] = None, options: Optional[dict] = None,
-         smooth: bool = True, smooth_params: Optional[SmoothParams] = None) -> PlanResult:
+         smooth: bool = True, smooth_params: Optional[SmoothParams] = None,
+         polish: bool = False, polish_time_limit_s: Optional[float] = None) -> PlanResult:
     """Plan both vehicles' trajectories for `scenario` on `world` (default: the built-in
     paper world). Raises ValueError on bad input; a well-formed but infeasible problem
     comes back with `feasible=False` and the violations named.
 
     `smooth` (default on) runs the PCHIP smoothing of MODEL.md section 6 on every
     planner's plan and returns the smoothed trajectory when the verifier accepts it, the
-    raw one otherwise; `res.raw` and `res.smoothing` say what happened."""
+    raw one otherwise; `res.raw` and `res.smoothing` say what happened.
+
+    `polish` (needs the extra `nlp`) warm-starts the NLP of planner "ipopt" from the
+    planner's plan and solves it for at most `polish_time_limit_s` seconds (default
+    agplan.nlp_planner.DEFAULT_POLISH_TIME_S); the polished plan replaces the planner's
+    only if the verifier accepts it and its F is lower. `res.extra["polish"]` records
+    both."""
     t_start = time.perf_counter()
     smooth_params = smooth_params or SmoothParams()
     smooth_params.validate()
@@ -85,6 +92,14 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
         raise ValueError(f"guided_fraction must be in (0, 1], got {guided_fraction!r}")
     run = planners.get(planner)
     validate_settings(particles, iterations, seed, threads, time_limit_s)
+    if not isinstance(polish, bool):
+        raise ValueError(f"polish must be True or False, got {polish!r}")
+    if polish_time_limit_s is not None and (
+            isinstance(polish_time_limit_s, bool) or not isinstance(polish_time_limit_s, (int, float))
+            or not (math.isfinite(polish_time_limit_s) and polish_time_limit_s > 0)):
+        raise ValueError(f"polish_time_limit_s must be finite and > 0, got {polish_time_limit_s!r}")
+    if polish and not planners.has_nlp():
+        raise ValueError("polish needs CasADi: pip install 'agplan[nlp]' (or pip install casadi)")
     if world is None:
         from .worldgen import paper_world
         world = paper_world()
@@ -112,6 +127,10 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     raw = run(ctx)
     if raw.status == "invalid_input":
         raise ValueError(raw.message)
+    if polish and raw.status != "interrupted":
+        from .nlp_planner import DEFAULT_POLISH_TIME_S, polish as polish_plan
+        raw = polish_plan(ctx, raw, DEFAULT_POLISH_TIME_S if polish_time_limit_s is None
+                          else float(polish_time_limit_s), lateral_limits=lateral_limits)
     return finish(ctx, planner, raw, world_source, lateral_limits, t_start,
                   smooth=smooth, smooth_params=smooth_params)
 
@@ -189,6 +208,10 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     settings.update(raw.settings)
     now = time.perf_counter()
     runtime = {"optimize": float(raw.runtime_s), "smooth": now - t_smooth, "total": now - t_start}
+    settings["polish"] = "polish" in raw.extra
+    if "polish" in raw.extra:
+        settings["polish_time_limit_s"] = raw.extra["polish"]["time_limit_s"]
+        runtime["polish"] = float(raw.extra["polish"].get("runtime_s", 0.0))
     return PlanResult(planner=planner, seed=ctx.seed, status=raw.status, feasible=not violations,
                       violations=violations, scenario=sc, settings=settings, uav=uav, ugv=ugv,
                       controls=controls, objective=objective, metrics=mets, runtime_s=runtime,

@@ -62,6 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="drop agplan's lateral-acceleration and bank limits (the paper's exact model)")
     pl.add_argument("--no-smooth", action="store_true",
                     help="return the raw plan, without PCHIP smoothing (the paper's Experiment 6 ablation)")
+    pl.add_argument("--polish", action="store_true",
+                    help="polish the plan with IPOPT (needs agplan[nlp]); kept only if verified and cheaper")
+    pl.add_argument("--polish-time-limit", type=float, default=None, metavar="SECONDS",
+                    help="time budget of --polish (default 15 s)")
     pl.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                     help="a planner option, repeatable (e.g. velocity_clamp=0.001 for the "
                          "swarms, iterations=8000 for rrtstar)")
@@ -95,6 +99,14 @@ def _print_summary(res) -> None:
         ("max link", f"{m['max_link_m']:.2f} m"),
         ("min clearance UAV / UGV", f"{m['min_uav_clearance_m']:.2f} m / {m['min_ugv_clearance_m']:.2f} m"),
         ("smoothing", f"{res.smoothing.get('outcome')} ({res.smoothing.get('reason', '')})"),
+    ]
+    pol = res.extra.get("polish")
+    if pol:
+        rows.append(("polish", f"{'accepted' if pol['accepted'] else 'rejected'} ({pol['reason']}): "
+                               f"F {pol.get('F_before', float('nan')):.1f} -> "
+                               f"{pol.get('F_after', float('nan')):.1f}, "
+                               f"{pol.get('iterations', 0)} IPOPT iterations, {pol['runtime_s']:.1f} s"))
+    rows += [
         ("heading change UGV / UAV", f"{m['heading_change_ugv_rad']:.2f} rad / {m['heading_change_uav_rad']:.2f} rad"
          + (f" (raw {res.raw['metrics']['heading_change_ugv_rad']:.2f} / "
             f"{res.raw['metrics']['heading_change_uav_rad']:.2f})" if res.smoothing.get('returned') == 'smoothed' else "")),
@@ -140,7 +152,7 @@ def _cmd_plan(args) -> int:
                iterations=args.iterations, seed=args.seed, init=args.init, threads=args.threads,
                time_limit_s=args.time_limit, lateral_limits=not args.no_lateral_limits,
                progress=None if not args.quiet else False, smooth=not args.no_smooth,
-               options=options)
+               options=options, polish=args.polish, polish_time_limit_s=args.polish_time_limit)
     res.save(args.out)
     if not args.no_plots:
         try:

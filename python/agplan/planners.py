@@ -19,7 +19,7 @@ from . import _core
 from .reference import control_box
 from .scenario import Margins, Scenario
 
-__all__ = ["PlanContext", "RawPlan", "register", "get", "names", "run_interruptible",
+__all__ = ["PlanContext", "RawPlan", "register", "get", "names", "has_nlp", "run_interruptible",
            "core_world", "core_scenario", "core_margins", "guided_seeds", "jittered_seeds",
            "swarm_config"]
 
@@ -67,9 +67,16 @@ def register(name: str, fn: Callable[[PlanContext], RawPlan]) -> None:
     _REGISTRY[name] = fn
 
 
+# Planners whose module needs an optional extra, and the extra that brings it.
+OPTIONAL_EXTRAS = {"ipopt": "nlp"}
+
+
 def get(name: str) -> Callable[[PlanContext], RawPlan]:
     _load_optional()
     if name not in _REGISTRY:
+        if name in OPTIONAL_EXTRAS:
+            raise ValueError(f"planner {name!r} needs CasADi: pip install "
+                             f"'agplan[{OPTIONAL_EXTRAS[name]}]' (or pip install casadi)")
         raise ValueError(f"planner must be one of {', '.join(names())}, got {name!r}")
     return _REGISTRY[name]
 
@@ -79,12 +86,20 @@ def names() -> list:
     return sorted(_REGISTRY)
 
 
+def has_nlp() -> bool:
+    """True when CasADi (the extra `nlp`) is installed: planner "ipopt" and polish."""
+    import importlib.util
+    return importlib.util.find_spec("casadi") is not None
+
+
 def _load_optional() -> None:
     # Baselines register themselves on import; a build without them still plans.
     try:
         from . import baselines  # noqa: F401
     except ImportError:
         pass
+    if has_nlp():
+        from . import nlp_planner  # noqa: F401  (registers "ipopt")
 
 
 # --- conversion to the core's types -----------------------------------------------------

@@ -1,0 +1,312 @@
+"""Planner "ipopt" and the polish of a finished plan: agplan.nlp's NLP warm-started from a
+plan, every IPOPT iterate re-simulated by the core (so the history is the model's exact
+F), the result judged by the verifier. Registered when CasADi is installed
+(`pip install .[nlp]`)."""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+import time
+from contextlib import contextmanager
+from dataclasses import asdict, replace
+from typing import Optional
+
+import casadi as ca
+import numpy as np
+
+from . import _core, planners
+from .nlp import NLP_MARGINS, Transcription, controls_of, states_from_core
+from .reference import objective_from_states
+from .scenario import Margins, Scenario
+from .verify import verify
+
+__all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "run", "polish",
+           "solve_from", "HISTORY"]
+
+# Planner options (--option KEY=VALUE): numbers, so that the CLI can pass them.
+# limited_memory 1: L-BFGS. The exact Hessian of this NLP is indefinite almost everywhere
+# (IPOPT regularises it at every iteration and then creeps); on Experiment 1 L-BFGS
+# reached within 0.2 % of the optimum in about 750 iterations where the exact Hessian had
+# not passed 130,000 after 600. retime 1: the warm start is the guided plan's paths at
+# the fastest speed profile the limits allow (see retimed), 0: the guided plan as is.
+# stall_iter: stop (as converged) when the best re-simulated F has improved by less than
+# stall_rtol over that many iterations: L-BFGS rarely meets IPOPT's own tolerance.
+OPTIONS = {"max_iter": 3000, "tol": 1e-8, "limited_memory": 1, "retime": 1,
+           "stall_iter": 200, "stall_rtol": 1e-4}
+DEFAULT_MAX_ITER = OPTIONS["max_iter"]
+DEFAULT_POLISH_TIME_S = 15.0
+HISTORY = ("best exact F (the core's re-simulation of the controls, zero margins) of the "
+           "plan IPOPT starts from and of every IPOPT iterate so far, one entry per iteration")
+
+
+def _options(ctx_options: dict) -> dict:
+    unknown = sorted(set(ctx_options) - set(OPTIONS))
+    if unknown:
+        raise ValueError(f"options {unknown} are not options of the ipopt planner; "
+                         f"known: {', '.join(OPTIONS)}")
+    out = dict(OPTIONS)
+    for key, value in ctx_options.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"option {key} must be a finite number, got {value!r}")
+        out[key] = value
+    for key in ("max_iter", "stall_iter"):
+        if int(out[key]) != out[key] or out[key] < 0:
+            raise ValueError(f"option {key} must be an integer >= 0, got {out[key]!r}")
+        out[key] = int(out[key])
+    for key in ("tol", "stall_rtol"):
+        if not out[key] > 0:
+            raise ValueError(f"option {key} must be > 0, got {out[key]!r}")
+    for key in ("limited_memory", "retime"):
+        if out[key] not in (0, 1):
+            raise ValueError(f"option {key} must be 0 or 1, got {out[key]!r}")
+    return out
+
+
+@contextmanager
+def _sigint_sets(flag: threading.Event):
+    """While the solve runs on this thread, Ctrl-C sets `flag` (polled by the iteration
+    callback) instead of raising inside IPOPT. Only the main thread can take signals."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, lambda signum, frame: flag.set())
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _exact(cw, csc, controls):
+    r = _core.simulate(cw, csc, np.ascontiguousarray(controls, dtype=float), _core.Margins.zero())
+    return r, float(r["terms"]["F"])
+
+
+def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float = math.inf,
+               max_iter: int = DEFAULT_MAX_ITER, tol: float = 1e-8,
+               hessian: str = "limited-memory", stall_iter: int = 200, stall_rtol: float = 1e-4,
+               margins: Optional[Margins] = None, fallback: Optional[np.ndarray] = None,
+               progress: Optional[bool] = None, desc: str = "ipopt",
+               cancel: Optional[threading.Event] = None) -> dict:
+    """IPOPT from the warm start (uav (N+1, 7), ugv (N+1, 5), controls (N, 5)).
+
+    Returns a dict: controls (N, 5) of the returned plan (the IPOPT iterate that
+    re-simulates to the lowest F, or `fallback` (default: the warm start's controls) if
+    none is lower than it), F of it and of the fallback,
+    history (see HISTORY), status, ipopt_status, iterations, the per-iteration NLP
+    objective and violation, runtime_s (building included), returned (which plan)."""
+    t0 = time.perf_counter()
+    cancel = cancel or threading.Event()
+    cw, csc = planners.core_world(world), planners.core_scenario(sc)
+    fallback = np.asarray(controls if fallback is None else fallback, float)
+    _, f_warm = _exact(cw, csc, fallback)
+    nlp = Transcription(world, sc, margins)
+    w0 = nlp.pack(states_from_core(uav, ugv), controls)
+    best = {"F": f_warm, "controls": None, "k": -1}
+
+    def simulate(U):
+        r, _ = _exact(cw, csc, U)
+        return r["uav"], r["ugv"], r["controls"]
+
+    def candidate(w):
+        # The iterate's controls, brought onto the goals and re-simulated: what plan()
+        # would report for it.
+        U = nlp.reach_goals(controls_of(w, sc.N), simulate)
+        return U, _exact(cw, csc, U)[1]
+    history = [f_warm]
+
+    bar = None
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=max_iter, unit="it", desc=desc, leave=False)
+
+    def on_iteration(k, w):
+        U, f = candidate(w)
+        if f < best["F"]:
+            best.update(F=f, controls=U, k=k)
+        history.append(best["F"])
+        if bar is not None:
+            bar.n = k
+            bar.set_postfix_str(f"best F {best['F']:.6g}", refresh=False)
+            bar.refresh()
+        return (stall_iter > 0 and len(history) > stall_iter and best["controls"] is not None
+                and history[-1 - stall_iter] - history[-1] <= stall_rtol * abs(history[-1]))
+
+    remaining = time_limit_s - (time.perf_counter() - t0)
+    try:
+        with _sigint_sets(cancel):
+            res = nlp.solve(w0, max_iter=max_iter, time_limit_s=max(remaining, 1e-3),
+                            hessian=hessian, tol=tol, cancelled=cancel.is_set,
+                            on_iteration=on_iteration)
+    finally:
+        if bar is not None:
+            bar.close()
+    # IPOPT's returned point is a candidate too (the callback has seen it, unless it
+    # was moved into the bounds at the end).
+    U, f = candidate(res.w)
+    if f < best["F"]:
+        best.update(F=f, controls=U, k=res.iterations)
+    if best["controls"] is None:
+        out_controls, returned = fallback, "warm start"
+    else:
+        out_controls, returned = best["controls"], f"iterate {best['k']}"
+    return {"controls": out_controls, "F": best["F"], "F_warm": f_warm, "history": history,
+            "status": res.status, "ipopt_status": res.ipopt_status,
+            "iterations": res.iterations, "nlp_objective": res.objective,
+            "nlp_infeasibility": res.infeasibility, "returned": returned,
+            "runtime_s": time.perf_counter() - t0, "build_s": nlp.build_s,
+            "message": res.message, "margins": asdict(nlp.margins)}
+
+
+def _settings(opts: dict, margins: Margins) -> dict:
+    return {"nlp": f"direct multiple shooting, CasADi {ca.__version__} + IPOPT (MUMPS)",
+            "hessian": "limited-memory" if opts["limited_memory"] else "exact",
+            "max_iter": opts["max_iter"], "tol": opts["tol"], "stall_iter": opts["stall_iter"],
+            "stall_rtol": opts["stall_rtol"], "nlp_margins": asdict(margins), "history": HISTORY}
+
+
+def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
+    """The plan's two paths driven on the fastest speed profile that `fraction` of the
+    limits allows: UGV and UAV speed, lateral acceleration and bank along the paths'
+    curvature, half the UGV's acceleration to speed up and to brake. Both vehicles keep
+    their pairing (the UAV is where it was when the UGV was at the same place).
+
+    Returns states (uav (N+1, 7), ugv (N+1, 5)) that integrate to these positions and
+    their controls (N, 5, clipped to the box): not always dynamically feasible, a warm
+    start for the NLP (multiple shooting accepts defects), which otherwise has to move
+    the whole timing of a slow plan a little per iteration."""
+    from .guided import _brake_profile, _curvature
+    from .reference import G, controls_from_states
+    from .smoothing import states_from_positions
+    L, dt, N = sc.limits, float(sc.dt), int(sc.N)
+    uav, ugv = np.asarray(uav, float), np.asarray(ugv, float)
+    P, Q = uav[:, :3], ugv[:, :2]
+    step = np.hypot(*np.diff(Q, axis=0).T)
+    moved = np.flatnonzero(np.concatenate([[True], step > 1e-6]))   # drop standing still
+    if len(moved) < 4:
+        return uav, ugv, controls_from_states(sc, uav, ugv)[0]
+    s = np.concatenate([[0.0], np.cumsum(step)])[moved]
+    ds = np.diff(s)
+    ratio = np.linalg.norm(np.diff(P[moved], axis=0), axis=1) / np.maximum(ds, 1e-9)
+    ratio = np.maximum(np.append(ratio, ratio[-1]), 0.2)   # UAV metres per UGV metre
+    kq = np.abs(_curvature(Q[moved]))
+    kp = np.abs(_curvature(P[moved, :2]))
+    lat = L.ugv_lat_acc_max if math.isfinite(L.ugv_lat_acc_max) else 2.0 * G
+    bank = G * math.tan(L.uav_bank_max) if math.isfinite(L.uav_bank_max) else 2.0 * G
+    v = fraction * np.minimum.reduce([
+        np.full(len(s), L.ugv_v_max), np.sqrt(lat / np.maximum(kq, 1e-9)),
+        L.uav_v_max / ratio, np.sqrt(bank / np.maximum(kp, 1e-9)) / ratio])
+    v[0], v[-1] = sc.speed_ugv, 0.0
+    acc = 0.5 * fraction * L.ugv_a_max
+    for k in range(1, len(v)):
+        v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * acc * ds[k - 1]))
+    v = _brake_profile(s, v, acc)
+    t = np.concatenate([[0.0], np.cumsum(2.0 * ds / np.maximum(v[1:] + v[:-1], 1e-6))])
+    if t[-1] > N * dt:   # slower than the plan itself: keep the plan
+        return uav, ugv, controls_from_states(sc, uav, ugv)[0]
+    # Old (fractional) step index reached at each new step time.
+    tau = np.interp(np.interp(np.arange(N + 1) * dt, t, s), s, moved.astype(float))
+    i0 = np.minimum(np.floor(tau).astype(int), N - 1)
+    f = (tau - i0)[:, None]
+    Pn = P[i0] * (1 - f) + P[i0 + 1] * f
+    Qn = Q[i0] * (1 - f) + Q[i0 + 1] * f
+    Pn[0], Qn[0] = P[0], Q[0]
+    su, sg = states_from_positions(Pn, Qn, dt, L.wheelbase_m, yaw0=uav[0, 6],
+                                   heading0=ugv[0, 3], steer0=ugv[0, 4], pitch0=uav[0, 5])
+    return su, sg, controls_from_states(sc, su, sg)[0]
+
+
+def run(ctx: planners.PlanContext) -> planners.RawPlan:
+    """Planner "ipopt": the NLP from the guided plan (guided.guided_plan), retimed by
+    default."""
+    from .guided import guided_plan
+    opts = _options(ctx.options)
+    margins = NLP_MARGINS
+    settings = dict(_settings(opts, margins),
+                    warm_start="guided, retimed" if opts["retime"] else "guided")
+    sc = ctx.scenario
+    try:
+        g = guided_plan(ctx.world, sc)
+    except ValueError as e:
+        return planners.RawPlan(status="no_solution", settings=settings,
+                                message=f"ipopt needs a warm start; the guided plan failed: {e}")
+    r, _ = _exact(planners.core_world(ctx.world), planners.core_scenario(sc), g.controls)
+    uav, ugv, controls = r["uav"], r["ugv"], r["controls"]
+    if opts["retime"]:
+        uav, ugv, controls = retimed(sc, uav, ugv)
+    out = solve_from(ctx.world, sc, uav, ugv, controls,
+                     time_limit_s=ctx.time_limit, max_iter=opts["max_iter"], tol=opts["tol"],
+                     hessian=settings["hessian"], stall_iter=opts["stall_iter"],
+                     stall_rtol=opts["stall_rtol"], margins=margins, progress=ctx.progress,
+                     fallback=r["controls"])
+    extra = {k: out[k] for k in ("ipopt_status", "returned", "F_warm", "build_s",
+                                 "nlp_objective", "nlp_infeasibility")}
+    return planners.RawPlan(status=out["status"], controls=out["controls"],
+                            history=np.asarray(out["history"]), iterations=out["iterations"],
+                            evaluations=out["iterations"] + 1, runtime_s=out["runtime_s"],
+                            message=out["message"], settings=settings, extra=extra)
+
+
+def _judge(world, sc, controls, lateral_limits):
+    cw, csc = planners.core_world(world), planners.core_scenario(sc)
+    r, _ = _exact(cw, csc, controls)
+    terms = {k: float(v) for k, v in r["terms"].items()}
+    return r, terms, not verify(world, sc, r["uav"], r["ugv"], lateral_limits=lateral_limits)
+
+
+def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float,
+           lateral_limits: bool = True) -> planners.RawPlan:
+    """The NLP warm-started from a planner's plan, under time_limit_s (building the NLP
+    included). The polished plan replaces the planner's only if the verifier accepts it
+    and its F is lower; raw.extra["polish"] records both."""
+    t0 = time.perf_counter()
+    sc, world = ctx.scenario, ctx.world
+    doc = {"time_limit_s": time_limit_s, "accepted": False}
+    if raw.controls is None and raw.uav is None:
+        doc["reason"] = f"no plan to polish ({raw.status})"
+        return replace(raw, extra=dict(raw.extra, polish=doc))
+    if raw.controls is not None:
+        r0, before, feasible0 = _judge(world, sc, raw.controls, lateral_limits)
+        uav, ugv, controls = r0["uav"], r0["ugv"], r0["controls"]
+    else:
+        uav, ugv = np.asarray(raw.uav, float), np.asarray(raw.ugv, float)
+        controls, before = objective_from_states(world, sc, uav, ugv, lateral_limits=lateral_limits)
+        feasible0 = not verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
+    margins = NLP_MARGINS
+    opts = _options({})
+    remaining = time_limit_s - (time.perf_counter() - t0)
+    out = solve_from(world, sc, uav, ugv, controls, time_limit_s=remaining,
+                     max_iter=opts["max_iter"], tol=opts["tol"], stall_iter=opts["stall_iter"],
+                     stall_rtol=opts["stall_rtol"], margins=margins, progress=ctx.progress, desc="polish")
+    doc.update(_settings(opts, margins))
+    doc.update({k: out[k] for k in ("status", "ipopt_status", "iterations", "returned",
+                                    "history", "nlp_objective", "nlp_infeasibility")})
+    doc["objective_before"], doc["feasible_before"] = before, feasible0
+    if out["returned"] == "warm start":
+        doc["reason"] = "no IPOPT iterate re-simulated to a lower F"
+        after, feasible1 = before, feasible0
+    else:
+        _, after, feasible1 = _judge(world, sc, out["controls"], lateral_limits)
+        if not feasible1:
+            doc["reason"] = "the polished plan failed verification"
+        elif not after["F"] < before["F"]:
+            doc["reason"] = "the polished plan is not cheaper"
+        else:
+            doc["accepted"], doc["reason"] = True, "verified and cheaper"
+    doc["objective_after"], doc["feasible_after"] = after, feasible1
+    doc["F_before"], doc["F_after"] = before["F"], after["F"]
+    doc["runtime_s"] = time.perf_counter() - t0
+    status = "interrupted" if out["status"] == "interrupted" else raw.status
+    extra = dict(raw.extra, polish=doc)
+    if doc["accepted"]:
+        return replace(raw, status=status, controls=out["controls"], uav=None, ugv=None,
+                       extra=extra, message=(raw.message + " " if raw.message else "")
+                       + f"Polished by IPOPT: F {before['F']:.6g} -> {after['F']:.6g}.")
+    return replace(raw, status=status, extra=extra)
+
+
+planners.register("ipopt", run)
