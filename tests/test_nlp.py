@@ -13,9 +13,10 @@ import pytest
 ca = pytest.importorskip("casadi")
 
 import agplan  # noqa: E402
-from agplan import _core, nlp, nlp_planner, planners  # noqa: E402
-from agplan.scenario import Limits, Margins, Scenario  # noqa: E402
-from agplan.verify import _signed_nofly  # noqa: E402
+from agplan import _core, planners  # noqa: E402
+from agplan.check.verify import _signed_nofly  # noqa: E402
+from agplan.model.scenario import Limits, Margins, Scenario  # noqa: E402
+from agplan.planners import guided, ipopt, nlp  # noqa: E402
 from agplan.world import World, circle  # noqa: E402
 
 
@@ -192,9 +193,9 @@ def test_polish_keeps_only_a_verified_cheaper_plan(valley):
 
 
 def test_solve_stops_on_cancel_and_on_time(valley):
-    sc = agplan.guided.resolve_headings(valley, _valley_scenario())
+    sc = guided.resolve_headings(valley, _valley_scenario())
     T = nlp.Transcription(valley, sc)
-    g = agplan.guided.guided_plan(valley, sc)
+    g = guided.guided_plan(valley, sc)
     r = _core.simulate(planners.core_world(valley), planners.core_scenario(sc), g.controls)
     w0 = T.pack(nlp.states_from_core(r["uav"], r["ugv"]), r["controls"])
     out = T.solve(w0, cancelled=lambda: True)
@@ -233,4 +234,4 @@ def test_bad_options_name_the_field(valley):
         agplan.plan(_valley_scenario(), valley, planner="ipopt", options={"hessian_thing": 1})
     with pytest.raises(ValueError, match="polish_time_limit_s"):
         agplan.plan(_valley_scenario(), valley, polish=True, polish_time_limit_s=0.0)
-    assert math.isfinite(nlp_planner.DEFAULT_POLISH_TIME_S)
+    assert math.isfinite(ipopt.DEFAULT_POLISH_TIME_S)

@@ -1,4 +1,4 @@
-// RRT* baseline (MODEL.md section 7) on OMPL 1.5's geometric RRTstar.
+// RRT* baseline (docs/model.md §7) on OMPL 1.5's geometric RRTstar.
 //
 // Why geometric RRT* and not a control-based planner: the paper's baseline rewires on path
 // length, which needs a two-point steering function, and OMPL's control planners (RRT,
@@ -49,7 +49,7 @@ namespace agplan::baselines {
 void RrtStarConfig::validate() const {
   auto fail = [](const std::string& field, double v, const char* need) {
     std::ostringstream s;
-    s << "RrtStarConfig." << field << " = " << v << " " << need;
+    s << field << " " << need << ", got " << v;
     throw std::invalid_argument(s.str());
   };
   if (iterations < 1) fail("iterations", double(iterations), "must be >= 1");
@@ -154,27 +154,27 @@ class PositionGoal : public ob::GoalRegion {
   std::vector<double> goal_;
 };
 
-// One controller rollout: poses (npos positions + heading) at every step, and whether
-// every step (and the pieces between steps) passed the checks.
-struct Rollout {
+// The controller's motion along one edge: poses (npos positions + heading) at every step,
+// and whether every step (and the pieces between steps) passed the checks.
+struct EdgeMotion {
   std::vector<std::vector<double>> pose;
   bool ok = false;
 };
 
-using RolloutFn = std::function<Rollout(const double* from, const double* target)>;
+using EdgeMotionFn = std::function<EdgeMotion(const double* from, const double* target)>;
 
-class RolloutValidator : public ob::MotionValidator {
+class EdgeValidator : public ob::MotionValidator {
  public:
-  RolloutValidator(const ob::SpaceInformationPtr& si, unsigned npos, RolloutFn roll,
-                   double tol, double heading_tol)
-      : ob::MotionValidator(si), npos_(npos), roll_(std::move(roll)), tol_(tol),
+  EdgeValidator(const ob::SpaceInformationPtr& si, unsigned npos, EdgeMotionFn motion,
+                double tol, double heading_tol)
+      : ob::MotionValidator(si), npos_(npos), motion_(std::move(motion)), tol_(tol),
         heading_tol_(heading_tol) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const double* a = s1->as<ob::RealVectorStateSpace::StateType>()->values;
     const double* b = s2->as<ob::RealVectorStateSpace::StateType>()->values;
     if (std::abs(a[npos_]) > M_PI + 1e-9) return false;  // a tree state always has a heading
-    const Rollout r = roll_(a, b);
+    const EdgeMotion r = motion_(a, b);
     if (!r.ok) {
       ++invalid_;
       return false;
@@ -182,7 +182,7 @@ class RolloutValidator : public ob::MotionValidator {
     const std::vector<double>& land = r.pose.back();
     if (std::abs(b[npos_]) > M_PI + 1e-9) {
       // A fresh sample: RRTstar copies it into the new node right after this call, so the
-      // node becomes the landing state and its first edge is the rollout exactly.
+      // node becomes the landing state and its first edge is that motion exactly.
       double* w = const_cast<ob::State*>(s2)->as<ob::RealVectorStateSpace::StateType>()->values;
       std::copy(land.begin(), land.end(), w);
       ++valid_;
@@ -206,7 +206,7 @@ class RolloutValidator : public ob::MotionValidator {
 
  private:
   unsigned npos_;
-  RolloutFn roll_;
+  EdgeMotionFn motion_;
   double tol_, heading_tol_;
 };
 
@@ -283,7 +283,7 @@ using Clock = std::chrono::steady_clock;
 // Grow one tree with OMPL's RRTstar and return the controller trajectory of its best path.
 StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector<double>& hi,
                  const std::vector<double>& start, const std::vector<double>& goal,
-                 const SeededSampler::Draw& draw, const RolloutFn& roll,
+                 const SeededSampler::Draw& draw, const EdgeMotionFn& motion,
                  const std::function<bool(const double*)>& point_ok, const RrtStarConfig& cfg,
                  std::uint32_t seed, double budget_s, Progress* progress) {
   const auto t0 = Clock::now();
@@ -300,7 +300,7 @@ StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector
   });
   auto si = std::make_shared<ob::SpaceInformation>(space);
   si->setStateValidityChecker(std::make_shared<PointChecker>(si, point_ok));
-  si->setMotionValidator(std::make_shared<RolloutValidator>(si, npos, roll, cfg.land_tolerance,
+  si->setMotionValidator(std::make_shared<EdgeValidator>(si, npos, motion, cfg.land_tolerance,
                                                             cfg.land_heading_tolerance));
   si->setup();
 
@@ -351,7 +351,7 @@ StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector
       std::vector<double> to = vals(k + 1);
       // The end of the path is the goal itself, not the node near it.
       if (k + 2 == states.size()) std::copy(goal_pos.begin(), goal_pos.end(), to.begin());
-      Rollout r = roll(vals(k).data(), to.data());
+      EdgeMotion r = motion(vals(k).data(), to.data());
       const std::size_t m = r.pose.size() - 1;
       // Spread the landing gap over the edge so the trajectory is continuous.
       for (std::size_t j = 1; j <= m; ++j) {
@@ -435,14 +435,14 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   const std::uint32_t seed_uav = std::uint32_t(cfg.seed * 2246822519u + 7u);
 
   // ---- Stage 1: the UGV on drivable cells with EDT >= clearance ----------------------
-  const double kappa_ugv = std::min(std::tan(L.ugv_steer_max) / L.wheelbase,
+  const double kappa_ugv = std::min(std::tan(L.ugv_steer_max) / L.wheelbase_m,
                                     L.ugv_lat_acc_max / (cfg.ugv_speed * cfg.ugv_speed));
-  const double steer_cap = std::atan(L.wheelbase * kappa_ugv);
+  const double steer_cap = std::atan(L.wheelbase_m * kappa_ugv);
   auto ugv_point_ok = [&](double x, double y) {
-    return W.contains(x, y) && W.clearance(x, y) >= L.ugv_clearance + M.clearance + slack;
+    return W.contains(x, y) && W.clearance(x, y) >= L.ugv_clearance_m + M.clearance + slack;
   };
-  RolloutFn ugv_roll = [&](const double* a, const double* tgt) {
-    Rollout r;
+  EdgeMotionFn ugv_motion = [&](const double* a, const double* tgt) {
+    EdgeMotion r;
     r.pose.reserve(steps + 1);
     double x = a[0], y = a[1], th = a[2], v = std::min(cfg.ugv_speed, L.ugv_v_max), phi = 0.0;
     r.pose.push_back({x, y, th});
@@ -454,11 +454,11 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
       // Pure pursuit: the arc tangent to the heading through the target.
       const double alpha = d > 1e-9 ? wrap(std::atan2(dy, dx) - th) : 0.0;
       const double kappa = d > 1e-9 ? 2.0 * std::sin(alpha) / d : 0.0;
-      const double phi_cmd = std::clamp(std::atan(L.wheelbase * kappa), -steer_cap, steer_cap);
+      const double phi_cmd = std::clamp(std::atan(L.wheelbase_m * kappa), -steer_cap, steer_cap);
       const double w = std::clamp(cfg.k_steer * (phi_cmd - phi), -L.ugv_steer_rate_max,
                                   L.ugv_steer_rate_max);
       const double xn = x + v * std::cos(th) * h, yn = y + v * std::sin(th) * h;
-      th = wrap(th + v * std::tan(phi) / L.wheelbase * h);
+      th = wrap(th + v * std::tan(phi) / L.wheelbase_m * h);
       v = std::clamp(v + acc * h, 0.0, L.ugv_v_max);
       phi = std::clamp(phi + w * h, -steer_cap, steer_cap);
       // The step and the pieces between (at most 1 m apart).
@@ -477,7 +477,7 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   std::vector<Vec2> cells;
   for (Index rr = 0; rr < W.rows(); ++rr)
     for (Index cc = 0; cc < W.cols(); ++cc)
-      if (W.edt()(rr, cc) >= L.ugv_clearance + M.clearance + slack)
+      if (W.edt()(rr, cc) >= L.ugv_clearance_m + M.clearance + slack)
         cells.emplace_back(x0 + cc * W.cell_size(), y0 + rr * W.cell_size());
   if (cells.empty()) {
     out.status = Status::kNoSolution;
@@ -491,7 +491,7 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   };
   const std::vector<double> ugv_start{sc.start_ugv.x(), sc.start_ugv.y(), wrap(sc.heading_ugv)};
   const std::vector<double> ugv_goal{sc.goal_ugv.x(), sc.goal_ugv.y()};
-  StageResult s1 = grow(2, {x0, y0}, {x1, y1}, ugv_start, ugv_goal, ugv_draw, ugv_roll,
+  StageResult s1 = grow(2, {x0, y0}, {x1, y1}, ugv_start, ugv_goal, ugv_draw, ugv_motion,
                         [&](const double* v) { return ugv_point_ok(v[0], v[1]); }, cfg,
                         seed_ugv, std::min(cfg.time_limit_s, remaining()), req.progress);
   out.ugv_iterations = s1.iterations, out.ugv_nodes = s1.nodes, out.ugv_runtime_s = s1.runtime_s;
@@ -536,18 +536,18 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
                               : L.uav_yaw_rate_max);
   auto uav_point_ok = [&](double x, double y, double z, double sigma) {
     if (!W.contains(x, y)) return false;
-    if (z - W.height(x, y) < L.uav_clearance + M.clearance + slack) return false;
+    if (z - W.height(x, y) < L.uav_clearance_m + M.clearance + slack) return false;
     if (W.nofly_distance(x, y) < M.nofly + slack) return false;
     Vec2 g;
     double hg;
     sched.at(sigma, g, hg);
     const double band = z - hg;
-    if (band < L.h_min + M.band + slack || band > L.h_max - M.band - slack) return false;
+    if (band < L.h_min_m + M.band + slack || band > L.h_max_m - M.band - slack) return false;
     const double link = std::sqrt((x - g.x()) * (x - g.x()) + (y - g.y()) * (y - g.y()) + band * band);
-    return link <= L.link_max - M.link - slack;
+    return link <= L.link_max_m - M.link - slack;
   };
-  RolloutFn uav_roll = [&](const double* a, const double* tgt) {
-    Rollout r;
+  EdgeMotionFn uav_motion = [&](const double* a, const double* tgt) {
+    EdgeMotion r;
     r.pose.reserve(steps + 1);
     double x = a[0], y = a[1], z = a[2], psi = a[3], th = 0.0;
     double v = std::min(cfg.uav_speed, L.uav_v_max);
@@ -591,19 +591,19 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   // within the link's reach, a height in the band over the ground under it.
   SeededSampler::Draw uav_draw = [&](ompl::RNG& rng, double* v) {
     const std::size_t i = std::size_t(rng.uniformInt(0, N));
-    const double rad = L.link_max * std::sqrt(rng.uniform01()), ang = rng.uniformReal(-M_PI, M_PI);
+    const double rad = L.link_max_m * std::sqrt(rng.uniform01()), ang = rng.uniformReal(-M_PI, M_PI);
     v[0] = std::clamp(sched.p[i].x() + rad * std::cos(ang), x0, x1);
     v[1] = std::clamp(sched.p[i].y() + rad * std::sin(ang), y0, y1);
-    v[2] = sched.ground[i] + rng.uniformReal(L.h_min, L.h_max);
+    v[2] = sched.ground[i] + rng.uniformReal(L.h_min_m, L.h_max_m);
   };
   const std::vector<double> uav_start{sc.start_uav.x(), sc.start_uav.y(), sc.start_uav.z(),
                                       wrap(sc.heading_uav)};
   const std::vector<double> uav_goal{sc.goal_uav.x(), sc.goal_uav.y(), sc.goal_uav.z()};
   double zlo = 1e300, zhi = -1e300;
-  for (double g : sched.ground) zlo = std::min(zlo, g + L.h_min), zhi = std::max(zhi, g + L.h_max);
+  for (double g : sched.ground) zlo = std::min(zlo, g + L.h_min_m), zhi = std::max(zhi, g + L.h_max_m);
   StageResult s2;
   if (!cancelled())
-    s2 = grow(3, {x0, y0, zlo}, {x1, y1, zhi}, uav_start, uav_goal, uav_draw, uav_roll,
+    s2 = grow(3, {x0, y0, zlo}, {x1, y1, zhi}, uav_start, uav_goal, uav_draw, uav_motion,
               [&](const double* v) {
                 return uav_point_ok(v[0], v[1], v[2], sched.sigma_of(Vec2(v[0], v[1])));
               },
@@ -634,7 +634,7 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
       const int j = std::min(i + 1, N - 1);
       const double dth = wrap(out.ugv(j, 3) - out.ugv(i, 3));
       // Steering that turns the heading of segment i into that of segment i+1.
-      out.ugv(i, 4) = speed > 0 && j != i ? std::atan(L.wheelbase * dth / (speed * dt)) : 0.0;
+      out.ugv(i, 4) = speed > 0 && j != i ? std::atan(L.wheelbase_m * dth / (speed * dt)) : 0.0;
     }
     out.ugv(N, 4) = out.ugv(N - 1, 4);
     for (int i = 1; i <= N; ++i)  // unwrap the heading so finite differences are rates

@@ -1,5 +1,6 @@
 // Plain input structs of a planning problem: limits, weights, margins, scenario.
-// Defaults are MODEL.md's (Table 1 of the paper plus the documented additions).
+// Defaults are Table 1 of the paper plus the limits it leaves out (docs/model.md §4);
+// Python reads them from here.
 #pragma once
 
 #include "agplan/types.hpp"
@@ -14,13 +15,13 @@ namespace agplan {
 struct Limits {
   double uav_v_max = 45.0, ugv_v_max = 45.0;      // m/s
   double uav_a_max = 20.0, ugv_a_max = 10.0;      // m/s^2, symmetric
-  double h_min = 10.0, h_max = 35.0;              // UAV band over the ground under the UGV
-  double uav_clearance = 2.0;                     // vertical, z - H(x, y)
-  double ugv_clearance = 5.0;                     // EDT
-  double link_max = 70.0;                         // 3-D UAV-UGV distance
+  double h_min_m = 10.0, h_max_m = 35.0;          // UAV band over the ground under the UGV
+  double uav_clearance_m = 2.0;                   // vertical, z - H(x, y)
+  double ugv_clearance_m = 5.0;                   // EDT
+  double link_max_m = 70.0;                       // 3-D UAV-UGV distance
   double uav_pitch_rate_max = 0.5, uav_yaw_rate_max = 1.0, uav_pitch_max = 0.5;
-  double ugv_steer_max = 0.6, ugv_steer_rate_max = 0.8, wheelbase = 2.5;
-  // agplan's additions (MODEL.md section 4); infinity switches a limit off.
+  double ugv_steer_max = 0.6, ugv_steer_rate_max = 0.8, wheelbase_m = 2.5;
+  // agplan's additions (docs/model.md §4); infinity switches a limit off.
   double ugv_lat_acc_max = 6.0;
   double uav_bank_max = 35.0 * M_PI / 180.0;
 
@@ -43,14 +44,15 @@ struct Weights {
 struct Margins {
   double band = 0.1, clearance = 0.1, nofly = 2.0, link = 0.2, lat = 0.05, bank = 0.005;
   static Margins zero() { return {0, 0, 0, 0, 0, 0}; }
+  void validate() const;  // throws std::invalid_argument naming the field
 };
 
 struct Scenario {
   Vec3 start_uav{0, 0, 0}, goal_uav{0, 0, 0};
   Vec2 start_ugv{0, 0}, goal_ugv{0, 0};
   double heading_uav = 0.0, heading_ugv = 0.0;  // rad, x axis = 0
-  // The rest of the initial state (MODEL.md starts both at rest, level, wheels straight);
-  // non-zero when a plan continues another one, e.g. APSO's segments.
+  // The rest of the initial state (at rest, level, wheels straight by default,
+  // docs/model.md §2); non-zero when a plan continues another one, e.g. APSO's segments.
   double speed_uav = 0.0, pitch_uav = 0.0, speed_ugv = 0.0, steer_ugv = 0.0;
   int N = 500;                                  // steps
   double dt = 0.2;                              // s
@@ -67,5 +69,24 @@ struct Terms {
   double F_UAV_H = 0, F_UAV_E = 0, F_UAV_D = 0, F_UGV_E = 0, F_UGV_D = 0;
   double punish_uav = 0, punish_ugv = 0, punish_constraints = 0;
 };
+
+// Every term by the name result.json, the bindings and the NumPy reference use: the one
+// list of those names (Python reads it as agplan._core.TERM_KEYS).
+struct TermField {
+  const char* key;
+  double Terms::*value;
+};
+inline constexpr std::array<TermField, 10> kTermFields{{
+    {"F", &Terms::F},
+    {"F_plain_sum", &Terms::F_plain_sum},
+    {"F_UAV_H", &Terms::F_UAV_H},
+    {"F_UAV_E", &Terms::F_UAV_E},
+    {"F_UAV_D", &Terms::F_UAV_D},
+    {"F_UGV_E", &Terms::F_UGV_E},
+    {"F_UGV_D", &Terms::F_UGV_D},
+    {"punish_uav", &Terms::punish_uav},
+    {"punish_ugv", &Terms::punish_ugv},
+    {"punish_constraints", &Terms::punish_constraints},
+}};
 
 }  // namespace agplan

@@ -1,5 +1,5 @@
-"""Planner "ipopt" and the polish of a finished plan: agplan.nlp's NLP warm-started from a
-plan, every IPOPT iterate re-simulated by the core (so the history is the model's exact
+"""Planner "ipopt" and the polish of a finished plan: the NLP of agplan.planners.nlp
+warm-started from a plan, every IPOPT iterate re-simulated by the core (so the history is the model's exact
 F), the result judged by the verifier. Registered when CasADi is installed
 (`pip install .[nlp]`)."""
 from __future__ import annotations
@@ -10,58 +10,67 @@ import sys
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Optional
 
 import casadi as ca
 import numpy as np
 
-from . import _core, planners
+from .. import _core, planners
+from ..check.verify import verify
+from ..model.reference import objective_from_states
+from ..model.scenario import Margins, Scenario
 from .nlp import NLP_MARGINS, Transcription, controls_of, states_from_core
-from .reference import objective_from_states
-from .scenario import Margins, Scenario
-from .verify import verify
 
 __all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "run", "polish",
            "solve_from", "HISTORY"]
 
-# Planner options (--option KEY=VALUE): numbers, so that the CLI can pass them.
-# limited_memory 1: L-BFGS. The exact Hessian of this NLP is indefinite almost everywhere
-# (IPOPT regularises it at every iteration and then creeps); on Experiment 1 L-BFGS
-# reached within 0.2 % of the optimum in about 750 iterations where the exact Hessian had
-# not passed 130,000 after 600. retime 1: the warm start is the guided plan's paths at
-# the fastest speed profile the limits allow (see retimed), 0: the guided plan as is.
-# stall_iter: stop (as converged) when the best re-simulated F has improved by less than
-# stall_rtol over that many iterations: L-BFGS rarely meets IPOPT's own tolerance.
-OPTIONS = {"max_iter": 3000, "tol": 1e-8, "limited_memory": 1, "retime": 1,
-           "stall_iter": 200, "stall_rtol": 1e-4}
-DEFAULT_MAX_ITER = OPTIONS["max_iter"]
 DEFAULT_POLISH_TIME_S = 15.0
 HISTORY = ("best exact F (the core's re-simulation of the controls, zero margins) of the "
            "plan IPOPT starts from and of every IPOPT iterate so far, one entry per iteration")
 
 
-def _options(ctx_options: dict) -> dict:
-    unknown = sorted(set(ctx_options) - set(OPTIONS))
-    if unknown:
-        raise ValueError(f"options {unknown} are not options of the ipopt planner; "
-                         f"known: {', '.join(OPTIONS)}")
-    out = dict(OPTIONS)
-    for key, value in ctx_options.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ValueError(f"option {key} must be a finite number, got {value!r}")
-        out[key] = value
-    for key in ("max_iter", "stall_iter"):
-        if int(out[key]) != out[key] or out[key] < 0:
-            raise ValueError(f"option {key} must be an integer >= 0, got {out[key]!r}")
-        out[key] = int(out[key])
-    for key in ("tol", "stall_rtol"):
-        if not out[key] > 0:
-            raise ValueError(f"option {key} must be > 0, got {out[key]!r}")
-    for key in ("limited_memory", "retime"):
-        if out[key] not in (0, 1):
-            raise ValueError(f"option {key} must be 0 or 1, got {out[key]!r}")
-    return out
+@dataclass
+class IpoptOptions:
+    """The planner's options (plan(options=...), --option KEY=VALUE).
+
+    limited_memory 1: L-BFGS. The exact Hessian of this NLP is indefinite almost
+    everywhere (IPOPT regularises it at every iteration and then creeps): on Experiment 1
+    L-BFGS came within 0.2 % of the optimum in about 750 iterations, where the exact
+    Hessian had not passed F 130,000 after 600. retime 1: the warm start is the guided
+    plan's paths on the fastest speed profile the limits allow (see retimed), 0: the
+    guided plan as it is. stall_iter: stop, as converged, when the best re-simulated F
+    has improved by less than stall_rtol over that many iterations (L-BFGS rarely meets
+    IPOPT's own tolerance tol)."""
+    max_iter: int = 3000
+    tol: float = 1e-8
+    limited_memory: int = 1
+    retime: int = 1
+    stall_iter: int = 200
+    stall_rtol: float = 1e-4
+
+    def validate(self) -> None:
+        for name in ("max_iter", "stall_iter"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        for name in ("tol", "stall_rtol"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)!r}")
+        for name in ("limited_memory", "retime"):
+            if getattr(self, name) not in (0, 1):
+                raise ValueError(f"{name} must be 0 or 1, got {getattr(self, name)!r}")
+
+    @property
+    def hessian(self) -> str:
+        return "limited-memory" if self.limited_memory else "exact"
+
+
+OPTIONS = tuple(f.name for f in fields(IpoptOptions))
+DEFAULT_MAX_ITER = IpoptOptions.max_iter
+
+
+def _options(ctx_options: dict) -> IpoptOptions:
+    return planners.apply_options("ipopt", ctx_options, IpoptOptions(), OPTIONS)
 
 
 @contextmanager
@@ -162,11 +171,10 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
             "message": res.message, "margins": asdict(nlp.margins)}
 
 
-def _settings(opts: dict, margins: Margins) -> dict:
-    return {"nlp": f"direct multiple shooting, CasADi {ca.__version__} + IPOPT (MUMPS)",
-            "hessian": "limited-memory" if opts["limited_memory"] else "exact",
-            "max_iter": opts["max_iter"], "tol": opts["tol"], "stall_iter": opts["stall_iter"],
-            "stall_rtol": opts["stall_rtol"], "nlp_margins": asdict(margins), "history": HISTORY}
+def _settings(opts: IpoptOptions, margins: Margins) -> dict:
+    return dict(asdict(opts), nlp=f"direct multiple shooting, CasADi {ca.__version__} + "
+                f"IPOPT (MUMPS)", hessian=opts.hessian, nlp_margins=asdict(margins),
+                history=HISTORY)
 
 
 def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
@@ -179,8 +187,8 @@ def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
     their controls (N, 5, clipped to the box): not always dynamically feasible, a warm
     start for the NLP (multiple shooting accepts defects), which otherwise has to move
     the whole timing of a slow plan a little per iteration."""
+    from ..model.reference import G, controls_from_states
     from .guided import _brake_profile, _curvature
-    from .reference import G, controls_from_states
     from .smoothing import states_from_positions
     L, dt, N = sc.limits, float(sc.dt), int(sc.N)
     uav, ugv = np.asarray(uav, float), np.asarray(ugv, float)
@@ -227,7 +235,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     opts = _options(ctx.options)
     margins = NLP_MARGINS
     settings = dict(_settings(opts, margins),
-                    warm_start="guided, retimed" if opts["retime"] else "guided")
+                    warm_start="guided, retimed" if opts.retime else "guided")
     sc = ctx.scenario
     try:
         g = guided_plan(ctx.world, sc)
@@ -236,12 +244,12 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
                                 message=f"ipopt needs a warm start; the guided plan failed: {e}")
     r, _ = _exact(planners.core_world(ctx.world), planners.core_scenario(sc), g.controls)
     uav, ugv, controls = r["uav"], r["ugv"], r["controls"]
-    if opts["retime"]:
+    if opts.retime:
         uav, ugv, controls = retimed(sc, uav, ugv)
     out = solve_from(ctx.world, sc, uav, ugv, controls,
-                     time_limit_s=ctx.time_limit, max_iter=opts["max_iter"], tol=opts["tol"],
-                     hessian=settings["hessian"], stall_iter=opts["stall_iter"],
-                     stall_rtol=opts["stall_rtol"], margins=margins, progress=ctx.progress,
+                     time_limit_s=ctx.time_limit, max_iter=opts.max_iter, tol=opts.tol,
+                     hessian=opts.hessian, stall_iter=opts.stall_iter,
+                     stall_rtol=opts.stall_rtol, margins=margins, progress=ctx.progress,
                      fallback=r["controls"])
     extra = {k: out[k] for k in ("ipopt_status", "returned", "F_warm", "build_s",
                                  "nlp_objective", "nlp_infeasibility")}
@@ -280,8 +288,8 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
     opts = _options({})
     remaining = time_limit_s - (time.perf_counter() - t0)
     out = solve_from(world, sc, uav, ugv, controls, time_limit_s=remaining,
-                     max_iter=opts["max_iter"], tol=opts["tol"], stall_iter=opts["stall_iter"],
-                     stall_rtol=opts["stall_rtol"], margins=margins, progress=ctx.progress, desc="polish")
+                     max_iter=opts.max_iter, tol=opts.tol, stall_iter=opts.stall_iter,
+                     stall_rtol=opts.stall_rtol, margins=margins, progress=ctx.progress, desc="polish")
     doc.update(_settings(opts, margins))
     doc.update({k: out[k] for k in ("status", "ipopt_status", "iterations", "returned",
                                     "history", "nlp_objective", "nlp_infeasibility")})

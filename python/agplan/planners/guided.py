@@ -4,12 +4,12 @@ The UGV follows `road_path` with pure pursuit under a speed profile limited by t
 curvature ahead (lateral acceleration), by the UAV's path and by braking to the goal. The
 UAV follows its own path: the UGV's road path pushed sideways round the no-fly zones by a
 smooth lateral offset, flown at the UGV's progress so the pair stays together. Both are
-simulated with agplan.reference.step (the one implementation of docs/discretisation.md in
+simulated with agplan.model.reference.step (the one implementation of docs/discretisation.md in
 the package), so the returned controls reproduce the simulated states exactly.
 
-FACTS.md ("How the paper's algorithm behaves on a winding road"): random initial swarms
-stall at the first bend; seeding part of the swarm with this kind of tracked plan is what
-makes the paper's optimiser reach the goal.
+On a winding road a uniformly random swarm stalls at the first bend; seeding part of it
+with tracked plans like these is what makes the paper's optimiser reach the goal
+(docs/model.md §5).
 """
 from __future__ import annotations
 
@@ -20,10 +20,11 @@ from typing import Optional
 import numpy as np
 from scipy import ndimage
 
-from .reference import G, step
-from .roads import path_heading, road_path
-from .scenario import Scenario
-from .world import points_in_polygon
+from ..model.angles import wrap
+from ..model.reference import G, step
+from ..world.roads import path_heading, road_path
+from ..model.scenario import Scenario
+from ..world.grid import points_in_polygon
 
 __all__ = ["guided_controls", "guided_plan", "resolve_headings", "GuidedPlan",
            "uav_reference_path"]
@@ -44,7 +45,7 @@ class GuidedPlan:
     arrival_uav: Optional[int]
 
 
-# Tracking settings: fractions of the limits the controller plans with, so that its
+# Tracking constants: fractions of the limits the controller plans with, so that its
 # transients stay inside the verifier's bounds.
 _UGV_LAT_PLAN = 4.0          # m/s^2 planned lateral acceleration (limit 6)
 _UGV_LAT_HARD = 5.5          # m/s^2 steering is clipped to this (limit 6)
@@ -57,10 +58,6 @@ _UAV_BANK_HARD = math.radians(33.0)
 _ZONE_MARGIN = 6.0           # m between the UAV's path and a no-fly polygon
 _OFFSET_HALF = 22            # m, half-width of the boxes that smooth the lateral offset
 _FINAL_M = 3.0               # m from the goal: deadbeat final approach
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def resolve_headings(world, scenario: Scenario) -> Scenario:
@@ -296,7 +293,7 @@ def _blend_ends(Q, start_xy, goal_xy, ramp=60.0):
 
 def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
     lim, dt, N = sc.limits, float(sc.dt), int(sc.N)
-    L = lim.wheelbase_m
+    wheelbase = lim.wheelbase_m
     P, Q = _Track(road), _Track(qpath)
     goal_g = np.asarray(sc.goal_ugv, float)[:2]
     goal_u = np.asarray(sc.goal_uav, float)[:3]
@@ -362,7 +359,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
         if not done_g:
             x1 = gx + gv * math.cos(gh) * dt
             y1 = gy + gv * math.sin(gh) * dt
-            h1 = gh + gv * math.tan(gs) / L * dt
+            h1 = gh + gv * math.tan(gs) / wheelbase * dt
             s1, hint_p = P.project(x1, y1, hint_p)
             ex, ey = goal_g[0] - x1, goal_g[1] - y1
             dist = math.hypot(ex, ey)
@@ -381,13 +378,13 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
             dx, dy = tx - x1, ty - y1
             ld = math.hypot(dx, dy)
             if ld > 0.2:
-                alpha = _wrap(math.atan2(dy, dx) - h1)
-                tan_des = L * 2.0 * math.sin(alpha) / ld
+                alpha = wrap(math.atan2(dy, dx) - h1)
+                tan_des = wheelbase * 2.0 * math.sin(alpha) / ld
             else:
                 tan_des = 0.0          # on the goal: keep the wheels straight
             tmax = tan_hard
             if v1 > 1e-6:
-                tmax = min(tmax, lat_hard * L / (v1 * v1))
+                tmax = min(tmax, lat_hard * wheelbase / (v1 * v1))
             steer_des = math.atan(min(max(tan_des, -tmax), tmax))
             w_g = min(max((steer_des - gs) / dt, -lim.ugv_steer_rate_max),
                       lim.ugv_steer_rate_max)
@@ -421,7 +418,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
                 # Deadbeat: point the next state's direction straight at the goal.
                 yaw_des = math.atan2(ey, ex) if math.hypot(ex, ey) > 1e-9 else yaw
                 pitch_des = math.atan2(ez, math.hypot(ex, ey)) if dist3 > 1e-9 else 0.0
-                r_u = _wrap(yaw_des - yaw) / dt
+                r_u = wrap(yaw_des - yaw) / dt
             else:
                 Ld = min(max(6.0 + 0.8 * v, 6.0), 30.0)
                 if Q.length - sig1 <= Ld:
@@ -430,7 +427,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
                     tx, ty = Q.point_at(sig1 + Ld)
                 dx, dy = tx - x1, ty - y1
                 ld = max(math.hypot(dx, dy), 1e-6)
-                alpha = _wrap(math.atan2(dy, dx) - yaw)
+                alpha = wrap(math.atan2(dy, dx) - yaw)
                 r_u = 2.0 * max(vh, v * cp) * math.sin(alpha) / ld
                 zt = float(np.interp(sig1 + 0.5 * Ld, Q.s, zq))
                 w_des = min(max(0.8 * (zt - z1), -4.0), 4.0)

@@ -28,10 +28,10 @@ import casadi as ca
 import numpy as np
 from scipy import ndimage
 
-from .reference import G
-from .scenario import Margins, Scenario
-from .verify import _signed_nofly
-from .world import points_in_polygon
+from ..check.verify import _signed_nofly
+from ..model.reference import G, control_box
+from ..model.scenario import Margins, Scenario
+from ..world.grid import points_in_polygon
 
 __all__ = ["NLP_MARGINS", "NlpResult", "Transcription", "HESSIANS", "STATE_NAMES",
            "states_from_core", "controls_of"]
@@ -352,8 +352,7 @@ class Transcription:
         goal = [UX, UY, UZ, GX, GY]
         gv = np.concatenate([np.asarray(sc.goal_uav, float)[:3], np.asarray(sc.goal_ugv, float)[:2]])
         lo[N, goal], hi[N, goal] = gv, gv
-        box = np.array([L.uav_a_max, L.uav_pitch_rate_max, L.uav_yaw_rate_max,
-                        L.ugv_a_max, L.ugv_steer_rate_max])
+        box = control_box(L)
         ulo, uhi = np.tile(-box, N), np.tile(box, N)
         return np.concatenate([lo.ravel(), ulo]), np.concatenate([hi.ravel(), uhi])
 
@@ -383,8 +382,7 @@ class Transcription:
             e = X[[UX, UY, UZ, GX, GY], N - 1]
             self._ends = ca.Function("ends", [U], [ca.jacobian(e, ca.vec(U))])
         goal = np.concatenate([np.asarray(sc.goal_uav, float)[:3], np.asarray(sc.goal_ugv, float)[:2]])
-        box = np.array([L.uav_a_max, L.uav_pitch_rate_max, L.uav_yaw_rate_max,
-                        L.ugv_a_max, L.ugv_steer_rate_max])
+        box = control_box(L)
         U = np.asarray(controls, float)
         for _ in range(iterations):
             uav, ugv, eff = simulate(U)

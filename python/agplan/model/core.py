@@ -1,0 +1,95 @@
+"""The bridge to the C++ core: the core's copies of a World, a Scenario and Margins.
+
+The model's dataclasses (Scenario, Limits, Weights, Margins) and the core's structs carry
+the same field names, so one function copies any of them field by field. It checks only
+that each value is of the kind the core stores (a number, an integer, a point of the right
+size); the bounds are checked once, by the core's validate(), whose messages name the
+fields as they are written here.
+"""
+from __future__ import annotations
+
+import numbers
+from dataclasses import fields, is_dataclass
+
+import numpy as np
+
+from .. import _core
+
+__all__ = ["core_world", "core_scenario", "core_margins", "to_core", "core_value",
+           "PYTHON_ONLY"]
+
+# Dataclass fields the core has no use for.
+PYTHON_ONLY = {"Scenario": ("name",)}
+
+_WORLD_CACHE: dict = {}
+
+
+def core_world(world) -> "_core.World":
+    """The core's copy of a Python World (built once per World object)."""
+    key = id(world)
+    hit = _WORLD_CACHE.get(key)
+    if hit is not None and hit[0] is world:
+        return hit[1]
+    cw = _core.World(np.ascontiguousarray(world.elevation, dtype=float),
+                     np.ascontiguousarray(world.drivable, dtype=bool), float(world.cell_size),
+                     (float(world.origin[0]), float(world.origin[1])),
+                     [np.asarray(p, dtype=float) for p in world.nofly])
+    _WORLD_CACHE.clear()  # one world at a time is the common case; keep memory bounded
+    _WORLD_CACHE[key] = (world, cw)
+    return cw
+
+
+def to_core(obj, prefix: str = ""):
+    """The core struct of the same name as the dataclass `obj`, field by field.
+
+    Raises ValueError naming the field (`prefix` + its name, e.g. "limits.h_min_m") when a
+    value is not of the kind the core's field holds. A field whose default is None (the
+    headings: "along the road", which plan() resolves first) takes the core's default
+    when unset (0.0, as the reference reads it).
+    """
+    kind = type(obj).__name__
+    out = getattr(_core, kind)()
+    skip = PYTHON_ONLY.get(kind, ())
+    for f in fields(obj):
+        if f.name in skip:
+            continue
+        name, value = prefix + f.name, getattr(obj, f.name)
+        proto = getattr(out, f.name)  # AttributeError here: the two schemas have drifted
+        if is_dataclass(value):
+            setattr(out, f.name, to_core(value, name + "."))
+        elif not (value is None and f.default is None):
+            setattr(out, f.name, core_value(name, value, proto))
+    return out
+
+
+def core_value(name: str, value, proto):
+    """`value` as the kind of `proto` (the core field's current value): a point of its
+    size, a bool, an integer or a number; ValueError naming `name` otherwise."""
+    if isinstance(proto, np.ndarray):
+        dim = proto.shape[0]
+        try:
+            arr = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be {dim} numbers, got {value!r}") from None
+        if arr.size != dim:
+            raise ValueError(f"{name} must have {dim} coordinates, got {arr.size}: {value!r}")
+        return arr
+    if isinstance(proto, bool):
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{name} must be true or false, got {value!r}")
+        return bool(value)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if isinstance(proto, int):
+        if not isinstance(value, numbers.Integral):
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+        return int(value)
+    return float(value)
+
+
+def core_scenario(sc) -> "_core.Scenario":
+    return to_core(sc)
+
+
+def core_margins(m) -> "_core.Margins":
+    return to_core(m)
