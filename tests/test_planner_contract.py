@@ -32,6 +32,15 @@ def _cut_scenario():
 # test_tiny_planner.py) runs the same functions. Each takes the planner's name and the
 # world it needs.
 
+def assert_penalty_is_the_verifiers_verdict(res):
+    """Raw and returned plans alike: a constraint penalty exactly when the verifier finds a
+    violation (goal misses aside: the terminal terms charge those)."""
+    for objective, violations in ((res.objective, res.violations),
+                                  (res.raw["objective"], res.raw["violations"])):
+        codes = {v.constraint for v in violations} - {"uav_goal", "ugv_goal", "no_plan"}
+        assert (objective["punish_constraints"] == 0.0) == (not codes), (objective, codes)
+
+
 def check_same_seed_same_result(name, world):
     a = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
     b = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
@@ -47,6 +56,7 @@ def check_best_cost_never_increases(name, world):
     h = np.asarray(res.history)
     assert h.size >= 1
     assert np.all(np.diff(h) <= 0), h
+    assert_penalty_is_the_verifiers_verdict(res)
 
 
 def check_tiny_time_budget_returns_promptly_with_a_status(name, world):
@@ -64,6 +74,7 @@ def check_goal_cut_off_is_never_claimed_feasible(name, cut_world):
     assert res.status in {"no_solution", "solved", "timeout"}
     assert not res.feasible
     assert res.violations
+    assert_penalty_is_the_verifiers_verdict(res)
     if res.status == "no_solution":
         assert any(v.constraint == "no_plan" for v in res.violations)
 

@@ -1,4 +1,5 @@
-"""The bridge to the C++ core: the core's copies of a World, a Scenario and Margins.
+"""The bridge to the C++ core: the core's copies of a World, a Scenario and Margins, and
+the core's exact rollout and judgement of finished states, the source of every reported F.
 
 The model's dataclasses (Scenario, Limits, Weights, Margins) and the core's structs carry
 the same field names, so one function copies any of them field by field. It checks only
@@ -8,15 +9,20 @@ fields as they are written here.
 """
 from __future__ import annotations
 
+import math
 import numbers
-from dataclasses import fields, is_dataclass
+from dataclasses import fields, is_dataclass, replace
 
 import numpy as np
 
 from .. import _core
 
-__all__ = ["core_world", "core_scenario", "core_margins", "to_core", "core_value",
-           "PYTHON_ONLY"]
+__all__ = ["core_world", "core_scenario", "core_limits", "core_margins", "to_core",
+           "core_value", "PYTHON_ONLY", "exact_rollout", "evaluate_states", "without_lateral",
+           "OBJECTIVE_KEYS"]
+
+# The objective's terms, as result.json's "objective" lists them (the core's names).
+OBJECTIVE_KEYS = tuple(_core.TERM_KEYS)
 
 # Dataclass fields the core has no use for.
 PYTHON_ONLY = {"Scenario": ("name",)}
@@ -93,3 +99,39 @@ def core_scenario(sc) -> "_core.Scenario":
 
 def core_margins(m) -> "_core.Margins":
     return to_core(m)
+
+
+def core_limits(L) -> "_core.Limits":
+    return to_core(L, "limits.")
+
+
+def without_lateral(L):
+    """The limits with the lateral-acceleration and bank limits switched off (the paper's
+    exact setting, `lateral_limits=False`): infinity switches a limit off in the core."""
+    return replace(L, ugv_lat_acc_max=math.inf, uav_bank_max=math.inf)
+
+
+def _objective(terms) -> dict:
+    return {k: float(terms[k]) for k in OBJECTIVE_KEYS}
+
+
+def exact_rollout(world, sc, controls):
+    """The core's double-precision rollout of commanded controls (N, 5): (uav, ugv,
+    effective controls, objective dict keyed by OBJECTIVE_KEYS), the objective as
+    reported (its penalty measured as the verifier checks)."""
+    rollout = _core.simulate(core_world(world), core_scenario(sc),
+                             np.ascontiguousarray(controls, dtype=float), _core.Margins.zero())
+    return (rollout["uav"], rollout["ugv"], rollout["controls"],
+            _objective(rollout["terms"]))
+
+
+def evaluate_states(world, sc, uav, ugv, lateral_limits: bool = True):
+    """(controls (N, 5) by finite differences, objective dict keyed by OBJECTIVE_KEYS) of
+    finished states uav (N+1, 7), ugv (N+1, 5), judged by the core exactly as
+    exact_rollout judges a rollout. Raises ValueError on a shape that does not fit."""
+    if not lateral_limits:
+        sc = sc.with_(limits=without_lateral(sc.limits))
+    out = _core.evaluate_states(core_world(world), core_scenario(sc),
+                                np.ascontiguousarray(uav, dtype=float),
+                                np.ascontiguousarray(ugv, dtype=float), _core.Margins.zero())
+    return np.asarray(out["controls"]), _objective(out["terms"])
