@@ -71,8 +71,9 @@ def test_nlp_is_the_core_model(seed):
     assert np.all((X <= hi + 1e-9)[free]), np.argwhere(~(X <= hi + 1e-9) & free)
     ulo, uhi = T.unpack(T.lbx)[1], T.unpack(T.ubx)[1]
     assert np.all(U >= ulo - 1e-12) and np.all(U <= uhi + 1e-12)
-    # Objective terms and the constraint penalty, term by term.
-    terms = roll["terms"]
+    # Objective terms and the constraint penalty, term by term: the penalty of the
+    # optimiser's model (states only, bilinear lookups), which the NLP's constraints are.
+    terms = roll["optimiser_terms"]
     for k, v in T.terms(w).items():
         assert v == pytest.approx(terms[k], rel=1e-9, abs=1e-9), k
     pen = terms["punish_constraints"] / sc.penalty_weight

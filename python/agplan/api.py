@@ -2,6 +2,7 @@
 re-simulates its best controls in double precision and lets the verifier judge them."""
 from __future__ import annotations
 
+import math
 import secrets
 import time
 from dataclasses import asdict, dataclass, field
@@ -100,7 +101,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
             or not (math.isfinite(polish_time_limit_s) and polish_time_limit_s > 0)):
         raise ValueError(f"polish_time_limit_s must be finite and > 0, got {polish_time_limit_s!r}")
     if polish and not planners.has_nlp():
-        raise ValueError("polish needs CasADi: pip install 'agplan[nlp]' (or pip install casadi)")
+        raise ValueError("polish needs the extra 'nlp': pip install 'agplan[nlp]'")
     if world is None:
         from .world import paper_world
         world = paper_world()

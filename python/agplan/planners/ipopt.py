@@ -16,9 +16,9 @@ from typing import Optional
 import casadi as ca
 import numpy as np
 
-from .. import _core, planners
+from .. import planners
 from ..check.verify import verify
-from ..model.reference import objective_from_states
+from ..model import core
 from ..model.scenario import Margins, Scenario
 from .nlp import NLP_MARGINS, Transcription, controls_of, states_from_core
 
@@ -88,11 +88,6 @@ def _sigint_sets(flag: threading.Event):
         signal.signal(signal.SIGINT, previous)
 
 
-def _exact(cw, csc, controls):
-    r = _core.simulate(cw, csc, np.ascontiguousarray(controls, dtype=float), _core.Margins.zero())
-    return r, float(r["terms"]["F"])
-
-
 def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float = math.inf,
                max_iter: int = DEFAULT_MAX_ITER, tol: float = 1e-8,
                hessian: str = "limited-memory", stall_iter: int = 200, stall_rtol: float = 1e-4,
@@ -108,22 +103,20 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
     objective and violation, runtime_s (building included), returned (which plan)."""
     t0 = time.perf_counter()
     cancel = cancel or threading.Event()
-    cw, csc = planners.core_world(world), planners.core_scenario(sc)
     fallback = np.asarray(controls if fallback is None else fallback, float)
-    _, f_warm = _exact(cw, csc, fallback)
+    f_warm = core.exact_rollout(world, sc, fallback)[3]["F"]
     nlp = Transcription(world, sc, margins)
     w0 = nlp.pack(states_from_core(uav, ugv), controls)
     best = {"F": f_warm, "controls": None, "k": -1}
 
     def simulate(U):
-        r, _ = _exact(cw, csc, U)
-        return r["uav"], r["ugv"], r["controls"]
+        return core.exact_rollout(world, sc, U)[:3]
 
     def candidate(w):
         # The iterate's controls, brought onto the goals and re-simulated: what plan()
         # would report for it.
         U = nlp.reach_goals(controls_of(w, sc.N), simulate)
-        return U, _exact(cw, csc, U)[1]
+        return U, core.exact_rollout(world, sc, U)[3]["F"]
     history = [f_warm]
 
     bar = None
@@ -242,15 +235,15 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     except ValueError as e:
         return planners.RawPlan(status="no_solution", settings=settings,
                                 message=f"ipopt needs a warm start; the guided plan failed: {e}")
-    r, _ = _exact(planners.core_world(ctx.world), planners.core_scenario(sc), g.controls)
-    uav, ugv, controls = r["uav"], r["ugv"], r["controls"]
+    uav, ugv, guided_controls, _ = core.exact_rollout(ctx.world, sc, g.controls)
+    controls = guided_controls
     if opts.retime:
         uav, ugv, controls = retimed(sc, uav, ugv)
     out = solve_from(ctx.world, sc, uav, ugv, controls,
                      time_limit_s=ctx.time_limit, max_iter=opts.max_iter, tol=opts.tol,
                      hessian=opts.hessian, stall_iter=opts.stall_iter,
                      stall_rtol=opts.stall_rtol, margins=margins, progress=ctx.progress,
-                     fallback=r["controls"])
+                     fallback=guided_controls)
     extra = {k: out[k] for k in ("ipopt_status", "returned", "F_warm", "build_s",
                                  "nlp_objective", "nlp_infeasibility")}
     return planners.RawPlan(status=out["status"], controls=out["controls"],
@@ -260,10 +253,8 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
 
 
 def _judge(world, sc, controls, lateral_limits):
-    cw, csc = planners.core_world(world), planners.core_scenario(sc)
-    r, _ = _exact(cw, csc, controls)
-    terms = {k: float(v) for k, v in r["terms"].items()}
-    return r, terms, not verify(world, sc, r["uav"], r["ugv"], lateral_limits=lateral_limits)
+    uav, ugv, eff, objective = core.exact_rollout(world, sc, controls)
+    return (uav, ugv, eff), objective, not verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
 
 
 def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float,
@@ -278,11 +269,10 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
         doc["reason"] = f"no plan to polish ({raw.status})"
         return replace(raw, extra=dict(raw.extra, polish=doc))
     if raw.controls is not None:
-        r0, before, feasible0 = _judge(world, sc, raw.controls, lateral_limits)
-        uav, ugv, controls = r0["uav"], r0["ugv"], r0["controls"]
+        (uav, ugv, controls), before, feasible0 = _judge(world, sc, raw.controls, lateral_limits)
     else:
         uav, ugv = np.asarray(raw.uav, float), np.asarray(raw.ugv, float)
-        controls, before = objective_from_states(world, sc, uav, ugv, lateral_limits=lateral_limits)
+        controls, before = core.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)
         feasible0 = not verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
     margins = NLP_MARGINS
     opts = _options({})

@@ -50,11 +50,9 @@ _UAV_COLS = [0, 1, 2, 3, 5, 6]       # of the core's UAV state (x, y, z, v, roll
 # verifier's bilinear lookups and its checks between states accept it. Band, clearances
 # and link cover the splines' difference from the bilinear grids and what happens between
 # a segment's ends and its midpoint; lateral acceleration and bank are computed exactly as
-# the verifier does, so they need no more than IPOPT's tolerance. The no-fly margin is
-# larger than the verifier needs (a zone's circle contains its polygon): F charges no-fly
-# violations through the signed-distance grid (docs/discretisation.md), which reads
-# negative up to about a metre outside a polygon.
-NLP_MARGINS = Margins(band=0.3, clearance=0.3, nofly=1.5, link=0.3, lat=0.01, bank=0.001)
+# the verifier does, so they need no more than IPOPT's tolerance; a zone's circle
+# contains its polygon, so the no-fly margin covers only the midpoint check.
+NLP_MARGINS = Margins(band=0.3, clearance=0.3, nofly=0.3, link=0.3, lat=0.01, bank=0.001)
 
 
 # --------------------------------------------------------------------------- lookups
