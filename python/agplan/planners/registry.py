@@ -66,7 +66,14 @@ def unregister(name: str) -> None:
     _REGISTRY.pop(name, None)
 
 
+# Planners that need an optional extra, and the extra that brings them.
+OPTIONAL_EXTRAS = {"ipopt": "nlp"}
+
+
 def get(name: str) -> Callable[[PlanContext], RawPlan]:
+    if name not in _REGISTRY and name in OPTIONAL_EXTRAS:
+        raise ValueError(f"planner {name!r} needs the extra {OPTIONAL_EXTRAS[name]!r}: "
+                         f"pip install 'agplan[{OPTIONAL_EXTRAS[name]}]'")
     if name not in _REGISTRY:
         raise ValueError(f"planner must be one of {', '.join(names())}, got {name!r}")
     return _REGISTRY[name]
