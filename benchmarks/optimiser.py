@@ -1,0 +1,188 @@
+#!/usr/bin/env python3
+"""How well the swarm optimises (docs/tracker.md): AIWPSO and PSO in the tracker encoding
+on Experiments 1-4, against the guided seed of the per-step encoding and, when CasADi is
+installed, the gradient-based ceiling (`--planner ipopt`) and `--polish`.
+
+For each experiment and seed it runs the default `agplan.plan` (AIWPSO, tracker encoding,
+600 x 1000, smoothing on) and the same with standard PSO, records F, the five terms,
+feasibility, the optimisation time and the exact history, then writes OUT/optimiser.json,
+OUT/optimiser.md (median and min-max per experiment, ratios to the ceiling and the seed, a
+Mann-Whitney rank test of AIWPSO against PSO) and OUT/convergence_expN.png (median
+history of both with their ranges). Results are saved after every run, and a rerun with
+the same OUT skips what is already there.
+
+    python benchmarks/optimiser.py --experiments 1-4 --seeds 1-10 --out out/optimiser
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+import agplan
+from agplan import _core
+from agplan.model.core import core_scenario, core_world
+from agplan.planners.guided import guided_controls, resolve_headings
+
+TERMS = ("F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")
+
+
+def span(text):
+    out = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    return out
+
+
+def run_one(exp, planner, seed, particles, iterations, polish=False):
+    t = time.perf_counter()
+    kw = {"polish": True} if polish else {}
+    res = agplan.plan(agplan.experiment(exp), planner=planner, seed=seed, particles=particles,
+                      iterations=iterations, progress=False, **kw)
+    return {"F": res.objective["F"], "terms": {k: res.objective[k] for k in TERMS},
+            "feasible": bool(res.feasible), "status": res.status,
+            "optimize_s": res.runtime_s["optimize"], "total_s": time.perf_counter() - t,
+            "history": [float(h) for h in res.history], "smoothing": res.smoothing["returned"],
+            "arrival_ugv_s": res.metrics["arrival_time_ugv_s"]}
+
+
+def guided_seed_F(exp):
+    world = agplan.paper_world()
+    sc = resolve_headings(world, agplan.experiment(exp))
+    u = guided_controls(world, sc)
+    return float(_core.simulate(core_world(world), core_scenario(sc), u)["terms"]["F"])
+
+
+def stats(xs):
+    xs = np.asarray(xs, dtype=float)
+    return float(np.median(xs)), float(xs.min()), float(xs.max())
+
+
+def report(doc, out: Path):
+    from scipy.stats import mannwhitneyu
+    lines = ["| exp | planner | feasible | F median | F min-max | / ceiling | / guided seed | "
+             "optimise s (median) | history falls |", "|---|---|---|---|---|---|---|---|---|"]
+    tests = []
+    for exp, d in sorted(doc["experiments"].items()):
+        ceil = d.get("ipopt", {}).get("F")
+        seed_F = d.get("guided_seed_F")
+        for planner in ("aiwpso", "pso", "aiwpso+polish"):
+            runs = list(d.get(planner, {}).values())
+            if not runs:
+                continue
+            F = [r["F"] for r in runs]
+            med, lo, hi = stats(F)
+            falls = sum(r["history"][-1] < r["history"][0] for r in runs)
+            ratio_c = f"{med / ceil:.3f}" if ceil else "-"
+            ratio_s = f"{med / seed_F:.3f}" if seed_F else "-"
+            t_opt = stats([r["optimize_s"] for r in runs])[0]
+            lines.append(f"| {exp} | {planner} | {sum(r['feasible'] for r in runs)}/{len(runs)} | "
+                         f"{med:,.0f} | {lo:,.0f}-{hi:,.0f} | {ratio_c} | {ratio_s} | "
+                         f"{t_opt:.2f} | {falls}/{len(runs)} |")
+        if ceil:
+            lines.append(f"| {exp} | ipopt (ceiling) | {d['ipopt']['feasible']} | "
+                         f"{ceil:,.0f} | | 1.000 | {ceil / seed_F:.3f} | "
+                         f"{d['ipopt']['optimize_s']:.0f} | |")
+        a = [r["F"] for r in d.get("aiwpso", {}).values()]
+        p = [r["F"] for r in d.get("pso", {}).values()]
+        if len(a) >= 3 and len(p) >= 3:
+            u = mannwhitneyu(a, p, alternative="two-sided")
+            diff = 100.0 * (np.median(a) - np.median(p)) / np.median(p)
+            tests.append(f"| {exp} | {len(a)} / {len(p)} | {diff:+.2f} % | {u.statistic:.0f} | "
+                         f"{u.pvalue:.3g} |")
+    text = "\n".join(lines)
+    if tests:
+        text += ("\n\nAIWPSO against PSO (tracker encoding), median F difference and "
+                 "Mann-Whitney U (two-sided); the paper claims -4.48 %.\n\n"
+                 "| exp | runs A / P | median dF | U | p |\n|---|---|---|---|---|\n"
+                 + "\n".join(tests))
+    (out / "optimiser.md").write_text(text + "\n")
+    return text
+
+
+def figures(doc, out: Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    for exp, d in doc["experiments"].items():
+        fig, ax = plt.subplots(figsize=(6.4, 4))
+        for planner, colour in (("aiwpso", "C0"), ("pso", "C1")):
+            runs = list(d.get(planner, {}).values())
+            if not runs:
+                continue
+            H = np.array([r["history"] for r in runs if len(r["history"]) == len(runs[0]["history"])])
+            it = np.arange(H.shape[1])
+            ax.fill_between(it, H.min(axis=0), H.max(axis=0), color=colour, alpha=0.2)
+            ax.plot(it, np.median(H, axis=0), color=colour,
+                    label=f"{planner.upper()} (median of {len(H)} seeds, range shaded)")
+        if "ipopt" in d:
+            ax.axhline(d["ipopt"]["F"], color="k", ls="--", lw=1, label="ipopt (ceiling)")
+        ax.set_xlabel("iteration")
+        ax.set_ylabel("best F so far (exact, double precision)")
+        ax.set_title(f"Experiment {exp}: tracker encoding, 600 particles")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / f"convergence_exp{exp}.png", dpi=120)
+        plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--experiments", default="1-4")
+    ap.add_argument("--seeds", default="1-10")
+    ap.add_argument("--particles", type=int, default=600)
+    ap.add_argument("--iterations", type=int, default=1000)
+    ap.add_argument("--planners", default="aiwpso,pso")
+    ap.add_argument("--ipopt", action="store_true", help="the ceiling, once per experiment")
+    ap.add_argument("--polish-seeds", default="", help="seeds to rerun with --polish")
+    ap.add_argument("--out", type=Path, default=Path("out/optimiser"))
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "optimiser.json"
+    doc = json.loads(path.read_text()) if path.exists() else {"experiments": {}}
+    doc["machine"] = {"kernel": _core.kernel_isa()}
+
+    def save():
+        path.write_text(json.dumps(doc, indent=1))
+
+    jobs = []
+    for exp in span(args.experiments):
+        d = doc["experiments"].setdefault(str(exp), {})
+        if "guided_seed_F" not in d:
+            d["guided_seed_F"] = guided_seed_F(exp)
+        for seed in span(args.seeds):
+            for planner in args.planners.split(","):
+                jobs.append((exp, planner, seed, False))
+        for seed in span(args.polish_seeds) if args.polish_seeds else []:
+            jobs.append((exp, "aiwpso", seed, True))
+        if args.ipopt:
+            jobs.append((exp, "ipopt", 1, False))
+    for exp, planner, seed, polish in jobs:
+        d = doc["experiments"][str(exp)]
+        if planner == "ipopt":
+            if "ipopt" in d:
+                continue
+            d["ipopt"] = run_one(exp, "ipopt", seed, args.particles, args.iterations)
+            print(f"exp {exp} ipopt F {d['ipopt']['F']:,.0f} in {d['ipopt']['optimize_s']:.0f} s",
+                  flush=True)
+            save()
+            continue
+        key = planner + ("+polish" if polish else "")
+        if str(seed) in d.setdefault(key, {}):
+            continue
+        r = run_one(exp, planner, seed, args.particles, args.iterations, polish=polish)
+        d[key][str(seed)] = r
+        print(f"exp {exp} {key} seed {seed}: F {r['F']:,.0f} feasible {r['feasible']} "
+              f"optimise {r['optimize_s']:.2f} s total {r['total_s']:.1f} s", flush=True)
+        save()
+    save()
+    print(report(doc, args.out))
+    figures(doc, args.out)
+
+
+if __name__ == "__main__":
+    main()
