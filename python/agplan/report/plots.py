@@ -456,7 +456,7 @@ def _fig_convergence(run: _Run):
     if ok.any():
         it = np.arange(len(hist))
         ax.plot(it[ok], hist[ok], color="black", lw=1.8, marker="o" if len(hist) < 30 else None,
-                ms=3, label=f"best F of the swarm: {_fmt_f(hist[ok][0])} at iteration 0, "
+                ms=3, label=f"best F so far (exact): {_fmt_f(hist[ok][0])} at iteration 0, "
                 f"{_fmt_f(hist[ok][-1])} after {len(hist) - 1}")
         ax.set_yscale("log")
         f_final = (run.doc.get("objective") or {}).get("F")
@@ -475,7 +475,7 @@ def _fig_convergence(run: _Run):
         ax.text(0.5, 0.5, "no convergence history saved", transform=ax.transAxes,
                 ha="center", va="center")
     ax.set_xlabel("iteration (0 = after initialisation)")
-    ax.set_ylabel("best F (log scale)")
+    ax.set_ylabel("best F so far, re-simulated in double (log scale)")
     ax.set_title(f"Convergence: {run.title}")
     ax.grid(True, which="both", alpha=0.25)
     tw = run.sc.get("terminal_weight")
