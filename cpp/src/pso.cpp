@@ -302,7 +302,27 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     const std::size_t top = std::min<std::size_t>(n, std::size_t(cfg.exact_candidates));
     std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(top), order.end(),
                       [&](std::size_t a, std::size_t b) { return pf[a] < pf[b] || (pf[a] == pf[b] && a < b); });
-    for (std::size_t r = 0; r < top; ++r) offer(as_plan(P.data() + s.at(0, order[r]), kBlock));
+    // The kernel's own terms judge the states only and with margins; the verifier also
+    // checks between the steps. The plan returned is the candidate whose reported F (the
+    // verifier's judgement, no margins) is lowest: the incumbent and the best personal
+    // bests, so that one fine plan is not lost to a violation between two steps.
+    std::vector<MatrixRM> cands;
+    if (incumbent.size()) cands.push_back(incumbent);
+    for (std::size_t r = 0; r < top; ++r) {
+      offer(as_plan(P.data() + s.at(0, order[r]), kBlock));
+      cands.push_back(as_plan(P.data() + s.at(0, order[r]), kBlock));
+    }
+    double best_reported = std::numeric_limits<double>::infinity();
+    for (const MatrixRM& a : cands) {
+      const Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a)
+                                : simulate(world, sc, a);
+      const double f = std::isfinite(r.terms.F) ? r.terms.F : 1e300;
+      if (f < best_reported) {
+        best_reported = f;
+        incumbent = a;
+      }
+    }
+    incumbent_cost = std::min(incumbent_cost, best_reported);
     if (!out.history.empty()) out.history.back() = incumbent_cost;
     serial_s += since(ts);
   }

@@ -40,9 +40,11 @@ struct Weights {
 };
 
 // How much the optimiser tightens each bound so that its float plan passes the exact
-// verifier; reported objectives use zero margins.
+// verifier; reported objectives use zero margins. The clearance margin covers the dip of
+// the bilinear EDT between two states (the verifier checks the segments, the kernel the
+// states): 0.1 m let a plan that cuts a bend at speed dip 0.3 m below it.
 struct Margins {
-  double band = 0.1, clearance = 0.1, nofly = 2.0, link = 0.2, lat = 0.05, bank = 0.005;
+  double band = 0.1, clearance = 0.4, nofly = 2.0, link = 0.2, lat = 0.05, bank = 0.005;
   static Margins zero() { return {0, 0, 0, 0, 0, 0}; }
   void validate() const;  // throws std::invalid_argument naming the field
 };
