@@ -53,7 +53,7 @@ def run_one(world, scenario, planner, init, seed, args, out_dir: Path) -> dict:
     if args.time_limit and planner == "rrtstar":
         kw["time_limit_s"] = args.time_limit
     res = agplan.plan(scenario, world, planner=planner, **kw)
-    res.save(out_dir)
+    res.save(out_dir, force=True)   # a re-run replaces its own earlier result
     row = {"planner": planner, "init": init, "seed": seed, "status": res.status,
            "feasible": bool(res.feasible), "runtime_s": res.runtime_s.get("total"),
            "optimize_s": res.runtime_s.get("optimize"), "dir": str(out_dir)}

@@ -10,10 +10,11 @@ from typing import Optional
 
 import numpy as np
 
-from . import _core, planners
+from . import _core, interrupts, planners
 from .checks import validate_problem, validate_settings
 from .scenario import Margins, Scenario
 from .smoothing import SmoothParams, smooth as smooth_plan
+from .status import Status
 from .verify import Violation, metrics as compute_metrics, verify
 
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
@@ -28,7 +29,7 @@ class PlanResult:
     """Everything one planning run produced. `feasible` is the verifier's verdict."""
     planner: str
     seed: int
-    status: str
+    status: Status
     feasible: bool
     violations: list
     scenario: Scenario
@@ -58,9 +59,11 @@ class PlanResult:
                 f"feasible={self.feasible} F={self.objective.get('F', float('nan')):.6g} "
                 f"violations={len(self.violations)}>")
 
-    def save(self, out_dir) -> None:
+    def save(self, out_dir, *, force: bool = False) -> None:
+        """Write out_dir/result.json and trajectory.csv atomically; an earlier result
+        there is replaced only with `force` (ValueError otherwise)."""
         from .results import save_result
-        save_result(self, out_dir)
+        save_result(self, out_dir, force=force)
 
 
 def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: int = 600,
@@ -68,14 +71,31 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
          guided_fraction: float = 0.15, threads: int = 0, time_limit_s: Optional[float] = None,
          margins: Optional[Margins] = None, lateral_limits: bool = True,
          progress: Optional[bool] = None, options: Optional[dict] = None,
-         smooth: bool = True, smooth_params: Optional[SmoothParams] = None) -> PlanResult:
+         smooth: bool = True, smooth_params: Optional[SmoothParams] = None,
+         cancel: Optional[interrupts.CancelToken] = None) -> PlanResult:
     """Plan both vehicles' trajectories for `scenario` on `world` (default: the built-in
     paper world). Raises ValueError on bad input; a well-formed but infeasible problem
     comes back with `feasible=False` and the violations named.
 
     `smooth` (default on) runs the PCHIP smoothing of MODEL.md section 6 on every
     planner's plan and returns the smoothed trajectory when the verifier accepts it, the
-    raw one otherwise; `res.raw` and `res.smoothing` say what happened."""
+    raw one otherwise; `res.raw` and `res.smoothing` say what happened.
+
+    Ctrl-C (SIGINT) during the run, or `cancel.request()` from another thread, stops
+    whichever phase is running (seeding, the core, smoothing) within a fraction of a
+    second; the best plan so far comes back with status interrupted."""
+    token = cancel if cancel is not None else interrupts.CancelToken()
+    with interrupts.active(token), interrupts.on_signals(token):
+        return _plan(scenario, world, planner, particles=particles, iterations=iterations,
+                     seed=seed, init=init, guided_fraction=guided_fraction, threads=threads,
+                     time_limit_s=time_limit_s, margins=margins, lateral_limits=lateral_limits,
+                     progress=progress, options=options, smooth=smooth,
+                     smooth_params=smooth_params, token=token)
+
+
+def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided_fraction,
+          threads, time_limit_s, margins, lateral_limits, progress, options, smooth,
+          smooth_params, token) -> PlanResult:
     t_start = time.perf_counter()
     smooth_params = smooth_params or SmoothParams()
     smooth_params.validate()
@@ -87,6 +107,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     validate_settings(particles, iterations, seed, threads, time_limit_s)
     if world is None:
         from .worldgen import paper_world
+        interrupts.phase("world")
         world = paper_world()
         world_source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
     else:
@@ -109,11 +130,27 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
                                guided_fraction=guided_fraction, threads=threads,
                                time_limit_s=time_limit_s, margins=margins, progress=progress,
                                options=dict(options or {}))
-    raw = run(ctx)
-    if raw.status == "invalid_input":
+    if token.requested:   # e.g. Ctrl-C while the world was built: nothing planned yet
+        raw = planners.RawPlan(status=Status.interrupted, message=f"{token.reason} before planning")
+    elif _at_goal(scenario):
+        raw = planners.RawPlan(status=Status.solved, controls=np.zeros((scenario.N, 5)),
+                               message="both vehicles start at rest on their goals: "
+                                       "standing still is the plan (nothing searched)")
+    else:
+        raw = run(ctx)
+    if Status.of(raw.status) is Status.invalid_input:
         raise ValueError(raw.message)
     return finish(ctx, planner, raw, world_source, lateral_limits, t_start,
                   smooth=smooth, smooth_params=smooth_params)
+
+
+def _at_goal(sc: Scenario) -> bool:
+    """Both vehicles at rest on their goals. Holding still then meets every constraint
+    the (validated) start does, with no distance travelled; a search would only add
+    motion (a swarm started from nothing turns and banks on the spot)."""
+    return (np.array_equal(np.asarray(sc.start_uav, float)[:3], np.asarray(sc.goal_uav, float)[:3])
+            and np.array_equal(np.asarray(sc.start_ugv, float)[:2], np.asarray(sc.goal_ugv, float)[:2])
+            and sc.speed_uav == 0 and sc.speed_ugv == 0)
 
 
 def _exact(world, sc: Scenario, controls: np.ndarray):
@@ -130,6 +167,9 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     is smoothed, and the smoothed one is returned only if the verifier accepts it."""
     sc, world = ctx.scenario, ctx.world
     N = sc.N
+    token = interrupts.current()
+    interrupts.phase("verifying")
+    status = Status.of(raw.status)
     has_plan = raw.controls is not None or raw.uav is not None
     if raw.controls is not None:
         uav, ugv, controls, objective = _exact(world, sc, raw.controls)
@@ -155,12 +195,21 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     params = smooth_params or SmoothParams()
     smoothing = {"enabled": bool(smooth), "returned": "raw", "outcome": "off", "tries": 0,
                  "control_points": 0, "params": asdict(params)}
+    s = None
     if not smooth:
         smoothing["reason"] = "smoothing switched off (--no-smooth)"
     elif not has_plan:
         smoothing["reason"] = "no plan to smooth"
+    elif token is not None and token.requested:
+        smoothing.update(outcome="interrupted", reason=f"{token.reason} before smoothing")
     else:
-        s = smooth_plan(world, sc, uav, ugv, params, lateral_limits=lateral_limits)
+        interrupts.phase("smoothing")
+        try:
+            s = smooth_plan(world, sc, uav, ugv, params, lateral_limits=lateral_limits)
+        except interrupts.Interrupted as e:
+            smoothing.update(outcome="interrupted",
+                             reason=f"{e} while smoothing; the raw plan is returned")
+    if s is not None:
         smoothing.update(outcome=s.outcome, tries=s.tries, control_points=s.control_points,
                          reason=s.reason)
         if s.smoothed:
@@ -173,6 +222,10 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
             else:
                 smoothing.update(outcome="fallback_raw",
                                  reason=f"smoothed plan failed verification: {s_viol[0]}")
+    if token is not None and token.requested and status is not Status.interrupted:
+        # Cancelled after the planner had finished (e.g. while smoothing): the run as a
+        # whole was cut short.
+        status = Status.interrupted
     mets = dict(mets, smoothing_outcome=smoothing["outcome"])
     raw_doc["metrics"] = dict(raw_doc["metrics"], smoothing_outcome="off")
 
@@ -189,7 +242,7 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     settings.update(raw.settings)
     now = time.perf_counter()
     runtime = {"optimize": float(raw.runtime_s), "smooth": now - t_smooth, "total": now - t_start}
-    return PlanResult(planner=planner, seed=ctx.seed, status=raw.status, feasible=not violations,
+    return PlanResult(planner=planner, seed=ctx.seed, status=status, feasible=not violations,
                       violations=violations, scenario=sc, settings=settings, uav=uav, ugv=ugv,
                       controls=controls, objective=objective, metrics=mets, runtime_s=runtime,
                       history=np.asarray(raw.history), message=raw.message,

@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
-
-from . import planners
 from pathlib import Path
 
 EXIT_FEASIBLE, EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+# How many violations the plan summary prints (`agplan verify DIR` prints them all).
+SUMMARY_VIOLATIONS = 10
+
+Z_HELP = ("Z is absolute (metres, the map's elevation datum), not a height over the ground: "
+          "the UAV must fly 10-35 m over the ground under the UGV and 2 m over the terrain "
+          "below itself; `agplan world --nearest X,Y` prints a valid point and its Z range")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -19,43 +25,61 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(EXIT_BAD_INPUT)
 
 
-def _triple(text: str):
+def _numbers(text: str, n: int, what: str):
     try:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,Z, got {text!r}") from None
-    if len(vals) != 3:
-        raise argparse.ArgumentTypeError(f"expected X,Y,Z, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if n and len(vals) != n:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
     return tuple(vals)
 
 
+def _triple(text: str):
+    return _numbers(text, 3, "X,Y,Z")
+
+
+def _pair(text: str):
+    return _numbers(text, 2, "X,Y")
+
+
 def _weights(text: str):
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected b1,b2,b3,b4,b5, got {text!r}") from None
-    return vals
+    return list(_numbers(text, 0, "b1,b2,b3,b4,b5"))
+
+
+# plan flags that only some planners read, and the run setting behind each
+# (planners.RUN_SETTINGS); their defaults apply when the flag is not given.
+_PLANNER_FLAGS = {"particles": ("--particles", 600), "iterations": ("--iterations", 1000),
+                  "init": ("--init", "guided"), "threads": ("--threads", 0),
+                  "time_limit": ("--time-limit", None)}
+_SETTING_OF_FLAG = {"particles": "particles", "iterations": "iterations", "init": "init",
+                    "threads": "threads", "time_limit": "time_limit_s"}
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import planners
     p = _Parser(prog="agplan", description="Cooperative UAV-UGV trajectory planning in mountains.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    pl = sub.add_parser("plan", help="plan one scenario and write DIR/result.json, trajectory.csv")
+    pl = sub.add_parser("plan", help="plan one scenario and write DIR/result.json, trajectory.csv",
+                        epilog=Z_HELP + ".")
     where = pl.add_mutually_exclusive_group()
     where.add_argument("--experiment", type=int, choices=[1, 2, 3, 4], help="the paper's Experiment N")
-    where.add_argument("--start", type=_triple, help="shared start X,Y,Z (with --goal)")
-    pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start)")
-    from . import planners
-    pl.add_argument("--planner", default="aiwpso", choices=planners.names(),
-                    help="aiwpso (the paper's), pso (Experiment 5) or a baseline such as apso")
-    pl.add_argument("--particles", type=int, default=600)
-    pl.add_argument("--iterations", type=int, default=1000)
+    where.add_argument("--start", type=_triple,
+                       help="shared start X,Y,Z of both vehicles (with --goal); Z is absolute, "
+                            "10-35 m over the ground there")
+    pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start), Z as for --start")
+    pl.add_argument("--planner", default="aiwpso", metavar="NAME",
+                    help=f"one of {', '.join(planners.names())}: aiwpso (the paper's, default), "
+                         f"pso (Experiment 5) or a baseline")
+    pl.add_argument("--particles", type=int, default=None, help="swarm size (default 600; swarm planners)")
+    pl.add_argument("--iterations", type=int, default=None,
+                    help="iterations (default 1000; swarm planners)")
     pl.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")
     pl.add_argument("--weights", type=_weights, default=None, help="b1,b2,b3,b4,b5 (sum 1)")
-    pl.add_argument("--init", default="guided", choices=["guided", "random"],
+    pl.add_argument("--init", default=None, choices=["guided", "random"],
                     help="guided (default): part of the swarm seeded from the road; random: the paper's")
-    pl.add_argument("--threads", type=int, default=0, help="0 = all cores")
+    pl.add_argument("--threads", type=int, default=None, help="0 = all cores (default; swarm planners)")
     pl.add_argument("--time-limit", type=float, default=None, help="seconds; best so far after it")
     pl.add_argument("--world", type=Path, default=None, help="a world .npz (default: built-in)")
     pl.add_argument("--no-lateral-limits", action="store_true",
@@ -66,20 +90,44 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a planner option, repeatable (e.g. velocity_clamp=0.001 for the "
                          "swarms, iterations=8000 for rrtstar)")
     pl.add_argument("--no-plots", action="store_true", help="do not draw the figures")
-    pl.add_argument("--out", type=Path, required=True)
+    pl.add_argument("--out", type=Path, required=True,
+                    help="result folder: new, empty, or (with --force) an earlier result")
+    pl.add_argument("--force", action="store_true", help="replace an earlier result in --out")
     pl.add_argument("--quiet", action="store_true")
+    pl.add_argument("--verbose", action="store_true",
+                    help="print each phase (world, seeding, optimising, smoothing, ...) as it starts")
 
     ve = sub.add_parser("verify", help="re-verify DIR/trajectory.csv from its states")
     ve.add_argument("dir", type=Path)
-    ve.add_argument("--world", type=Path, default=None)
+    ve.add_argument("--world", type=Path, default=None,
+                    help="the world .npz the run was planned on (default: the one result.json names)")
 
     po = sub.add_parser("plot", help="redraw the figures of DIR from its saved files")
     po.add_argument("dir", type=Path)
+    po.add_argument("--world", type=Path, default=None,
+                    help="the world .npz the run was planned on (default: the one result.json names)")
 
-    wo = sub.add_parser("world", help="describe the built-in world, or save it")
+    wo = sub.add_parser("world", help="describe the built-in world (or --world FILE), or save it",
+                        epilog=Z_HELP + ".")
+    wo.add_argument("--world", type=Path, default=None, help="describe this world .npz instead")
     wo.add_argument("--save", type=Path, default=None, metavar="FILE.npz")
     wo.add_argument("--cell-size", type=float, default=2.0)
+    wo.add_argument("--info", action="store_true",
+                    help="print the map's bounds, heights and the experiments' points in words")
+    wo.add_argument("--nearest", type=_pair, default=None, metavar="X,Y",
+                    help="print the valid road point nearest to X,Y and the Z range over it")
     return p
+
+
+def _load_world(path: Path, flag: str = "--world"):
+    from .world import World
+    try:
+        return World.load(path)
+    except (OSError, ValueError) as e:
+        # World.load's messages start with the path; say which flag gave it.
+        text = str(e)
+        text = text[len(str(path)):].lstrip(": ") if text.startswith(str(path)) else text
+        raise ValueError(f"{flag} {path}: {text}") from None
 
 
 def _print_summary(res) -> None:
@@ -104,31 +152,35 @@ def _print_summary(res) -> None:
     w = max(len(a) for a, _ in rows)
     for a, b in rows:
         print(f"  {a:<{w}}  {b}")
-    for v in res.violations[:10]:
+    for v in res.violations[:SUMMARY_VIOLATIONS]:
         print(f"  violation: {v.message}")
+    more = len(res.violations) - SUMMARY_VIOLATIONS
+    if more > 0:
+        print(f"  ... and {more} more violation(s); `agplan verify DIR` lists them all")
 
 
-def _cmd_plan(args) -> int:
-    from .api import plan
-    from .scenario import Scenario, Weights, experiment
-    from .world import World
-    if args.experiment is None and args.start is None:
-        args.experiment = 1
-    if (args.start is None) != (args.goal is None):
-        raise ValueError("--start and --goal go together")
-    kw = {}
-    if args.weights is not None:
-        kw["weights"] = Weights.from_sequence(args.weights)
-    if args.start is not None:
-        sc = Scenario.from_points(args.start, args.goal, name="custom", **kw)
-    else:
-        sc = experiment(args.experiment, **kw)
-    world = None
-    if args.world is not None:
-        world = World.load(args.world)
-        world.source = {"kind": "npz", "path": str(args.world.resolve())}
+def _check_planner_flags(args) -> dict:
+    """The run settings for plan(): the flags given, refused where the planner does not
+    read them, defaults for the rest."""
+    from . import planners
+    try:
+        used = planners.settings_of(args.planner)
+    except ValueError as e:
+        raise ValueError(f"--planner {args.planner}: {e}") from None
+    given = [flag for flag in _PLANNER_FLAGS if getattr(args, flag) is not None]
+    wrong = [f for f in given if _SETTING_OF_FLAG[f] not in used]
+    if wrong:
+        flags = ", ".join(_PLANNER_FLAGS[f][0] for f in wrong)
+        takes = ", ".join(_PLANNER_FLAGS[f][0] for f in _PLANNER_FLAGS if _SETTING_OF_FLAG[f] in used)
+        raise ValueError(f"{flags} do(es) not apply to --planner {args.planner} (it reads "
+                         f"{takes or 'none of the swarm flags'}, --seed and --option KEY=VALUE)")
+    return {_SETTING_OF_FLAG[f]: (default if getattr(args, f) is None else getattr(args, f))
+            for f, (_, default) in _PLANNER_FLAGS.items()}
+
+
+def _parse_options(items) -> dict:
     options = {}
-    for item in args.option:
+    for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise ValueError(f"--option must be KEY=VALUE, got {item!r}")
@@ -136,33 +188,74 @@ def _cmd_plan(args) -> int:
             options[key] = int(text) if text.strip().lstrip("+-").isdigit() else float(text)
         except ValueError:
             raise ValueError(f"--option {key}: value must be a number, got {text!r}") from None
-    res = plan(sc, world, planner=args.planner, particles=args.particles,
-               iterations=args.iterations, seed=args.seed, init=args.init, threads=args.threads,
-               time_limit_s=args.time_limit, lateral_limits=not args.no_lateral_limits,
+    return options
+
+
+def _cmd_plan(args, token) -> int:
+    from .api import plan
+    from .results import check_out_dir, result_dir, write_result_files
+    from .scenario import Scenario, Weights, experiment
+    from .status import Status
+    # Everything the run needs is checked before it starts: a bad --out found after
+    # minutes of planning would lose them.
+    check_out_dir(args.out, args.force, "--out")
+    if args.experiment is None and args.start is None:
+        args.experiment = 1
+    if (args.start is None) != (args.goal is None):
+        raise ValueError("--start and --goal go together")
+    run = _check_planner_flags(args)
+    kw = {}
+    if args.weights is not None:
+        kw["weights"] = Weights.from_sequence(args.weights)
+    if args.start is not None:
+        sc = Scenario.from_points(args.start, args.goal, name="custom", **kw)
+    else:
+        sc = experiment(args.experiment, **kw)
+    world = _load_world(args.world) if args.world is not None else None
+    options = _parse_options(args.option)
+    res = plan(sc, world, planner=args.planner, seed=args.seed,
+               lateral_limits=not args.no_lateral_limits,
                progress=None if not args.quiet else False, smooth=not args.no_smooth,
-               options=options)
-    res.save(args.out)
-    if not args.no_plots:
-        try:
-            from .plots import plot_run
-        except ImportError:
-            plot_run = None
-        if plot_run is not None:
-            plot_run(args.out)
+               options=options, cancel=token, **run)
+    interrupted = res.status is Status.interrupted or token.requested
+    figures_note = ""
+    token.enter("writing")
+    with result_dir(args.out, args.force, "--out") as tmp:
+        write_result_files(res, tmp)
+        if args.no_plots:
+            pass
+        elif interrupted:
+            figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
+        else:
+            figures_note = _draw_figures(tmp, world)
+    if figures_note:
+        print(f"agplan: {figures_note}", file=sys.stderr)
     if not args.quiet:
         print(f"agplan plan -> {args.out}")
         _print_summary(res)
-    if res.status == "interrupted":
+    if interrupted:
         return EXIT_INTERRUPTED
     return EXIT_FEASIBLE if res.feasible else EXIT_INFEASIBLE
+
+
+def _draw_figures(run_dir, world) -> str:
+    """Draw the figures into run_dir; a figure that fails must not cost the result."""
+    try:
+        from .plots import plot_run
+    except ImportError as e:
+        return f"figures not drawn ({e})"
+    try:
+        plot_run(run_dir, world=world)
+    except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
+        return f"warning: figures not drawn ({type(e).__name__}: {e}); `agplan plot DIR` retries"
+    return ""
 
 
 def _cmd_verify(args) -> int:
     from .results import load_result, load_world_for, scenario_from_dict
     from .verify import verify
-    from .world import World
     doc, uav, ugv = load_result(args.dir)
-    world = World.load(args.world) if args.world else load_world_for(doc)
+    world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc["scenario"])
     lateral = doc.get("settings", {}).get("lateral_limits", True)
     violations = verify(world, sc, uav, ugv, lateral_limits=lateral)
@@ -177,17 +270,26 @@ def _cmd_verify(args) -> int:
 
 def _cmd_plot(args) -> int:
     from .plots import plot_run
-    for path in plot_run(args.dir):
+    world = _load_world(args.world) if args.world else None
+    for path in plot_run(args.dir, world=world):
         print(path)
     return 0
 
 
 def _cmd_world(args) -> int:
     from .worldgen import paper_world
-    w = paper_world(cell_size=args.cell_size)
+    if args.world is not None:
+        w = _load_world(args.world)
+    else:
+        w = paper_world(cell_size=args.cell_size)
     if args.save is not None:
         w.save(args.save)
         print(f"saved {args.save}")
+    if args.nearest is not None:
+        return _print_nearest(w, args.nearest)
+    if args.info:
+        _print_info(w, builtin=args.world is None)
+        return 0
     xmin, xmax, ymin, ymax = w.bounds
     print(json.dumps({"rows": int(w.elevation.shape[0]), "cols": int(w.elevation.shape[1]),
                       "cell_size": w.cell_size, "x": [xmin, xmax], "y": [ymin, ymax],
@@ -197,6 +299,60 @@ def _cmd_world(args) -> int:
     return 0
 
 
+def _print_nearest(w, xy) -> int:
+    from .checks import nearest_road_point, uav_z_range
+    from .scenario import Limits
+    lim = Limits()
+    xmin, xmax, ymin, ymax = w.bounds
+    if not (xmin <= xy[0] <= xmax and ymin <= xy[1] <= ymax):
+        raise ValueError(f"--nearest {xy[0]:g},{xy[1]:g} is outside the map x [{xmin:g}, {xmax:g}], "
+                         f"y [{ymin:g}, {ymax:g}]")
+    near = nearest_road_point(w, xy, lim)
+    if near is None:
+        print("no road cell in this world has room for the UGV")
+        return EXIT_INFEASIBLE
+    x, y, d = near
+    lo, hi = uav_z_range(w, (x, y), (x, y), lim)
+    print(f"nearest valid road point to ({xy[0]:g}, {xy[1]:g}): ({x:g}, {y:g}), {d:.2f} m away")
+    print(f"  ground {float(w.height(x, y)):.2f} m, road clearance {float(w.clearance(x, y)):.2f} m "
+          f"(needs {lim.ugv_clearance_m:g} m)")
+    print(f"  UAV over it: Z in [{lo:.2f}, {hi:.2f}] m (absolute)")
+    print(f"  e.g. --start {x:g},{y:g},{0.5 * (lo + hi):.1f}")
+    return 0
+
+
+def _print_info(w, builtin: bool) -> None:
+    from .checks import uav_z_range
+    from .scenario import EXPERIMENTS, Limits
+    lim = Limits()
+    xmin, xmax, ymin, ymax = w.bounds
+    rows, cols = w.shape
+    print(f"map: x [{xmin:g}, {xmax:g}] m, y [{ymin:g}, {ymax:g}] m ({rows} x {cols} cells of "
+          f"{w.cell_size:g} m)")
+    print(f"elevation: {float(w.elevation.min()):.2f} to {float(w.elevation.max()):.2f} m")
+    print(f"roads: {float(w.drivable.mean()) * 100:.1f} % of the cells drivable; "
+          f"{len(w.nofly)} no-fly zone(s)")
+    print(Z_HELP + ".")
+    if not builtin:
+        return
+    print("experiments (start -> goal, X,Y,Z; the Z range valid at each point):")
+    for n, (start, goal) in EXPERIMENTS.items():
+        parts = []
+        for p in (start, goal):
+            lo, hi = uav_z_range(w, p, p, lim)
+            parts.append(f"{p[0]:g},{p[1]:g},{p[2]:g} (Z in [{lo:.1f}, {hi:.1f}])")
+        print(f"  {n}: {parts[0]} -> {parts[1]}")
+
+
+def _phase_printer():
+    import time
+    t0 = time.perf_counter()
+
+    def show(name: str) -> None:
+        print(f"agplan: [{time.perf_counter() - t0:6.2f} s] {name}", file=sys.stderr, flush=True)
+    return show
+
+
 def main(argv=None) -> int:
     try:
         args = build_parser().parse_args(argv)
@@ -204,7 +360,12 @@ def main(argv=None) -> int:
         return int(e.code or 0)
     try:
         if args.command == "plan":
-            return _cmd_plan(args)
+            from . import interrupts
+            # Ctrl-C and SIGTERM cancel the run instead of killing it: the best plan so far
+            # is written, then the exit code is 130.
+            token = interrupts.CancelToken(on_phase=_phase_printer() if args.verbose else None)
+            with interrupts.on_signals(token, (signal.SIGINT, signal.SIGTERM)):
+                return _cmd_plan(args, token)
         if args.command == "verify":
             return _cmd_verify(args)
         if args.command == "plot":
@@ -213,7 +374,7 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"agplan: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (FileNotFoundError, KeyError) as e:
+    except FileNotFoundError as e:
         print(f"agplan: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -20,6 +20,7 @@ from typing import Optional
 import numpy as np
 from scipy import ndimage
 
+from . import interrupts
 from .reference import G, step
 from .roads import path_heading, road_path
 from .scenario import Scenario
@@ -180,6 +181,7 @@ def uav_reference_path(world, road, z_mid: float, margin: float = _ZONE_MARGIN,
         for a, b in _runs(near):
             cands = {}
             for side in (+1, -1):
+                interrupts.check()
                 pts = P[a:b, None, :] + side * n[a:b, None, :] * grid[None, :, None]
                 sd = _polygon_sdf(pts.reshape(-1, 2), poly).reshape(b - a, len(grid))
                 bad = sd < margin
@@ -354,6 +356,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
     yaw_hard = 0.98 * lim.uav_yaw_rate_max
     pitch_hard = 0.96 * lim.uav_pitch_max
     for i in range(N):
+        interrupts.check()   # a run cancelled while seeding stops here
         # ---------------- UGV: speed from the profile, steering by pure pursuit, both
         # computed for the state i+1 that this step's kinematics already fix.
         gx, gy, gv, gh, gs = ugv

@@ -7,7 +7,10 @@ geometric path smoothed afterwards, such as RRT*), never both.
 """
 from __future__ import annotations
 
+import atexit
+import contextvars
 import math
+import signal
 import sys
 import threading
 from dataclasses import dataclass, field
@@ -15,9 +18,10 @@ from typing import Callable, Dict, Optional
 
 import numpy as np
 
-from . import _core
+from . import _core, interrupts
 from .reference import control_box
 from .scenario import Margins, Scenario
+from .status import Status
 
 __all__ = ["PlanContext", "RawPlan", "register", "get", "names", "run_interruptible",
            "core_world", "core_scenario", "core_margins", "guided_seeds", "jittered_seeds",
@@ -47,7 +51,7 @@ class PlanContext:
 
 @dataclass
 class RawPlan:
-    status: str                               # a Status name (types.hpp)
+    status: Status                            # how the run ended (a name is accepted too)
     controls: Optional[np.ndarray] = None     # (N, 5) commanded controls, or
     uav: Optional[np.ndarray] = None          # (N+1, 7) and
     ugv: Optional[np.ndarray] = None          # (N+1, 5) finished states
@@ -61,17 +65,43 @@ class RawPlan:
 
 
 _REGISTRY: Dict[str, Callable[[PlanContext], RawPlan]] = {}
+# Which of plan()'s run settings each planner reads (the others do not apply to it).
+RUN_SETTINGS = ("particles", "iterations", "init", "threads", "time_limit_s")
+_SETTINGS: Dict[str, tuple] = {}
+# Planners this build cannot run, with the reason (e.g. the core was built without OMPL).
+_UNAVAILABLE: Dict[str, str] = {}
 
 
-def register(name: str, fn: Callable[[PlanContext], RawPlan]) -> None:
+def register(name: str, fn: Callable[[PlanContext], RawPlan],
+             settings: tuple = RUN_SETTINGS) -> None:
+    unknown = set(settings) - set(RUN_SETTINGS)
+    if unknown:
+        raise ValueError(f"planner {name}: unknown run settings {sorted(unknown)}")
     _REGISTRY[name] = fn
+    _SETTINGS[name] = tuple(settings)
+    _UNAVAILABLE.pop(name, None)
+
+
+def unavailable(name: str, reason: str) -> None:
+    """Record that planner `name` is not in this build, and why (get() says so)."""
+    if name not in _REGISTRY:
+        _UNAVAILABLE[name] = reason
 
 
 def get(name: str) -> Callable[[PlanContext], RawPlan]:
     _load_optional()
     if name not in _REGISTRY:
+        if name in _UNAVAILABLE:
+            raise ValueError(f"planner {name!r} is not available in this build: "
+                             f"{_UNAVAILABLE[name]}")
         raise ValueError(f"planner must be one of {', '.join(names())}, got {name!r}")
     return _REGISTRY[name]
+
+
+def settings_of(name: str) -> tuple:
+    """The run settings (RUN_SETTINGS) planner `name` reads."""
+    get(name)
+    return _SETTINGS[name]
 
 
 def names() -> list:
@@ -149,16 +179,24 @@ def core_margins(m: Margins) -> "_core.Margins":
 
 def run_interruptible(fn, total: int, show: Optional[bool], desc: str = "planning"):
     """Run fn(progress) on a worker thread (the core releases the GIL) so that the main
-    thread can draw progress and turn Ctrl-C into a cancel request. `progress` is a
-    `_core.Progress` the core polls once per iteration."""
-    prog = _core.Progress()
+    thread can draw progress and pass a cancel request on. `progress` is a `_core.Progress`
+    the core polls once per iteration, cancelled with the run's CancelToken (Ctrl-C within
+    plan()); outside a run, a KeyboardInterrupt cancels it. Returns only once the worker
+    has finished, so that no core thread outlives the call."""
+    token = interrupts.current() or interrupts.CancelToken()
+    prog = token.progress()
     box: dict = {}
+    done = threading.Event()
+    context = contextvars.copy_context()
 
     def work():
         try:
-            box["out"] = fn(prog)
+            box["out"] = context.run(fn, prog)
         except BaseException as e:  # handed back to the caller's thread
             box["err"] = e
+        finally:
+            done.set()
+            _LIVE.pop(prog, None)
 
     th = threading.Thread(target=work, name="agplan-solve", daemon=True)
     bar = None
@@ -167,26 +205,44 @@ def run_interruptible(fn, total: int, show: Optional[bool], desc: str = "plannin
     if show:
         from tqdm import tqdm
         bar = tqdm(total=total, unit="it", desc=desc, leave=False)
+    _LIVE[prog] = done
     th.start()
     try:
-        while th.is_alive():
+        # Waiting on our own Event, not on Thread.join: a KeyboardInterrupt raised inside
+        # join() can leave the thread marked as finished while it still runs.
+        while not done.is_set():
             try:
-                th.join(0.1)
+                done.wait(0.1)
+                if bar is not None:
+                    bar.n = int(prog.iteration)
+                    bar.set_postfix_str(f"best {prog.best_cost:.4g}", refresh=False)
+                    bar.refresh()
             except KeyboardInterrupt:
-                prog.cancel()
-            if bar is not None:
-                bar.n = int(prog.iteration)
-                bar.set_postfix_str(f"best {prog.best_cost:.4g}", refresh=False)
-                bar.refresh()
-    except KeyboardInterrupt:
-        prog.cancel()
-        th.join()
+                token.request(signal.SIGINT)
     finally:
+        if not done.is_set():   # an exception other than Ctrl-C: stop the core, then wait
+            prog.cancel()
+            done.wait()
         if bar is not None:
             bar.close()
+    th.join()
     if "err" in box:
         raise box["err"]
     return box["out"]
+
+
+# Progress of the core calls still running; at interpreter exit they are cancelled and
+# waited for, because a core thread still running when the process exits aborts it.
+_LIVE: dict = {}
+
+
+@atexit.register
+def _cancel_live() -> None:
+    live = list(_LIVE.items())
+    for prog, _ in live:
+        prog.cancel()
+    for _, done in live:
+        done.wait(5.0)
 
 
 # --- the swarm planners: AIWPSO (default) and standard PSO (Experiment 5) ---------------
@@ -194,17 +250,31 @@ def run_interruptible(fn, total: int, show: Optional[bool], desc: str = "plannin
 def guided_seeds(ctx: PlanContext, n: int) -> list:
     """The guided initialisation: closed-loop tracking of the road path at several cruise
     speeds (distinct seeds are what a swarm can combine), plus jittered copies."""
-    from .guided import guided_controls
+    from .guided import guided_plan, uav_reference_path
+    from .roads import road_path
     sc = ctx.scenario
     k = max(1, int(round(ctx.guided_fraction * n)))
     scales = np.linspace(0.7, 1.6, min(k, 7))
     base = []
-    for s in scales:
-        try:
-            base.append(guided_controls(ctx.world, sc, speed_scale=float(s)))
-        except ValueError:
-            continue
+    try:
+        # The paths do not depend on the speed: found once, tracked at every speed.
+        road = road_path(ctx.world, sc.start_ugv[:2], sc.goal_ugv[:2],
+                         clearance=sc.limits.ugv_clearance_m)
+        z_mid = 0.5 * (sc.limits.h_min_m + sc.limits.h_max_m)
+        qpath = uav_reference_path(ctx.world, road, z_mid)[0] if len(road) >= 3 else None
+        for s in scales:
+            try:
+                base.append(guided_plan(ctx.world, sc, speed_scale=float(s), road=road,
+                                        uav_path=qpath).controls)
+            except ValueError:
+                continue
+    except ValueError:
+        pass
+    except interrupts.Interrupted:
+        pass   # the seeds so far; the core then returns the best of its first swarm
     if not base:
+        if interrupts.current() is not None and interrupts.current().requested:
+            return []
         raise ValueError("no road path connects start_ugv and goal_ugv with the UGV clearance")
     return jittered_seeds(base, k, np.random.default_rng(ctx.seed), sc.limits)
 
@@ -250,15 +320,19 @@ def swarm_options(ctx: PlanContext, cfg: "_core.PsoConfig") -> "_core.PsoConfig"
 
 def _swarm(adaptive: bool):
     def run(ctx: PlanContext) -> RawPlan:
+        # The core's copy of the world first: a run cancelled while seeding still needs
+        # it, and then it is not on the way out.
+        cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
         initial, note = [], ""
         if ctx.init == "guided":
+            interrupts.phase("seeding")
             try:
                 initial = guided_seeds(ctx, ctx.particles)
             except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
                 note = f"guided seeds unavailable ({e}); uniform initialisation only. "
         cfg = swarm_options(ctx, swarm_config(ctx, adaptive))
         solver = _core.SwarmPlanner(cfg)
-        cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
+        interrupts.phase("optimising")
         out = run_interruptible(
             lambda prog: solver.plan(cw, csc, cm, initial, ctx.time_limit, prog),
             ctx.iterations, ctx.progress)
@@ -266,8 +340,8 @@ def _swarm(adaptive: bool):
                     "w_fixed": None if adaptive else cfg.w_fixed,
                     "velocity_clamp": cfg.velocity_clamp, "kernel": _core.kernel_isa(),
                     "guided_seeds": len(initial)}
-        status = _core.status_name(out.status)
-        return RawPlan(status=status, controls=np.asarray(out.controls) if _core.has_plan(out.status) else None,
+        status = Status.of(out.status)
+        return RawPlan(status=status, controls=np.asarray(out.controls) if status.has_plan else None,
                        history=np.asarray(out.history), iterations=int(out.iterations),
                        evaluations=int(out.evaluations), runtime_s=float(out.runtime_s),
                        message=note + out.message, settings=settings)

@@ -56,8 +56,11 @@ class _Run:
 
     def __init__(self, run_dir, world=None):
         from .results import load_result, load_world_for
+        from .world import World
         self.dir = Path(run_dir)
         self.doc, self.uav, self.ugv = load_result(self.dir)
+        if isinstance(world, (str, Path)):
+            world = World.load(world)
         self.world = world if world is not None else load_world_for(self.doc)
         sc = self.doc.get("scenario", {})
         self.sc = sc
@@ -586,8 +589,9 @@ def plot_run(run_dir, formats: Sequence[str] = ("png",), html: bool = True,
     """Draw every figure of a saved run next to its result.json; return the paths written.
 
     `formats` are matplotlib file formats ("png", "pdf", "svg"); `scene.html` is written
-    too when plotly is importable and `html` is true. `world` overrides the world named in
-    result.json (for example one already loaded)."""
+    too when plotly is importable and `html` is true. `world` (a World or the path of a
+    world .npz) overrides the world named in result.json: a run planned on a world built
+    in Python records none, and a world file may have moved."""
     if isinstance(formats, str):
         formats = (formats,)
     run = _Run(run_dir, world=world)

@@ -4,6 +4,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import secrets
+import shutil
+from contextlib import contextmanager
 from dataclasses import asdict, fields
 from pathlib import Path
 
@@ -12,7 +15,8 @@ import numpy as np
 from .scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
-           "scenario_from_dict", "load_world_for"]
+           "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
+           "write_result_files"]
 
 STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
                  "ugv_x", "ugv_y", "ugv_v", "ugv_heading", "ugv_steer"]
@@ -83,9 +87,97 @@ def _raw_summary(raw: dict) -> dict:
             "objective": raw["objective"], "metrics": raw["metrics"]}
 
 
-def save_result(res, out_dir) -> None:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+RESULT_FILE = "result.json"
+
+
+def check_out_dir(out_dir, force: bool = False, name: str = "out_dir") -> Path:
+    """Raise ValueError, naming `name` (the caller's word for the folder, e.g. "--out"),
+    unless a result can be written to `out_dir`: it does not exist yet (its nearest
+    existing parent being a writable folder), or it is an empty folder, or it holds an
+    earlier agplan result (a result.json) and `force` is set. Returns the folder, resolved."""
+    out = Path(out_dir).expanduser().resolve()
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise ValueError(f"{name} {out_dir}: exists and is not a folder")
+        entries = sorted(e.name for e in out.iterdir())
+        if entries:
+            if RESULT_FILE not in entries:
+                raise ValueError(f"{name} {out_dir}: the folder is not empty and holds no agplan "
+                                 f"result ({len(entries)} entries, e.g. {entries[0]!r}); "
+                                 f"choose an empty or new folder")
+            if not force:
+                flag = "--force" if name.startswith("--") else "force=True"
+                raise ValueError(f"{name} {out_dir}: holds an earlier result; pass {flag} to "
+                                 f"replace it")
+        parent = out.parent
+    else:
+        parent = out.parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            raise ValueError(f"{name} {out_dir}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {out_dir}: cannot write in {parent}")
+    return out
+
+
+@contextmanager
+def result_dir(out_dir, force: bool = False, name: str = "out_dir"):
+    """Write a result atomically: the block writes into a new folder beside `out_dir`,
+    which is renamed to `out_dir` when the block ends without an exception (replacing an
+    earlier result only with `force`); on an exception the folder is removed. A crash or a
+    kill therefore leaves either the earlier state or the whole new result (and at worst a
+    hidden `.NAME.tmp-*` folder beside it), never a half-written result."""
+    out = check_out_dir(out_dir, force, name)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.tmp-{secrets.token_hex(4)}"
+    tmp.mkdir()
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    try:
+        _publish(tmp, out, force, name, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _publish(tmp: Path, out: Path, force: bool, name: str, shown) -> None:
+    check_out_dir(out, force, name)   # again: the folder may have changed meanwhile
+    if out.is_dir() and any(out.iterdir()):
+        old = out.parent / f".{out.name}.old-{secrets.token_hex(4)}"
+        os.rename(out, old)
+        os.rename(tmp, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, out)   # onto nothing, or onto an empty folder
+    _fsync_dir(out.parent)
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def save_result(res, out_dir, *, force: bool = False) -> None:
+    """Write DIR/result.json and DIR/trajectory.csv atomically (see result_dir)."""
+    with result_dir(out_dir, force) as tmp:
+        write_result_files(res, tmp)
+
+
+def write_result_files(res, out: Path) -> None:
+    """result.json and trajectory.csv of `res` into the existing folder `out`."""
+    out = Path(out)
     doc = {
         "planner": res.planner,
         "seed": res.seed,
@@ -105,9 +197,7 @@ def save_result(res, out_dir) -> None:
     }
     for key, value in getattr(res, "extra", {}).items():
         doc[key] = value
-    tmp = out / "result.json.tmp"
-    tmp.write_text(json.dumps(_clean(doc), indent=2) + "\n")
-    os.replace(tmp, out / "result.json")
+    (out / RESULT_FILE).write_text(json.dumps(_clean(doc), indent=2) + "\n")
     n = res.uav.shape[0]
     ctl = np.zeros((n, 5))
     ctl[:-1] = res.controls
@@ -138,10 +228,21 @@ def load_world_for(doc: dict):
     from .world import World
     from .worldgen import paper_world
     src = doc.get("world") or {}
+    if not isinstance(src, dict):
+        raise ValueError(f"result.json: world must be an object, got {src!r}")
     kind = src.get("kind", "builtin")
-    if kind == "npz":
-        return World.load(src["path"])
+    if kind == "npz" and isinstance(src.get("path"), str):
+        try:
+            return World.load(src["path"])
+        except FileNotFoundError:
+            raise ValueError(f"the result was planned on the world file {src['path']}, which "
+                             f"is no longer there; pass the world with --world FILE.npz "
+                             f"(Python: world=)") from None
     if kind == "builtin" and src.get("name", "paper") == "paper":
-        return paper_world(**({"cell_size": src["cell_size"]} if "cell_size" in src else {}))
+        cell = src.get("cell_size", 2.0)
+        if isinstance(cell, bool) or not isinstance(cell, (int, float)):
+            raise ValueError(f"result.json: world.cell_size must be a number, got {cell!r}")
+        return paper_world(cell_size=float(cell))
     raise ValueError(f"the result was planned on a world it does not record (world = {src!r}); "
-                     f"save that world (World.save) and pass it with --world FILE.npz")
+                     f"save that world (World.save) and pass it with --world FILE.npz "
+                     f"(Python: world=)")

@@ -21,14 +21,16 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
+from . import interrupts
 from .reference import G, objective_from_states
 from .scenario import Margins, Scenario
 from .verify import verify
 
-__all__ = ["SmoothParams", "SmoothResult", "smooth", "states_from_positions", "OUTCOMES"]
+__all__ = ["SmoothParams", "SmoothResult", "smooth", "states_from_positions",
+           "leave_along_start", "OUTCOMES"]
 
 # What smooth() did; PlanResult.smoothing["outcome"] is one of these.
-OUTCOMES = ("smoothed", "smoothed_after_projection", "fallback_raw", "off")
+OUTCOMES = ("smoothed", "smoothed_after_projection", "fallback_raw", "off", "interrupted")
 
 _STILL_M = 1e-9   # a segment shorter than this is "not moving": heading and pitch are held
 
@@ -104,14 +106,40 @@ def _fill_index(moving: np.ndarray) -> Optional[np.ndarray]:
     return idx
 
 
+def _align(angles: np.ndarray, i: int, ref: float) -> np.ndarray:
+    """Unwrapped `angles` shifted by a whole number of turns so that angles[i] is within
+    pi of `ref`."""
+    return angles - 2 * np.pi * np.round((angles[i] - ref) / (2 * np.pi))
+
+
+def leave_along_start(P, Q, yaw0: float, pitch0: float, heading0: float):
+    """The positions with each vehicle's first move along its start direction, lengths
+    kept: the UGV's first move (its heading cannot change before it moves) along heading0,
+    the UAV's first segment along (yaw0, pitch0) when it moves from the start (a UAV at
+    rest may turn before it leaves). A fit through the raw plan's points leaves a few
+    1e-4 rad off otherwise, which the start state would inherit."""
+    P = np.array(P, dtype=float)
+    Q = np.array(Q, dtype=float)
+    e = np.diff(Q, axis=0)
+    dg = np.hypot(e[:, 0], e[:, 1])
+    if (dg > _STILL_M).any():
+        j = int(np.argmax(dg > _STILL_M))
+        Q[j + 1] = Q[j] + dg[j] * np.array([np.cos(heading0), np.sin(heading0)])
+    d0 = float(np.linalg.norm(P[1] - P[0]))
+    if d0 > _STILL_M:
+        P[1] = P[0] + d0 * np.array([np.cos(pitch0) * np.cos(yaw0),
+                                     np.cos(pitch0) * np.sin(yaw0), np.sin(pitch0)])
+    return P, Q
+
+
 def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.0,
                           heading0: float = 0.0, steer0: float = 0.0, pitch0: float = 0.0):
     """UAV states (N+1, 7) and UGV states (N+1, 5) whose explicit-Euler integration
     (docs/discretisation.md) gives the positions P (N+1, 3) and Q (N+1, 2) exactly.
 
     State i's speed, pitch and yaw (heading) are those of segment i; a vehicle standing
-    still keeps its last direction (before it first moves: its first direction, but the
-    start's pitch0; never moving: yaw0 / heading0). Roll is the coordinated turn of segment i. The UGV's
+    still keeps its last direction (before it first moves: the start's yaw0, pitch0 and
+    heading0; never moving: the same). Roll is the coordinated turn of segment i. The UGV's
     steering turns the heading of segment i into that of segment i+1; on the last
     segment it is held, and while standing still it keeps its last value (steer0 before
     the first move).
@@ -133,9 +161,13 @@ def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.
     else:
         yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0])[fill])
         pitch = np.arctan2(d[:, 2], horiz)[fill]
-        # Standing before the first move, the UAV keeps the start's pitch: the start
-        # state is the scenario's, whatever direction it leaves in.
-        pitch[:int(np.argmax(dist > _STILL_M))] = pitch0
+        # Standing before the first move, the UAV keeps the start's pitch and yaw (the
+        # start state is the scenario's, whatever direction it leaves in) and turns in
+        # the last still segment.
+        still = int(np.argmax(dist > _STILL_M))
+        yaw = _align(yaw, still, yaw0)
+        pitch[:still] = pitch0
+        yaw[:still] = yaw0
     v = dist / dt
     uav[:n, 3], uav[n, 3] = v, v[-1]
     uav[:n, 5], uav[n, 5] = pitch, pitch[-1]
@@ -148,8 +180,14 @@ def states_from_positions(P, Q, dt: float, wheelbase: float, *, yaw0: float = 0.
     dg = np.hypot(e[:, 0], e[:, 1])
     moving = dg > _STILL_M
     fill = _fill_index(moving)
-    heading = (np.full(n, heading0) if fill is None
-               else np.unwrap(np.arctan2(e[:, 1], e[:, 0])[fill]))
+    if fill is None:
+        heading = np.full(n, heading0)
+    else:
+        # A car cannot turn on the spot: until it first moves it keeps heading0, and it
+        # leaves along it (smooth() puts the first move there).
+        still = int(np.argmax(moving))
+        heading = _align(np.unwrap(np.arctan2(e[:, 1], e[:, 0])[fill]), still, heading0)
+        heading[:still] = heading0
     vg = dg / dt
     steer = np.full(n, np.nan)
     turn = moving[:-1]
@@ -311,7 +349,8 @@ def _project(world, lim, P, Q, raw_u, raw_g, margin: float, w: int):
 def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] = None, *,
            lateral_limits: bool = True) -> SmoothResult:
     """Smooth the finished plan (uav (N+1, 7), ugv (N+1, 5)) and return the smoothed
-    states if the verifier accepts them, else the raw ones (outcome "fallback_raw")."""
+    states if the verifier accepts them, else the raw ones (outcome "fallback_raw").
+    Within a cancelled plan() run it raises interrupts.Interrupted between its steps."""
     params = params or SmoothParams()
     params.validate()
     raw_u = np.asarray(uav, dtype=float)
@@ -319,10 +358,15 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
     n = len(raw_u) - 1
     dt, lim = float(scenario.dt), scenario.limits
 
+    # The start state is the scenario's (the raw plan's where the scenario leaves it open).
+    yaw0 = raw_u[0, 6] if scenario.heading_uav is None else float(scenario.heading_uav)
+    heading0 = raw_g[0, 3] if scenario.heading_ugv is None else float(scenario.heading_ugv)
+    pitch0, steer0 = float(scenario.pitch_uav), float(scenario.steer_ugv)
+
     def judge(P, Q):
-        su, sg = states_from_positions(P, Q, dt, lim.wheelbase_m, yaw0=raw_u[0, 6],
-                                       heading0=raw_g[0, 3], steer0=raw_g[0, 4],
-                                       pitch0=raw_u[0, 5])
+        P, Q = leave_along_start(P, Q, yaw0, pitch0, heading0)
+        su, sg = states_from_positions(P, Q, dt, lim.wheelbase_m, yaw0=yaw0,
+                                       heading0=heading0, steer0=steer0, pitch0=pitch0)
         return su, sg, verify(world, scenario, su, sg, lateral_limits=lateral_limits,
                               max_listed=n + 1)
 
@@ -334,13 +378,16 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
     pts = _initial_points(raw_u, raw_g, params.m_point)
     last = []
     for attempt in range(params.t_max + 1):
+        interrupts.check()
         P, Q = _fit(raw_u[:, :3], pts), _fit(raw_g[:, :2], pts)
         su, sg, viol = judge(P, Q)
         if not viol:
             outcome = "smoothed" if attempt == 0 else "smoothed_after_projection"
             return done(su, sg, outcome, attempt + 1, len(pts),
                         f"verified with {len(pts)} control points")
+        interrupts.check()
         P, Q = _project(world, lim, P, Q, raw_u, raw_g, params.margin_m, params.window)
+        interrupts.check()
         su, sg, viol = judge(P, Q)
         if not viol:
             return done(su, sg, "smoothed_after_projection", attempt + 1, len(pts),

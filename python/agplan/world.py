@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
+import zlib
 from functools import cached_property
 from pathlib import Path
 from typing import Iterable, List, Sequence, Tuple
@@ -16,7 +18,8 @@ from typing import Iterable, List, Sequence, Tuple
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["World", "circle", "points_in_polygon", "NO_ZONE_SDF"]
+__all__ = ["World", "circle", "points_in_polygon", "NO_ZONE_SDF", "WORLD_KEYS", "MAX_CELLS",
+           "check_cells"]
 
 # SDF value everywhere when the world has no no-fly zone (discretisation.md).
 NO_ZONE_SDF = 1e6
@@ -54,6 +57,19 @@ def points_in_polygon(x, y, poly) -> np.ndarray:
     return inside
 
 
+# Grids larger than this are refused: with the derived grids (EDT, SDF, masks) and the
+# core's copies a world takes about 60 bytes per cell, so this is ~1.5 GB.
+MAX_CELLS = 25_000_000
+
+
+def check_cells(shape, what: str) -> None:
+    cells = int(np.prod(shape, dtype=np.float64)) if len(shape) else 1
+    if cells > MAX_CELLS:
+        raise ValueError(f"{what} has {' x '.join(map(str, shape))} cells, more than agplan "
+                         f"handles ({MAX_CELLS:,} cells, ~60 bytes each); use a coarser cell "
+                         f"size or a smaller area")
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
@@ -68,7 +84,15 @@ class World:
 
     def __init__(self, elevation, drivable, cell_size: float, origin=(0.0, 0.0),
                  nofly: Iterable[Sequence[Sequence[float]]] = ()):
-        elev = np.array(elevation, dtype=float)
+        try:
+            shape = np.shape(elevation)
+        except ValueError as e:   # ragged nested lists
+            raise ValueError(f"elevation must be a 2-D grid of numbers ({e})") from None
+        check_cells(shape, "elevation")
+        try:
+            elev = np.array(elevation, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"elevation must be a 2-D grid of numbers ({e})") from None
         if elev.ndim != 2:
             raise ValueError(f"elevation must be a 2-D grid, got shape {elev.shape}")
         if elev.shape[0] < 2 or elev.shape[1] < 2:
@@ -252,13 +276,79 @@ class World:
 
     @classmethod
     def load(cls, path) -> "World":
-        """Read a world written by save()."""
-        with np.load(path, allow_pickle=False) as z:
-            missing = {"elevation", "drivable", "cell_size", "origin", "nofly_json"} - set(z.files)
+        """Read a world written by save(). Raises FileNotFoundError when there is no such
+        file and ValueError, naming the file, when it is not a valid world .npz."""
+        path = Path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: no such file")
+        if path.is_dir():
+            raise ValueError(f"{path}: is a folder, not a world .npz file")
+        try:
+            z = np.load(path, allow_pickle=False)
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise ValueError(f"{path}: not a world .npz file (numpy cannot read it: "
+                             f"{type(e).__name__})") from None
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise ValueError(f"{path}: a single .npy array, not a world .npz file")
+        with z:
+            missing = set(WORLD_KEYS) - set(z.files)
             if missing:
-                raise ValueError(f"{path}: missing keys {sorted(missing)} in the world file")
-            nofly = json.loads(str(z["nofly_json"]))
-            world = cls(z["elevation"], z["drivable"], float(z["cell_size"]),
-                        tuple(z["origin"].tolist()), nofly)
-        world.source = {"kind": "npz", "path": str(Path(path).resolve())}
+                raise ValueError(f"{path}: missing keys {sorted(missing)} in the world file "
+                                 f"(a world .npz has {', '.join(WORLD_KEYS)})")
+            try:
+                for key in ("elevation", "drivable"):   # before reading them into memory
+                    check_cells(_npz_shape(z, key), f"{path}: {key}")
+                arrays = {k: z[k] for k in WORLD_KEYS}
+            except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+                raise ValueError(f"{path}: the world file is damaged ({type(e).__name__}: {e})") from None
+            except ValueError as e:
+                raise ValueError(f"{path}: {e}" if not str(e).startswith(str(path)) else str(e)) from None
+        try:
+            world = cls(*_world_args(path, arrays))
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}" if not str(e).startswith(str(path)) else str(e)) from None
+        world.source = {"kind": "npz", "path": str(path.resolve())}
         return world
+
+
+# The keys of a world .npz (a contract for other tools).
+WORLD_KEYS = ("elevation", "drivable", "cell_size", "origin", "nofly_json")
+
+
+def _npz_shape(z, key: str) -> tuple:
+    """The shape of array `key` of an open .npz, from its header alone."""
+    with z.zip.open(f"{key}.npy") as f:
+        version = np.lib.format.read_magic(f)
+        if version == (1, 0):
+            shape, _, _ = np.lib.format.read_array_header_1_0(f)
+        else:
+            shape, _, _ = np.lib.format.read_array_header_2_0(f)
+    return tuple(shape)
+
+
+def _world_args(path, a: dict):
+    """World() arguments from the arrays of a world file, ValueError naming the key."""
+    def scalar(key):
+        v = a[key]
+        if v.dtype.kind not in "iuf" or v.size != 1:
+            raise ValueError(f"{path}: {key} must be one number, got an array of shape "
+                             f"{v.shape} and dtype {v.dtype}")
+        return float(v.reshape(()))
+    cell_size = scalar("cell_size")
+    origin = a["origin"]
+    if origin.dtype.kind not in "iuf" or origin.shape != (2,):
+        raise ValueError(f"{path}: origin must be two numbers, got shape {origin.shape} "
+                         f"and dtype {origin.dtype}")
+    text = a["nofly_json"]
+    if text.dtype.kind != "U" or text.size != 1:
+        raise ValueError(f"{path}: nofly_json must be one string, got dtype {text.dtype}")
+    try:
+        nofly = json.loads(str(text.reshape(())))
+    except ValueError as e:
+        raise ValueError(f"{path}: nofly_json is not valid JSON ({e})") from None
+    if not isinstance(nofly, list):
+        raise ValueError(f"{path}: nofly_json must be a list of polygons, got {type(nofly).__name__}")
+    for key in ("elevation", "drivable"):
+        if a[key].dtype.kind not in "biuf":
+            raise ValueError(f"{path}: {key} must be numbers, got dtype {a[key].dtype}")
+    return a["elevation"], a["drivable"], cell_size, tuple(origin.tolist()), nofly

@@ -17,7 +17,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .world import World, circle
+from .world import World, check_cells, circle
 
 __all__ = ["paper_world", "ROUTES", "ZONES", "route_centreline", "fillet_polyline",
            "MAP_SIZE", "SEED"]
@@ -131,6 +131,10 @@ def paper_world(cell_size: float = 2.0) -> World:
     rng = np.random.default_rng(SEED)
     cols = int(round(MAP_SIZE[0] / cell_size))
     rows = int(round(MAP_SIZE[1] / cell_size))
+    if rows < 2 or cols < 2:
+        raise ValueError(f"cell_size {cell_size!r} leaves a {rows} x {cols} grid on the "
+                         f"{MAP_SIZE[0]:g} m x {MAP_SIZE[1]:g} m map; it needs at least 2 x 2")
+    check_cells((rows, cols), f"cell_size {cell_size!r} gives a grid that")
     X1 = np.arange(cols) * cell_size
     Y1 = np.arange(rows) * cell_size
     X, Y = np.meshgrid(X1, Y1)

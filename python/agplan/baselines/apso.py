@@ -32,7 +32,8 @@ import time
 
 import numpy as np
 
-from .. import _core, planners
+from .. import _core, interrupts, planners
+from ..status import Status
 from ..guided import guided_plan, uav_reference_path
 from ..roads import _smooth_within, resample
 from ..scenario import Scenario
@@ -88,7 +89,7 @@ def astar_road(world, sc: Scenario, margin_m: float):
     for m in margins:
         res = _core.astar_ugv(cw, tuple(map(float, sc.start_ugv[:2])),
                               tuple(map(float, sc.goal_ugv[:2])), clr + m)
-        if _core.status_name(res.status) == "solved":
+        if Status.of(res.status) is Status.solved:
             break
     else:
         return None, f"A*: {res.message}"
@@ -226,7 +227,7 @@ def plan_apso(ctx) -> planners.RawPlan:
     sc = ctx.scenario
     road, info = astar_road(ctx.world, sc, float(opts["astar_margin_m"]))
     if road is None:
-        return planners.RawPlan(status="no_solution", message=info, runtime_s=time.perf_counter() - t0)
+        return planners.RawPlan(status=Status.no_solution, message=info, runtime_s=time.perf_counter() - t0)
     astar_len = info
     try:
         if len(road) < 3:
@@ -239,7 +240,7 @@ def plan_apso(ctx) -> planners.RawPlan:
             idx = [int(round((len(road) - 1) * t / max_segments)) for t in range(1, max_segments + 1)]
         keys_uav = uav_key_points(ctx.world, sc, road, idx, qpath, ctx.margins)
     except ValueError as e:
-        return planners.RawPlan(status="no_solution", message=f"apso key points: {e}",
+        return planners.RawPlan(status=Status.no_solution, message=f"apso key points: {e}",
                                 runtime_s=time.perf_counter() - t0)
     keys_ugv = road[idx].copy()
     keys_ugv[-1] = np.asarray(sc.goal_ugv, float)[:2]
@@ -273,8 +274,8 @@ def plan_apso(ctx) -> planners.RawPlan:
             limit = math.inf if math.isinf(remaining) else max(0.0, remaining) * n_k / left
             out = _core.SwarmPlanner(cfg).plan(cw, planners.core_scenario(seg), cm, initial,
                                               limit, prog)
-            status = _core.status_name(out.status)
-            if not _core.has_plan(out.status):
+            status = Status.of(out.status)
+            if not status.has_plan:
                 return controls, segs, status, out.message
             u = np.asarray(out.controls)
             roll = _core.simulate(cw, planners.core_scenario(seg), u, _core.Margins.zero())
@@ -288,6 +289,7 @@ def plan_apso(ctx) -> planners.RawPlan:
             left -= n_k
         return controls, segs, None, ""
 
+    interrupts.phase("optimising")
     controls, segs, failed, msg = planners.run_interruptible(
         run_segments, ctx.iterations, ctx.progress, desc="apso segment")
     settings = {"key_spacing_m": opts["key_spacing_m"], "turn_deg": opts["turn_deg"],
@@ -304,7 +306,8 @@ def plan_apso(ctx) -> planners.RawPlan:
         return planners.RawPlan(status=failed, message=f"apso segment {len(segs)}: {msg}",
                                 runtime_s=runtime, settings=settings, extra=extra)
     statuses = [s["status"] for s in segs]
-    status = next((s for s in ("interrupted", "timeout") if s in statuses), "solved")
+    status = next((s for s in (Status.interrupted, Status.timeout) if s in statuses),
+                  Status.solved)
     return planners.RawPlan(
         status=status, controls=np.vstack(controls),
         history=_summed_history([s["history"] for s in segs]),

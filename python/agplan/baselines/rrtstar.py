@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _core, planners
+from .. import _core, interrupts, planners
+from ..status import Status
 
 DEFAULT_STAGE_TIME_S = 10.0
 OPTIONS = ("iterations", "time_limit_s", "range", "goal_bias", "goal_tolerance",
@@ -37,6 +38,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     cw = planners.core_world(ctx.world)
     csc = planners.core_scenario(ctx.scenario)
     cm = planners.core_margins(ctx.margins)
+    interrupts.phase("rrtstar")
     out = planners.run_interruptible(
         lambda prog: planner.plan(cw, csc, cm, ctx.time_limit, prog),
         2 * cfg.iterations, ctx.progress, desc="rrtstar")
@@ -46,7 +48,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
              "ugv_samples": out.ugv_iterations, "uav_samples": out.uav_iterations,
              "ugv_stage_s": out.ugv_runtime_s, "uav_stage_s": out.uav_runtime_s,
              "ugv_cost_history_m": list(out.ugv_history)}
-    status = _core.status_name(out.status)
+    status = Status.of(out.status)
     has = out.uav.shape[0] > 0
     return planners.RawPlan(status=status, uav=np.asarray(out.uav) if has else None,
                             ugv=np.asarray(out.ugv) if has else None,
@@ -58,4 +60,9 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
                             settings=settings, extra=extra)
 
 
-planners.register("rrtstar", run)
+# The OMPL part of the core exists only when OMPL was found at build time.
+if hasattr(_core, "RrtStarPlanner"):
+    planners.register("rrtstar", run, settings=("time_limit_s",))
+else:
+    planners.unavailable("rrtstar", "the core was built without OMPL (install libompl-dev, "
+                                    "then rebuild: make venv)")
