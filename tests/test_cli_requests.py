@@ -11,7 +11,7 @@ import pytest
 
 import agplan
 from agplan import _core, planners
-from agplan.checks import nearest_road_point, validate_problem
+from agplan.model.checks import nearest_road_point, validate_problem
 from agplan.cli import main
 from agplan.scenario import EXPERIMENTS, Limits, Scenario
 
@@ -77,7 +77,7 @@ def test_empty_existing_folder_is_used(tmp_path):
 
 
 def test_a_failed_write_leaves_no_half_result(tmp_path, monkeypatch):
-    import agplan.results as results
+    import agplan.report.results as results
     out = tmp_path / "run"
     assert main(["plan", "--out", str(out)] + TINY) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
@@ -179,7 +179,7 @@ def test_world_flag_errors_name_the_flag(tmp_path, capsys, no_planning):
 
 
 def test_plot_with_world_flag(tmp_path, world, capsys):
-    from agplan.plots import plot_run
+    from agplan.report.plots import plot_run
     w = agplan.World(world.elevation, world.drivable, world.cell_size, world.origin, world.nofly)
     res = agplan.plan(agplan.experiment(1), w, particles=20, iterations=2, seed=1, progress=False)
     run = tmp_path / "run"
@@ -222,11 +222,11 @@ def test_unknown_planner_names_the_flag(tmp_path, capsys, no_planning):
 
 
 def test_build_without_ompl_does_not_offer_rrtstar(monkeypatch, tmp_path, capsys):
-    import agplan.baselines.rrtstar as rrt
+    from agplan.planners import registry
     monkeypatch.delattr(_core, "RrtStarPlanner", raising=False)
-    monkeypatch.delitem(planners._REGISTRY, "rrtstar", raising=False)
+    monkeypatch.delitem(registry._REGISTRY, "rrtstar", raising=False)
     try:
-        importlib.reload(rrt)
+        importlib.reload(planners)   # what importing agplan does in such a build
         assert "rrtstar" not in planners.names()
         with pytest.raises(ValueError, match="without OMPL"):
             planners.get("rrtstar")
@@ -234,7 +234,9 @@ def test_build_without_ompl_does_not_offer_rrtstar(monkeypatch, tmp_path, capsys
         assert "without OMPL" in _err(capsys)
     finally:
         monkeypatch.undo()
-        importlib.reload(rrt)
+        importlib.reload(planners)
+        if hasattr(_core, "RrtStarPlanner"):
+            importlib.reload(sys.modules["agplan.planners.rrtstar"])
     assert ("rrtstar" in planners.names()) == hasattr(_core, "RrtStarPlanner")
 
 

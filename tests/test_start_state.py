@@ -7,7 +7,7 @@ import pytest
 
 import agplan
 from agplan import _core, planners
-from agplan.results import load_result
+from agplan.report.results import load_result
 
 
 @pytest.fixture(scope="module")

@@ -10,12 +10,13 @@ from typing import Optional
 
 import numpy as np
 
-from . import _core, interrupts, planners
-from .checks import validate_problem, validate_settings
-from .scenario import Margins, Scenario
-from .smoothing import SmoothParams, smooth as smooth_plan
-from .status import Status
-from .verify import Violation, metrics as compute_metrics, verify
+from . import _core, planners
+from .check.verify import Violation, metrics as compute_metrics, verify
+from .model.checks import validate_problem, validate_settings
+from .model.scenario import Margins, Scenario
+from .model.status import Status
+from .planners import interrupts
+from .planners.smoothing import SmoothParams, smooth as smooth_plan
 
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
 
@@ -62,7 +63,7 @@ class PlanResult:
     def save(self, out_dir, *, force: bool = False) -> None:
         """Write out_dir/result.json and trajectory.csv atomically; an earlier result
         there is replaced only with `force` (ValueError otherwise)."""
-        from .results import save_result
+        from .report.results import save_result
         save_result(self, out_dir, force=force)
 
 
@@ -77,7 +78,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *, particles: 
     paper world). Raises ValueError on bad input; a well-formed but infeasible problem
     comes back with `feasible=False` and the violations named.
 
-    `smooth` (default on) runs the PCHIP smoothing of MODEL.md section 6 on every
+    `smooth` (default on) runs the PCHIP smoothing of docs/model.md §6 on every
     planner's plan and returns the smoothed trajectory when the verifier accepts it, the
     raw one otherwise; `res.raw` and `res.smoothing` say what happened.
 
@@ -106,7 +107,7 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
     run = planners.get(planner)
     validate_settings(particles, iterations, seed, threads, time_limit_s)
     if world is None:
-        from .worldgen import paper_world
+        from .world import paper_world
         interrupts.phase("world")
         world = paper_world()
         world_source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
@@ -119,7 +120,7 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
     if not lateral_limits:
         scenario = scenario.with_(limits=_without_lateral(scenario.limits))
     validate_problem(world, scenario)
-    from .guided import resolve_headings
+    from .planners.guided import resolve_headings
     scenario = resolve_headings(world, scenario)
     if seed is None:
         seed = secrets.randbits(63)
@@ -174,7 +175,7 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     if raw.controls is not None:
         uav, ugv, controls, objective = _exact(world, sc, raw.controls)
     elif raw.uav is not None:
-        from .reference import objective_from_states
+        from .model.reference import objective_from_states
         uav, ugv = np.asarray(raw.uav, dtype=float), np.asarray(raw.ugv, dtype=float)
         controls, objective = objective_from_states(world, sc, uav, ugv,
                                                     lateral_limits=lateral_limits)

@@ -49,7 +49,7 @@ def _weights(text: str):
 
 # plan flags that only some planners read, and the run setting behind each
 # (planners.RUN_SETTINGS); their defaults apply when the flag is not given.
-_PLANNER_FLAGS = {"particles": ("--particles", 600), "iterations": ("--iterations", 1000),
+_PLANNER_FLAGS = {"particles": ("--particles", None), "iterations": ("--iterations", None),
                   "init": ("--init", "guided"), "threads": ("--threads", 0),
                   "time_limit": ("--time-limit", None)}
 _SETTING_OF_FLAG = {"particles": "particles", "iterations": "iterations", "init": "init",
@@ -72,9 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--planner", default="aiwpso", metavar="NAME",
                     help=f"one of {', '.join(planners.names())}: aiwpso (the paper's, default), "
                          f"pso (Experiment 5) or a baseline")
-    pl.add_argument("--particles", type=int, default=None, help="swarm size (default 600; swarm planners)")
+    pl.add_argument("--particles", type=int, default=None,
+                    help=f"swarm size (default 600; swarm planners)")
     pl.add_argument("--iterations", type=int, default=None,
-                    help="iterations (default 1000; swarm planners)")
+                    help=f"iterations (default 1000; swarm planners)")
     pl.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")
     pl.add_argument("--weights", type=_weights, default=None, help="b1,b2,b3,b4,b5 (sum 1)")
     pl.add_argument("--init", default=None, choices=["guided", "random"],
@@ -174,8 +175,11 @@ def _check_planner_flags(args) -> dict:
         takes = ", ".join(_PLANNER_FLAGS[f][0] for f in _PLANNER_FLAGS if _SETTING_OF_FLAG[f] in used)
         raise ValueError(f"{flags} do(es) not apply to --planner {args.planner} (it reads "
                          f"{takes or 'none of the swarm flags'}, --seed and --option KEY=VALUE)")
-    return {_SETTING_OF_FLAG[f]: (default if getattr(args, f) is None else getattr(args, f))
-            for f, (_, default) in _PLANNER_FLAGS.items()}
+    run = {_SETTING_OF_FLAG[f]: (default if getattr(args, f) is None else getattr(args, f))
+           for f, (_, default) in _PLANNER_FLAGS.items()}
+    run["particles"] = run["particles"] or 600
+    run["iterations"] = run["iterations"] or 1000
+    return run
 
 
 def _parse_options(items) -> dict:
@@ -193,9 +197,9 @@ def _parse_options(items) -> dict:
 
 def _cmd_plan(args, token) -> int:
     from .api import plan
-    from .results import check_out_dir, result_dir, write_result_files
-    from .scenario import Scenario, Weights, experiment
-    from .status import Status
+    from .report.results import check_out_dir, result_dir, write_result_files
+    from .model.scenario import Scenario, Weights, experiment
+    from .model.status import Status
     # Everything the run needs is checked before it starts: a bad --out found after
     # minutes of planning would lose them.
     check_out_dir(args.out, args.force, "--out")
@@ -241,7 +245,7 @@ def _cmd_plan(args, token) -> int:
 def _draw_figures(run_dir, world) -> str:
     """Draw the figures into run_dir; a figure that fails must not cost the result."""
     try:
-        from .plots import plot_run
+        from .report.plots import plot_run
     except ImportError as e:
         return f"figures not drawn ({e})"
     try:
@@ -252,8 +256,8 @@ def _draw_figures(run_dir, world) -> str:
 
 
 def _cmd_verify(args) -> int:
-    from .results import load_result, load_world_for, scenario_from_dict
-    from .verify import verify
+    from .report.results import load_result, load_world_for, scenario_from_dict
+    from .check.verify import verify
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc["scenario"])
@@ -269,7 +273,7 @@ def _cmd_verify(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from .plots import plot_run
+    from .report.plots import plot_run
     world = _load_world(args.world) if args.world else None
     for path in plot_run(args.dir, world=world):
         print(path)
@@ -277,7 +281,7 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_world(args) -> int:
-    from .worldgen import paper_world
+    from .world import paper_world
     if args.world is not None:
         w = _load_world(args.world)
     else:
@@ -300,8 +304,8 @@ def _cmd_world(args) -> int:
 
 
 def _print_nearest(w, xy) -> int:
-    from .checks import nearest_road_point, uav_z_range
-    from .scenario import Limits
+    from .model.checks import nearest_road_point, uav_z_range
+    from .model.scenario import Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
     if not (xmin <= xy[0] <= xmax and ymin <= xy[1] <= ymax):
@@ -322,8 +326,8 @@ def _print_nearest(w, xy) -> int:
 
 
 def _print_info(w, builtin: bool) -> None:
-    from .checks import uav_z_range
-    from .scenario import EXPERIMENTS, Limits
+    from .model.checks import uav_z_range
+    from .model.scenario import EXPERIMENTS, Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
     rows, cols = w.shape

@@ -32,11 +32,12 @@ import time
 
 import numpy as np
 
-from .. import _core, interrupts, planners
-from ..status import Status
-from ..guided import guided_plan, uav_reference_path
-from ..roads import _smooth_within, resample
-from ..scenario import Scenario
+from .. import _core, planners
+from ..model.scenario import Scenario
+from ..model.status import Status
+from ..world.roads import _smooth_within, resample
+from . import interrupts
+from .guided import guided_plan, uav_reference_path
 
 OPTIONS = {
     "key_spacing_m": 150.0,   # longest segment along the road

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _core, interrupts, planners
-from ..status import Status
+from .. import _core, planners
+from ..model.status import Status
+from . import interrupts
 
 DEFAULT_STAGE_TIME_S = 10.0
 OPTIONS = ("iterations", "time_limit_s", "range", "goal_bias", "goal_tolerance",
@@ -60,9 +61,4 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
                             settings=settings, extra=extra)
 
 
-# The OMPL part of the core exists only when OMPL was found at build time.
-if hasattr(_core, "RrtStarPlanner"):
-    planners.register("rrtstar", run, settings=("time_limit_s",))
-else:
-    planners.unavailable("rrtstar", "the core was built without OMPL (install libompl-dev, "
-                                    "then rebuild: make venv)")
+planners.register("rrtstar", run, settings=("time_limit_s",))

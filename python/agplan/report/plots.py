@@ -56,7 +56,7 @@ class _Run:
 
     def __init__(self, run_dir, world=None):
         from .results import load_result, load_world_for
-        from .world import World
+        from ..world import World
         self.dir = Path(run_dir)
         self.doc, self.uav, self.ugv = load_result(self.dir)
         if isinstance(world, (str, Path)):

@@ -20,11 +20,11 @@ from typing import Optional
 import numpy as np
 from scipy import ndimage
 
+from ..model.reference import G, step
+from ..model.scenario import Scenario
+from ..world.grid import points_in_polygon
+from ..world.roads import path_heading, road_path
 from . import interrupts
-from .reference import G, step
-from .roads import path_heading, road_path
-from .scenario import Scenario
-from .world import points_in_polygon
 
 __all__ = ["guided_controls", "guided_plan", "resolve_headings", "GuidedPlan",
            "uav_reference_path"]
