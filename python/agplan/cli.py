@@ -73,9 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"one of {', '.join(planners.names())}: aiwpso (the paper's, default), "
                          f"pso (Experiment 5) or a baseline")
     pl.add_argument("--particles", type=int, default=None,
-                    help=f"swarm size (default 600; swarm planners)")
+                    help=f"swarm size (default {planners.PSO_DEFAULTS.particles}; swarm planners)")
     pl.add_argument("--iterations", type=int, default=None,
-                    help=f"iterations (default 1000; swarm planners)")
+                    help=f"iterations (default {planners.PSO_DEFAULTS.iterations}; swarm planners)")
     pl.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")
     pl.add_argument("--weights", type=_weights, default=None, help="b1,b2,b3,b4,b5 (sum 1)")
     pl.add_argument("--init", default=None, choices=["guided", "random"],
@@ -177,8 +177,8 @@ def _check_planner_flags(args) -> dict:
                          f"{takes or 'none of the swarm flags'}, --seed and --option KEY=VALUE)")
     run = {_SETTING_OF_FLAG[f]: (default if getattr(args, f) is None else getattr(args, f))
            for f, (_, default) in _PLANNER_FLAGS.items()}
-    run["particles"] = run["particles"] or 600
-    run["iterations"] = run["iterations"] or 1000
+    run["particles"] = run["particles"] or planners.PSO_DEFAULTS.particles
+    run["iterations"] = run["iterations"] or planners.PSO_DEFAULTS.iterations
     return run
 
 

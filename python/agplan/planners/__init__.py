@@ -6,10 +6,10 @@ A planner is registered only when the part of the core it needs was built: RRT* 
 the OMPL part of _core, APSO the A* part."""
 from .. import _core
 from ..model.core import core_margins, core_scenario, core_world
-from .registry import (RUN_SETTINGS, PlanContext, RawPlan, get, names, register, settings_of,
-                       unavailable)
+from .registry import (RUN_SETTINGS, PlanContext, RawPlan, apply_options, get, names,
+                       register, settings_of, unavailable, unregister)
 from .runner import run_interruptible
-from .swarm import SWARM_OPTIONS, guided_seeds, jittered_seeds, swarm_config, swarm_options
+from .swarm import PSO_DEFAULTS, SWARM_OPTIONS, guided_seeds, jittered_seeds, swarm_config
 
 if hasattr(_core, "astar_ugv"):
     from . import apso  # noqa: F401  (registers "apso")
@@ -21,7 +21,7 @@ else:
     unavailable("rrtstar", "the core was built without OMPL (install libompl-dev, then "
                            "rebuild: make venv)")
 
-__all__ = ["PlanContext", "RawPlan", "register", "get", "names", "settings_of", "unavailable",
-           "RUN_SETTINGS", "run_interruptible",
-           "guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "SWARM_OPTIONS",
+__all__ = ["PlanContext", "RawPlan", "register", "unregister", "get", "names",
+           "settings_of", "unavailable", "RUN_SETTINGS", "apply_options", "run_interruptible",
+           "guided_seeds", "jittered_seeds", "swarm_config", "SWARM_OPTIONS", "PSO_DEFAULTS",
            "core_world", "core_scenario", "core_margins"]
