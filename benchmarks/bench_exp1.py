@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agplan import _core, experiment, paper_world, planners
+from agplan import Status, _core, experiment, paper_world, planners
 from agplan.model import reference
 from agplan.planners.guided import resolve_headings
 from agplan.scenario import Margins
@@ -74,8 +74,8 @@ def time_core(pb: Problem, n: int, K: int, N: int, threads: int, initial) -> tup
     cfg = _core.PsoConfig()
     cfg.particles, cfg.iterations, cfg.threads, cfg.seed = n, K, threads, pb.seed
     out = _core.SwarmPlanner(cfg).plan(pb.cworld, csc, pb.cmargins, initial, float("inf"), None)
-    if _core.status_name(out.status) != "solved":
-        raise RuntimeError(f"core run ended {_core.status_name(out.status)}: {out.message}")
+    if Status.of(out.status) is not Status.solved:
+        raise RuntimeError(f"core run ended {Status.of(out.status)}: {out.message}")
     return float(out.runtime_s), float(out.best_cost), dict(out.profile)
 
 

@@ -177,8 +177,9 @@ def _check_planner_flags(args) -> dict:
                          f"{takes or 'none of the swarm flags'}, --seed and --option KEY=VALUE)")
     run = {_SETTING_OF_FLAG[f]: (default if getattr(args, f) is None else getattr(args, f))
            for f, (_, default) in _PLANNER_FLAGS.items()}
-    run["particles"] = run["particles"] or planners.PSO_DEFAULTS.particles
-    run["iterations"] = run["iterations"] or planners.PSO_DEFAULTS.iterations
+    for key in ("particles", "iterations"):   # the core's defaults
+        if run[key] is None:
+            run[key] = getattr(planners.PSO_DEFAULTS, key)
     return run
 
 
@@ -261,7 +262,11 @@ def _cmd_verify(args) -> int:
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc["scenario"])
-    lateral = doc.get("settings", {}).get("lateral_limits", True)
+    settings = doc.get("settings")
+    lateral = settings.get("lateral_limits", True) if isinstance(settings, dict) else True
+    if not isinstance(lateral, bool):
+        raise ValueError(f"{args.dir}/result.json: settings.lateral_limits must be true or "
+                         f"false, got {lateral!r}")
     violations = verify(world, sc, uav, ugv, lateral_limits=lateral)
     if violations:
         print(f"{args.dir}: INFEASIBLE, {len(violations)} violation(s)")
@@ -364,7 +369,7 @@ def main(argv=None) -> int:
         return int(e.code or 0)
     try:
         if args.command == "plan":
-            from . import interrupts
+            from .planners import interrupts
             # Ctrl-C and SIGTERM cancel the run instead of killing it: the best plan so far
             # is written, then the exit code is 130.
             token = interrupts.CancelToken(on_phase=_phase_printer() if args.verbose else None)

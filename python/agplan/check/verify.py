@@ -358,7 +358,7 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = 1e-6,
     # Headings too (wrapped), where the scenario fixes them (None: along the road, free).
     angles = (("UAV heading (yaw)", uav[0, 6], scenario.heading_uav),
               ("UGV heading", ugv[0, 3], scenario.heading_ugv))
-    start_state += tuple((what, want + float(_wrap(have - want)), want, "rad")
+    start_state += tuple((what, want + float(wrap(have - want)), want, "rad")
                          for what, have, want in angles if want is not None)
     for what, have, want, unit in start_state:
         if abs(float(have) - float(want)) > 1e-6 + tol:

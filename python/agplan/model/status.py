@@ -40,11 +40,11 @@ class Status(str, Enum):
     @property
     def has_plan(self) -> bool:
         """Whether a run that ended so hands back a plan (the core's has_plan)."""
-        from . import _core
+        from .. import _core
         return bool(_core.has_plan(self.core))
 
     @property
     def core(self):
         """The core's enum member of the same name."""
-        from . import _core
+        from .. import _core
         return _core.Status.__members__[self.value]

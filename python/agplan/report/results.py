@@ -62,8 +62,30 @@ def scenario_to_dict(sc: Scenario) -> dict:
 
 
 def scenario_from_dict(d: dict) -> Scenario:
+    """The Scenario a result.json records; ValueError naming what is missing or malformed
+    (a damaged or hand-edited file), never another exception."""
+    try:
+        return _scenario_from_dict(d)
+    except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as e:
+        what = f"missing key {e}" if isinstance(e, KeyError) else f"{type(e).__name__}: {e}"
+        raise ValueError(f"result.json: the scenario cannot be read ({what})") from None
+
+
+def _scenario_from_dict(d: dict) -> Scenario:
+    if not isinstance(d, dict) or not isinstance(d.get("limits"), dict):
+        raise ValueError("scenario and scenario.limits must be objects")
     lim = {f.name: (math.inf if d["limits"].get(f.name, 0) is None else float(d["limits"][f.name]))
            for f in fields(Limits) if f.name in d["limits"]}
+    for key in ("start_uav", "goal_uav", "start_ugv", "goal_ugv", "weights"):
+        if not isinstance(d[key], list) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in d[key]):
+            raise ValueError(f"scenario.{key} must be a list of numbers, got {d[key]!r}")
+    for key in ("heading_uav", "heading_ugv"):
+        v = d.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+            raise ValueError(f"scenario.{key} must be a number or null, got {v!r}")
+    if isinstance(d["N"], bool) or not isinstance(d["N"], int) or d["N"] < 1:
+        raise ValueError(f"scenario.N must be a positive integer, got {d['N']!r}")
     return Scenario(start_uav=tuple(d["start_uav"]), goal_uav=tuple(d["goal_uav"]),
                     start_ugv=tuple(d["start_ugv"]), goal_ugv=tuple(d["goal_ugv"]),
                     N=int(d["N"]), dt=float(d["dt"]), heading_uav=d.get("heading_uav"),
@@ -208,16 +230,36 @@ def write_result_files(res, out: Path) -> None:
 
 
 def load_result(out_dir):
-    """(result.json as a dict, UAV states (N+1, 7), UGV states (N+1, 5))."""
+    """(result.json as a dict, UAV states (N+1, 7), UGV states (N+1, 5)). A folder that is
+    not a readable result raises ValueError saying which file and what is wrong with it."""
     out = Path(out_dir)
-    doc = json.loads((out / "result.json").read_text())
-    with open(out / "trajectory.csv") as fh:
-        header = fh.readline().strip().split(",")
-    table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
+    if not out.is_dir():
+        raise ValueError(f"{out_dir}: no such folder" if not out.exists()
+                         else f"{out_dir}: not a folder")
+    for name in (RESULT_FILE, "trajectory.csv"):
+        if not (out / name).is_file():
+            raise ValueError(f"{out_dir}: no {name}; not an agplan result folder")
+    try:
+        doc = json.loads((out / RESULT_FILE).read_text())
+    except (UnicodeDecodeError, ValueError, RecursionError) as e:
+        raise ValueError(f"{out / RESULT_FILE}: not valid JSON ({type(e).__name__})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{out / RESULT_FILE}: must hold a JSON object, got {type(doc).__name__}")
+    path = out / "trajectory.csv"
+    try:
+        with open(path) as fh:
+            header = fh.readline().strip().split(",")
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (UnicodeDecodeError, ValueError) as e:
+        raise ValueError(f"{path}: not a table of numbers ({type(e).__name__}: "
+                         f"{str(e)[:120]})") from None
     col = {name: i for i, name in enumerate(header)}
     missing = [c for c in STATE_COLUMNS if c not in col]
     if missing:
-        raise ValueError(f"{out / 'trajectory.csv'} lacks the columns {missing}")
+        raise ValueError(f"{path} lacks the columns {missing}")
+    if table.size == 0 or table.shape[1] != len(header):
+        raise ValueError(f"{path}: {table.shape[0]} rows of {table.shape[1] if table.ndim == 2 else 0} "
+                         f"values under a header of {len(header)} columns")
     uav = table[:, [col[c] for c in STATE_COLUMNS[1:8]]]
     ugv = table[:, [col[c] for c in STATE_COLUMNS[8:]]]
     return doc, uav, ugv
