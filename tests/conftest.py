@@ -1,5 +1,22 @@
+import os
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
+
+# Property and fuzz tests draw the same cases on every run (derandomised: CI and a
+# developer see the same examples); AGPLAN_FUZZ_SCALE multiplies their case counts for a
+# longer hunt, e.g. AGPLAN_FUZZ_SCALE=20 pytest tests/test_fuzz.py.
+settings.register_profile("agplan", derandomize=True, deadline=None, database=None,
+                          print_blob=True, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+settings.load_profile("agplan")
+FUZZ_SCALE = float(os.environ.get("AGPLAN_FUZZ_SCALE", "1"))
+
+
+def examples(n: int) -> int:
+    """A test's case count, scaled by AGPLAN_FUZZ_SCALE."""
+    return max(1, int(round(n * FUZZ_SCALE)))
 
 
 @pytest.fixture(scope="session")

@@ -261,9 +261,11 @@ def _cmd_verify(args) -> int:
     from .check.verify import verify
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
-    sc = scenario_from_dict(doc["scenario"])
-    settings = doc.get("settings")
-    lateral = settings.get("lateral_limits", True) if isinstance(settings, dict) else True
+    sc = scenario_from_dict(doc.get("scenario"))
+    settings = doc.get("settings", {})
+    if not isinstance(settings, dict):
+        raise ValueError(f"{args.dir}/result.json: settings must be an object, got {settings!r}")
+    lateral = settings.get("lateral_limits", True)
     if not isinstance(lateral, bool):
         raise ValueError(f"{args.dir}/result.json: settings.lateral_limits must be true or "
                          f"false, got {lateral!r}")

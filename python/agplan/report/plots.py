@@ -55,12 +55,19 @@ class _Run:
     """A saved run: its document, time axis, states, world and derived series."""
 
     def __init__(self, run_dir, world=None):
-        from .results import load_result, load_world_for
+        from .results import load_result, load_world_for, scenario_from_dict
         from ..world import World
         self.dir = Path(run_dir)
         self.doc, self.uav, self.ugv = load_result(self.dir)
         if isinstance(world, (str, Path)):
             world = World.load(world)
+        # What the figures read must be there and be numbers: a damaged result.json is
+        # bad input (ValueError), not a failure half way through a figure.
+        scenario_from_dict(self.doc.get("scenario"))
+        bad = ~(np.isfinite(self.uav).all(axis=1) & np.isfinite(self.ugv).all(axis=1))
+        if bad.any():
+            raise ValueError(f"{self.dir / 'trajectory.csv'}: non-finite states in "
+                             f"{int(bad.sum())} row(s), the first at step {int(np.argmax(bad))}")
         self.world = world if world is not None else load_world_for(self.doc)
         sc = self.doc.get("scenario", {})
         self.sc = sc

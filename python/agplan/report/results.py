@@ -6,6 +6,7 @@ import math
 import os
 import secrets
 import shutil
+import warnings
 from contextlib import contextmanager
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -249,7 +250,9 @@ def load_result(out_dir):
     try:
         with open(path) as fh:
             header = fh.readline().strip().split(",")
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        with warnings.catch_warnings():   # no rows is reported below, as an error
+            warnings.simplefilter("ignore", UserWarning)
+            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except (UnicodeDecodeError, ValueError) as e:
         raise ValueError(f"{path}: not a table of numbers ({type(e).__name__}: "
                          f"{str(e)[:120]})") from None

@@ -100,7 +100,7 @@ class World:
                              f"got shape {elev.shape}")
         if not np.all(np.isfinite(elev)):
             r, c = np.argwhere(~np.isfinite(elev))[0]
-            raise ValueError(f"elevation must be finite, got {elev[r, c]!r} at cell [{r}, {c}]")
+            raise ValueError(f"elevation must be finite, got {float(elev[r, c])!r} at cell [{r}, {c}]")
 
         drv = np.asarray(drivable)
         if drv.shape != elev.shape:
