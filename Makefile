@@ -9,7 +9,7 @@ APT_PACKAGES := g++ cmake ninja-build libeigen3-dev libompl-dev libgtest-dev \
 SOURCES := $(shell find cpp baselines python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' -o -name '*.pyi' \) 2>/dev/null) CMakeLists.txt pyproject.toml
 JOBS ?= 2
 
-.PHONY: all deps venv demo test ctest pytest bench clean
+.PHONY: all deps venv demo test ctest pytest test-sanitize bench clean
 
 all: venv
 
@@ -40,6 +40,29 @@ pytest: venv
 	$(PY) -m pytest tests
 
 test: ctest pytest
+
+# The core, the baselines and the module built with AddressSanitizer and
+# UndefinedBehaviorSanitizer; ctest and pytest run under them (python loads the ASan
+# runtime first through LD_PRELOAD; leaks are not checked, CPython keeps memory on purpose).
+SAN_BUILD := build/sanitize
+SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g
+SAN_ENV := ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1 \
+  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 AGPLAN_TIME_SCALE=4
+
+test-sanitize: venv
+	$(PY) -m pip install -q "pybind11>=2.12"
+	cmake -S . -B $(SAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DAGPLAN_BUILD_PYTHON=ON -DAGPLAN_BUILD_TESTS=ON -DPython_EXECUTABLE=$(abspath $(PY)) \
+	  -Dpybind11_DIR="$$($(PY) -c 'import pybind11; print(pybind11.get_cmake_dir())')" \
+	  -DCMAKE_CXX_FLAGS="$(SAN_FLAGS)" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+	  -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+	cmake --build $(SAN_BUILD) -j $(JOBS)
+	cd $(SAN_BUILD) && $(SAN_ENV) ctest --output-on-failure -j $(JOBS)
+	rm -rf $(SAN_BUILD)/pkg && mkdir -p $(SAN_BUILD)/pkg
+	cp -r --no-dereference python/agplan $(SAN_BUILD)/pkg/ && rm -f $(SAN_BUILD)/pkg/agplan/_core*.so
+	cp $(SAN_BUILD)/_core*.so $(SAN_BUILD)/pkg/agplan/
+	$(SAN_ENV) LD_PRELOAD="$$(g++ -print-file-name=libasan.so) $$(g++ -print-file-name=libubsan.so)" \
+	  PYTHONPATH=$(abspath $(SAN_BUILD)/pkg) $(PY) -m pytest tests -q -p no:cacheprovider
 
 bench: venv
 	$(PY) benchmarks/bench_exp1.py --out out/bench

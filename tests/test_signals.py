@@ -26,7 +26,10 @@ DEADLINE_S = 0.5
 
 
 def _deadline() -> float:
-    return DEADLINE_S * max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+    # AGPLAN_TIME_SCALE: how much slower this build runs (the sanitizer build: make
+    # test-sanitize sets 4).
+    scale = float(os.environ.get("AGPLAN_TIME_SCALE", "1"))
+    return scale * DEADLINE_S * max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
 
 # Budgets that keep the core busy long after the phase under test has started.
 LONG_CORE = ["--experiment", "1", "--particles", "40", "--iterations", "100000"]

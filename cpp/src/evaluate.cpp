@@ -188,6 +188,9 @@ void measure(const World& world, const Scenario& sc, const MatrixRM& uav, const 
                                     {ugv(0, 2), sc.speed_ugv}, {ugv(0, 4), sc.steer_ugv}};
   for (const auto& s : start_state)
     ex[kStartState] += pos(std::abs(s[0] - s[1]) - tl.start_state - tol);
+  // The headings too, wrapped: a whole turn off is the same heading.
+  ex[kStartState] += pos(std::abs(wrap(uav(0, 6) - sc.heading_uav)) - tl.start_state - tol);
+  ex[kStartState] += pos(std::abs(wrap(ugv(0, 3) - sc.heading_ugv)) - tl.start_state - tol);
 
   // The map: how far outside the cell-centre bounds (the verifier allows no tolerance).
   const double cs = world.cell_size();

@@ -109,6 +109,22 @@ TEST(Judge, ParkedVehicleIsNotACurvature) {
   EXPECT_GT(excess_of(turned.excess, "ugv_heading_consistency"), 0.29);
 }
 
+// The start state includes both headings, wrapped: the same as the verifier's check.
+TEST(Judge, StartHeadingsAreTheScenarios) {
+  const World w = test::valley_world();
+  const Scenario sc = test::valley_scenario(10);
+  Rollout r = simulate(w, sc, MatrixRM::Zero(sc.N, 5));
+  EXPECT_EQ(excess_of(evaluate_states(w, sc, r.uav, r.ugv).excess, "start_state"), 0.0);
+  for (int col : {-6, 3}) {   // UAV yaw (column 6 of uav), UGV heading (column 3 of ugv)
+    Rollout off = r;
+    double& a = col < 0 ? off.uav(0, 6) : off.ugv(0, 3);
+    a += 1e-3;
+    EXPECT_GT(excess_of(evaluate_states(w, sc, off.uav, off.ugv).excess, "start_state"), 9e-4);
+    a += 2 * 3.141592653589793 - 1e-3;
+    EXPECT_LT(excess_of(evaluate_states(w, sc, off.uav, off.ugv).excess, "start_state"), 1e-9);
+  }
+}
+
 TEST(EvaluateStates, RejectsWrongShapesAndChargesNonFiniteStates) {
   const World w = test::valley_world();
   const Scenario sc = test::valley_scenario(10);

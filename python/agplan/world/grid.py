@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import zipfile
-import zlib
 from functools import cached_property
 from pathlib import Path
 from typing import Iterable, List, Sequence, Tuple
@@ -283,26 +281,39 @@ class World:
             raise FileNotFoundError(f"{path}: no such file")
         if path.is_dir():
             raise ValueError(f"{path}: is a folder, not a world .npz file")
-        try:
-            z = np.load(path, allow_pickle=False)
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-            raise ValueError(f"{path}: not a world .npz file (numpy cannot read it: "
-                             f"{type(e).__name__})") from None
-        if not isinstance(z, np.lib.npyio.NpzFile):
-            raise ValueError(f"{path}: a single .npy array, not a world .npz file")
-        with z:
-            missing = set(WORLD_KEYS) - set(z.files)
-            if missing:
-                raise ValueError(f"{path}: missing keys {sorted(missing)} in the world file "
-                                 f"(a world .npz has {', '.join(WORLD_KEYS)})")
+        # numpy's readers raise whatever their parsers do on damaged bytes (ValueError,
+        # EOFError, zlib.error, tokenize.TokenError, ...): every one of them means the same
+        # thing here, a file that is not a readable world.
+        # Our own handle: numpy leaves its own open when a damaged file fails half way.
+        with open(path, "rb") as fh:
             try:
-                for key in ("elevation", "drivable"):   # before reading them into memory
-                    check_cells(_npz_shape(z, key), f"{path}: {key}")
-                arrays = {k: z[k] for k in WORLD_KEYS}
-            except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:
-                raise ValueError(f"{path}: the world file is damaged ({type(e).__name__}: {e})") from None
-            except ValueError as e:
-                raise ValueError(f"{path}: {e}" if not str(e).startswith(str(path)) else str(e)) from None
+                z = np.load(fh, allow_pickle=False)
+            except MemoryError:
+                raise
+            except Exception as e:  # noqa: BLE001
+                raise ValueError(f"{path}: not a world .npz file (numpy cannot read it: "
+                                 f"{type(e).__name__})") from None
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise ValueError(f"{path}: a single .npy array, not a world .npz file")
+            with z:
+                missing = set(WORLD_KEYS) - set(z.files)
+                if missing:
+                    raise ValueError(f"{path}: missing keys {sorted(missing)} in the world file "
+                                     f"(a world .npz has {', '.join(WORLD_KEYS)})")
+                try:
+                    shapes = {key: _npz_shape(z, key) for key in ("elevation", "drivable")}
+                except MemoryError:
+                    raise
+                except Exception as e:  # noqa: BLE001
+                    raise ValueError(f"{path}: the world file is damaged ({type(e).__name__})") from None
+                for key, shape in shapes.items():   # before reading them into memory
+                    check_cells(shape, f"{path}: {key}")
+                try:
+                    arrays = {k: z[k] for k in WORLD_KEYS}
+                except MemoryError:
+                    raise
+                except Exception as e:  # noqa: BLE001
+                    raise ValueError(f"{path}: the world file is damaged ({type(e).__name__})") from None
         try:
             world = cls(*_world_args(path, arrays))
         except ValueError as e:
