@@ -86,7 +86,14 @@ def unregister(name: str) -> None:
     _SETTINGS.pop(name, None)
 
 
+# Planners that need an optional extra, and the extra that brings them.
+OPTIONAL_EXTRAS = {"ipopt": "nlp"}
+
+
 def get(name: str) -> Callable[[PlanContext], RawPlan]:
+    if name not in _REGISTRY and name in OPTIONAL_EXTRAS:
+        raise ValueError(f"planner {name!r} needs the extra {OPTIONAL_EXTRAS[name]!r}: "
+                         f"pip install 'agplan[{OPTIONAL_EXTRAS[name]}]'")
     if name not in _REGISTRY:
         if name in _UNAVAILABLE:
             raise ValueError(f"planner {name!r} is not available in this build: "
