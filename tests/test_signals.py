@@ -35,11 +35,13 @@ def _deadline() -> float:
 LONG_CORE = ["--experiment", "1", "--particles", "40", "--iterations", "100000"]
 PHASES = {
     # phase: (arguments, delay after the phase starts)
-    "seeding": (LONG_CORE, 0.05),
+    # The per-step encoding's guided seeding is the long Python loop (the tracker's is short).
+    "seeding": (LONG_CORE + ["--encoding", "controls"], 0.05),
     "optimising": (LONG_CORE, 0.3),
     # A short search, then the smoothing of Experiment 1 (several tries, ~0.5 s).
     "smoothing": (["--experiment", "1", "--particles", "40", "--iterations", "3"], 0.0),
     "rrtstar": (["--experiment", "1", "--planner", "rrtstar", "--time-limit", "60"], 0.3),
+    "nlp": (["--experiment", "1", "--planner", "ipopt", "--time-limit", "60"], 0.5),
 }
 
 
@@ -137,6 +139,8 @@ CASES = [(phase, sig, terminal) for phase in PHASES
 def test_signal_stops_every_phase(phase, sig, terminal, tmp_path, world_file):
     if phase == "rrtstar" and "rrtstar" not in planners.names():
         pytest.skip("this build has no OMPL")
+    if phase == "nlp" and "ipopt" not in planners.names():
+        pytest.skip("CasADi is not installed")
     args, delay = PHASES[phase]
     out = tmp_path / "run"
     # A terminal that reports 0 columns once (tqdm must cope), a normal one otherwise.
@@ -163,3 +167,18 @@ def test_signal_stops_every_phase(phase, sig, terminal, tmp_path, world_file):
         assert doc["feasible"] is True        # the guided seeds are feasible already
     if phase in ("seeding", "optimising"):
         assert not any(v["constraint"] == "no_plan" for v in doc["violations"])
+
+
+def test_cancel_in_a_python_phase_of_any_planner_returns_a_result(world):
+    """A cancel request raised inside a planner's Python preparation (the tracker's route,
+    APSO's key points, the NLP's warm start) ends the run with status interrupted, not an
+    exception out of plan()."""
+    import agplan
+    from agplan.planners import interrupts
+    for name in planners.names():
+        token = interrupts.CancelToken()
+        token.on_phase = lambda phase, token=token: token.request() if phase != "world" else None
+        res = agplan.plan(agplan.experiment(1), world, planner=name, seed=1, progress=False,
+                          cancel=token, **({} if name in ("rrtstar", "ipopt") else
+                                           {"particles": 8, "iterations": 2}))
+        assert res.status == "interrupted", (name, res.status, res.message)

@@ -156,7 +156,10 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
                                message="both vehicles start at rest on their goals: "
                                        "standing still is the plan (nothing searched)")
     else:
-        raw = run(ctx)
+        try:
+            raw = run(ctx)
+        except interrupts.Interrupted as e:   # a Python phase stopped before any plan
+            raw = planners.RawPlan(status=Status.interrupted, message=f"{e} before a plan")
     if Status.of(raw.status) is Status.invalid_input:
         raise ValueError(raw.message)
     if polish and Status.of(raw.status) is not Status.interrupted and not token.requested:

@@ -247,6 +247,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     controls = guided_controls
     if opts.retime:
         uav, ugv, controls = retimed(sc, uav, ugv)
+    interrupts.phase("nlp")
     out = solve_from(ctx.world, sc, uav, ugv, controls,
                      time_limit_s=ctx.time_limit, max_iter=opts.max_iter, tol=opts.tol,
                      hessian=opts.hessian, stall_iter=opts.stall_iter,
@@ -315,4 +316,4 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
     return replace(raw, status=status, extra=extra)
 
 
-planners.register("ipopt", run)
+planners.register("ipopt", run, settings=("time_limit_s",))
