@@ -245,7 +245,8 @@ def test_build_without_ompl_does_not_offer_rrtstar(monkeypatch, tmp_path, capsys
 def test_summary_says_how_many_more_violations(tmp_path, capsys):
     out = tmp_path / "rand"
     assert main(["plan", "--experiment", "1", "--init", "random", "--particles", "20",
-                 "--iterations", "3", "--seed", "1", "--out", str(out), "--no-plots"]) == 3
+                 "--iterations", "3", "--seed", "1", "--encoding", "controls", "--out", str(out),
+                 "--no-plots"]) == 3
     text = capsys.readouterr().out
     n = len(json.loads((out / "result.json").read_text())["violations"])
     assert n > 10

@@ -12,8 +12,9 @@ from agplan.report.results import load_result
 
 @pytest.fixture(scope="module")
 def smoothed(world):
+    # The per-step encoding's plan, which the smoothing takes on the first tries.
     res = agplan.plan(agplan.experiment(1), world, particles=40, iterations=30, seed=2,
-                      progress=False)
+                      progress=False, options={"encoding": "controls"})
     assert res.smoothing["returned"] == "smoothed"
     return res
 
