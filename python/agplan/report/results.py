@@ -141,6 +141,9 @@ def load_world_for(doc: dict):
     kind = src.get("kind", "builtin")
     if kind == "npz":
         return World.load(src["path"])
+    if kind == "dem":
+        from ..io.terrain import load_source
+        return load_source(src)
     if kind == "builtin" and src.get("name", "paper") == "paper":
         return paper_world(**({"cell_size": src["cell_size"]} if "cell_size" in src else {}))
     raise ValueError(f"the result was planned on a world it does not record (world = {src!r}); "

@@ -64,7 +64,9 @@ class World:
 
     `origin` is the centre of cell [0, 0]; x runs along columns, y along rows. The arrays
     are stored read-only so that the cached EDT and SDF grids can never go stale.
+    `crs` is the WKT of a georeferenced world's coordinates (None: a local metric grid).
     """
+    crs = None
 
     def __init__(self, elevation, drivable, cell_size: float, origin=(0.0, 0.0),
                  nofly: Iterable[Sequence[Sequence[float]]] = ()):
@@ -242,13 +244,16 @@ class World:
 
     # ------------------------------------------------------------------ files
     def save(self, path) -> None:
-        """Write an .npz with the keys elevation, drivable, cell_size, origin, nofly_json."""
+        """Write an .npz with the keys elevation, drivable, cell_size, origin, nofly_json
+        (and crs_wkt when the world has a CRS)."""
         nofly_json = json.dumps([p.tolist() for p in self.nofly])
+        # A georeferenced world also keeps its CRS (WKT), which exports need for WGS84.
+        extra = {"crs_wkt": np.array(self.crs)} if getattr(self, "crs", None) else {}
         with open(path, "wb") as f:   # a file object keeps numpy from appending ".npz"
             np.savez(f, elevation=self.elevation, drivable=self.drivable,
                      cell_size=np.float64(self.cell_size),
                      origin=np.array(self.origin, dtype=float),
-                     nofly_json=np.array(nofly_json))
+                     nofly_json=np.array(nofly_json), **extra)
 
     @classmethod
     def load(cls, path) -> "World":
@@ -260,5 +265,6 @@ class World:
             nofly = json.loads(str(z["nofly_json"]))
             world = cls(z["elevation"], z["drivable"], float(z["cell_size"]),
                         tuple(z["origin"].tolist()), nofly)
+            world.crs = str(z["crs_wkt"]) if "crs_wkt" in z.files else None
         world.source = {"kind": "npz", "path": str(Path(path).resolve())}
         return world
