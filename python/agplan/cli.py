@@ -29,12 +29,74 @@ def _triple(text: str):
     return tuple(vals)
 
 
+def _pair(text: str):
+    parts = text.split(",")
+    if len(parts) == 2:
+        try:
+            return (float(parts[0]), float(parts[1]))
+        except ValueError:
+            pass
+    raise argparse.ArgumentTypeError(f"expected LAT,LON, got {text!r}")
+
+
 def _weights(text: str):
     try:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected b1,b2,b3,b4,b5, got {text!r}") from None
     return vals
+
+
+def _terrain_arguments(p) -> None:
+    p.add_argument("--dem", type=Path, default=None, metavar="FILE",
+                   help="plan on real terrain: an ESRI ASCII grid (.asc), a GeoTIFF (needs "
+                        "agplan[geo]) or a world .npz, in a projected CRS in metres")
+    p.add_argument("--nofly", type=Path, default=None, metavar="FILE.geojson",
+                   help="no-fly polygons, in the DEM's CRS, or in the CRS the file names")
+    p.add_argument("--max-slope", type=float, default=15.0, metavar="DEG",
+                   help="--dem: drivable where the slope is below this (default 15)")
+    p.add_argument("--road-mask", type=Path, default=None, metavar="FILE",
+                   help="--dem: a raster on the DEM's grid; drivable only where it is nonzero")
+    p.add_argument("--nodata", choices=["obstacle", "error"], default="obstacle",
+                   help="--dem: nodata cells become obstacles (default) or are an error")
+
+
+def _terrain_world(args):
+    """The world --world, --dem and --nofly ask for; None for the built-in one as it is."""
+    world = None
+    if getattr(args, "world", None) is not None:
+        if args.dem is not None:
+            raise ValueError("--dem and --world exclude each other")
+        from .world import World
+        world = World.load(args.world)
+        world.source = {"kind": "npz", "path": str(args.world.resolve())}
+    if args.dem is not None:
+        from .io import read_dem
+        return read_dem(args.dem, max_slope_deg=args.max_slope, nodata=args.nodata,
+                        road_mask=args.road_mask, nofly=args.nofly)
+    if args.road_mask is not None:
+        raise ValueError("--road-mask goes with --dem")
+    if args.nofly is not None:
+        from .io.nofly import read_nofly, with_nofly
+        if world is None:
+            world = _builtin_world()
+        world = with_nofly(world, read_nofly(args.nofly, world.crs))
+        # Only the file records these zones: a result must point to a saved world.
+        world.source = {"kind": "user"}
+    return world
+
+
+def _builtin_world():
+    from .world import paper_world
+    world = paper_world()
+    world.source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
+    return world
+
+
+def _over_ground(world, point):
+    """(x, y, Z over the ground at (x, y)) -> (x, y, absolute z)."""
+    x, y, z = point
+    return (x, y, float(world.height(x, y)) + z)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,8 +106,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plan", help="plan one scenario and write DIR/result.json, trajectory.csv")
     where = pl.add_mutually_exclusive_group()
     where.add_argument("--experiment", type=int, choices=[1, 2, 3, 4], help="the paper's Experiment N")
-    where.add_argument("--start", type=_triple, help="shared start X,Y,Z (with --goal)")
-    pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start)")
+    where.add_argument("--start", type=_triple,
+                       help="shared start X,Y,Z (with --goal); Z is the UAV's height over the "
+                            "ground under the UGV, result files hold absolute z")
+    pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start), Z as for --start")
     from . import planners
     pl.add_argument("--planner", default="aiwpso", choices=planners.names(),
                     help="aiwpso (the paper's), pso (Experiment 5) or a baseline such as apso")
@@ -61,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--threads", type=int, default=0, help="0 = all cores")
     pl.add_argument("--time-limit", type=float, default=None, help="seconds; best so far after it")
     pl.add_argument("--world", type=Path, default=None, help="a world .npz (default: built-in)")
+    _terrain_arguments(pl)
     pl.add_argument("--no-lateral-limits", action="store_true",
                     help="drop agplan's lateral-acceleration and bank limits (the paper's exact model)")
     pl.add_argument("--no-smooth", action="store_true",
@@ -83,9 +148,22 @@ def build_parser() -> argparse.ArgumentParser:
     po = sub.add_parser("plot", help="redraw the figures of DIR from its saved files")
     po.add_argument("dir", type=Path)
 
-    wo = sub.add_parser("world", help="describe the built-in world, or save it")
+    wo = sub.add_parser("world", help="describe the built-in world or a DEM's, or save it")
     wo.add_argument("--save", type=Path, default=None, metavar="FILE.npz")
-    wo.add_argument("--cell-size", type=float, default=2.0)
+    wo.add_argument("--cell-size", type=float, default=2.0, help="of the built-in world")
+    _terrain_arguments(wo)
+
+    ex = sub.add_parser("export", help="write DIR's trajectories for other tools, inside DIR")
+    ex.add_argument("dir", type=Path)
+    ex.add_argument("--to", required=True, choices=["csv", "geojson", "qgc", "rosbag", "ompl-log"],
+                    help="csv: uav.csv, ugv.csv; geojson: trajectory.geojson (+ .wgs84 when "
+                         "georeferenced); qgc: uav.plan (QGroundControl); rosbag: rosbag/ (ROS 2, "
+                         "nav_msgs/Path per vehicle, frame map); ompl-log: agplan.ompl.log of the "
+                         "runs in DIR and its subdirectories (ompl_benchmark_statistics)")
+    ex.add_argument("--origin", type=_pair, default=None, metavar="LAT,LON",
+                    help="where x=0, y=0 of a world without a CRS lies (qgc, geojson)")
+    ex.add_argument("--every", type=float, default=1.0, metavar="SECONDS",
+                    help="qgc: one waypoint per this many seconds (and the last step)")
     return p
 
 
@@ -126,7 +204,6 @@ def _print_summary(res) -> None:
 def _cmd_plan(args) -> int:
     from .api import plan
     from .model.scenario import Scenario, Weights, experiment
-    from .world import World
     if args.experiment is None and args.start is None:
         args.experiment = 1
     if (args.start is None) != (args.goal is None):
@@ -134,14 +211,14 @@ def _cmd_plan(args) -> int:
     kw = {}
     if args.weights is not None:
         kw["weights"] = Weights.from_sequence(args.weights)
+    world = _terrain_world(args)
     if args.start is not None:
-        sc = Scenario.from_points(args.start, args.goal, name="custom", **kw)
+        if world is None:
+            world = _builtin_world()
+        sc = Scenario.from_points(_over_ground(world, args.start), _over_ground(world, args.goal),
+                                  name="custom", **kw)
     else:
         sc = experiment(args.experiment, **kw)
-    world = None
-    if args.world is not None:
-        world = World.load(args.world)
-        world.source = {"kind": "npz", "path": str(args.world.resolve())}
     options = {}
     for item in args.option:
         key, sep, text = item.partition("=")
@@ -200,8 +277,10 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_world(args) -> int:
-    from .world import paper_world
-    w = paper_world(cell_size=args.cell_size)
+    w = _terrain_world(args)
+    if w is None:
+        from .world import paper_world
+        w = paper_world(cell_size=args.cell_size)
     if args.save is not None:
         w.save(args.save)
         print(f"saved {args.save}")
@@ -211,6 +290,13 @@ def _cmd_world(args) -> int:
                       "elevation_max_m": float(w.elevation.max()),
                       "drivable_fraction": float(w.drivable.mean()),
                       "nofly_zones": len(w.nofly)}, indent=2))
+    return 0
+
+
+def _cmd_export(args) -> int:
+    from .io.export import export
+    for path in export(args.dir, args.to, origin=args.origin, every_s=args.every):
+        print(path)
     return 0
 
 
@@ -226,6 +312,8 @@ def main(argv=None) -> int:
             return _cmd_verify(args)
         if args.command == "plot":
             return _cmd_plot(args)
+        if args.command == "export":
+            return _cmd_export(args)
         return _cmd_world(args)
     except ValueError as e:
         print(f"agplan: error: {e}", file=sys.stderr)
