@@ -1,0 +1,297 @@
+"""Vehicle-ready trajectories out: CSV per vehicle, GeoJSON, a QGroundControl plan, a ROS 2
+bag and an OMPL benchmark log, each written inside the run's directory.
+
+Coordinates are the world's (x east, y north, z up: ENU); z is absolute (the UGV's is the
+ground under it). Geographic outputs (GeoJSON in WGS84, the QGC plan) need the world's CRS,
+or for a local world an `origin` (lat, lon) that world (0, 0) is placed at (azimuthal
+equidistant projection around it).
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+import socket
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import List, Optional, Sequence
+
+import numpy as np
+
+__all__ = ["FORMATS", "export", "Run", "load_run", "to_wgs84"]
+
+FORMATS = ("csv", "geojson", "qgc", "rosbag", "ompl-log")
+
+
+class Run:
+    """One saved run: result.json, the states, and the world it was planned on."""
+
+    def __init__(self, out_dir):
+        from ..report.results import load_result, load_world_for
+        self.dir = Path(out_dir)
+        if not (self.dir / "result.json").exists():
+            raise ValueError(f"{self.dir} holds no result.json (write one with agplan plan --out)")
+        self.doc, self.uav, self.ugv = load_result(self.dir)
+        self.world = load_world_for(self.doc)
+        self.t = np.arange(self.uav.shape[0]) * float(self.doc["scenario"]["dt"])
+        self.ugv_z = np.asarray(self.world.height(self.ugv[:, 0], self.ugv[:, 1]), dtype=float)
+
+
+def load_run(out_dir) -> Run:
+    return Run(out_dir)
+
+
+def to_wgs84(world, origin: Optional[Sequence[float]] = None):
+    """A function (x, y) -> (lon, lat) for the world, or None when it is a local grid
+    without `origin`."""
+    if world.crs is None and origin is None:
+        return None
+    try:
+        from pyproj import Transformer
+    except ImportError:
+        raise ValueError("geographic exports need the extra 'geo': pip install 'agplan[geo]'") from None
+    if world.crs is not None:
+        src = world.crs
+    else:
+        lat, lon = float(origin[0]), float(origin[1])
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+            raise ValueError(f"origin must be LAT,LON in degrees, got {lat!r},{lon!r}")
+        src = f"+proj=aeqd +lat_0={lat!r} +lon_0={lon!r} +x_0=0 +y_0=0 +datum=WGS84 +units=m"
+    tr = Transformer.from_crs(src, "EPSG:4326", always_xy=True)
+    return lambda x, y: tr.transform(np.asarray(x, float), np.asarray(y, float))
+
+
+# ---------------------------------------------------------------------------- CSV
+def _csv(run: Run) -> List[Path]:
+    cols = {"uav": ("t,x,y,z,v,roll,pitch,yaw",
+                    np.column_stack([run.t, run.uav])),
+            "ugv": ("t,x,y,z,v,heading,steer",
+                    np.column_stack([run.t, run.ugv[:, :2], run.ugv_z, run.ugv[:, 2:]]))}
+    out = []
+    for name, (header, table) in cols.items():
+        path = run.dir / f"{name}.csv"
+        np.savetxt(path, table, delimiter=",", fmt="%.17g", header=header, comments="")
+        out.append(path)
+    return out
+
+
+# ---------------------------------------------------------------------------- GeoJSON
+def _features(run: Run, fx=None):
+    """LineStrings of both vehicles and Polygons of the no-fly zones; fx maps (x, y)."""
+    def xy(x, y):
+        return fx(x, y) if fx is not None else (np.asarray(x), np.asarray(y))
+
+    feats = []
+    for name, x, y, z in (("uav", run.uav[:, 0], run.uav[:, 1], run.uav[:, 2]),
+                          ("ugv", run.ugv[:, 0], run.ugv[:, 1], run.ugv_z)):
+        X, Y = xy(x, y)
+        feats.append({"type": "Feature",
+                      "properties": {"vehicle": name, "dt": float(run.doc["scenario"]["dt"]),
+                                     "feasible": bool(run.doc.get("feasible"))},
+                      "geometry": {"type": "LineString",
+                                   "coordinates": np.column_stack([X, Y, z]).tolist()}})
+    for i, p in enumerate(run.world.nofly):
+        X, Y = xy(p[:, 0], p[:, 1])
+        ring = np.column_stack([X, Y]).tolist()
+        feats.append({"type": "Feature", "properties": {"nofly": i},
+                      "geometry": {"type": "Polygon", "coordinates": [ring + ring[:1]]}})
+    return feats
+
+
+def _geojson(run: Run, origin=None) -> List[Path]:
+    doc = {"type": "FeatureCollection", "features": _features(run)}
+    if run.world.crs is not None:
+        from pyproj import CRS
+        crs = CRS.from_user_input(run.world.crs)
+        code = crs.to_authority()
+        # The 2008 form, which agplan.io.nofly reads back (RFC 7946 itself knows only WGS84).
+        name = f"urn:ogc:def:crs:{code[0]}::{code[1]}" if code else crs.to_wkt()
+        doc["crs"] = {"type": "name", "properties": {"name": name}}
+    path = run.dir / "trajectory.geojson"
+    path.write_text(json.dumps(doc) + "\n")
+    out = [path]
+    fx = to_wgs84(run.world, origin)
+    if fx is not None:
+        path = run.dir / "trajectory.wgs84.geojson"
+        path.write_text(json.dumps({"type": "FeatureCollection", "features": _features(run, fx)}) + "\n")
+        out.append(path)
+    return out
+
+
+# ---------------------------------------------------------------------------- QGroundControl
+MAV_CMD_NAV_WAYPOINT = 16
+MAV_FRAME_GLOBAL = 0          # altitude above mean sea level
+MAV_AUTOPILOT_PX4 = 12
+MAV_TYPE_QUADROTOR = 2        # the model's UAV is a multirotor
+
+
+def _waypoint_steps(n: int, dt: float, every_s: float) -> np.ndarray:
+    step = max(1, int(round(every_s / dt)))
+    idx = np.arange(0, n, step)
+    return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+
+
+def _qgc(run: Run, origin=None, every_s: float = 1.0) -> List[Path]:
+    fx = to_wgs84(run.world, origin)
+    if fx is None:
+        raise ValueError("--to qgc needs latitude and longitude: the world has no CRS, so give "
+                         "--origin LAT,LON (where world x=0, y=0 lies)")
+    idx = _waypoint_steps(len(run.t), float(run.doc["scenario"]["dt"]), every_s)
+    lon, lat = fx(run.uav[idx, 0], run.uav[idx, 1])
+    alt = run.uav[idx, 2]
+    items = [{"autoContinue": True, "command": MAV_CMD_NAV_WAYPOINT, "doJumpId": k + 1,
+              "frame": MAV_FRAME_GLOBAL,
+              # hold time, acceptance radius, pass radius, yaw (none: the autopilot's)
+              "params": [0, 0, 0, None, float(la), float(lo), float(a)],
+              "type": "SimpleItem"} for k, (la, lo, a) in enumerate(zip(lat, lon, alt))]
+    fences = []
+    for p in run.world.nofly:
+        plon, plat = fx(p[:, 0], p[:, 1])
+        fences.append({"inclusion": False, "version": 1,
+                       "polygon": [[float(a), float(b)] for a, b in zip(plat, plon)]})
+    plan = {
+        "fileType": "Plan", "version": 1, "groundStation": "agplan",
+        "mission": {"version": 2, "firmwareType": MAV_AUTOPILOT_PX4,
+                    "vehicleType": MAV_TYPE_QUADROTOR,
+                    "cruiseSpeed": float(np.mean(run.uav[:, 3])), "hoverSpeed": 5,
+                    "plannedHomePosition": [float(lat[0]), float(lon[0]), float(alt[0])],
+                    "items": items},
+        "geoFence": {"version": 2, "circles": [], "polygons": fences},
+        "rallyPoints": {"version": 2, "points": []},
+    }
+    path = run.dir / "uav.plan"
+    path.write_text(json.dumps(plan, indent=2) + "\n")
+    return [path]
+
+
+# ---------------------------------------------------------------------------- ROS 2 bag
+def _quaternion(roll, pitch, yaw):
+    """(x, y, z, w) of the ZYX (yaw, pitch, roll) rotation in ROS's body frame (x forward,
+    y left, z up). The model's pitch is nose up and its roll positive in a left turn (left
+    wing down); about ROS's +y and +x both are the other way round, hence their signs."""
+    cr, sr = np.cos(-roll / 2), np.sin(-roll / 2)
+    cp, sp = np.cos(-pitch / 2), np.sin(-pitch / 2)
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def _rosbag(run: Run) -> List[Path]:
+    try:
+        from rosbags.rosbag2 import Writer
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise ValueError("--to rosbag needs the extra 'ros': pip install 'agplan[ros]'") from None
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    path = run.dir / "rosbag"
+    if path.exists():
+        raise ValueError(f"{path} exists already; remove it to export again")
+
+    def stamp(t):
+        sec = int(math.floor(t))
+        return T["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((t - sec) * 1e9)))
+
+    def header(t):
+        return T["std_msgs/msg/Header"](stamp=stamp(t), frame_id="map")
+
+    vehicles = {
+        "uav": (run.uav[:, 0], run.uav[:, 1], run.uav[:, 2],
+                _quaternion(run.uav[:, 4], run.uav[:, 5], run.uav[:, 6])),
+        "ugv": (run.ugv[:, 0], run.ugv[:, 1], run.ugv_z,
+                _quaternion(0.0 * run.t, 0.0 * run.t, run.ugv[:, 3])),
+    }
+    Path_, Pose, PoseStamped = T["nav_msgs/msg/Path"], T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseStamped"]
+    Point, Quaternion = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"]
+    with Writer(path, version=8) as writer:
+        for name, (x, y, z, q) in vehicles.items():
+            poses = [PoseStamped(header=header(t), pose=Pose(
+                position=Point(x=float(x[i]), y=float(y[i]), z=float(z[i])),
+                orientation=Quaternion(x=float(q[0][i]), y=float(q[1][i]), z=float(q[2][i]),
+                                       w=float(q[3][i]))))
+                for i, t in enumerate(run.t)]
+            msg = Path_(header=header(0.0), poses=poses)
+            conn = writer.add_connection(f"/agplan/{name}/path", Path_.__msgtype__, typestore=ts)
+            writer.write(conn, 0, ts.serialize_cdr(msg, Path_.__msgtype__))
+    return [path]
+
+
+# ---------------------------------------------------------------------------- OMPL log
+STATUSES = ("solved", "timeout", "interrupted", "invalid_input", "no_solution")
+
+
+def _runs_below(root: Path) -> List[Path]:
+    dirs = [root] if (root / "result.json").exists() else []
+    dirs += sorted(p.parent for p in root.glob("*/result.json"))
+    if not dirs:
+        raise ValueError(f"{root} holds no result.json, nor do its subdirectories")
+    return dirs
+
+
+def _ompl_log(root: Path) -> List[Path]:
+    """The log format of ompl::tools::Benchmark, which ompl_benchmark_statistics turns into
+    the database Planner Arena reads; one planner per agplan planner name."""
+    docs = [json.loads((d / "result.json").read_text()) for d in _runs_below(root)]
+    by_planner = {}
+    for d in docs:
+        by_planner.setdefault(d["planner"], []).append(d)
+    props = [("time", "REAL", lambda d: d["runtime_s"]["total"]),
+             ("solved", "BOOLEAN", lambda d: int(bool(d["feasible"]))),
+             ("status", "ENUM", lambda d: STATUSES.index(d["status"]) if d["status"] in STATUSES else -1),
+             ("best cost", "REAL", lambda d: d["objective"]["F"]),
+             ("cost without terminal", "REAL", lambda d: d["objective"].get("F_plain_sum")),
+             ("goal deviation ugv", "REAL", lambda d: d["metrics"].get("goal_deviation_ugv_m")),
+             ("goal deviation uav", "REAL", lambda d: d["metrics"].get("goal_deviation_uav_m")),
+             ("iterations", "INTEGER", lambda d: d["settings"].get("iterations_run")),
+             ("seed", "INTEGER", lambda d: d["seed"])]
+
+    def cell(v):
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            return "nan"
+        return repr(float(v)) if isinstance(v, float) else str(int(v))
+
+    name = re.sub(r"\s+", "_", docs[0].get("scenario", {}).get("name") or "agplan") or "agplan"
+    from .. import __version__
+    lines = [f"agplan version {__version__}", f"Experiment {name}",
+             f"Running on {socket.gethostname() or 'localhost'}",
+             f"Starting at {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M:%S')}",
+             "<<<|", json.dumps(docs[0].get("scenario", {})), "|>>>",
+             f"{cell(docs[0]['seed'])} is the random seed",
+             f"{cell(max((d['settings'].get('time_limit_s') or 0.0) for d in docs))} seconds per run",
+             "0 MB per run",
+             f"{max(len(v) for v in by_planner.values())} runs per planner",
+             f"{cell(sum(d['runtime_s']['total'] for d in docs))} seconds spent to collect the data",
+             "1 enum type", "status|" + "|".join(STATUSES),
+             f"{len(by_planner)} planners"]
+    for planner, runs in by_planner.items():
+        s = runs[0]["settings"]
+        common = [f"{k} = {s[k]}" for k in ("particles", "iterations", "init", "N", "dt") if k in s]
+        lines += [planner, f"{len(common)} common properties", *common,
+                  f"{len(props)} properties for each run", *[f"{p} {t}" for p, t, _ in props],
+                  f"{len(runs)} runs"]
+        lines += ["".join(f"{cell(f(d))}; " for _, _, f in props) for d in runs]
+        lines.append(".")
+    path = root / "agplan.ompl.log"
+    path.write_text("\n".join(lines) + "\n")
+    return [path]
+
+
+# ---------------------------------------------------------------------------- entry
+def export(out_dir, to: str, *, origin: Optional[Sequence[float]] = None,
+           every_s: float = 1.0) -> List[Path]:
+    """Write `to` (one of FORMATS) for the run in `out_dir`, inside it; the paths written.
+    "ompl-log" takes every run in out_dir and its subdirectories."""
+    if to not in FORMATS:
+        raise ValueError(f"to must be one of {', '.join(FORMATS)}, got {to!r}")
+    if not (isinstance(every_s, (int, float)) and math.isfinite(every_s) and every_s > 0):
+        raise ValueError(f"every_s must be finite and > 0, got {every_s!r}")
+    if to == "ompl-log":
+        return _ompl_log(Path(out_dir))
+    run = Run(out_dir)
+    if to == "csv":
+        return _csv(run)
+    if to == "geojson":
+        return _geojson(run, origin)
+    if to == "qgc":
+        return _qgc(run, origin, every_s)
+    return _rosbag(run)
