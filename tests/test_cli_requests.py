@@ -130,7 +130,8 @@ def test_off_road_start_names_a_valid_point(world):
         validate_problem(world, sc)
     msg = str(e.value)
     assert "off the road" in msg and "nearest valid road point" in msg
-    x, y, z = (float(v) for v in msg.split("(e.g. ")[1].rstrip(")").split(","))
+    x, y = (float(v) for v in msg.split("nearest valid road point is (")[1].split(")")[0].split(","))
+    z = float(world.height(x, y)) + 20.0
     validate_problem(world, Scenario.from_points((x, y, z), EXPERIMENTS[1][1]))
     # It is the nearest such point: no cell centre closer to (300, 300) is valid.
     nx, ny, d = nearest_road_point(world, (300.0, 300.0), lim)
@@ -148,8 +149,8 @@ def test_band_error_gives_the_z_range(world):
 def test_world_info_and_nearest(capsys):
     assert main(["world", "--info"]) == 0
     out = capsys.readouterr().out
-    assert "map: x [0, 998] m" in out and "absolute" in out
-    for start, goal in EXPERIMENTS.values():
+    assert "map: x [0, 998] m" in out and "over the ground" in out
+    for start, goal in EXPERIMENTS.values():   # the built-in roads lie at 0 m
         assert f"{start[0]:g},{start[1]:g},{start[2]:g}" in out
     assert main(["world", "--nearest", "300,300"]) == 0
     out = capsys.readouterr().out
@@ -161,7 +162,7 @@ def test_world_info_and_nearest(capsys):
 def test_help_says_what_z_means():
     text = subprocess.run([sys.executable, "-m", "agplan.cli", "plan", "--help"],
                           capture_output=True, text=True, check=True).stdout
-    assert "absolute" in " ".join(text.split())
+    assert "height over the ground under the UGV" in " ".join(text.split())
 
 
 # --------------------------------------------------------------------------- worlds

@@ -13,9 +13,9 @@ EXIT_FEASIBLE, EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
 # How many violations the plan summary prints (`agplan verify DIR` prints them all).
 SUMMARY_VIOLATIONS = 10
 
-Z_HELP = ("Z is absolute (metres, the map's elevation datum), not a height over the ground: "
-          "the UAV must fly 10-35 m over the ground under the UGV and 2 m over the terrain "
-          "below itself; `agplan world --nearest X,Y` prints a valid point and its Z range")
+Z_HELP = ("Z of --start and --goal is the UAV's height over the ground under the UGV, "
+          "10-35 m (and 2 m over the terrain below the UAV); result files and Python's "
+          "Scenario hold absolute z; `agplan world --nearest X,Y` prints a valid road point")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,8 +39,18 @@ def _triple(text: str):
     return _numbers(text, 3, "X,Y,Z")
 
 
-def _pair(text: str):
+def _xy(text: str):
     return _numbers(text, 2, "X,Y")
+
+
+def _pair(text: str):
+    parts = text.split(",")
+    if len(parts) == 2:
+        try:
+            return (float(parts[0]), float(parts[1]))
+        except ValueError:
+            pass
+    raise argparse.ArgumentTypeError(f"expected LAT,LON, got {text!r}")
 
 
 def _weights(text: str):
@@ -56,6 +66,56 @@ _SETTING_OF_FLAG = {"particles": "particles", "iterations": "iterations", "init"
                     "threads": "threads", "time_limit": "time_limit_s"}
 
 
+def _terrain_arguments(p) -> None:
+    p.add_argument("--dem", type=Path, default=None, metavar="FILE",
+                   help="plan on real terrain: an ESRI ASCII grid (.asc), a GeoTIFF (needs "
+                        "agplan[geo]) or a world .npz, in a projected CRS in metres")
+    p.add_argument("--nofly", type=Path, default=None, metavar="FILE.geojson",
+                   help="no-fly polygons, in the DEM's CRS, or in the CRS the file names")
+    p.add_argument("--max-slope", type=float, default=15.0, metavar="DEG",
+                   help="--dem: drivable where the slope is below this (default 15)")
+    p.add_argument("--road-mask", type=Path, default=None, metavar="FILE",
+                   help="--dem: a raster on the DEM's grid; drivable only where it is nonzero")
+    p.add_argument("--nodata", choices=["obstacle", "error"], default="obstacle",
+                   help="--dem: nodata cells become obstacles (default) or are an error")
+
+
+def _terrain_world(args):
+    """The world --world, --dem and --nofly ask for; None for the built-in one as it is."""
+    world = None
+    if getattr(args, "world", None) is not None:
+        if args.dem is not None:
+            raise ValueError("--dem and --world exclude each other")
+        world = _load_world(args.world)
+    if args.dem is not None:
+        from .io import read_dem
+        return read_dem(args.dem, max_slope_deg=args.max_slope, nodata=args.nodata,
+                        road_mask=args.road_mask, nofly=args.nofly)
+    if args.road_mask is not None:
+        raise ValueError("--road-mask goes with --dem")
+    if args.nofly is not None:
+        from .io.nofly import read_nofly, with_nofly
+        if world is None:
+            world = _builtin_world()
+        world = with_nofly(world, read_nofly(args.nofly, world.crs))
+        # Only the file records these zones: a result must point to a saved world.
+        world.source = {"kind": "user"}
+    return world
+
+
+def _builtin_world():
+    from .world import paper_world
+    world = paper_world()
+    world.source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
+    return world
+
+
+def _over_ground(world, point):
+    """(x, y, Z over the ground at (x, y)) -> (x, y, absolute z)."""
+    x, y, z = point
+    return (x, y, float(world.height(x, y)) + z)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import planners
     p = _Parser(prog="agplan", description="Cooperative UAV-UGV trajectory planning in mountains.")
@@ -66,8 +126,9 @@ def build_parser() -> argparse.ArgumentParser:
     where = pl.add_mutually_exclusive_group()
     where.add_argument("--experiment", type=int, choices=[1, 2, 3, 4], help="the paper's Experiment N")
     where.add_argument("--start", type=_triple,
-                       help="shared start X,Y,Z of both vehicles (with --goal); Z is absolute, "
-                            "10-35 m over the ground there")
+                       help="shared start X,Y,Z of both vehicles (with --goal); Z is the UAV's "
+                            "height over the ground under the UGV (10-35 m), result files hold "
+                            "absolute z")
     pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start), Z as for --start")
     pl.add_argument("--planner", default="aiwpso", metavar="NAME",
                     help=f"one of {', '.join(planners.names())}: aiwpso (the paper's, default), "
@@ -86,6 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--threads", type=int, default=None, help="0 = all cores (default; swarm planners)")
     pl.add_argument("--time-limit", type=float, default=None, help="seconds; best so far after it")
     pl.add_argument("--world", type=Path, default=None, help="a world .npz (default: built-in)")
+    _terrain_arguments(pl)
     pl.add_argument("--no-lateral-limits", action="store_true",
                     help="drop agplan's lateral-acceleration and bank limits (the paper's exact model)")
     pl.add_argument("--no-smooth", action="store_true",
@@ -115,15 +177,28 @@ def build_parser() -> argparse.ArgumentParser:
     po.add_argument("--world", type=Path, default=None,
                     help="the world .npz the run was planned on (default: the one result.json names)")
 
-    wo = sub.add_parser("world", help="describe the built-in world (or --world FILE), or save it",
-                        epilog=Z_HELP + ".")
+    wo = sub.add_parser("world", help="describe the built-in world, a world .npz or a DEM's, "
+                        "or save it", epilog=Z_HELP + ".")
     wo.add_argument("--world", type=Path, default=None, help="describe this world .npz instead")
     wo.add_argument("--save", type=Path, default=None, metavar="FILE.npz")
-    wo.add_argument("--cell-size", type=float, default=2.0)
+    wo.add_argument("--cell-size", type=float, default=2.0, help="of the built-in world")
+    _terrain_arguments(wo)
     wo.add_argument("--info", action="store_true",
                     help="print the map's bounds, heights and the experiments' points in words")
-    wo.add_argument("--nearest", type=_pair, default=None, metavar="X,Y",
+    wo.add_argument("--nearest", type=_xy, default=None, metavar="X,Y",
                     help="print the valid road point nearest to X,Y and the Z range over it")
+
+    ex = sub.add_parser("export", help="write DIR's trajectories for other tools, inside DIR")
+    ex.add_argument("dir", type=Path)
+    ex.add_argument("--to", required=True, choices=["csv", "geojson", "qgc", "rosbag", "ompl-log"],
+                    help="csv: uav.csv, ugv.csv; geojson: trajectory.geojson (+ .wgs84 when "
+                         "georeferenced); qgc: uav.plan (QGroundControl); rosbag: rosbag/ (ROS 2, "
+                         "nav_msgs/Path per vehicle, frame map); ompl-log: agplan.ompl.log of the "
+                         "runs in DIR and its subdirectories (ompl_benchmark_statistics)")
+    ex.add_argument("--origin", type=_pair, default=None, metavar="LAT,LON",
+                    help="where x=0, y=0 of a world without a CRS lies (qgc, geojson)")
+    ex.add_argument("--every", type=float, default=1.0, metavar="SECONDS",
+                    help="qgc: one waypoint per this many seconds (and the last step)")
     return p
 
 
@@ -227,11 +302,14 @@ def _cmd_plan(args, token) -> int:
     kw = {}
     if args.weights is not None:
         kw["weights"] = Weights.from_sequence(args.weights)
+    world = _terrain_world(args)
     if args.start is not None:
-        sc = Scenario.from_points(args.start, args.goal, name="custom", **kw)
+        if world is None:
+            world = _builtin_world()
+        sc = Scenario.from_points(_over_ground(world, args.start), _over_ground(world, args.goal),
+                                  name="custom", **kw)
     else:
         sc = experiment(args.experiment, **kw)
-    world = _load_world(args.world) if args.world is not None else None
     options = _parse_options(args.option)
     if args.encoding is not None:
         options["encoding"] = args.encoding
@@ -306,10 +384,9 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_world(args) -> int:
-    from .world import paper_world
-    if args.world is not None:
-        w = _load_world(args.world)
-    else:
+    w = _terrain_world(args)
+    if w is None:
+        from .world import paper_world
         w = paper_world(cell_size=args.cell_size)
     if args.save is not None:
         w.save(args.save)
@@ -317,7 +394,7 @@ def _cmd_world(args) -> int:
     if args.nearest is not None:
         return _print_nearest(w, args.nearest)
     if args.info:
-        _print_info(w, builtin=args.world is None)
+        _print_info(w, builtin=args.world is None and args.dem is None)
         return 0
     xmin, xmax, ymin, ymax = w.bounds
     print(json.dumps({"rows": int(w.elevation.shape[0]), "cols": int(w.elevation.shape[1]),
@@ -345,8 +422,10 @@ def _print_nearest(w, xy) -> int:
     print(f"nearest valid road point to ({xy[0]:g}, {xy[1]:g}): ({x:g}, {y:g}), {d:.2f} m away")
     print(f"  ground {float(w.height(x, y)):.2f} m, road clearance {float(w.clearance(x, y)):.2f} m "
           f"(needs {lim.ugv_clearance_m:g} m)")
-    print(f"  UAV over it: Z in [{lo:.2f}, {hi:.2f}] m (absolute)")
-    print(f"  e.g. --start {x:g},{y:g},{0.5 * (lo + hi):.1f}")
+    ground = float(w.height(x, y))
+    print(f"  UAV over it: Z in [{lo - ground:.2f}, {hi - ground:.2f}] m over the ground "
+          f"(absolute z [{lo:.2f}, {hi:.2f}] m)")
+    print(f"  e.g. --start {x:g},{y:g},{0.5 * (lo + hi) - ground:.1f}")
     return 0
 
 
@@ -364,12 +443,14 @@ def _print_info(w, builtin: bool) -> None:
     print(Z_HELP + ".")
     if not builtin:
         return
-    print("experiments (start -> goal, X,Y,Z; the Z range valid at each point):")
+    print("experiments (start -> goal, X,Y,Z with Z over the ground; the valid Z range):")
     for n, (start, goal) in EXPERIMENTS.items():
         parts = []
         for p in (start, goal):
+            ground = float(w.height(p[0], p[1]))
             lo, hi = uav_z_range(w, p, p, lim)
-            parts.append(f"{p[0]:g},{p[1]:g},{p[2]:g} (Z in [{lo:.1f}, {hi:.1f}])")
+            parts.append(f"{p[0]:g},{p[1]:g},{p[2] - ground:g} (Z in [{lo - ground:.1f}, "
+                         f"{hi - ground:.1f}])")
         print(f"  {n}: {parts[0]} -> {parts[1]}")
 
 
@@ -380,6 +461,13 @@ def _phase_printer():
     def show(name: str) -> None:
         print(f"agplan: [{time.perf_counter() - t0:6.2f} s] {name}", file=sys.stderr, flush=True)
     return show
+
+
+def _cmd_export(args) -> int:
+    from .io.export import export
+    for path in export(args.dir, args.to, origin=args.origin, every_s=args.every):
+        print(path)
+    return 0
 
 
 def main(argv=None) -> int:
@@ -399,6 +487,8 @@ def main(argv=None) -> int:
             return _cmd_verify(args)
         if args.command == "plot":
             return _cmd_plot(args)
+        if args.command == "export":
+            return _cmd_export(args)
         return _cmd_world(args)
     except ValueError as e:
         print(f"agplan: error: {e}", file=sys.stderr)

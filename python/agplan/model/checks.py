@@ -106,8 +106,10 @@ def describe_nearest(world, xy, limits) -> str:
         return "the world has no road cell with that clearance"
     x, y, d = near
     lo, hi = uav_z_range(world, (x, y), (x, y), limits)
+    ground = float(world.height(x, y))
     return (f"the nearest valid road point is ({x:g}, {y:g}), {d:.2f} m away; a UAV over it "
-            f"needs z in [{lo:.2f}, {hi:.2f}] m (e.g. {x:g},{y:g},{0.5 * (lo + hi):.1f})")
+            f"flies {lo - ground:g}-{hi - ground:g} m over the ground there, absolute z in "
+            f"[{lo:.2f}, {hi:.2f}] m")
 
 
 def _drivable_at(world, p) -> bool:

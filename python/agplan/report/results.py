@@ -283,6 +283,9 @@ def load_world_for(doc: dict):
             raise ValueError(f"the result was planned on the world file {src['path']}, which "
                              f"is no longer there; pass the world with --world FILE.npz "
                              f"(Python: world=)") from None
+    if kind == "dem":
+        from ..io.terrain import load_source
+        return load_source(src)
     if kind == "builtin" and src.get("name", "paper") == "paper":
         cell = src.get("cell_size", 2.0)
         if isinstance(cell, bool) or not isinstance(cell, (int, float)):

@@ -78,7 +78,9 @@ class World:
 
     `origin` is the centre of cell [0, 0]; x runs along columns, y along rows. The arrays
     are stored read-only so that the cached EDT and SDF grids can never go stale.
+    `crs` is the WKT of a georeferenced world's coordinates (None: a local metric grid).
     """
+    crs = None
 
     def __init__(self, elevation, drivable, cell_size: float, origin=(0.0, 0.0),
                  nofly: Iterable[Sequence[Sequence[float]]] = ()):
@@ -264,13 +266,16 @@ class World:
 
     # ------------------------------------------------------------------ files
     def save(self, path) -> None:
-        """Write an .npz with the keys elevation, drivable, cell_size, origin, nofly_json."""
+        """Write an .npz with the keys elevation, drivable, cell_size, origin, nofly_json
+        (and crs_wkt when the world has a CRS)."""
         nofly_json = json.dumps([p.tolist() for p in self.nofly])
+        # A georeferenced world also keeps its CRS (WKT), which exports need for WGS84.
+        extra = {"crs_wkt": np.array(self.crs)} if getattr(self, "crs", None) else {}
         with open(path, "wb") as f:   # a file object keeps numpy from appending ".npz"
             np.savez(f, elevation=self.elevation, drivable=self.drivable,
                      cell_size=np.float64(self.cell_size),
                      origin=np.array(self.origin, dtype=float),
-                     nofly_json=np.array(nofly_json))
+                     nofly_json=np.array(nofly_json), **extra)
 
     @classmethod
     def load(cls, path) -> "World":
@@ -310,6 +315,7 @@ class World:
                     check_cells(shape, f"{path}: {key}")
                 try:
                     arrays = {k: z[k] for k in WORLD_KEYS}
+                    crs = z["crs_wkt"] if "crs_wkt" in z.files else None
                 except MemoryError:
                     raise
                 except Exception as e:  # noqa: BLE001
@@ -318,6 +324,9 @@ class World:
             world = cls(*_world_args(path, arrays))
         except ValueError as e:
             raise ValueError(f"{path}: {e}" if not str(e).startswith(str(path)) else str(e)) from None
+        if crs is not None and (crs.dtype.kind != "U" or crs.size != 1):
+            raise ValueError(f"{path}: crs_wkt must be one string, got dtype {crs.dtype}")
+        world.crs = None if crs is None else str(crs.reshape(()))
         world.source = {"kind": "npz", "path": str(path.resolve())}
         return world
 
