@@ -201,6 +201,7 @@ def test_fuzz_cli_arguments(data, tmp_path_factory, monkeypatch, capsys):
     tiny = World.load(WORLDS[0])
     monkeypatch.setattr(agplan.world, "paper_world", lambda cell_size=2.0: tiny)
     tmp = tmp_path_factory.mktemp("cli")
+    monkeypatch.chdir(tmp)   # a fuzzed --save or --out names a file relative to here
     run = _copy_result(tmp_path_factory)
     subst = {"OUT": str(tmp / "out"), "RUN": str(run), "WORLD": str(WORLDS[0])}
     if data.draw(st.booleans()):
