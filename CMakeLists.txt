@@ -59,6 +59,7 @@ add_library(agplan_core STATIC
   cpp/src/evaluate.cpp
   cpp/src/dispatch.cpp
   cpp/src/pso.cpp
+  cpp/src/route.cpp
   ${AGPLAN_KERNEL_OBJECTS})
 add_library(agplan::core ALIAS agplan_core)
 target_include_directories(agplan_core PUBLIC cpp/include PRIVATE cpp/src)
@@ -100,6 +101,7 @@ if(AGPLAN_BUILD_PYTHON)
     cpp/bindings/module.cpp
     cpp/bindings/bind_world.cpp
     cpp/bindings/bind_model.cpp
+    cpp/bindings/bind_route.cpp
     cpp/bindings/bind_planner.cpp
     ${AGPLAN_BASELINE_BINDINGS}
     WITH_SOABI)
@@ -120,6 +122,7 @@ if(AGPLAN_BUILD_TESTS)
     cpp/tests/test_world.cpp
     cpp/tests/test_model.cpp
     cpp/tests/test_planner.cpp
+    cpp/tests/test_tracker.cpp
     ${AGPLAN_BASELINE_TESTS})
   target_link_libraries(agplan_tests PRIVATE agplan_baselines agplan::core GTest::gtest
                         GTest::gtest_main)

@@ -7,7 +7,7 @@
 namespace py = pybind11;
 using namespace agplan;
 
-namespace {
+// Shared with bind_route.cpp.
 py::dict terms_dict(const Terms& t) {
   py::dict d;
   for (const auto& f : kTermFields) d[f.key] = t.*f.value;
@@ -19,7 +19,6 @@ py::dict excess_dict(const Excess& e) {
   for (const auto& [code, value] : e) d[py::str(code)] = value;
   return d;
 }
-}  // namespace
 
 void init_model(py::module_& m) {
   py::tuple keys(kTermFields.size());

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "agplan/problem.hpp"
+#include "agplan/route.hpp"
 #include "agplan/world.hpp"
 
 #include <string>
@@ -49,8 +50,9 @@ struct Rollout {
 
 // controls: N x 5 commanded controls. Throws std::invalid_argument on a shape mismatch.
 // `margins` tighten the bounds of both the optimiser's and the reported penalty.
+// judged = false skips the verifier's judgement: terms are then the kernel's own.
 Rollout simulate(const World& world, const Scenario& sc, const MatrixRM& controls,
-                 const Margins& margins = Margins::zero());
+                 const Margins& margins = Margins::zero(), bool judged = true);
 
 struct StateEvaluation {
   MatrixRM controls;   // N x 5 by finite differences of the states, clipped to the box
@@ -72,6 +74,16 @@ StateEvaluation evaluate_states(const World& world, const Scenario& sc, const Ma
 Terms judge(const World& world, const Scenario& sc, const MatrixRM& uav, const MatrixRM& ugv,
             const MatrixRM& controls, const VectorD& roll_rate, const Margins& margins,
             Excess* excess = nullptr);
+
+// The tracker encoding in double: knots (K x 5, one column per TrackerChannel, clipped to
+// tracker_box) turned into controls by the closed-loop tracker along `route`, recorded.
+// Its `controls` reproduce its states through simulate().
+Rollout simulate_tracker(const World& world, const Scenario& sc, const Route& route,
+                         const TrackerConfig& cfg, const MatrixRM& knots,
+                         const Margins& margins = Margins::zero(), bool judged = true);
+// Throws std::invalid_argument naming the field when the tracker's inputs do not fit.
+void check_knots(const Scenario& sc, const Route& route, const TrackerConfig& cfg,
+                 const MatrixRM& knots);
 
 // Float kernel, for tests and benchmarks: F of each of n control sequences given as an
 // (n*N) x 5 matrix (sequence-major). Uses the fastest kernel this CPU supports.

@@ -9,7 +9,8 @@ from ..model.core import core_limits, core_margins, core_scenario, core_world
 from .registry import PlanContext, RawPlan, apply_options, register
 from .runner import run_interruptible
 
-__all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "SWARM_OPTIONS", "PSO_DEFAULTS"]
+__all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "tracker_seeds",
+           "route_for", "SWARM_OPTIONS", "TRACKER_OPTIONS", "ENCODINGS", "PSO_DEFAULTS"]
 
 
 def guided_seeds(ctx: PlanContext, n: int) -> list:
@@ -51,18 +52,85 @@ def swarm_config(ctx: PlanContext, adaptive: bool) -> "_core.PsoConfig":
 # The swarm's own coefficients a run may override through options= (or the CLI's
 # --option KEY=VALUE); PsoConfig.validate() checks the values and names the field.
 SWARM_OPTIONS = ("c1", "c2", "w_max", "w_min", "w_fixed", "velocity_clamp")
+# What a particle is, and the tracker encoding's knots (TrackerConfig.validate()).
+ENCODINGS = ("tracker", "controls")
+TRACKER_OPTIONS = ("knots", "lead_max", "offset_max", "speed_min", "speed_max")
 
 # The core's defaults (Table 2 of the paper), for plan()'s and the CLI's defaults.
 PSO_DEFAULTS = _core.PsoConfig()
+
+
+def swarm_options(name: str, ctx: PlanContext, cfg: "_core.PsoConfig") -> "_core.PsoConfig":
+    """The run's options on the swarm's config: `encoding` ("tracker", the default, or the
+    paper's per-step "controls"), the swarm's coefficients and the tracker's knots."""
+    opts = dict(ctx.options)
+    enc = opts.pop("encoding", "tracker")
+    if enc not in ENCODINGS:
+        raise ValueError(f"{name} option encoding must be one of {', '.join(ENCODINGS)}, "
+                         f"got {enc!r}")
+    cfg.encoding = getattr(_core.Encoding, enc)
+    tracker = {k: opts.pop(k) for k in list(opts) if k in TRACKER_OPTIONS}
+    apply_options(name, opts, cfg, SWARM_OPTIONS + TRACKER_OPTIONS + ("encoding",))
+    cfg.tracker = apply_options(name, tracker, cfg.tracker, TRACKER_OPTIONS)
+    return cfg
+
+
+def tracker_seeds(ctx: PlanContext, cfg: "_core.PsoConfig", n: int) -> list:
+    """Knots that ride the route's own speed limit at a few scales of it, on the
+    centreline, the UAV over the UGV in the middle of its band; plus jittered copies
+    (2 % of each channel's range) up to guided_fraction of the swarm."""
+    K = cfg.tracker.knots
+    lo, hi = (np.asarray(b) for b in _core.tracker_box(
+        cfg.tracker, core_scenario(ctx.scenario).limits, core_margins(ctx.margins)))
+    base = []
+    for scale in (1.0, 0.8, 0.6, 1.2):
+        kn = np.zeros((K, 5))
+        kn[:, 0] = min(max(scale, lo[0]), hi[0])
+        kn[:, 4] = 0.5 * (lo[4] + hi[4])
+        base.append(kn)
+    k = max(len(base), int(round(ctx.guided_fraction * n)))
+    rng = np.random.default_rng(ctx.seed)
+    seeds = list(base)
+    while len(seeds) < k:
+        kn = base[len(seeds) % len(base)] + rng.normal(0.0, 0.02, size=(K, 5)) * (hi - lo)
+        seeds.append(np.clip(kn, lo, hi))
+    return seeds
+
+
+_ROUTE_CACHE: dict = {}
+
+
+def route_for(world, scenario):
+    """The scenario's route and its core copy, built once per (world, start, goal, limits)."""
+    from .route import build_route, core_route
+    sc = scenario
+    key = (id(world), tuple(np.round(sc.start_ugv, 9)), tuple(np.round(sc.goal_ugv, 9)),
+           tuple(np.round(sc.start_uav, 9)), tuple(np.round(sc.goal_uav, 9)), repr(sc.limits))
+    hit = _ROUTE_CACHE.get(key)
+    if hit is not None and hit[0] is world:
+        return hit[1], hit[2]
+    r = build_route(world, sc)
+    cr = core_route(r)
+    _ROUTE_CACHE.clear()  # one scenario at a time is the common case
+    _ROUTE_CACHE[key] = (world, r, cr)
+    return r, cr
 
 
 def _swarm(adaptive: bool):
     name = "aiwpso" if adaptive else "pso"
 
     def run(ctx: PlanContext) -> RawPlan:
-        cfg = apply_options(name, ctx.options, swarm_config(ctx, adaptive), SWARM_OPTIONS)
-        initial, note = [], ""
-        if ctx.init == "guided":
+        cfg = swarm_options(name, ctx, swarm_config(ctx, adaptive))
+        tracker = cfg.encoding == _core.Encoding.tracker
+        initial, note, route = [], "", None
+        if tracker:
+            try:
+                route = route_for(ctx.world, ctx.scenario)[1]
+            except ValueError as e:
+                return RawPlan(status="no_solution", message=f"no route for the tracker: {e}")
+            if ctx.init == "guided":
+                initial = tracker_seeds(ctx, cfg, ctx.particles)
+        elif ctx.init == "guided":
             try:
                 initial = guided_seeds(ctx, ctx.particles)
             except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
@@ -70,17 +138,23 @@ def _swarm(adaptive: bool):
         solver = _core.SwarmPlanner(cfg)
         cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
         out = run_interruptible(
-            lambda prog: solver.plan(cw, csc, cm, initial, ctx.time_limit, prog),
+            lambda prog: solver.plan(cw, csc, cm, initial, ctx.time_limit, prog, route),
             ctx.iterations, ctx.progress)
         settings = {"c1": cfg.c1, "c2": cfg.c2, "w_max": cfg.w_max, "w_min": cfg.w_min,
                     "w_fixed": None if adaptive else cfg.w_fixed,
                     "velocity_clamp": cfg.velocity_clamp, "kernel": _core.kernel_isa(),
+                    "encoding": "tracker" if tracker else "controls",
                     "guided_seeds": len(initial)}
+        extra = {}
+        if tracker:
+            settings.update({k: getattr(cfg.tracker, k) for k in TRACKER_OPTIONS})
+            if _core.has_plan(out.status):
+                extra["knots"] = np.asarray(out.knots).tolist()
         status = _core.status_name(out.status)
         return RawPlan(status=status, controls=np.asarray(out.controls) if _core.has_plan(out.status) else None,
                        history=np.asarray(out.history), iterations=int(out.iterations),
                        evaluations=int(out.evaluations), runtime_s=float(out.runtime_s),
-                       message=note + out.message, settings=settings)
+                       message=note + out.message, settings=settings, extra=extra)
     return run
 
 
