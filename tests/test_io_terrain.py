@@ -195,3 +195,60 @@ def test_a_result_on_a_dem_finds_its_world_again(tmp_path, rng):
     again = load_world_for({"world": w.source})
     np.testing.assert_array_equal(again.drivable, w.drivable)
     np.testing.assert_array_equal(again.elevation, w.elevation)
+
+
+def test_geotiff_nodata_is_masked(tmp_path, rng):
+    north_first = _grid(rng)
+    north_first[0, 3] = -32768.0
+    path = tmp_path / "n.tif"
+    with rasterio.open(path, "w", driver="GTiff", height=north_first.shape[0],
+                       width=north_first.shape[1], count=1, dtype="float64", crs=UTM33,
+                       nodata=-32768.0, transform=from_origin(0.0, 70.0, 10.0, 10.0)) as dst:
+        dst.write(north_first, 1)
+    t = read_terrain(path)
+    assert (~t.valid).sum() == 1 and not t.valid[-1, 3]
+    with pytest.raises(ValueError, match=r"row 0 \(from the north\), column 3"):
+        read_dem(path, nodata="error")
+
+
+def test_wgs84_geotiff_resampled_to_utm_on_request(tmp_path):
+    pytest.importorskip("pyproj")
+    from pyproj import Transformer
+    rows, cols, deg = 40, 50, 1.0 / 1200
+    west, north = -84.40, 36.70
+    lon = west + (np.arange(cols) + 0.5) * deg
+    lat = north - (np.arange(rows) + 0.5) * deg
+    fwd = Transformer.from_crs("EPSG:4326", "EPSG:32616", always_xy=True)
+    X, Y = fwd.transform(*np.meshgrid(lon, lat))
+    plane = 300.0 + 0.05 * (X - X.min()) - 0.03 * (Y - Y.min())
+    path = tmp_path / "geo.tif"
+    with rasterio.open(path, "w", driver="GTiff", height=rows, width=cols, count=1,
+                       dtype="float64", crs="EPSG:4326",
+                       transform=from_origin(west, north, deg, deg)) as dst:
+        dst.write(plane, 1)
+    w = read_dem(path, utm_cell=20.0)
+    assert "UTM zone 16N" in w.crs and w.cell_size == 20.0 and w.source["utm_cell"] == 20.0
+    Xw, Yw = w.cell_centres()
+    inside = w.drivable   # cells inside the source and off its edge
+    want = 300.0 + 0.05 * (Xw - X.min()) - 0.03 * (Yw - Y.min())
+    assert inside.mean() > 0.6
+    assert np.max(np.abs(w.elevation - want)[inside]) < 0.05
+    from agplan.report.results import load_world_for
+    np.testing.assert_array_equal(load_world_for({"world": w.source}).elevation, w.elevation)
+
+
+def test_road_lines_buffered_to_a_width(tmp_path):
+    pytest.importorskip("shapely")
+    flat = np.zeros((20, 30))
+    _write_asc(tmp_path / "d.asc", flat, 0.0, 0.0, 2.0, centre=True)
+    road = {"type": "Feature", "properties": {},
+            "geometry": {"type": "LineString", "coordinates": [[0, 20], [58, 20]]}}
+    (tmp_path / "r.geojson").write_text(json.dumps(road))
+    w = read_dem(tmp_path / "d.asc", road_mask=tmp_path / "r.geojson", road_width_m=8.0)
+    X, Y = w.cell_centres()
+    np.testing.assert_array_equal(w.drivable, np.abs(Y - 20.0) <= 4.0)
+    assert w.source["road_width_m"] == 8.0
+    (tmp_path / "p.geojson").write_text(json.dumps(
+        {"type": "Polygon", "coordinates": [[[0, 0], [1, 0], [1, 1], [0, 0]]]}))
+    with pytest.raises(ValueError, match="no LineString"):
+        read_dem(tmp_path / "d.asc", road_mask=tmp_path / "p.geojson")

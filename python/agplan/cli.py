@@ -56,7 +56,12 @@ def _terrain_arguments(p) -> None:
     p.add_argument("--max-slope", type=float, default=15.0, metavar="DEG",
                    help="--dem: drivable where the slope is below this (default 15)")
     p.add_argument("--road-mask", type=Path, default=None, metavar="FILE",
-                   help="--dem: a raster on the DEM's grid; drivable only where it is nonzero")
+                   help="--dem: drivable only on roads: a raster on the DEM's grid (nonzero = "
+                        "road) or GeoJSON lines (.geojson) buffered to --road-width")
+    p.add_argument("--road-width", type=float, default=8.0, metavar="M",
+                   help="--road-mask lines: road width in metres (default 8)")
+    p.add_argument("--utm", type=float, default=None, metavar="CELL_M",
+                   help="--dem in WGS84 degrees: resample it to CELL_M metres in its UTM zone")
     p.add_argument("--nodata", choices=["obstacle", "error"], default="obstacle",
                    help="--dem: nodata cells become obstacles (default) or are an error")
 
@@ -73,7 +78,8 @@ def _terrain_world(args):
     if args.dem is not None:
         from .io import read_dem
         return read_dem(args.dem, max_slope_deg=args.max_slope, nodata=args.nodata,
-                        road_mask=args.road_mask, nofly=args.nofly)
+                        road_mask=args.road_mask, nofly=args.nofly,
+                        road_width_m=args.road_width, utm_cell=args.utm)
     if args.road_mask is not None:
         raise ValueError("--road-mask goes with --dem")
     if args.nofly is not None:

@@ -1,4 +1,4 @@
-"""No-fly zones from GeoJSON polygons (shapely, extra `geo`).
+"""No-fly zones from GeoJSON polygons and roads from GeoJSON lines (shapely, extra `geo`).
 
 Coordinates are taken in the DEM's CRS unless the file names its own with a top-level
 "crs" member (the GeoJSON 2008 form, e.g. {"type": "name", "properties": {"name":
@@ -16,7 +16,7 @@ import numpy as np
 
 from ..world import World
 
-__all__ = ["read_nofly", "with_nofly", "file_crs"]
+__all__ = ["read_nofly", "read_lines", "with_nofly", "file_crs"]
 
 
 def file_crs(doc: dict) -> Optional[str]:
@@ -51,17 +51,16 @@ def _geometries(doc, where: str):
         raise ValueError(f"{where}: not a GeoJSON object (no 'type'), got {str(doc)[:80]!r}")
 
 
-def read_nofly(path, dem_crs: Optional[str] = None) -> List[np.ndarray]:
-    """The exterior rings of every Polygon and MultiPolygon in a GeoJSON file, as (k, 2)
-    vertex arrays in the DEM's CRS (`dem_crs`, WKT or any pyproj input; None: a local grid)."""
+def _read(path, dem_crs, what: str):
+    """(the file's geometries as (where, dict), a transform into the DEM's CRS or None)."""
     try:
-        from shapely.geometry import shape
+        import shapely  # noqa: F401
     except ImportError:
-        raise ValueError("reading GeoJSON no-fly zones needs the extra 'geo': "
-                         "pip install 'agplan[geo]'") from None
+        raise ValueError(f"reading GeoJSON {what} needs the extra 'geo': "
+                         f"pip install 'agplan[geo]'") from None
     path = Path(path)
     if not path.exists():
-        raise ValueError(f"no-fly file {str(path)!r} does not exist")
+        raise ValueError(f"{what} file {str(path)!r} does not exist")
     try:
         doc = json.loads(path.read_text())
     except json.JSONDecodeError as e:
@@ -71,27 +70,55 @@ def read_nofly(path, dem_crs: Optional[str] = None) -> List[np.ndarray]:
     if src_crs is not None:
         from pyproj import CRS, Transformer
         if dem_crs is None:
-            raise ValueError(f"{path}: the zones are in {src_crs}, but the DEM has no CRS to "
-                             f"reproject them into; give the zones in the DEM's coordinates")
+            raise ValueError(f"{path}: the {what} are in {src_crs}, but the DEM has no CRS to "
+                             f"reproject them into; give them in the DEM's coordinates")
         if not CRS.from_user_input(src_crs).equals(CRS.from_user_input(dem_crs)):
             transform = Transformer.from_crs(src_crs, dem_crs, always_xy=True).transform
+    return list(_geometries(doc, path.name)), transform
+
+
+def _parts(where, g, kinds):
+    from shapely.geometry import shape
+    try:
+        geom = shape(g)
+    except Exception as e:   # shapely raises several types on malformed coordinates
+        raise ValueError(f"{where}: malformed {g.get('type')} ({e})") from None
+    return [p for p in getattr(geom, "geoms", [geom]) if p.geom_type in kinds]
+
+
+def _vertices(where, coords, transform, least: int) -> np.ndarray:
+    v = np.asarray(coords, dtype=float)[:, :2]
+    if transform is not None:
+        x, y = transform(v[:, 0], v[:, 1])
+        v = np.column_stack([x, y])
+    if len(v) < least or not np.all(np.isfinite(v)):
+        raise ValueError(f"{where}: needs >= {least} finite vertices, got {v.tolist()!r}")
+    return v
+
+
+def read_nofly(path, dem_crs: Optional[str] = None) -> List[np.ndarray]:
+    """The exterior rings of every Polygon and MultiPolygon in a GeoJSON file, as (k, 2)
+    vertex arrays in the DEM's CRS (`dem_crs`, WKT or any pyproj input; None: a local grid)."""
+    geoms, transform = _read(path, dem_crs, "no-fly zones")
     polys: List[np.ndarray] = []
-    for where, g in _geometries(doc, path.name):
+    for where, g in geoms:
         if g.get("type") not in ("Polygon", "MultiPolygon"):
             continue   # points and lines carry no area to keep out of
-        try:
-            geom = shape(g)
-        except Exception as e:   # shapely raises several types on malformed coordinates
-            raise ValueError(f"{where}: malformed {g.get('type')} ({e})") from None
-        for part in getattr(geom, "geoms", [geom]):
-            ring = np.asarray(part.exterior.coords, dtype=float)[:-1, :2]
-            if transform is not None:
-                x, y = transform(ring[:, 0], ring[:, 1])
-                ring = np.column_stack([x, y])
-            if len(ring) < 3 or not np.all(np.isfinite(ring)):
-                raise ValueError(f"{where}: a polygon needs >= 3 finite vertices, got {ring.tolist()!r}")
-            polys.append(ring)
+        for part in _parts(where, g, ("Polygon",)):
+            polys.append(_vertices(where, part.exterior.coords[:-1], transform, 3))
     return polys
+
+
+def read_lines(path, dem_crs: Optional[str] = None) -> List[np.ndarray]:
+    """Every LineString and MultiLineString in a GeoJSON file (roads), as (k, 2) vertex
+    arrays in the DEM's CRS, reprojected as read_nofly does."""
+    geoms, transform = _read(path, dem_crs, "roads")
+    lines = [_vertices(where, part.coords, transform, 2)
+             for where, g in geoms if g.get("type") in ("LineString", "MultiLineString")
+             for part in _parts(where, g, ("LineString",))]
+    if not lines:
+        raise ValueError(f"{path}: holds no LineString to take as a road")
+    return lines
 
 
 def with_nofly(world: World, polys) -> World:

@@ -14,7 +14,8 @@ Nodata policy (`nodata=`):
   file).
 
 Planning needs metres: a DEM in a geographic CRS (degrees) is refused with a message that
-says how to reproject it; `to_utm` does that for a grid given in longitude/latitude.
+says how to reproject it, unless read_dem is asked to resample a WGS84 one to a UTM zone
+(`utm_cell`); `to_utm` does that for any grid given in longitude/latitude.
 """
 from __future__ import annotations
 
@@ -28,14 +29,14 @@ import numpy as np
 from ..world import World
 
 __all__ = ["Terrain", "read_terrain", "read_asc", "read_geotiff", "read_dem", "terrain_world",
-           "slope_deg", "DEFAULT_MAX_SLOPE_DEG", "NODATA_POLICIES", "load_source", "to_utm",
+           "road_mask_from_lines", "slope_deg", "DEFAULT_MAX_SLOPE_DEG", "NODATA_POLICIES", "load_source", "to_utm",
            "utm_epsg"]
 
 DEFAULT_MAX_SLOPE_DEG = 15.0
 NODATA_POLICIES = ("obstacle", "error")
 _GEO_HINT = ("reproject it to a projected CRS in metres first, e.g. "
              "`gdalwarp -t_srs EPSG:326NN -tr 10 10 -r bilinear in.tif out.tif` (UTM zone NN "
-             "north; 327NN south), or in Python with agplan.io.terrain.to_utm")
+             "north; 327NN south), or let agplan resample it: --utm CELL_M (utm_cell=)")
 
 
 @dataclass
@@ -239,11 +240,52 @@ def terrain_world(terrain: Terrain, *, max_slope_deg: float = DEFAULT_MAX_SLOPE_
     return w
 
 
+def _is_geographic(terrain: Terrain) -> bool:
+    if terrain.crs is None:
+        return False
+    try:
+        from pyproj import CRS
+    except ImportError:
+        _need_geo("checking a DEM's CRS")
+    return CRS.from_user_input(terrain.crs).is_geographic
+
+
+def _reprojected(terrain: Terrain, utm_cell: float) -> Terrain:
+    """A geographic terrain resampled onto `utm_cell` metres in its centre's UTM zone."""
+    from pyproj import CRS
+    if CRS.from_user_input(terrain.crs).to_epsg() != 4326:
+        raise ValueError(f"{terrain.path}: utm_cell reprojects WGS84 (EPSG:4326) DEMs only; "
+                         f"{_GEO_HINT}")
+    rows, cols = terrain.elevation.shape
+    lon = terrain.origin[0] + np.arange(cols) * terrain.cell_size
+    lat = terrain.origin[1] + np.arange(rows) * terrain.cell_size
+    elev = np.where(terrain.valid, terrain.elevation, np.nan)   # nodata stays nodata
+    t = to_utm(elev, lon, lat, utm_cell)
+    t.path = terrain.path
+    return t
+
+
+def road_mask_from_lines(world: World, lines, width_m: float) -> np.ndarray:
+    """Cells whose centre lies within width_m / 2 of any of the lines ((k, 2) arrays)."""
+    import shapely
+    if not (isinstance(width_m, (int, float)) and math.isfinite(width_m) and width_m > 0):
+        raise ValueError(f"road_width_m must be finite and > 0, got {width_m!r}")
+    roads = shapely.MultiLineString([np.asarray(v, dtype=float) for v in lines])
+    X, Y = world.cell_centres()
+    near = shapely.dwithin(shapely.points(X.ravel(), Y.ravel()), roads, width_m / 2)
+    return near.reshape(world.shape)
+
+
 def read_dem(path, *, max_slope_deg: float = DEFAULT_MAX_SLOPE_DEG, road_mask=None,
-             nodata: str = "obstacle", nofly=None) -> World:
+             road_width_m: float = 8.0, nodata: str = "obstacle", nofly=None,
+             utm_cell: Optional[float] = None) -> World:
     """A World from a DEM file (.asc, GeoTIFF) or a world .npz (`agplan world --save`;
-    taken as saved: its drivable mask is kept). `road_mask` is a boolean grid or a raster
-    file on the DEM's grid (nonzero = road); `nofly` a GeoJSON file of polygons."""
+    taken as saved: its drivable mask is kept).
+
+    `road_mask` is a boolean grid or a raster file on the DEM's grid (nonzero = road), or
+    a GeoJSON file of lines buffered to `road_width_m`; `nofly` a GeoJSON file of polygons;
+    `utm_cell` (metres) resamples a WGS84 DEM onto that grid in its UTM zone instead of
+    refusing it."""
     path = Path(path)
     src = {"kind": "dem", "path": str(path.resolve()), "max_slope_deg": float(max_slope_deg),
            "nodata": nodata}
@@ -253,23 +295,33 @@ def read_dem(path, *, max_slope_deg: float = DEFAULT_MAX_SLOPE_DEG, road_mask=No
         w = World.load(path)
         src = dict(w.source)
     else:
+        dem = read_terrain(path)
+        if utm_cell is not None and _is_geographic(dem):
+            dem = _reprojected(dem, float(utm_cell))
+            src["utm_cell"] = float(utm_cell)
+        lines = None
         mask = road_mask
         if isinstance(road_mask, (str, Path)):
-            rt = read_terrain(road_mask)
-            dem = read_terrain(path)
-            if rt.elevation.shape != dem.elevation.shape or rt.origin != dem.origin \
-                    or rt.cell_size != dem.cell_size:
-                raise ValueError(f"road_mask {str(road_mask)!r} must lie on the DEM's grid "
-                                 f"({dem.elevation.shape} cells of {dem.cell_size:g} at "
-                                 f"{dem.origin}), got {rt.elevation.shape} of {rt.cell_size:g} "
-                                 f"at {rt.origin}")
-            mask = rt.valid & (rt.elevation != 0)
             src["road_mask"] = str(Path(road_mask).resolve())
-        else:
-            dem = read_terrain(path)
-            if road_mask is not None:
-                src["road_mask"] = "array"
+            if Path(road_mask).suffix.lower() in (".geojson", ".json"):
+                from .nofly import read_lines
+                lines, mask = read_lines(road_mask, dem.crs), None
+                src["road_width_m"] = float(road_width_m)
+            else:
+                rt = read_terrain(road_mask)
+                if rt.elevation.shape != dem.elevation.shape or rt.origin != dem.origin \
+                        or rt.cell_size != dem.cell_size:
+                    raise ValueError(
+                        f"road_mask {str(road_mask)!r} must lie on the DEM's grid "
+                        f"({dem.elevation.shape} cells of {dem.cell_size:g} at {dem.origin}), "
+                        f"got {rt.elevation.shape} of {rt.cell_size:g} at {rt.origin}")
+                mask = rt.valid & (rt.elevation != 0)
+        elif road_mask is not None:
+            src["road_mask"] = "array"
         w = terrain_world(dem, max_slope_deg=max_slope_deg, road_mask=mask, nodata=nodata)
+        if lines is not None:
+            w = terrain_world(dem, max_slope_deg=max_slope_deg, nodata=nodata,
+                              road_mask=road_mask_from_lines(w, lines, road_width_m))
     if nofly is not None:
         from .nofly import read_nofly, with_nofly
         w = with_nofly(w, read_nofly(nofly, getattr(w, "crs", None)))
@@ -284,8 +336,9 @@ def load_source(src: dict) -> World:
         raise ValueError("the result was planned with a road mask given as an array; save that "
                          "world (World.save) and pass it with --world FILE.npz")
     return read_dem(src["path"], max_slope_deg=src.get("max_slope_deg", DEFAULT_MAX_SLOPE_DEG),
-                    road_mask=src.get("road_mask"), nodata=src.get("nodata", "obstacle"),
-                    nofly=src.get("nofly"))
+                    road_mask=src.get("road_mask"), road_width_m=src.get("road_width_m", 8.0),
+                    nodata=src.get("nodata", "obstacle"), nofly=src.get("nofly"),
+                    utm_cell=src.get("utm_cell"))
 
 
 # ---------------------------------------------------------------------------- reprojection
