@@ -23,19 +23,28 @@ def _fc(*geoms, crs=None):
 
 
 def test_polygons_in_dem_crs_are_taken_as_given(tmp_path):
-    square = [[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]]
-    hole = [[2, 2], [4, 2], [4, 4], [2, 2]]
-    multi = [[[[20, 0], [30, 0], [25, 8], [20, 0]]], [[[40, 0], [50, 0], [45, 8], [40, 0]]]]
+    E, N = 736000.0, 4046000.0   # UTM coordinates, as a file in the DEM's CRS has them
+
+    def at(ring):
+        return [[E + x, N + y] for x, y in ring]
+    square = at([[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]])
+    hole = at([[2, 2], [4, 2], [4, 4], [2, 2]])
+    multi = [[at([[20, 0], [30, 0], [25, 8], [20, 0]])], [at([[40, 0], [50, 0], [45, 8], [40, 0]])]]
     doc = _fc({"type": "Polygon", "coordinates": [square, hole]},
               {"type": "MultiPolygon", "coordinates": multi},
-              {"type": "LineString", "coordinates": [[0, 0], [5, 5]]})
+              {"type": "LineString", "coordinates": at([[0, 0], [5, 5]])})
     (tmp_path / "z.geojson").write_text(json.dumps(doc))
     polys = read_nofly(tmp_path / "z.geojson", UTM16)
     assert len(polys) == 3
     np.testing.assert_array_equal(polys[0], np.array(square[:-1], float))
     # The hole is no way through: the world keeps out of the whole square.
-    w = with_nofly(World(np.zeros((10, 10)), np.ones((10, 10), bool), 2.0), polys)
-    assert w.in_nofly(3.0, 3.0) and w.in_nofly(45.0, 3.0) and not w.in_nofly(35.0, 3.0)
+    w = with_nofly(World(np.zeros((10, 10)), np.ones((10, 10), bool), 2.0, (E, N)), polys)
+    assert w.in_nofly(E + 3, N + 3) and w.in_nofly(E + 45, N + 3) and not w.in_nofly(E + 35, N + 3)
+    # Without a DEM CRS small numbers are local metres, taken as given too.
+    (tmp_path / "l.geojson").write_text(json.dumps(_fc({"type": "Polygon", "coordinates": [
+        [[0, 0], [10, 0], [10, 10], [0, 0]]]})))
+    np.testing.assert_array_equal(read_nofly(tmp_path / "l.geojson", None)[0],
+                                  [[0, 0], [10, 0], [10, 10]])
 
 
 def test_wgs84_polygons_are_reprojected_into_the_dem_crs(tmp_path):
@@ -49,6 +58,11 @@ def test_wgs84_polygons_are_reprojected_into_the_dem_crs(tmp_path):
     # Without a DEM CRS there is nothing to reproject into.
     with pytest.raises(ValueError, match="no CRS to reproject"):
         read_nofly(tmp_path / "z.geojson", None)
+    # RFC 7946 GeoJSON names no CRS: it is WGS84 by definition, and reprojected the same.
+    del doc["crs"]
+    (tmp_path / "rfc.geojson").write_text(json.dumps(doc))
+    (again,) = read_nofly(tmp_path / "rfc.geojson", UTM16)
+    np.testing.assert_array_equal(again, poly)
 
 
 @pytest.mark.parametrize("text, match", [

@@ -3,7 +3,9 @@
 Coordinates are taken in the DEM's CRS unless the file names its own with a top-level
 "crs" member (the GeoJSON 2008 form, e.g. {"type": "name", "properties": {"name":
 "urn:ogc:def:crs:OGC:1.3:CRS84"}} or "EPSG:4326"); then they are reprojected into the
-DEM's CRS with pyproj. Polygon holes are dropped: a zone is kept out of whole, which errs
+DEM's CRS with pyproj. A file without that member whose coordinates all lie within
+longitude/latitude range, read for a DEM in a projected CRS, is RFC 7946 GeoJSON (WGS84)
+and reprojected too. Polygon holes are dropped: a zone is kept out of whole, which errs
 on the safe side.
 """
 from __future__ import annotations
@@ -66,6 +68,11 @@ def _read(path, dem_crs, what: str):
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not JSON ({e})") from None
     src_crs = file_crs(doc)
+    geoms = list(_geometries(doc, path.name))
+    if src_crs is None and dem_crs is not None and _looks_lonlat(geoms):
+        # RFC 7946 GeoJSON has no crs member and is WGS84 by definition; in a projected
+        # CRS such small numbers would sit within metres of its false origin.
+        src_crs = "OGC:CRS84"
     transform = None
     if src_crs is not None:
         from pyproj import CRS, Transformer
@@ -74,7 +81,26 @@ def _read(path, dem_crs, what: str):
                              f"reproject them into; give them in the DEM's coordinates")
         if not CRS.from_user_input(src_crs).equals(CRS.from_user_input(dem_crs)):
             transform = Transformer.from_crs(src_crs, dem_crs, always_xy=True).transform
-    return list(_geometries(doc, path.name)), transform
+    return geoms, transform
+
+
+def _looks_lonlat(geoms) -> bool:
+    vals = []
+
+    def walk(c):
+        if isinstance(c, (list, tuple)) and c and isinstance(c[0], (int, float)):
+            vals.append(c[:2])
+        elif isinstance(c, (list, tuple)):
+            for e in c:
+                walk(e)
+    for _, g in geoms:
+        walk(g.get("coordinates"))
+    try:
+        a = np.asarray(vals, dtype=float)
+    except (TypeError, ValueError):
+        return False   # malformed: let shapely name it
+    return a.ndim == 2 and a.shape[1] == 2 and len(a) > 0 and bool(
+        np.all(np.abs(a[:, 0]) <= 180) and np.all(np.abs(a[:, 1]) <= 90))
 
 
 def _parts(where, g, kinds):
