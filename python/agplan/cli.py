@@ -116,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="shared start X,Y,Z (with --goal); Z is the UAV's height over the "
                             "ground under the UGV, result files hold absolute z")
     pl.add_argument("--goal", type=_triple, help="shared goal X,Y,Z (with --start), Z as for --start")
+    where.add_argument("--scenario", type=Path, default=None, metavar="FILE.yaml",
+                       help="a scenario file (agplan scenario --save writes examples); flags "
+                            "set to other than their defaults override its solver settings")
     from . import planners
     pl.add_argument("--planner", default="aiwpso", choices=planners.names(),
                     help="aiwpso (the paper's), pso (Experiment 5) or a baseline such as apso")
@@ -158,6 +161,10 @@ def build_parser() -> argparse.ArgumentParser:
     wo.add_argument("--save", type=Path, default=None, metavar="FILE.npz")
     wo.add_argument("--cell-size", type=float, default=2.0, help="of the built-in world")
     _terrain_arguments(wo)
+
+    sc = sub.add_parser("scenario", help="write the paper's Experiment N as a scenario file")
+    sc.add_argument("--experiment", type=int, choices=[1, 2, 3, 4], required=True)
+    sc.add_argument("--save", type=Path, required=True, metavar="FILE.yaml")
 
     ex = sub.add_parser("export", help="write DIR's trajectories for other tools, inside DIR")
     ex.add_argument("dir", type=Path)
@@ -207,7 +214,9 @@ def _print_summary(res) -> None:
         print(f"  violation: {v.message}")
 
 
-def _cmd_plan(args) -> int:
+def _cmd_plan(args, scenario=None, world=None) -> int:
+    if args.scenario is not None and scenario is None:
+        return _plan_scenario(args)
     from .api import plan
     from .model.scenario import Scenario, Weights, experiment
     if args.experiment is None and args.start is None:
@@ -217,13 +226,16 @@ def _cmd_plan(args) -> int:
     kw = {}
     if args.weights is not None:
         kw["weights"] = Weights.from_sequence(args.weights)
-    world = _terrain_world(args)
-    if args.start is not None:
+    if scenario is not None:
+        sc = scenario.with_(**kw)
+    elif args.start is not None:
+        world = _terrain_world(args)
         if world is None:
             world = _builtin_world()
         sc = Scenario.from_points(_over_ground(world, args.start), _over_ground(world, args.goal),
                                   name="custom", **kw)
     else:
+        world = _terrain_world(args)
         sc = experiment(args.experiment, **kw)
     options = {}
     for item in args.option:
@@ -299,6 +311,38 @@ def _cmd_world(args) -> int:
     return 0
 
 
+def _plan_scenario(args) -> int:
+    """`agplan plan --scenario FILE`: the file's settings, unless a flag says otherwise."""
+    from .io.scenario_file import load_scenario
+    if args.world is not None or args.dem is not None or args.nofly is not None:
+        raise ValueError("--scenario names its world: drop --world, --dem and --nofly")
+    sc, world, solver, seed = load_scenario(args.scenario)
+    defaults = build_parser().parse_args(["plan", "--out", "-"])
+    flags = {"planner": "planner", "particles": "particles", "iterations": "iterations",
+             "init": "init", "encoding": "encoding", "threads": "threads",
+             "time_limit_s": "time_limit"}
+    for key, flag in flags.items():
+        if key in solver and getattr(args, flag) == getattr(defaults, flag):
+            setattr(args, flag, solver[key])
+    if args.seed is None:
+        args.seed = seed
+    if solver.get("lateral_limits") is False:
+        args.no_lateral_limits = True
+    if solver.get("smooth") is False:
+        args.no_smooth = True
+    for key, value in (solver.get("options") or {}).items():
+        if not any(o.partition("=")[0] == key for o in args.option):
+            args.option.append(f"{key}={value}")
+    return _cmd_plan(args, scenario=sc, world=world)
+
+
+def _cmd_scenario(args) -> int:
+    from .io.scenario_file import save_scenario, scenario_document
+    save_scenario(scenario_document(args.experiment), args.save)
+    print(f"saved {args.save}")
+    return 0
+
+
 def _cmd_export(args) -> int:
     from .io.export import export
     for path in export(args.dir, args.to, origin=args.origin, every_s=args.every):
@@ -320,6 +364,8 @@ def main(argv=None) -> int:
             return _cmd_plot(args)
         if args.command == "export":
             return _cmd_export(args)
+        if args.command == "scenario":
+            return _cmd_scenario(args)
         return _cmd_world(args)
     except ValueError as e:
         print(f"agplan: error: {e}", file=sys.stderr)

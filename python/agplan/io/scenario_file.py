@@ -1,0 +1,206 @@
+"""Scenario files: one YAML document with the world, start and goal, horizon, limits,
+weights, solver settings and seed, validated with errors that name the key.
+
+Paths in `world` are relative to the file. Z of `start` and `goal` is the UAV's height over
+the ground under the UGV, as on the command line.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from pathlib import Path
+from typing import Optional
+
+from ..model.scenario import EXPERIMENTS, Limits, Scenario, Weights
+
+__all__ = ["load_scenario", "scenario_document", "save_scenario", "SOLVER_KEYS"]
+
+TOP_KEYS = ("name", "world", "start", "goal", "N", "dt", "limits", "weights", "solver", "seed")
+WORLD_KEYS = ("builtin", "npz", "dem", "max_slope_deg", "nodata", "road_mask", "road_width_m",
+              "utm_cell", "nofly")
+# solver key -> the type its value must have (None allowed where the flag allows it).
+SOLVER_KEYS = {"planner": str, "particles": int, "iterations": int, "init": str,
+               "encoding": str, "threads": int, "time_limit_s": float, "options": dict,
+               "lateral_limits": bool, "smooth": bool}
+
+
+def _yaml():
+    try:
+        import yaml
+    except ImportError:
+        raise ValueError("scenario files need PyYAML: pip install pyyaml") from None
+    return yaml
+
+
+def _unknown(d: dict, allowed, where: str) -> None:
+    for k in d:
+        if k not in allowed:
+            raise ValueError(f"{where}{k}: unknown key (allowed: {', '.join(allowed)})")
+
+
+def _number(v, key: str, integer: bool = False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
+        raise ValueError(f"{key} must be {'an integer' if integer else 'a number'}, got {v!r}")
+    if not math.isfinite(v):
+        raise ValueError(f"{key} must be finite, got {v!r}")
+    return v
+
+
+def _point(v, key: str):
+    if not isinstance(v, (list, tuple)) or len(v) != 3:
+        raise ValueError(f"{key} must be [x, y, Z], got {v!r}")
+    return tuple(float(_number(c, f"{key}[{i}]")) for i, c in enumerate(v))
+
+
+def _world(d, base: Path):
+    """The world `world:` names (None: the built-in one as it is)."""
+    if d is None:
+        return None
+    if not isinstance(d, dict):
+        raise ValueError(f"world must be a mapping, got {d!r}")
+    _unknown(d, WORLD_KEYS, "world.")
+    kinds = [k for k in ("builtin", "npz", "dem") if k in d]
+    if len(kinds) != 1:
+        raise ValueError(f"world needs exactly one of builtin, npz, dem, got {kinds or 'none'}")
+
+    def path(key):
+        v = d[key]
+        if not isinstance(v, str) or not v:
+            raise ValueError(f"world.{key} must be a file name, got {v!r}")
+        return (base / v).resolve()
+
+    nofly = path("nofly") if "nofly" in d else None
+    if kinds[0] == "dem":
+        from .terrain import DEFAULT_MAX_SLOPE_DEG, read_dem
+        return read_dem(path("dem"),
+                        max_slope_deg=_number(d.get("max_slope_deg", DEFAULT_MAX_SLOPE_DEG),
+                                              "world.max_slope_deg"),
+                        nodata=d.get("nodata", "obstacle"),
+                        road_mask=path("road_mask") if "road_mask" in d else None,
+                        road_width_m=_number(d.get("road_width_m", 8.0), "world.road_width_m"),
+                        utm_cell=None if d.get("utm_cell") is None
+                        else _number(d["utm_cell"], "world.utm_cell"),
+                        nofly=nofly)
+    extra = [k for k in d if k not in (kinds[0], "nofly")]
+    if extra:
+        raise ValueError(f"world.{extra[0]}: only for world.dem")
+    if kinds[0] == "npz":
+        from ..world import World
+        p = path("npz")
+        if not p.exists():
+            raise ValueError(f"world.npz: {str(p)!r} does not exist")
+        w = World.load(p)
+        w.source = {"kind": "npz", "path": str(p)}
+    else:
+        if d["builtin"] != "paper":
+            raise ValueError(f"world.builtin must be 'paper', got {d['builtin']!r}")
+        from ..world import paper_world
+        w = paper_world()
+        w.source = {"kind": "builtin", "name": "paper", "cell_size": float(w.cell_size)}
+    if nofly is not None:
+        from .nofly import read_nofly, with_nofly
+        w = with_nofly(w, read_nofly(nofly, w.crs))
+        w.source = {"kind": "user"}
+    return w
+
+
+def load_scenario(path):
+    """(Scenario with absolute z, World or None for the built-in one, solver settings dict,
+    seed or None) from a scenario file."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"scenario file {str(path)!r} does not exist")
+    yaml = _yaml()
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        raise ValueError(f"{path}: not YAML ({e})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: a scenario file is a mapping of {', '.join(TOP_KEYS)}")
+    _unknown(doc, TOP_KEYS, "")
+    for k in ("start", "goal"):
+        if k not in doc:
+            raise ValueError(f"{k}: missing ([x, y, Z], Z over the ground under the UGV)")
+    start, goal = _point(doc["start"], "start"), _point(doc["goal"], "goal")
+    world = _world(doc.get("world"), path.parent)
+    ground = world
+    if ground is None:
+        from ..world import paper_world
+        ground = paper_world()
+    start = (start[0], start[1], float(ground.height(start[0], start[1])) + start[2])
+    goal = (goal[0], goal[1], float(ground.height(goal[0], goal[1])) + goal[2])
+
+    kw = {}
+    if "N" in doc:
+        kw["N"] = _number(doc["N"], "N", integer=True)
+    if "dt" in doc:
+        kw["dt"] = float(_number(doc["dt"], "dt"))
+    lim = doc.get("limits") or {}
+    if not isinstance(lim, dict):
+        raise ValueError(f"limits must be a mapping, got {lim!r}")
+    names = [f.name for f in fields(Limits)]
+    _unknown(lim, names, "limits.")
+    # An infinite limit switches it off (YAML writes it .inf).
+    kw["limits"] = Limits(**{k: math.inf if v == math.inf else float(_number(v, f"limits.{k}"))
+                             for k, v in lim.items()})
+    if "weights" in doc:
+        w = doc["weights"]
+        if isinstance(w, dict):
+            _unknown(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
+            kw["weights"] = Weights(**{k: float(_number(v, f"weights.{k}")) for k, v in w.items()})
+        elif isinstance(w, list):
+            kw["weights"] = Weights.from_sequence([_number(v, f"weights[{i}]") for i, v in enumerate(w)])
+        else:
+            raise ValueError(f"weights must be [b1, ..., b5] or a mapping, got {w!r}")
+    name = doc.get("name", path.stem)
+    sc = Scenario.from_points(start, goal, name=str(name), **kw)
+    sc.validate()
+
+    solver = doc.get("solver") or {}
+    if not isinstance(solver, dict):
+        raise ValueError(f"solver must be a mapping, got {solver!r}")
+    _unknown(solver, tuple(SOLVER_KEYS), "solver.")
+    for k, v in solver.items():
+        t = SOLVER_KEYS[k]
+        if v is None and k in ("time_limit_s", "encoding"):
+            continue
+        ok = (isinstance(v, bool) if t is bool else
+              isinstance(v, (int, float)) and not isinstance(v, bool) if t is float else
+              isinstance(v, int) and not isinstance(v, bool) if t is int else isinstance(v, t))
+        if not ok:
+            raise ValueError(f"solver.{k} must be of type {t.__name__}, got {v!r}")
+    seed = doc.get("seed")
+    if seed is not None:
+        _number(seed, "seed", integer=True)
+    return sc, world, dict(solver), seed
+
+
+def scenario_document(n: int, *, planner: str = "aiwpso", particles: Optional[int] = None,
+                      iterations: Optional[int] = None, seed: int = 1) -> dict:
+    """The paper's Experiment n as a scenario file's contents (the built-in world)."""
+    if n not in EXPERIMENTS:
+        raise ValueError(f"experiment must be one of 1..4, got {n!r}")
+    from ..planners.swarm import PSO_DEFAULTS
+    start, goal = EXPERIMENTS[n]
+    sc = Scenario.from_points(start, goal)
+    return {
+        "name": f"experiment {n}",
+        "world": {"builtin": "paper"},
+        "start": list(start), "goal": list(goal),
+        "N": sc.N, "dt": sc.dt,
+        "limits": {f.name: getattr(sc.limits, f.name) for f in fields(Limits)},
+        "weights": list(sc.weights.as_tuple()),
+        "solver": {"planner": planner,
+                   "particles": particles or PSO_DEFAULTS.particles,
+                   "iterations": iterations or PSO_DEFAULTS.iterations,
+                   "init": "guided"},
+        "seed": seed,
+    }
+
+
+def save_scenario(doc: dict, path) -> None:
+    yaml = _yaml()
+    text = ("# agplan scenario: start/goal Z is the UAV's height over the ground under the UGV;\n"
+            "# world paths are relative to this file.\n"
+            + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
+    Path(path).write_text(text)
