@@ -128,10 +128,11 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
 
     world = window_world()
-    # Saved so that the result names a file: `agplan verify` and the figures read it back.
-    world.save(args.out / "world.npz")
-    world = agplan.World.load(args.out / "world.npz")
-    world.source = {"kind": "npz", "path": str((args.out / "world.npz").resolve())}
+    # The result names the world file saved beside it (after the result: a result goes
+    # into a new, empty or earlier-result folder), so `agplan verify` and the figures
+    # read it back.
+    world_file = args.out / "world.npz"
+    world.source = {"kind": "npz", "path": str(world_file.resolve())}
 
     limits = agplan.Limits()
     # The route planner starts on cells with EDT >= clearance + 1.5 m; asking for a cell
@@ -146,7 +147,8 @@ def main(argv=None) -> int:
     sc = agplan.Scenario.from_points((*start, z[0]), (*goal, z[1]), name="jacksboro")
     res = agplan.plan(sc, world, particles=args.particles, iterations=args.iterations,
                       seed=args.seed, progress=False)
-    res.save(args.out)
+    res.save(args.out, force=True)   # this example's folder: a re-run replaces it
+    world.save(world_file)
     violations = agplan.verify(world, res.scenario, res.uav, res.ugv)
 
     figures = []
