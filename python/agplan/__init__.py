@@ -10,11 +10,12 @@ figures); agplan.api holds plan(), agplan.cli the command line.
 """
 import sys as _sys
 
-from ._core import Status, kernel_isa
+from ._core import kernel_isa
 from .api import PlanResult, plan
 from .check import Violation, metrics, verify
 from .model import EXPERIMENTS, WEIGHT_GROUPS, Limits, Margins, Scenario, Weights, experiment
 from .model import scenario
+from .model.status import Status
 from .planners.smoothing import SmoothParams, SmoothResult, smooth
 from .world import World, paper_world
 

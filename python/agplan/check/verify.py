@@ -448,6 +448,11 @@ def _check(rep, world, scenario: Scenario, uav, ugv, *, goal_tolerance_m, subste
                    ("UAV pitch", uav[0, 5], scenario.pitch_uav, "rad"),
                    ("UGV speed", ugv[0, 2], scenario.speed_ugv, "m/s"),
                    ("UGV steering angle", ugv[0, 4], scenario.steer_ugv, "rad"))
+    # Headings too (wrapped), where the scenario fixes them (None: along the road, free).
+    angles = (("UAV heading (yaw)", uav[0, 6], scenario.heading_uav),
+              ("UGV heading", ugv[0, 3], scenario.heading_ugv))
+    start_state += tuple((what, want + float(wrap(have - want)), want, "rad")
+                         for what, have, want in angles if want is not None)
     for what, have, want, unit in start_state:
         off = abs(float(have) - float(want))
         if off > _TOL.start_state + tol:

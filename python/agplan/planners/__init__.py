@@ -10,14 +10,20 @@ import importlib.util
 
 from .. import _core
 from ..model.core import core_margins, core_scenario, core_world
-from .registry import PlanContext, RawPlan, apply_options, get, names, register, unregister
+from .registry import (RUN_SETTINGS, PlanContext, RawPlan, apply_options, get, names,
+                       register, settings_of, unavailable, unregister)
 from .runner import run_interruptible
 from .swarm import PSO_DEFAULTS, SWARM_OPTIONS, guided_seeds, jittered_seeds, swarm_config
 
 if hasattr(_core, "astar_ugv"):
     from . import apso  # noqa: F401  (registers "apso")
+else:
+    unavailable("apso", "the core was built without its A* part")
 if hasattr(_core, "RrtStarPlanner"):
     from . import rrtstar  # noqa: F401  (registers "rrtstar")
+else:
+    unavailable("rrtstar", "the core was built without OMPL (install libompl-dev, then "
+                           "rebuild: make venv)")
 
 
 def has_nlp() -> bool:
@@ -27,8 +33,10 @@ def has_nlp() -> bool:
 
 if has_nlp():
     from . import ipopt  # noqa: F401  (registers "ipopt")
+else:
+    unavailable("ipopt", "CasADi is not installed (pip install 'agplan[nlp]')")
 
 __all__ = ["PlanContext", "RawPlan", "register", "unregister", "get", "names", "has_nlp",
-           "apply_options", "run_interruptible", "guided_seeds", "jittered_seeds",
-           "swarm_config", "SWARM_OPTIONS", "PSO_DEFAULTS", "core_world", "core_scenario",
-           "core_margins"]
+           "settings_of", "unavailable", "RUN_SETTINGS", "apply_options", "run_interruptible",
+           "guided_seeds", "jittered_seeds", "swarm_config", "SWARM_OPTIONS", "PSO_DEFAULTS",
+           "core_world", "core_scenario", "core_margins"]

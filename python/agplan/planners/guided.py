@@ -22,9 +22,10 @@ from scipy import ndimage
 
 from ..model.angles import wrap
 from ..model.reference import G, step
-from ..world.roads import path_heading, road_path
 from ..model.scenario import Scenario
 from ..world.grid import points_in_polygon
+from ..world.roads import path_heading, road_path
+from . import interrupts
 
 __all__ = ["guided_controls", "guided_plan", "resolve_headings", "GuidedPlan",
            "uav_reference_path"]
@@ -177,6 +178,7 @@ def uav_reference_path(world, road, z_mid: float, margin: float = _ZONE_MARGIN,
         for a, b in _runs(near):
             cands = {}
             for side in (+1, -1):
+                interrupts.check()
                 pts = P[a:b, None, :] + side * n[a:b, None, :] * grid[None, :, None]
                 sd = _polygon_sdf(pts.reshape(-1, 2), poly).reshape(b - a, len(grid))
                 bad = sd < margin
@@ -351,6 +353,7 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
     yaw_hard = 0.98 * lim.uav_yaw_rate_max
     pitch_hard = 0.96 * lim.uav_pitch_max
     for i in range(N):
+        interrupts.check()   # a run cancelled while seeding stops here
         # ---------------- UGV: speed from the profile, steering by pure pursuit, both
         # computed for the state i+1 that this step's kinematics already fix.
         gx, gy, gv, gh, gs = ugv

@@ -15,8 +15,10 @@ import numpy as np
 
 from ..model.core import core_value
 from ..model.scenario import Margins, Scenario
+from ..model.status import Status
 
-__all__ = ["PlanContext", "RawPlan", "register", "unregister", "get", "names", "apply_options"]
+__all__ = ["PlanContext", "RawPlan", "register", "unregister", "get", "names", "apply_options",
+           "settings_of", "unavailable", "RUN_SETTINGS"]
 
 
 @dataclass
@@ -42,7 +44,7 @@ class PlanContext:
 
 @dataclass
 class RawPlan:
-    status: str                               # a Status name (types.hpp)
+    status: Status                            # how the run ended (a name is accepted too)
     controls: Optional[np.ndarray] = None     # (N, 5) commanded controls, or
     uav: Optional[np.ndarray] = None          # (N+1, 7) and
     ugv: Optional[np.ndarray] = None          # (N+1, 5) finished states
@@ -56,14 +58,32 @@ class RawPlan:
 
 
 _REGISTRY: Dict[str, Callable[[PlanContext], RawPlan]] = {}
+# Which of plan()'s run settings each planner reads (the others do not apply to it).
+RUN_SETTINGS = ("particles", "iterations", "init", "threads", "time_limit_s")
+_SETTINGS: Dict[str, tuple] = {}
+# Planners this build cannot run, with the reason (e.g. the core was built without OMPL).
+_UNAVAILABLE: Dict[str, str] = {}
 
 
-def register(name: str, fn: Callable[[PlanContext], RawPlan]) -> None:
+def register(name: str, fn: Callable[[PlanContext], RawPlan],
+             settings: tuple = RUN_SETTINGS) -> None:
+    unknown = set(settings) - set(RUN_SETTINGS)
+    if unknown:
+        raise ValueError(f"planner {name}: unknown run settings {sorted(unknown)}")
     _REGISTRY[name] = fn
+    _SETTINGS[name] = tuple(settings)
+    _UNAVAILABLE.pop(name, None)
+
+
+def unavailable(name: str, reason: str) -> None:
+    """Record that planner `name` is not in this build, and why (get() says so)."""
+    if name not in _REGISTRY:
+        _UNAVAILABLE[name] = reason
 
 
 def unregister(name: str) -> None:
     _REGISTRY.pop(name, None)
+    _SETTINGS.pop(name, None)
 
 
 # Planners that need an optional extra, and the extra that brings them.
@@ -75,8 +95,17 @@ def get(name: str) -> Callable[[PlanContext], RawPlan]:
         raise ValueError(f"planner {name!r} needs the extra {OPTIONAL_EXTRAS[name]!r}: "
                          f"pip install 'agplan[{OPTIONAL_EXTRAS[name]}]'")
     if name not in _REGISTRY:
+        if name in _UNAVAILABLE:
+            raise ValueError(f"planner {name!r} is not available in this build: "
+                             f"{_UNAVAILABLE[name]}")
         raise ValueError(f"planner must be one of {', '.join(names())}, got {name!r}")
     return _REGISTRY[name]
+
+
+def settings_of(name: str) -> tuple:
+    """The run settings (RUN_SETTINGS) planner `name` reads."""
+    get(name)
+    return _SETTINGS[name]
 
 
 def names() -> list:
