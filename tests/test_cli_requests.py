@@ -253,3 +253,15 @@ def test_summary_says_how_many_more_violations(tmp_path, capsys):
     assert n > 10
     assert text.count("  violation: ") == 10
     assert f"and {n - 10} more violation(s)" in text
+
+
+def test_narrow_road_is_planned_not_raised():
+    """A road wide enough for the UGV's 5 m clearance but too narrow for the road search's
+    extra room: the headings fall back to the goal's direction and the run reports."""
+    rows, cols = 30, 80
+    y = np.arange(rows)[:, None] * 2.0
+    road = (np.abs(y - 30.0) <= 5.0) & np.ones((1, cols), bool)   # EDT 6 m at the centre
+    w = agplan.World(np.where(road, 0.0, 30.0), road, 2.0)
+    sc = Scenario.from_points((10.0, 30.0, 15.0), (140.0, 30.0, 15.0), N=60)
+    res = agplan.plan(sc, w, particles=8, iterations=2, seed=1, progress=False)
+    assert res.scenario.heading_ugv == 0.0 and res.status in ("solved", "no_solution")

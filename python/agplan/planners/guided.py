@@ -63,12 +63,18 @@ _FINAL_M = 3.0               # m from the goal: deadbeat final approach
 
 def resolve_headings(world, scenario: Scenario) -> Scenario:
     """The scenario with heading_uav / heading_ugv filled in where None: the direction of
-    the road path at the UGV's start (0.0 if start and goal share a cell)."""
+    the road path at the UGV's start (0.0 if start and goal share a cell). Where no road
+    path joins them (a narrow or cut road), the straight direction to the goal: the
+    problem is still well-formed, and the planner reports it infeasible."""
     if scenario.heading_uav is not None and scenario.heading_ugv is not None:
         return scenario
-    P = road_path(world, scenario.start_ugv[:2], scenario.goal_ugv[:2],
-                  clearance=scenario.limits.ugv_clearance_m)
-    h = path_heading(P) if len(P) >= 2 else 0.0
+    try:
+        P = road_path(world, scenario.start_ugv[:2], scenario.goal_ugv[:2],
+                      clearance=scenario.limits.ugv_clearance_m)
+    except ValueError:
+        P = np.array([scenario.start_ugv[:2], scenario.goal_ugv[:2]], dtype=float)
+    d = np.asarray(P[-1], float) - np.asarray(P[0], float)
+    h = path_heading(P) if len(P) >= 3 else (float(np.arctan2(d[1], d[0])) if np.any(d) else 0.0)
     return scenario.with_(
         heading_uav=h if scenario.heading_uav is None else float(scenario.heading_uav),
         heading_ugv=h if scenario.heading_ugv is None else float(scenario.heading_ugv))
