@@ -14,12 +14,15 @@ from hypothesis import event, given, settings, strategies as st
 import agplan
 from agplan import _core, planners
 from agplan.planners.guided import guided_plan
+from agplan.check.verify import _TOL
 from agplan.world import World, circle, points_in_polygon
 
 from conftest import examples
 
 G = 9.81
 DT = 0.2
+# The speed below which the verifier takes the UGV as parked (its one tolerance here).
+PARKED_SPEED = _TOL.parked_speed
 
 
 # --------------------------------------------------------------------------- cases
@@ -94,7 +97,9 @@ def brute_force(world, sc, uav, ugv, step_m=0.1):
         over("ugv_steer_rate", (ugv[i + 1, 4] - ugv[i, 4]) / DT,
              -L.ugv_steer_rate_max, L.ugv_steer_rate_max)
         turn = abs(_wrap(ugv[i + 1, 3] - ugv[i, 3]))
-        if ugv[i, 2] > 0:
+        # Curvature is that of a moving car: a parked one's heading noise is no turn (its
+        # heading change is held to Eq. 2 by the consistency check instead).
+        if ugv[i, 2] > PARKED_SPEED:
             over("ugv_curvature", turn / (ugv[i, 2] * DT),
                  hi=math.tan(L.ugv_steer_max) / L.wheelbase_m)
         over("ugv_lateral_acceleration", ugv[i, 2] * turn / DT, hi=L.ugv_lat_acc_max)
