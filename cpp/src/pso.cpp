@@ -65,10 +65,11 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     }
     const int rows = tracker ? config_.tracker.knots : req.scenario.N;
     for (std::size_t j = 0; j < req.initial.size(); ++j)
-      if (req.initial[j].rows() != rows || req.initial[j].cols() != kControlDim) {
+      if (req.initial[j].rows() != rows || req.initial[j].cols() != kControlDim ||
+          !req.initial[j].allFinite()) {
         std::ostringstream s;
         s << "initial[" << j << "] must be " << (tracker ? "K x 5 = " : "N x 5 = ") << rows
-          << " x 5, got " << req.initial[j].rows() << " x " << req.initial[j].cols();
+          << " x 5 and finite, got " << req.initial[j].rows() << " x " << req.initial[j].cols();
         throw std::invalid_argument(s.str());
       }
   } catch (const std::exception& e) {
@@ -306,30 +307,33 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     // checks between the steps. The plan returned is the candidate whose reported F (the
     // verifier's judgement, no margins) is lowest: the incumbent and the best personal
     // bests, so that one fine plan is not lost to a violation between two steps.
+    // The history stays in the optimiser's measure (double, margins); best_cost is the
+    // reported F of the plan returned.
     std::vector<MatrixRM> cands;
     if (incumbent.size()) cands.push_back(incumbent);
     for (std::size_t r = 0; r < top; ++r) {
-      offer(as_plan(P.data() + s.at(0, order[r]), kBlock));
-      cands.push_back(as_plan(P.data() + s.at(0, order[r]), kBlock));
+      MatrixRM a = as_plan(P.data() + s.at(0, order[r]), kBlock);
+      if (incumbent.size() && a == incumbent) continue;
+      offer(a);
+      cands.push_back(std::move(a));
     }
     double best_reported = std::numeric_limits<double>::infinity();
     for (const MatrixRM& a : cands) {
-      const Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a)
-                                : simulate(world, sc, a);
+      Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a)
+                          : simulate(world, sc, a);
       const double f = std::isfinite(r.terms.F) ? r.terms.F : 1e300;
       if (f < best_reported) {
         best_reported = f;
         incumbent = a;
+        if (tracker) out.controls = std::move(r.controls);
       }
     }
-    incumbent_cost = std::min(incumbent_cost, best_reported);
     if (!out.history.empty()) out.history.back() = incumbent_cost;
     serial_s += since(ts);
+    out.best_cost = best_reported;
   }
-  out.best_cost = incumbent_cost;
   if (tracker) {
     out.knots = incumbent;
-    out.controls = simulate_tracker(world, sc, *req.route, cfg.tracker, incumbent).controls;
   } else {
     out.controls = incumbent;
   }

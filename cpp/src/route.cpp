@@ -15,7 +15,7 @@ namespace {
 }  // namespace
 
 void Route::validate() const {
-  if (!(std::isfinite(ds) && ds > 0)) bad("route.ds", "finite and > 0", ds);
+  if (!(ds >= 1e-3 && ds <= 1e3)) bad("route.ds", "in [1e-3, 1e3] m", ds);
   if (x.size() < 3) bad("route.x", "at least 3 samples", double(x.size()));
   const std::pair<const char*, const std::vector<double>*> arrays[] = {
       {"y", &y}, {"tx", &tx}, {"ty", &ty}, {"v_limit", &v_limit},
@@ -30,8 +30,10 @@ void Route::validate() const {
   for (const auto& [name, a] : arrays)
     for (double v : *a)
       if (!std::isfinite(v)) bad(std::string("route.") + name, "finite", v);
-  for (double v : x)
-    if (!std::isfinite(v)) bad("route.x", "finite", v);
+  // The float kernel holds these: keep them far inside its range.
+  for (const auto* a : {&x, &y, &uav_x, &uav_y})
+    for (double v : *a)
+      if (!(std::abs(v) <= 1e7)) bad("route coordinates", "finite and within 1e7 m", v);
   for (std::size_t k = 0; k < x.size(); ++k) {
     if (v_limit[k] < 0) bad("route.v_limit", ">= 0", v_limit[k]);
     if (width_left[k] < 0 || width_right[k] < 0)
@@ -43,11 +45,11 @@ void Route::validate() const {
 }
 
 void TrackerConfig::validate() const {
-  if (knots < 2 || knots > 64) bad("knots", "in [2, 64]", knots);
-  if (!(std::isfinite(lead_max) && lead_max >= 0)) bad("lead_max", "finite and >= 0", lead_max);
+  if (knots < 2 || knots > 64) bad("knots", "in [2, 64]", knots);  // detail::kMaxKnots
+  if (!(lead_max >= 0 && lead_max <= 1e4)) bad("lead_max", "in [0, 1e4] m", lead_max);
   if (!(offset_max >= 0 && offset_max <= 1)) bad("offset_max", "in [0, 1]", offset_max);
   if (!(std::isfinite(speed_min) && speed_min > 0)) bad("speed_min", "finite and > 0", speed_min);
-  if (!(std::isfinite(speed_max) && speed_max >= speed_min)) bad("speed_max", ">= speed_min", speed_max);
+  if (!(speed_max >= speed_min && speed_max <= 100)) bad("speed_max", "in [speed_min, 100]", speed_max);
   if (!(accel_fraction > 0 && accel_fraction <= 1)) bad("accel_fraction", "in (0, 1]", accel_fraction);
   if (!(lat_fraction > 0 && lat_fraction <= 1)) bad("lat_fraction", "in (0, 1]", lat_fraction);
   if (!(bank_fraction > 0 && bank_fraction <= 1)) bad("bank_fraction", "in (0, 1]", bank_fraction);
@@ -55,7 +57,7 @@ void TrackerConfig::validate() const {
       {"stop_brake", stop_brake}, {"uav_stop_brake", uav_stop_brake}, {"speed_gain", speed_gain},
       {"uav_gain", uav_gain}, {"yaw_gain", yaw_gain}, {"climb_gain", climb_gain}};
   for (const auto& [name, v] : positive)
-    if (!(std::isfinite(v) && v > 0)) bad(name, "finite and > 0", v);
+    if (!(v >= 1e-3 && v <= 1e6)) bad(name, "in [1e-3, 1e6]", v);
 }
 
 TrackerBox tracker_box(const TrackerConfig& c, const Limits& L, const Margins& m) {

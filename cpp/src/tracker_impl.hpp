@@ -204,7 +204,7 @@ class TrackerControls {
       k_sincos(h1, sh1, ch1);
       // Progress: projection on the tangent line of the nearest route sample.
       const T guess = vclamp(sarr[p] + gv * dt, T(0), length);
-      const int k0 = vmin(static_cast<int>(guess * inv_ds + T(0.5)), Mmax);
+      const int k0 = vmax(vmin(static_cast<int>(guess * inv_ds + T(0.5)), Mmax), 0);
       const T s1 = vclamp(T(k0) * ds + (x1 - t_px[k0]) * t_tx[k0] + (y1 - t_py[k0]) * t_ty[k0],
                           T(0), length);
       sarr[p] = s1;
@@ -214,7 +214,7 @@ class TrackerControls {
       const T end_taper = vclamp(rem * T(1.0 / 40.0), T(0), T(1));
       // Knot interpolation at s1.
       const T ku = s1 * kscale;
-      const int kj = vmin(static_cast<int>(ku), Kmax);
+      const int kj = vmax(vmin(static_cast<int>(ku), Kmax), 0);
       const T kt = ku - T(kj);
       const T v_scale = kn[(kUgvSpeed * K + kj) * ks + p] * (T(1) - kt) +
                         kn[(kUgvSpeed * K + kj + 1) * ks + p] * kt;
@@ -232,7 +232,7 @@ class TrackerControls {
       const T sL = vmin(s1 + Ld, length);
       // Route samples are 1 m apart: the tangent line of the nearest one is as good as an
       // interpolation and needs fewer lookups (gathers are most of the tracker's cost).
-      const int kL = vmin(static_cast<int>(sL * inv_ds + T(0.5)), Mmax);
+      const int kL = vmax(vmin(static_cast<int>(sL * inv_ds + T(0.5)), Mmax), 0);
       const T aL = sL - T(kL) * ds;
       const T cxL = t_px[kL] + aL * t_tx[kL];
       const T cyL = t_py[kL] + aL * t_ty[kL];
@@ -293,7 +293,7 @@ class TrackerControls {
                                 kn[(kUavLead * K + kj + 1) * ks + p] * kt,
                             -t_lead_max, t_lead_max) * end_taper;
       const T st_ = vclamp(s1 + lead, T(0), length);
-      const int kq = vmin(static_cast<int>(st_ * inv_ds + T(0.5)), Mmax);
+      const int kq = vmax(vmin(static_cast<int>(st_ * inv_ds + T(0.5)), Mmax), 0);
       const T aq = st_ - T(kq) * ds;
       const T qtx = t_qtx[kq], qty = t_qty[kq];
       const T cqx = t_qx[kq] + aq * qtx, cqy = t_qy[kq] + aq * qty;
@@ -332,8 +332,8 @@ class TrackerControls {
       const T climb = vclamp(t_climb_gain * (zt - uz1), T(-4), T(4));
       const T sin_cruise = vclamp(climb / vmax(vmax(v_cmd, uv), T(1)), -t_sin_pitch_hard,
                                   t_sin_pitch_hard);
-      // Parked: fly straight at the goal in 3-D.
       const T pitch_cruise = k_atan(sin_cruise / k_sqrt(T(1) - sin_cruise * sin_cruise));
+      // Parked: fly straight at the goal in 3-D.
       T pitch_des = pitch_cruise;
       T pitch_f = T(0);
       if constexpr (Final) {

@@ -110,6 +110,9 @@ def build_route(world, scenario, *, ds: float = 1.0, lat_fraction: float = 0.97,
     # Resample both at the road's arc length: sample k of either is the same moment.
     s_road = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(road, axis=0).T))])
     length = float(s_road[-1])
+    if not length > 2.0 * ds:
+        raise ValueError(f"route: the road from the UGV's start to its goal is {length:.2f} m "
+                         f"long, too short for a route")
     M = max(3, int(round(length / ds)) + 1)
     ds = length / (M - 1)
     s = np.arange(M) * ds
@@ -120,7 +123,7 @@ def build_route(world, scenario, *, ds: float = 1.0, lat_fraction: float = 0.97,
     TQ = _tangents(Qs)
     ratio = np.hypot(*np.gradient(Qs, ds, axis=0).T)
 
-    # Speed limit: lateral acceleration on the road's curvature (its largest over +-15 m,
+    # Speed limit: lateral acceleration on the road's curvature (its largest over +-8 m,
     # so that the pursuit's anticipation is covered), the UAV's bank on its corridor at
     # the same moment, braked ahead.
     kap = np.abs(_curvature(P, ds, 3))
