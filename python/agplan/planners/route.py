@@ -18,7 +18,7 @@ from scipy import ndimage
 from .. import _core
 from ..world.roads import road_path
 
-__all__ = ["Route", "build_route", "core_route", "brake_profile"]
+__all__ = ["Route", "build_route", "build_route_from_path", "core_route", "brake_profile"]
 
 G = 9.81
 
@@ -95,13 +95,30 @@ def _free_width(ok_fn, P, n, max_w, step=0.25):
 def build_route(world, scenario, *, ds: float = 1.0, lat_fraction: float = 0.97,
                 bank_fraction: float = 1.0, brake: float = 7.5, width_margin: float = 0.6,
                 max_width: float = 12.0, uav_max_width: float = 25.0) -> Route:
-    """The route of `scenario` on `world`. Raises ValueError (naming the point) when no
-    road joins the UGV's start and goal, or the UAV cannot pass a no-fly zone."""
+    """The route of `scenario` on `world` along its road path (world/roads.py). Raises
+    ValueError (naming the point) when no road joins the UGV's start and goal, or the UAV
+    cannot pass a no-fly zone."""
+    road = road_path(world, scenario.start_ugv[:2], scenario.goal_ugv[:2],
+                     clearance=scenario.limits.ugv_clearance_m)
+    return build_route_from_path(world, scenario, road, ds=ds, lat_fraction=lat_fraction,
+                                 bank_fraction=bank_fraction, brake=brake,
+                                 width_margin=width_margin, max_width=max_width,
+                                 uav_max_width=uav_max_width)
+
+
+def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
+                          lat_fraction: float = 0.97, bank_fraction: float = 1.0,
+                          brake: float = 7.5, width_margin: float = 0.6,
+                          max_width: float = 12.0, uav_max_width: float = 25.0) -> Route:
+    """The route along the UGV polyline `road_xy` (k, 2) from the scenario's UGV start to
+    its goal (any planner's geometric path: the road graph's, A*'s, RRT*'s). Raises
+    ValueError when the path is shorter than 2 m or the UAV cannot pass a no-fly zone."""
     from .guided import _blend_ends, uav_reference_path  # the corridor round the zones
     lim = scenario.limits
-    road = road_path(world, scenario.start_ugv[:2], scenario.goal_ugv[:2],
-                     clearance=lim.ugv_clearance_m)
-    if len(road) < 3:
+    road = np.asarray(road_xy, dtype=float)
+    if road.ndim != 2 or road.shape[1] != 2 or not np.all(np.isfinite(road)):
+        raise ValueError(f"route: road_xy must be a finite (k, 2) array, got shape {road.shape}")
+    if len(road) < 3 or float(np.sum(np.hypot(*np.diff(road, axis=0).T))) < 2.0:
         raise ValueError(f"route: UGV start {tuple(scenario.start_ugv[:2])} and goal "
                          f"{tuple(scenario.goal_ugv[:2])} are less than 2 m apart along the road")
     z_mid = 0.5 * (lim.h_min_m + lim.h_max_m)

@@ -10,6 +10,7 @@ from .registry import PlanContext, RawPlan, apply_options, register
 from .runner import run_interruptible
 
 __all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "tracker_seeds",
+           "tracker_bounds", "centreline_knots",
            "route_for", "SWARM_OPTIONS", "TRACKER_OPTIONS", "ENCODINGS", "PSO_DEFAULTS"]
 
 
@@ -75,19 +76,31 @@ def swarm_options(name: str, ctx: PlanContext, cfg: "_core.PsoConfig") -> "_core
     return cfg
 
 
+def tracker_bounds(tracker: "_core.TrackerConfig", scenario, margins):
+    """(lo, hi) arrays (5,) of the tracker's channels for this scenario."""
+    return tuple(np.asarray(b, dtype=float) for b in _core.tracker_box(
+        tracker, core_scenario(scenario).limits, core_margins(margins)))
+
+
+def centreline_knots(tracker: "_core.TrackerConfig", scenario, margins,
+                     scale: float = 1.0) -> np.ndarray:
+    """Knots (K, 5) that ride `scale` times the route's speed limit on the centreline,
+    the UAV over the UGV (no lead, no offset) in the middle of its band."""
+    lo, hi = tracker_bounds(tracker, scenario, margins)
+    kn = np.zeros((tracker.knots, 5))
+    kn[:, 0] = min(max(scale, lo[0]), hi[0])
+    kn[:, 4] = 0.5 * (lo[4] + hi[4])
+    return kn
+
+
 def tracker_seeds(ctx: PlanContext, cfg: "_core.PsoConfig", n: int) -> list:
     """Knots that ride the route's own speed limit at a few scales of it, on the
     centreline, the UAV over the UGV in the middle of its band; plus jittered copies
     (2 % of each channel's range) up to guided_fraction of the swarm."""
     K = cfg.tracker.knots
-    lo, hi = (np.asarray(b) for b in _core.tracker_box(
-        cfg.tracker, core_scenario(ctx.scenario).limits, core_margins(ctx.margins)))
-    base = []
-    for scale in (1.0, 0.8, 0.6, 1.2):
-        kn = np.zeros((K, 5))
-        kn[:, 0] = min(max(scale, lo[0]), hi[0])
-        kn[:, 4] = 0.5 * (lo[4] + hi[4])
-        base.append(kn)
+    lo, hi = tracker_bounds(cfg.tracker, ctx.scenario, ctx.margins)
+    base = [centreline_knots(cfg.tracker, ctx.scenario, ctx.margins, scale)
+            for scale in (1.0, 0.8, 0.6, 1.2)]
     k = max(len(base), int(round(ctx.guided_fraction * n)))
     rng = np.random.default_rng(ctx.seed)
     seeds = list(base)
