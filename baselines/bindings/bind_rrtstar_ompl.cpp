@@ -29,6 +29,7 @@ static agplan_bindings::Binder reg([](py::module_& m) {
       .def_readwrite("uav_speed", &RrtStarConfig::uav_speed)
       .def_readwrite("land_tolerance", &RrtStarConfig::land_tolerance)
       .def_readwrite("land_heading_tolerance", &RrtStarConfig::land_heading_tolerance)
+      .def_readwrite("ugv_only", &RrtStarConfig::ugv_only)
       .def_readwrite("seed", &RrtStarConfig::seed)
       .def("validate", &RrtStarConfig::validate);
 

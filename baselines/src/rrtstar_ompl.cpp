@@ -515,6 +515,15 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   out.ugv_path.resize(Index(s1.dense.size()), 2);
   for (std::size_t k = 0; k < s1.dense.size(); ++k)
     out.ugv_path(Index(k), 0) = s1.dense[k][0], out.ugv_path(Index(k), 1) = s1.dense[k][1];
+  if (cfg.ugv_only) {
+    out.status = cancelled() ? Status::kInterrupted
+                             : (s1.iterations < cfg.iterations ? Status::kTimeout : Status::kSolved);
+    std::ostringstream m;
+    m << "UGV tree " << s1.nodes << " nodes / " << s1.iterations << " samples, path " << s1.length << " m";
+    out.message = m.str();
+    out.runtime_s = elapsed();
+    return out;
+  }
 
   // Resample the UGV to N+1 equal arc-length points: constant speed, arriving at N dt.
   Schedule sched;

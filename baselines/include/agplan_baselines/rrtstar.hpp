@@ -35,6 +35,9 @@ struct RrtStarConfig {
   // A rewired edge must land this close to the child it connects to (position m, heading
   // rad); a new node is the controller's landing state itself.
   double land_tolerance = 0.5, land_heading_tolerance = 0.1;
+  // Stop after the UGV's tree: its path (ugv_path) is the result, no states. Planners
+  // that follow the path with their own controller need nothing from the UAV's tree.
+  bool ugv_only = false;
   std::uint64_t seed = 1;
   void validate() const;  // throws std::invalid_argument naming the field
 };
