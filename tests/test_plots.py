@@ -48,7 +48,7 @@ def fake_world(tmp_path):
     return world, path
 
 
-def fake_run(tmp_path, name="run", feasible=True, history=None, wiggle=0.0):
+def fake_run(tmp_path, name="run", feasible=True, history=None, wiggle=0.0, settings=None):
     """A straight 12 s drive along the road with the UAV 15-20 m above it, saved with the
     project's own writer (so the files are exactly what `agplan plan` writes)."""
     wpath = tmp_path / "world.npz"
@@ -71,7 +71,7 @@ def fake_run(tmp_path, name="run", feasible=True, history=None, wiggle=0.0):
     hist = [5e9, 2e9, 4e7, 3e6, 2.5e6, 2.5e6, 2.4e6] if history is None else history
     res = SimpleNamespace(
         planner="aiwpso", seed=7, status="solved", feasible=feasible, violations=[],
-        settings={"particles": 10, "iterations": len(hist) - 1}, scenario=sc,
+        settings={"particles": 10, "iterations": len(hist) - 1, **(settings or {})}, scenario=sc,
         objective={"F": 2.3e6, "F_UAV_D": 1e3}, metrics={"arrival_time_uav_s": 11.0,
                                                          "arrival_time_ugv_s": 11.0},
         runtime_s={"total": 0.1}, world_source={"kind": "npz", "path": str(wpath.resolve())},
@@ -137,6 +137,24 @@ def test_degenerate_history_and_infeasible_run(tmp_path):
     fig = _fig_convergence(_Run(flat))
     lo, hi = fig.axes[0].get_ylim()
     assert lo < 3e6 < hi and hi / lo > 1.5
+    plt.close(fig)
+
+
+def test_baseline_history_says_what_it_is(tmp_path):
+    """A history in metres (RRT*'s path length) is labelled as such, with no F line."""
+    import matplotlib.pyplot as plt
+    from agplan.report.plots import _fig_convergence, _Run
+    what = "the UGV tree's best path length (m) after each improvement"
+    out = fake_run(tmp_path, name="rrt", history=[1310.0, 1290.5, 1283.2],
+                   settings={"history": what})
+    fig = _fig_convergence(_Run(out))
+    ax = fig.axes[0]
+    assert "path length (m" in ax.get_ylabel() and "F" not in ax.get_ylabel()
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert len(labels) == 1 and labels[0].startswith(what)
+    plt.close(fig)
+    fig = _fig_convergence(_Run(fake_run(tmp_path, name="swarm")))
+    assert fig.axes[0].get_ylabel() == "best F (log scale)"
     plt.close(fig)
 
 

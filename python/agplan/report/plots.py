@@ -8,7 +8,8 @@
 * ``speed``         speed of the UAV (a) and the UGV (b) over time with v_max (Figure 6)
 * ``acceleration``  dv/dt of the UAV (a) and the UGV (b) with +-a_max (Figure 7)
 * ``distance``      3-D UAV-UGV distance with the C-V2X link bound (Figure 8)
-* ``convergence``   best F per iteration (log scale)
+* ``convergence``   best F per iteration (log scale); a baseline's own history (its
+                    settings say what: RRT*'s path length in metres) where it has one
 * ``scene.html``    an interactive 3-D view, only if plotly is installed
 
 `plot_comparison(DIRS, LABELS, OUT)` overlays several runs on one top view (ablation and
@@ -451,15 +452,20 @@ def _fmt_f(v: float) -> str:
 
 def _fig_convergence(run: _Run):
     hist = np.asarray(run.doc.get("history") or [], dtype=float)
+    # A planner whose history is not the swarm's best F says what it is (settings.history):
+    # RRT*'s is its tree's path length in metres, APSO's the sum of its segments' costs.
+    what = (run.doc.get("settings") or {}).get("history")
+    metres = bool(what) and "(m)" in what
     fig, ax = plt.subplots(figsize=(8.0, 4.6))
     ok = np.isfinite(hist) & (hist > 0)
     if ok.any():
         it = np.arange(len(hist))
+        step = "improvement" if metres else "iteration"
         ax.plot(it[ok], hist[ok], color="black", lw=1.8, marker="o" if len(hist) < 30 else None,
-                ms=3, label=f"best F of the swarm: {_fmt_f(hist[ok][0])} at iteration 0, "
+                ms=3, label=f"{what or 'best F of the swarm'}: {_fmt_f(hist[ok][0])} at {step} 0, "
                 f"{_fmt_f(hist[ok][-1])} after {len(hist) - 1}")
         ax.set_yscale("log")
-        f_final = (run.doc.get("objective") or {}).get("F")
+        f_final = None if metres else (run.doc.get("objective") or {}).get("F")
         if f_final is not None and np.isfinite(f_final) and f_final > 0:
             ax.axhline(f_final, color=GOAL_COLOR, ls=":", lw=1.6,
                        label=f"F of the saved trajectory = {_fmt_f(f_final)}")
@@ -474,16 +480,21 @@ def _fig_convergence(run: _Run):
     else:
         ax.text(0.5, 0.5, "no convergence history saved", transform=ax.transAxes,
                 ha="center", va="center")
-    ax.set_xlabel("iteration (0 = after initialisation)")
-    ax.set_ylabel("best F (log scale)")
+    if metres:
+        ax.set_xlabel("improvement of the tree's best path (0 = first path found)")
+        ax.set_ylabel("path length (m, log scale)")
+    else:
+        ax.set_xlabel("iteration (0 = after initialisation)")
+        ax.set_ylabel(f"{what or 'best F'} (log scale)" if what else "best F (log scale)")
     ax.set_title(f"Convergence: {run.title}")
     ax.grid(True, which="both", alpha=0.25)
     tw = run.sc.get("terminal_weight")
     pw = run.sc.get("penalty_weight")
-    note = "F = Eq. (3) weighted sum + terminal penalties"
-    if tw:
+    note = (f"the planner's own cost ({what}), not F" if metres
+            else "F = Eq. (3) weighted sum + terminal penalties")
+    if tw and not metres:
         note += f" ({tw:.0e} x goal deviation)"
-    if pw:
+    if pw and not metres:
         note += f" + constraint penalties ({pw:.0e} x violation)"
     fig.text(0.5, 0.005, note, ha="center", va="bottom", fontsize=8.5, color="0.3")
     fig.tight_layout(rect=(0, 0.04, 1, 1))
