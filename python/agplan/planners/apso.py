@@ -16,10 +16,18 @@ Key-point rule (options in PlanContext.options):
      under the UGV, raised to keep 5 m over the terrain below it, and pulled toward the
      UGV if the 70 m link needs it. The last key points are the goals.
 
-Per-segment budget: segment k gets N_k steps in proportion to its share of the road's
-length (sum N_k = N) and the run's particles n and iterations K. The swarm's work is
-O(K n N_k) per segment (docs/model.md §5), so the whole run costs the same
-K n N step evaluations as one AIWPSO run on the full horizon.
+Per-segment budget: each segment is a stretch of the A* road with its own route
+(planners/route.py: speed limit, free widths, the UAV's corridor) from one key point to
+the next. Its horizon N_k is the time the route's speed profile needs over the stretch:
+the tracker's rollout at the route's own limit, from rest at the segment's start to rest
+on its key point (the closed-loop tracker of docs/tracker.md stops on every goal it is
+given); the N - sum N_k steps left over are shared in proportion to N_k. Every segment
+gets the run's particles n and iterations K, so the whole run costs about the K n N step
+evaluations of one AIWPSO run on the full horizon (docs/model.md §5).
+
+Encoding (option `encoding`): "tracker" (default) searches each segment's knots along its
+route like the swarm planners do; "controls" is the paper's per-step encoding, seeded by
+pure pursuit along the road.
 
 Each segment starts from the exact end state of the previous one (positions, speeds,
 headings, pitch, steering); the segments' controls are concatenated into one (N, 5)
@@ -29,19 +37,22 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
 from .. import _core, planners
 from .guided import guided_plan, uav_reference_path
+from .route import build_route_from_path, core_route
+from .swarm import (SWARM_OPTIONS, TRACKER_OPTIONS, centreline_knots, swarm_options,
+                    tracker_seeds)
 from ..world.roads import smooth_within, resample
 from ..model.scenario import Scenario
 
 @dataclass
 class ApsoOptions:
     """APSO's options (plan(options=...), --option KEY=VALUE); see the key-point rule."""
-    key_spacing_m: float = 150.0   # longest segment along the road
+    key_spacing_m: float = 300.0   # longest segment along the road (each key point is a stop)
     turn_deg: float = 45.0         # direction change over 30 m that makes a bend a key point
     min_gap_m: float = 40.0        # closest two key points may be along the road
     min_steps: int = 10            # fewest steps of any segment
@@ -64,10 +75,23 @@ OPTIONS = tuple(f.name for f in fields(ApsoOptions))
 _TURN_HALF_M = 15
 # cruise speeds of a segment's guided seeds, as multiples of the mean speed it needs
 _SPEED_SCALES = (0.9, 1.05, 1.2, 1.4, 1.7, 2.0)
+# scales of a route's own speed limit at which a segment's horizon is measured
+_TRACK_SCALES = (1.0, 0.85, 0.7)
 
 
-def _options(ctx) -> dict:
-    return asdict(planners.apply_options("apso", ctx.options, ApsoOptions(), OPTIONS))
+# The segments' swarm: its encoding, coefficients and the tracker's knots (swarm.py).
+SEGMENT_OPTIONS = ("encoding",) + SWARM_OPTIONS + TRACKER_OPTIONS
+
+
+def _options(ctx):
+    """(APSO's own options as a dict, the segments' swarm options)."""
+    unknown = sorted(set(ctx.options) - set(OPTIONS) - set(SEGMENT_OPTIONS))
+    if unknown:
+        raise ValueError(f"apso has no option {', '.join(map(repr, unknown))}; "
+                         f"its options: {', '.join(OPTIONS + SEGMENT_OPTIONS)}")
+    own = {k: v for k, v in ctx.options.items() if k in OPTIONS}
+    rest = {k: v for k, v in ctx.options.items() if k not in OPTIONS}
+    return asdict(planners.apply_options("apso", own, ApsoOptions(), OPTIONS)), rest
 
 
 def astar_road(world, sc: Scenario, margin_m: float):
@@ -218,10 +242,57 @@ def _summed_history(histories) -> np.ndarray:
     return np.sum([np.concatenate([h, np.full(m - len(h), h[-1])]) for h in histories], axis=0)
 
 
+def _stretch_scenario(sc: Scenario, road, bounds, keys_ugv, keys_uav, k: int) -> Scenario:
+    """Segment k's scenario as the route and the horizon see it: from rest on key point
+    k - 1 (the scenario's start for k = 0), heading along the road, to key point k."""
+    goals = dict(goal_uav=tuple(map(float, keys_uav[k])), goal_ugv=tuple(map(float, keys_ugv[k])))
+    if k == 0:
+        return sc.with_(**goals)
+    a = bounds[k]
+    d = road[min(a + 3, len(road) - 1)] - road[a]
+    head = float(np.arctan2(d[1], d[0]))
+    return sc.with_(start_uav=tuple(map(float, keys_uav[k - 1])),
+                    start_ugv=tuple(map(float, keys_ugv[k - 1])), **goals, heading_uav=head, heading_ugv=head, speed_uav=0.0, pitch_uav=0.0,
+                    speed_ugv=0.0, steer_ugv=0.0)
+
+
+def _stretch(road, bounds, start_xy, goal_xy, k: int) -> np.ndarray:
+    piece = np.array(road[bounds[k]:bounds[k + 1] + 1], dtype=float)
+    piece[0], piece[-1] = start_xy, goal_xy
+    return piece
+
+
+def tracking_steps(world, seg: Scenario, route, croute, tracker, margins) -> int:
+    """Steps the tracker needs to go from `seg`'s start to rest on both goals along the
+    route's own speed profile on the centreline: the time that profile needs over the
+    stretch (the later of the two vehicles), the fastest of a few scales of it that
+    arrives without a constraint penalty (else the fastest that arrives)."""
+    t_est = float(np.sum(route.ds / np.maximum(route.v_limit, 0.5)))
+    seg = seg.with_(N=int(3 * t_est / seg.dt) + 200)
+    cw, csc = planners.core_world(world), planners.core_scenario(seg)
+    best, fallback = seg.N, seg.N
+    for scale in _TRACK_SCALES:
+        roll = _core.simulate_tracker(cw, csc, croute, tracker,
+                                      centreline_knots(tracker, seg, margins, scale))
+        far_ugv = np.hypot(*(np.asarray(roll["ugv"])[:, :2] - np.asarray(seg.goal_ugv)[:2]).T) > 1e-3
+        far_uav = np.linalg.norm(np.asarray(roll["uav"])[:, :3] - np.asarray(seg.goal_uav)[:3],
+                                 axis=1) > 1e-3
+        arrival = max(int(np.flatnonzero(f)[-1]) + 1 if f.any() else 0 for f in (far_ugv, far_uav))
+        fallback = min(fallback, arrival)
+        if roll["terms"]["punish_constraints"] == 0.0:
+            best = min(best, arrival)
+    # None clean: the swarm has to find the clean line; give it the fastest arrival's time.
+    return max(1, best if best < seg.N else fallback)
+
+
 def plan_apso(ctx) -> planners.RawPlan:
     t0 = time.perf_counter()
-    opts = _options(ctx)
+    opts, seg_opts = _options(ctx)
     sc = ctx.scenario
+    # The segments' swarm config (options checked before any search): PSO, fixed inertia.
+    swarm = swarm_options("apso", replace(ctx, options=seg_opts),
+                          planners.swarm_config(ctx, adaptive=False))
+    tracker_enc = swarm.encoding == _core.Encoding.tracker
     road, info = astar_road(ctx.world, sc, float(opts["astar_margin_m"]))
     if road is None:
         return planners.RawPlan(status="no_solution", message=info, runtime_s=time.perf_counter() - t0)
@@ -236,17 +307,25 @@ def plan_apso(ctx) -> planners.RawPlan:
         if len(idx) > max_segments:   # a short horizon: fewer, evenly spaced key points
             idx = [int(round((len(road) - 1) * t / max_segments)) for t in range(1, max_segments + 1)]
         keys_uav = uav_key_points(ctx.world, sc, road, idx, qpath, ctx.margins)
+        keys_ugv = road[idx].copy()
+        keys_ugv[-1] = np.asarray(sc.goal_ugv, float)[:2]
+        bounds = [0] + list(idx)
+        # Each stretch's route, and the steps its speed profile needs.
+        routes, need = [], []
+        for k in range(len(idx)):
+            st = _stretch_scenario(sc, road, bounds, keys_ugv, keys_uav, k)
+            r = build_route_from_path(ctx.world, st, _stretch(road, bounds, st.start_ugv[:2],
+                                                              keys_ugv[k], k))
+            cr = core_route(r)
+            routes.append(cr)
+            need.append(tracking_steps(ctx.world, st, r, cr, swarm.tracker, ctx.margins))
     except ValueError as e:
         return planners.RawPlan(status="no_solution", message=f"apso key points: {e}",
                                 runtime_s=time.perf_counter() - t0)
-    keys_ugv = road[idx].copy()
-    keys_ugv[-1] = np.asarray(sc.goal_ugv, float)[:2]
-    bounds = [0] + list(idx)
-    steps = split_steps(np.diff(bounds), sc.N, min(int(opts["min_steps"]), sc.N // len(idx)))
+    steps = split_steps(need, sc.N, min(int(opts["min_steps"]), sc.N // len(idx)))
 
     cw, cm = planners.core_world(ctx.world), planners.core_margins(ctx.margins)
     deadline = t0 + ctx.time_limit
-    swarm = planners.swarm_config(ctx, adaptive=False)   # each segment's, but for its seed
 
     def run_segments(prog):
         uav = np.array([*map(float, sc.start_uav[:3]), sc.speed_uav, 0.0, sc.pitch_uav, sc.heading_uav])
@@ -255,8 +334,11 @@ def plan_apso(ctx) -> planners.RawPlan:
         left = sc.N
         for k, n_k in enumerate(steps):
             seg = _segment_scenario(sc, uav, ugv, keys_uav[k], keys_ugv[k], n_k)
+            seed_k = _seed_of(ctx.seed, k)
             initial = []
-            if ctx.init == "guided" and not prog.cancelled:
+            if ctx.init == "guided" and not prog.cancelled and tracker_enc:
+                initial = tracker_seeds(replace(ctx, scenario=seg, seed=seed_k), swarm, ctx.particles)
+            elif ctx.init == "guided" and not prog.cancelled:
                 last = k == len(steps) - 1
                 a, b = bounds[k], bounds[min(k + 2, len(bounds) - 1)]
                 piece = np.vstack([ugv[:2], road[a + 1:b + 1]])
@@ -266,13 +348,13 @@ def plan_apso(ctx) -> planners.RawPlan:
                                   goal_ugv=tuple(map(float, keys_ugv[j])))
                 initial = _segment_seeds(ctx, seg, track, piece, qpiece,
                                          float(bounds[k + 1] - bounds[k]), k, last)
-            cfg = planners.swarm_config(ctx, adaptive=False)
-            cfg.encoding = _core.Encoding.controls  # the paper's per-step segments
-            cfg.seed = _seed_of(ctx.seed, k)
+            cfg = swarm_options("apso", replace(ctx, options=seg_opts),
+                                planners.swarm_config(ctx, adaptive=False))
+            cfg.seed = seed_k
             remaining = deadline - time.perf_counter()
             limit = math.inf if math.isinf(remaining) else max(0.0, remaining) * n_k / left
             out = _core.SwarmPlanner(cfg).plan(cw, planners.core_scenario(seg), cm, initial,
-                                              limit, prog)
+                                              limit, prog, routes[k] if tracker_enc else None)
             status = _core.status_name(out.status)
             if not _core.has_plan(out.status):
                 return controls, segs, status, out.message
@@ -280,7 +362,8 @@ def plan_apso(ctx) -> planners.RawPlan:
             rollout = _core.simulate(cw, planners.core_scenario(seg), u, _core.Margins.zero())
             uav, ugv = np.asarray(rollout["uav"])[-1], np.asarray(rollout["ugv"])[-1]
             controls.append(u)
-            segs.append({"status": status, "steps": int(n_k), "iterations": int(out.iterations),
+            segs.append({"status": status, "steps": int(n_k), "tracking_steps": int(need[k]),
+                         "iterations": int(out.iterations),
                          "evaluations": int(out.evaluations), "guided_seeds": len(initial),
                          "best_cost": float(out.best_cost), "history": np.asarray(out.history),
                          "miss_ugv_m": float(np.hypot(*(ugv[:2] - keys_ugv[k]))),
@@ -292,10 +375,14 @@ def plan_apso(ctx) -> planners.RawPlan:
         run_segments, ctx.iterations, ctx.progress, desc="apso segment")
     settings = {"key_spacing_m": opts["key_spacing_m"], "turn_deg": opts["turn_deg"],
                 "min_gap_m": opts["min_gap_m"], "astar_margin_m": opts["astar_margin_m"],
-                "segments": len(steps), "segment_steps": steps,
+                "encoding": "tracker" if tracker_enc else "controls",
+                "segments": len(steps), "segment_steps": steps, "tracking_steps": need,
                 "particles_per_segment": ctx.particles, "iterations_per_segment": ctx.iterations,
                 "w_fixed": swarm.w_fixed, "c1": swarm.c1, "c2": swarm.c2,
+                "history": "sum over segments of each segment's best cost",
                 "kernel": _core.kernel_isa()}
+    if tracker_enc:
+        settings.update({k: getattr(swarm.tracker, k) for k in TRACKER_OPTIONS})
     extra = {"apso": {
         "astar_length_m": astar_len,
         "key_points_ugv": keys_ugv, "key_points_uav": keys_uav,
