@@ -14,7 +14,7 @@ from agplan.scenario import Scenario, experiment
 TINY = dict(particles=12, iterations=3, progress=False)
 # Planners whose budget is not particles x iterations get a small sample budget instead, so
 # that they stop on a count (repeatable) rather than on the clock.
-TINY_OPTIONS = {"rrtstar": {"iterations": 8000, "time_limit_s": 120.0},
+TINY_OPTIONS = {"rrtstar": {"iterations": 8000},
                 "ipopt": {"max_iter": 5}}
 
 
@@ -79,9 +79,24 @@ def check_goal_cut_off_is_never_claimed_feasible(name, cut_world):
         assert any(v.constraint == "no_plan" for v in res.violations)
 
 
+def check_controls_reproduce_states(name, world):
+    """The returned controls, integrated from the scenario's start state with the model's
+    Euler step, give the returned states (raw and returned plans alike)."""
+    from agplan import _core
+    from agplan.planners import core_scenario, core_world
+    res = agplan.plan(experiment(1), world, planner=name, seed=4, **tiny(name))
+    assert res.status != "no_solution", "a plan to integrate"
+    for plan in ({"controls": res.controls, "uav": res.uav, "ugv": res.ugv}, res.raw):
+        sim = _core.simulate(core_world(world), core_scenario(res.scenario),
+                             np.asarray(plan["controls"]), _core.Margins.zero())
+        np.testing.assert_allclose(sim["uav"], plan["uav"], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(sim["ugv"], plan["ugv"], rtol=0, atol=1e-6)
+
+
 # (check, the fixture that gives its world)
 CONTRACT = [(check_same_seed_same_result, "world"), (check_best_cost_never_increases, "world"),
             (check_tiny_time_budget_returns_promptly_with_a_status, "world"),
+            (check_controls_reproduce_states, "world"),
             (check_goal_cut_off_is_never_claimed_feasible, "cut_world")]
 
 
