@@ -129,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--init", default="guided", choices=["guided", "random"],
                     help="guided (default): part of the swarm seeded from the road; random: the paper's")
     pl.add_argument("--encoding", choices=["tracker", "controls"], default=None,
-                    help="what a swarm particle is (aiwpso, pso): knots along the route turned "
+                    help="what a swarm particle is (aiwpso, pso, and each of apso's segments): knots along the route turned "
                          "into controls by a tracker (default), or the paper's per-step controls")
     pl.add_argument("--threads", type=int, default=0, help="0 = all cores")
     pl.add_argument("--time-limit", type=float, default=None, help="seconds; best so far after it")
