@@ -9,7 +9,7 @@ import signal
 import sys
 import threading
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Optional
 
@@ -20,6 +20,7 @@ from .. import planners
 from ..check.verify import verify
 from ..model import core
 from ..model.scenario import Margins, Scenario
+from . import interrupts
 from .nlp import NLP_MARGINS, Transcription, controls_of, states_from_core
 
 __all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "run", "polish",
@@ -139,10 +140,17 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
                 and history[-1 - stall_iter] - history[-1] <= stall_rtol * abs(history[-1]))
 
     remaining = time_limit_s - (time.perf_counter() - t0)
+    # Within plan() the run's token is the cancel request (set by SIGINT and, from the
+    # command line, SIGTERM); outside it, Ctrl-C sets `cancel`.
+    token = interrupts.current()
+    if token is not None:
+        guard, cancelled = nullcontext(), (lambda: cancel.is_set() or token.requested)
+    else:
+        guard, cancelled = _sigint_sets(cancel), cancel.is_set
     try:
-        with _sigint_sets(cancel):
+        with guard:
             res = nlp.solve(w0, max_iter=max_iter, time_limit_s=max(remaining, 1e-3),
-                            hessian=hessian, tol=tol, cancelled=cancel.is_set,
+                            hessian=hessian, tol=tol, cancelled=cancelled,
                             on_iteration=on_iteration)
     finally:
         if bar is not None:
@@ -239,6 +247,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     controls = guided_controls
     if opts.retime:
         uav, ugv, controls = retimed(sc, uav, ugv)
+    interrupts.phase("nlp")
     out = solve_from(ctx.world, sc, uav, ugv, controls,
                      time_limit_s=ctx.time_limit, max_iter=opts.max_iter, tol=opts.tol,
                      hessian=opts.hessian, stall_iter=opts.stall_iter,
@@ -307,4 +316,4 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
     return replace(raw, status=status, extra=extra)
 
 
-planners.register("ipopt", run)
+planners.register("ipopt", run, settings=("time_limit_s",))

@@ -21,6 +21,8 @@ import math
 import numpy as np
 
 from .. import _core, planners
+from ..model.status import Status
+from . import interrupts
 from ..world.roads import resample, smooth_within
 from .route import build_route_from_path, core_route
 from .swarm import centreline_knots
@@ -71,6 +73,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     cw = planners.core_world(ctx.world)
     csc = planners.core_scenario(ctx.scenario)
     cm = planners.core_margins(ctx.margins)
+    interrupts.phase("rrtstar")
     out = planners.run_interruptible(
         lambda prog: planner.plan(cw, csc, cm, ctx.time_limit, prog),
         cfg.iterations, ctx.progress, desc="rrtstar")
@@ -83,7 +86,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
                      "history": HISTORY})
     extra = {"ugv_path_length_m": out.ugv_length, "ugv_tree_nodes": out.ugv_nodes,
              "ugv_samples": out.ugv_iterations, "ugv_stage_s": out.ugv_runtime_s}
-    status = _core.status_name(out.status)
+    status = Status.of(out.status)
     history = np.asarray(out.ugv_history, dtype=float)
     common = dict(history=history, iterations=int(out.ugv_iterations),
                   runtime_s=float(out.runtime_s), settings=settings, extra=extra)
@@ -102,7 +105,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     try:
         route = build_route_from_path(ctx.world, ctx.scenario, road)
     except ValueError as e:
-        return planners.RawPlan(status="no_solution", message=f"rrtstar route: {e}", **common)
+        return planners.RawPlan(status=Status.no_solution, message=f"rrtstar route: {e}", **common)
     knots = centreline_knots(tracker, ctx.scenario, ctx.margins, follow["speed_scale"])
     roll = _core.simulate_tracker(cw, csc, core_route(route), tracker, knots)
     extra["route_length_m"] = route.length
@@ -112,4 +115,4 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
                             f" x {follow['speed_scale']:g}", **common)
 
 
-planners.register("rrtstar", run)
+planners.register("rrtstar", run, settings=("time_limit_s",))

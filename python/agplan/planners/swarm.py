@@ -6,6 +6,8 @@ import numpy as np
 
 from .. import _core
 from ..model.core import core_limits, core_margins, core_scenario, core_world
+from ..model.status import Status
+from . import interrupts
 from .registry import PlanContext, RawPlan, apply_options, register
 from .runner import run_interruptible
 
@@ -17,17 +19,31 @@ __all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "t
 def guided_seeds(ctx: PlanContext, n: int) -> list:
     """The guided initialisation: closed-loop tracking of the road path at several cruise
     speeds (distinct seeds are what a swarm can combine), plus jittered copies."""
-    from .guided import guided_controls
+    from ..world.roads import road_path
+    from .guided import guided_plan, uav_reference_path
     sc = ctx.scenario
     k = max(1, int(round(ctx.guided_fraction * n)))
     scales = np.linspace(0.7, 1.6, min(k, 7))
     base = []
-    for s in scales:
-        try:
-            base.append(guided_controls(ctx.world, sc, speed_scale=float(s)))
-        except ValueError:
-            continue
+    try:
+        # The paths do not depend on the speed: found once, tracked at every speed.
+        road = road_path(ctx.world, sc.start_ugv[:2], sc.goal_ugv[:2],
+                         clearance=sc.limits.ugv_clearance_m)
+        z_mid = 0.5 * (sc.limits.h_min_m + sc.limits.h_max_m)
+        qpath = uav_reference_path(ctx.world, road, z_mid)[0] if len(road) >= 3 else None
+        for s in scales:
+            try:
+                base.append(guided_plan(ctx.world, sc, speed_scale=float(s), road=road,
+                                        uav_path=qpath).controls)
+            except ValueError:
+                continue
+    except ValueError:
+        pass
+    except interrupts.Interrupted:
+        pass   # the seeds so far; the core then returns the best of its first swarm
     if not base:
+        if interrupts.current() is not None and interrupts.current().requested:
+            return []
         raise ValueError("no road path connects start_ugv and goal_ugv with the UGV clearance")
     return jittered_seeds(base, k, np.random.default_rng(ctx.seed), sc.limits)
 
@@ -133,14 +149,18 @@ def _swarm(adaptive: bool):
     name = "aiwpso" if adaptive else "pso"
 
     def run(ctx: PlanContext) -> RawPlan:
+        # The core's copy of the world first: a run cancelled while seeding still needs
+        # it, and then it is not on the way out.
+        cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
         cfg = swarm_options(name, ctx, swarm_config(ctx, adaptive))
         tracker = cfg.encoding == _core.Encoding.tracker
         initial, note, route = [], "", None
+        interrupts.phase("seeding")
         if tracker:
             try:
                 route = route_for(ctx.world, ctx.scenario)[1]
             except ValueError as e:
-                return RawPlan(status="no_solution", message=f"no route for the tracker: {e}")
+                return RawPlan(status=Status.no_solution, message=f"no route for the tracker: {e}")
             if ctx.init == "guided":
                 initial = tracker_seeds(ctx, cfg, ctx.particles)
         elif ctx.init == "guided":
@@ -149,7 +169,7 @@ def _swarm(adaptive: bool):
             except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
                 note = f"guided seeds unavailable ({e}); uniform initialisation only. "
         solver = _core.SwarmPlanner(cfg)
-        cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
+        interrupts.phase("optimising")
         out = run_interruptible(
             lambda prog: solver.plan(cw, csc, cm, initial, ctx.time_limit, prog, route),
             ctx.iterations, ctx.progress)
@@ -163,8 +183,8 @@ def _swarm(adaptive: bool):
             settings.update({k: getattr(cfg.tracker, k) for k in TRACKER_OPTIONS})
             if _core.has_plan(out.status):
                 extra["knots"] = np.asarray(out.knots).tolist()
-        status = _core.status_name(out.status)
-        return RawPlan(status=status, controls=np.asarray(out.controls) if _core.has_plan(out.status) else None,
+        status = Status.of(out.status)
+        return RawPlan(status=status, controls=np.asarray(out.controls) if status.has_plan else None,
                        history=np.asarray(out.history), iterations=int(out.iterations),
                        evaluations=int(out.evaluations), runtime_s=float(out.runtime_s),
                        message=note + out.message, settings=settings, extra=extra)
