@@ -154,7 +154,7 @@ def test_baseline_history_says_what_it_is(tmp_path):
     assert len(labels) == 1 and labels[0].startswith(what)
     plt.close(fig)
     fig = _fig_convergence(_Run(fake_run(tmp_path, name="swarm")))
-    assert fig.axes[0].get_ylabel() == "best F (log scale)"
+    assert fig.axes[0].get_ylabel().startswith("best F")
     plt.close(fig)
 
 

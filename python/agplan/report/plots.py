@@ -472,7 +472,7 @@ def _fig_convergence(run: _Run):
         it = np.arange(len(hist))
         step = "improvement" if metres else "iteration"
         ax.plot(it[ok], hist[ok], color="black", lw=1.8, marker="o" if len(hist) < 30 else None,
-                ms=3, label=f"{what or 'best F of the swarm'}: {_fmt_f(hist[ok][0])} at {step} 0, "
+                ms=3, label=f"{what or 'best F so far (exact)'}: {_fmt_f(hist[ok][0])} at {step} 0, "
                 f"{_fmt_f(hist[ok][-1])} after {len(hist) - 1}")
         ax.set_yscale("log")
         f_final = None if metres else (run.doc.get("objective") or {}).get("F")
@@ -495,7 +495,8 @@ def _fig_convergence(run: _Run):
         ax.set_ylabel("path length (m, log scale)")
     else:
         ax.set_xlabel("iteration (0 = after initialisation)")
-        ax.set_ylabel(f"{what or 'best F'} (log scale)" if what else "best F (log scale)")
+        ax.set_ylabel(f"{what} (log scale)" if what
+                      else "best F so far, re-simulated in double (log scale)")
     ax.set_title(f"Convergence: {run.title}")
     ax.grid(True, which="both", alpha=0.25)
     tw = run.sc.get("terminal_weight")
