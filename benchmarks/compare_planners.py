@@ -70,8 +70,12 @@ def summarise(rows: list) -> dict:
     for key, rs in groups.items():
         s = {"runs": len(rs), "feasible": sum(r["feasible"] for r in rs),
              "status": sorted({r["status"] for r in rs})}
+        # Costs of the feasible runs only (a failed run's penalty would swamp the median);
+        # all runs when none is feasible.
+        ok = [r for r in rs if r["feasible"]] or rs
         for k in TERMS + METRICS + ("runtime_s",):
-            v = np.array([r[k] for r in rs if r[k] is not None], dtype=float)
+            v = np.array([r[k] for r in (rs if k == "runtime_s" else ok) if r[k] is not None],
+                         dtype=float)
             v = v[np.isfinite(v)]
             s[k] = ({"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max())}
                     if v.size else None)
@@ -99,7 +103,8 @@ def markdown(summary: dict, args) -> str:
             ("F_UGV_E", 1), ("F_UGV_D", 1), ("goal_deviation_uav_m", 3),
             ("goal_deviation_ugv_m", 3), ("heading_change_ugv_rad", 2),
             ("heading_change_uav_rad", 2), ("runtime_s", 1)]
-    lines = [f"Experiment {args.experiment}, seeds {args.seeds}: median [min–max] over seeds; "
+    lines = [f"Experiment {args.experiment}, seeds {args.seeds}: median [min–max] over the "
+             f"feasible seeds (all seeds where none is); runtime over all seeds; "
              f"PSO family at {args.particles} particles x {args.iterations} iterations.", ""]
     lines.append("| planner / init | feasible | status | " + " | ".join(c for c, _ in cols) + " |")
     lines.append("|" + " --- |" * (3 + len(cols)))
