@@ -29,6 +29,31 @@ void evaluate(const ModelParams<float>& m, const float* U, std::size_t stride, f
   rollout(m, src, terms);
 }
 
+// Eq. (24)-(25) for one dimension of a block: velocity clamped to +-vm, position to its box,
+// r1 then r2 drawn from each particle's own stream. With Copy, the new positions also go
+// to `out` (the controls the fused rollout reads next).
+template <bool Copy>
+inline void move_dimension(float* __restrict x, float* __restrict v,
+                           const float* __restrict pb, std::uint32_t* __restrict st,
+                           const float* __restrict w, float g, float lo, float hi, float vm,
+                           float c1, float c2, float* __restrict out) {
+#pragma GCC ivdep
+  for (int p = 0; p < kBlock; ++p) {
+    std::uint32_t r = st[p];
+    r ^= r << 13; r ^= r >> 17; r ^= r << 5;
+    const float r1 = unit_float(r);
+    r ^= r << 13; r ^= r >> 17; r ^= r << 5;
+    const float r2 = unit_float(r);
+    st[p] = r;
+    float vel = w[p] * v[p] + c1 * r1 * (pb[p] - x[p]) + c2 * r2 * (g - x[p]);
+    vel = vmin(vmax(vel, -vm), vm);
+    v[p] = vel;
+    const float xn = vmin(vmax(x[p] + vel, lo), hi);
+    x[p] = xn;
+    if constexpr (Copy) out[p] = xn;
+  }
+}
+
 // The swarm update of Eq. (24)-(25) with velocity clamping, done step by step as the
 // rollout reaches each step: the block's X, V and P are then read once per iteration and
 // the updated controls go to the simulation from L1 instead of through memory again.
@@ -63,21 +88,7 @@ class SwarmStep {
       float* __restrict out = buf_ + k * kBlock;
       std::uint32_t* __restrict st = st_;
       const float* __restrict w = w_;
-#pragma GCC ivdep
-      for (int p = 0; p < kBlock; ++p) {
-        std::uint32_t r = st[p];
-        r ^= r << 13; r ^= r >> 17; r ^= r << 5;
-        const float r1 = unit_float(r);
-        r ^= r << 13; r ^= r >> 17; r ^= r << 5;
-        const float r2 = unit_float(r);
-        st[p] = r;
-        float vel = w[p] * v[p] + c1 * r1 * (pb[p] - x[p]) + c2 * r2 * (g - x[p]);
-        vel = vmin(vmax(vel, -vm), vm);
-        v[p] = vel;
-        const float xn = vmin(vmax(x[p] + vel, lo), hi);
-        x[p] = xn;
-        out[p] = xn;
-      }
+      move_dimension<true>(x, v, pb, st, w, g, lo, hi, vm, c1, c2, out);
     }
     return buf_;
   }
@@ -119,19 +130,7 @@ void iterate_tracker(const ModelParams<float>& m, const TrackerParams<float>& t,
     float* __restrict x = s.X + base + d * kBlock;
     float* __restrict v = s.V + base + d * kBlock;
     const float* __restrict pb = s.P + base + d * kBlock;
-#pragma GCC ivdep
-    for (int p = 0; p < kBlock; ++p) {
-      std::uint32_t r = st[p];
-      r ^= r << 13; r ^= r >> 17; r ^= r << 5;
-      const float r1 = unit_float(r);
-      r ^= r << 13; r ^= r >> 17; r ^= r << 5;
-      const float r2 = unit_float(r);
-      st[p] = r;
-      float vel = w[p] * v[p] + c1 * r1 * (pb[p] - x[p]) + c2 * r2 * (g - x[p]);
-      vel = vmin(vmax(vel, -vm), vm);
-      v[p] = vel;
-      x[p] = vmin(vmax(x[p] + vel, lo), hi);
-    }
+    move_dimension<false>(x, v, pb, st, w, g, lo, hi, vm, c1, c2, nullptr);
   }
   for (int p = 0; p < kBlock; ++p) s.rng[p0 + p] = st[p];
   evaluate_tracker(m, t, s.X + base, terms);
