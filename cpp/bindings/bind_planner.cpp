@@ -42,6 +42,7 @@ void init_planner(py::module_& m) {
       .def_readwrite("encoding", &PsoConfig::encoding)
       .def_readwrite("tracker", &PsoConfig::tracker)
       .def_readwrite("exact_candidates", &PsoConfig::exact_candidates)
+      .def_readwrite("swarm_terms", &PsoConfig::swarm_terms)
       .def_readwrite("threads", &PsoConfig::threads)
       .def_readwrite("seed", &PsoConfig::seed)
       .def("validate", &PsoConfig::validate);
@@ -52,6 +53,7 @@ void init_planner(py::module_& m) {
       .def_readonly("knots", &PlanOutput::knots)
       .def_readonly("best_cost", &PlanOutput::best_cost)
       .def_readonly("history", &PlanOutput::history)
+      .def_readonly("swarm_terms", &PlanOutput::swarm_terms)
       .def_readonly("iterations", &PlanOutput::iterations)
       .def_readonly("evaluations", &PlanOutput::evaluations)
       .def_readonly("runtime_s", &PlanOutput::runtime_s)

@@ -332,6 +332,22 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     serial_s += since(ts);
     out.best_cost = best_reported;
   }
+  if (cfg.swarm_terms) {
+    const auto ts = Clock::now();
+    out.swarm_terms.resize(Index(n), Index(kTermFields.size()));
+    // Rows are independent exact rollouts: any thread order gives the same matrix.
+#ifdef _OPENMP
+#pragma omp parallel for schedule(dynamic, 8) num_threads(threads)
+#endif
+    for (long p = 0; p < long(n); ++p) {
+      const MatrixRM a = as_plan(P.data() + s.at(0, std::size_t(p)), kBlock);
+      const Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a)
+                                : simulate(world, sc, a);
+      for (std::size_t k = 0; k < kTermFields.size(); ++k)
+        out.swarm_terms(Index(p), Index(k)) = r.terms.*kTermFields[k].value;
+    }
+    serial_s += since(ts);
+  }
   if (tracker) {
     out.knots = incumbent;
   } else {

@@ -75,3 +75,32 @@ TEST(SwarmPlanner, SeedsAreUsedAndInvalidInputIsAStatus) {
   c.particles = 1;
   EXPECT_EQ(SwarmPlanner(c).plan(request(w)).status, Status::kInvalidInput);
 }
+
+TEST(SwarmPlanner, SwarmTermsAreThePersonalBestsReportedTerms) {
+  const World w = test::valley_world();
+  PlanRequest req = request(w);
+  // A swarm that cannot move (no inertia, no pulls): the personal bests stay the seeds,
+  // so each row must be the seed's reported terms, exactly.
+  for (double a : {0.0, 0.5, 1.0}) req.initial.push_back(MatrixRM::Constant(60, 5, a));
+  PsoConfig c = small(5, 2);
+  c.particles = 3;
+  c.iterations = 2;
+  c.adaptive_inertia = false;
+  c.w_fixed = c.c1 = c.c2 = 0.0;
+  const PlanOutput off = SwarmPlanner(c).plan(req);
+  EXPECT_EQ(off.swarm_terms.size(), 0);
+  c.swarm_terms = true;
+  const PlanOutput on = SwarmPlanner(c).plan(req);
+  ASSERT_EQ(on.status, Status::kSolved);
+  EXPECT_EQ(on.history, off.history);  // asking for the terms does not change the run
+  ASSERT_EQ(on.swarm_terms.rows(), 3);
+  ASSERT_EQ(on.swarm_terms.cols(), Index(kTermFields.size()));
+  double best = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < 3; ++j) {
+    const Terms t = simulate(w, req.scenario, req.initial[std::size_t(j)]).terms;
+    for (std::size_t k = 0; k < kTermFields.size(); ++k)
+      EXPECT_EQ(on.swarm_terms(j, Index(k)), t.*kTermFields[k].value) << j << " " << kTermFields[k].key;
+    best = std::min(best, t.F);
+  }
+  EXPECT_EQ(on.best_cost, best);
+}

@@ -81,6 +81,8 @@ class Progress:
 class PsoConfig:
     particles: int; iterations: int; c1: float; c2: float; w_max: float; w_min: float
     adaptive_inertia: bool; w_fixed: float; velocity_clamp: float; threads: int; seed: int
+    exact_candidates: int
+    swarm_terms: bool  # also return each particle's personal-best terms
     def validate(self) -> None: ...
 
 class PlanOutput:
@@ -88,6 +90,9 @@ class PlanOutput:
     controls: npt.NDArray[np.float64]
     best_cost: float
     history: list[float]
+    # (n, len(TERM_KEYS)) reported terms of each particle's personal best, with
+    # PsoConfig.swarm_terms; (0, 0) otherwise.
+    swarm_terms: npt.NDArray[np.float64]
     iterations: int
     evaluations: int
     runtime_s: float

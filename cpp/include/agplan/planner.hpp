@@ -44,6 +44,9 @@ struct PlanOutput {
   // Exact (double) cost of the best plan, with the request's margins.
   double best_cost = std::numeric_limits<double>::infinity();
   std::vector<double> history;       // that cost after initialisation and each iteration
+  // With PsoConfig::swarm_terms: n x kTermFields.size(), row p the reported terms (double,
+  // no margins, the verifier's penalty) of particle p's personal best when the run ended.
+  MatrixRM swarm_terms;
   long iterations = 0;
   long evaluations = 0;
   double runtime_s = 0;
@@ -78,6 +81,9 @@ struct PsoConfig {
   Encoding encoding = Encoding::kTracker;
   TrackerConfig tracker;       // the tracker encoding's knots and gains
   int exact_candidates = 16;   // best personal bests re-simulated in double at the end
+  // Also hand back every particle's personal-best terms (PlanOutput::swarm_terms), e.g.
+  // for the final swarm's Pareto front (Fig. 9): n more exact rollouts at the end.
+  bool swarm_terms = false;
   int threads = 0;             // 0: all cores
   std::uint64_t seed = 0;
   void validate() const;

@@ -2,10 +2,12 @@
 with the guided initialisation that seeds part of the swarm."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import _core
-from ..model.core import core_limits, core_margins, core_scenario, core_world
+from ..model.core import core_limits, core_margins, core_scenario, core_value, core_world
 from ..model.status import Status
 from . import interrupts
 from .registry import PlanContext, RawPlan, apply_options, register
@@ -69,6 +71,8 @@ def swarm_config(ctx: PlanContext, adaptive: bool) -> "_core.PsoConfig":
 # The swarm's own coefficients a run may override through options= (or the CLI's
 # --option KEY=VALUE); PsoConfig.validate() checks the values and names the field.
 SWARM_OPTIONS = ("c1", "c2", "w_max", "w_min", "w_fixed", "velocity_clamp")
+# aiwpso and pso also take swarm_terms=True: result extra["swarm_terms"] holds every
+# particle's personal-best terms at the end (the final swarm, e.g. for its Pareto front).
 # What a particle is, and the tracker encoding's knots (TrackerConfig.validate()).
 ENCODINGS = ("tracker", "controls")
 TRACKER_OPTIONS = ("knots", "lead_max", "offset_max", "speed_min", "speed_max")
@@ -152,7 +156,10 @@ def _swarm(adaptive: bool):
         # The core's copy of the world first: a run cancelled while seeding still needs
         # it, and then it is not on the way out.
         cw, csc, cm = core_world(ctx.world), core_scenario(ctx.scenario), core_margins(ctx.margins)
-        cfg = swarm_options(name, ctx, swarm_config(ctx, adaptive))
+        opts = dict(ctx.options)
+        want_terms = core_value(f"{name} option swarm_terms", opts.pop("swarm_terms", False), False)
+        cfg = swarm_options(name, replace(ctx, options=opts), swarm_config(ctx, adaptive))
+        cfg.swarm_terms = want_terms
         tracker = cfg.encoding == _core.Encoding.tracker
         initial, note, route = [], "", None
         interrupts.phase("seeding")
@@ -183,6 +190,10 @@ def _swarm(adaptive: bool):
             settings.update({k: getattr(cfg.tracker, k) for k in TRACKER_OPTIONS})
             if _core.has_plan(out.status):
                 extra["knots"] = np.asarray(out.knots).tolist()
+        if want_terms:
+            # One list per term, particle p at index p (the final swarm's personal bests).
+            extra["swarm_terms"] = {k: np.asarray(out.swarm_terms)[:, i].tolist()
+                                    for i, k in enumerate(_core.TERM_KEYS)}
         status = Status.of(out.status)
         return RawPlan(status=status, controls=np.asarray(out.controls) if status.has_plan else None,
                        history=np.asarray(out.history), iterations=int(out.iterations),
