@@ -212,7 +212,82 @@ def build_parser() -> argparse.ArgumentParser:
                     help="where x=0, y=0 of a world without a CRS lies (qgc, geojson)")
     ex.add_argument("--every", type=float, default=1.0, metavar="SECONDS",
                     help="qgc: one waypoint per this many seconds (and the last step)")
+
+    rp = sub.add_parser("reproduce", help="run every experiment of the paper's Section 5 and "
+                        "write DIR/report.md with its tables (CSV) and figures (PNG)")
+    rp.add_argument("--out", type=Path, required=True,
+                    help="report folder: new, empty, or an earlier reproduce's (resumed)")
+    rp.add_argument("--seeds", default=None, metavar="K",
+                    help="seeds 1..K per configuration (default 5; 2 with --quick)")
+    rp.add_argument("--quick", action="store_true",
+                    help="small swarms and iteration caps: the whole report in minutes")
+    rp.add_argument("--only", default=None, metavar="NAMES",
+                    help="comma list of parts: exp1..exp7, rrtstar, ipopt, sensitivity, pareto "
+                         "(default: all)")
+    rp.add_argument("--workers", default="1", metavar="W",
+                    help="local worker processes (default 1); each job gets cores/W threads")
+    rp.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run the jobs on this Dask scheduler (tcp://host:8786; needs agplan[dask])")
+    rp.add_argument("--no-figures", action="store_true", help="tables only")
     return p
+
+
+def _positive_int(flag: str, text: str) -> int:
+    try:
+        v = int(text)
+    except (TypeError, ValueError):
+        v = None
+    if v is None or v < 1:
+        raise ValueError(f"{flag} must be an integer >= 1, got {text!r}")
+    return v
+
+
+def _cmd_reproduce(args) -> int:
+    import logging
+    from . import reproduce as rp
+    k = args.seeds if args.seeds is not None else ("2" if args.quick else "5")
+    seeds = list(range(1, _positive_int("--seeds", k) + 1))
+    workers = _positive_int("--workers", args.workers)
+    only = None
+    if args.only is not None:
+        only = [s.strip() for s in args.only.split(",") if s.strip()]
+        unknown = [s for s in only if s not in rp.SELECTIONS]
+        if unknown or not only:
+            raise ValueError(f"--only {args.only!r}: unknown part(s) {', '.join(unknown) or '(none given)'}; "
+                             f"choose from {', '.join(rp.SELECTIONS)}")
+    rp.check_out(args.out)
+
+    class _Handler(logging.Handler):
+        def emit(self, record):
+            from tqdm import tqdm
+            tqdm.write(self.format(record), file=sys.stderr)
+
+    log = logging.getLogger("agplan.reproduce")
+    handler = _Handler()
+    handler.setFormatter(logging.Formatter("%(asctime)s %(message)s", "%H:%M:%S"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    stop = {"signal": None}
+
+    def on_signal(signum, frame):
+        stop["signal"] = signum
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        report = rp.reproduce(args.out, seeds=seeds, quick=args.quick, only=only, workers=workers,
+                              scheduler=args.scheduler, figures=not args.no_figures,
+                              stop_requested=lambda: stop["signal"] is not None)
+    except rp.Interrupted:
+        print(f"agplan: interrupted; the finished jobs are in {args.out}/runs, and the same "
+              f"command resumes", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+        log.removeHandler(handler)
+    print(report)
+    return EXIT_FEASIBLE
 
 
 def _load_world(path: Path, flag: str = "--world"):
@@ -541,6 +616,8 @@ def main(argv=None) -> int:
             return _cmd_export(args)
         if args.command == "scenario":
             return _cmd_scenario(args)
+        if args.command == "reproduce":
+            return _cmd_reproduce(args)
         return _cmd_world(args)
     except ValueError as e:
         print(f"agplan: error: {e}", file=sys.stderr)

@@ -1,0 +1,133 @@
+"""Running the jobs of a reproduce: a local process pool (concurrent.futures) or a Dask
+cluster, with a progress bar over jobs and one log line per finished job.
+
+Every job's folder is written by this process as its result arrives, so a job is done
+exactly when its folder exists, whatever the executor; Ctrl-C cancels the running plans
+(their results are dropped, not written) and a rerun plans only what is missing.
+"""
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import sys
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Callable, List, Optional, Sequence
+
+from .jobs import Job, JobOutput, run_job, worker_init, write_job
+
+__all__ = ["pending", "run_local", "run_dask", "Interrupted"]
+
+log = logging.getLogger("agplan.reproduce")
+
+
+class Interrupted(Exception):
+    """Ctrl-C (or SIGTERM) stopped the run; the finished jobs are written."""
+
+
+def pending(jobs: Sequence[Job], runs: Path) -> List[Job]:
+    """The jobs without a result folder under `runs`."""
+    return [j for j in jobs if not (runs / j.name / "result.json").is_file()]
+
+
+def _bar(total: int):
+    from tqdm import tqdm
+    # Silent when stderr is not a terminal (logs, CI): the per-job log lines say it all.
+    return tqdm(total=total, unit="job", desc="reproduce", disable=not sys.stderr.isatty(),
+                leave=False)
+
+
+def _finish(output: JobOutput, runs: Path, bar, counter: list, total: int) -> None:
+    write_job(runs, output)
+    counter[0] += 1
+    bar.update(1)
+    log.info("[%d/%d] %s: %s", counter[0], total, output.name, output.summary)
+
+
+def threads_per_job(workers: int) -> int:
+    return max(1, (os.cpu_count() or 1) // max(1, workers))
+
+
+def run_local(jobs: Sequence[Job], runs: Path, workers: int,
+              stop_requested: Callable[[], bool]) -> None:
+    """Run `jobs` in `workers` processes; `stop_requested` is polled (the caller's signal
+    handler sets it) and stops the run promptly with Interrupted."""
+    if not jobs:
+        return
+    runs.mkdir(parents=True, exist_ok=True)
+    ctx = mp.get_context("spawn")   # no fork of a process that may hold OpenMP threads
+    stop = ctx.Event()
+    threads = threads_per_job(workers)
+    bar, counter = _bar(len(jobs)), [0]
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init,
+                               initargs=(stop,))
+    futures = {}
+    try:
+        todo = list(jobs)
+        # Keep only `workers` jobs in flight: a stop then has little to cancel.
+        while todo or futures:
+            while todo and len(futures) < workers:
+                j = todo.pop(0)
+                futures[pool.submit(run_job, j, threads)] = j
+            done, _ = wait(list(futures), timeout=0.2, return_when=FIRST_COMPLETED)
+            if stop_requested():
+                raise Interrupted()
+            for f in done:
+                futures.pop(f)
+                _finish(f.result(), runs, bar, counter, len(jobs))
+    except BaseException:
+        stop.set()
+        for f in futures:
+            f.cancel()
+        # The running plans see the stop event within 0.1 s and return without files;
+        # a finished one that arrives meanwhile is still written.
+        for f in wait(list(futures), timeout=30).done:
+            if not f.cancelled() and f.exception() is None:
+                write_job(runs, f.result())
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        bar.close()
+    pool.shutdown(wait=True)
+
+
+def run_dask(jobs: Sequence[Job], runs: Path, scheduler, stop_requested: Callable[[], bool],
+             threads: int = 0) -> None:
+    """Run `jobs` on a Dask cluster: `scheduler` is an address (tcp://host:8786) or an
+    existing distributed.Client. Results come back to this process, which writes them,
+    so the workers need no shared file system."""
+    if not jobs:
+        return
+    try:
+        from distributed import Client, wait as dask_wait
+    except ImportError:
+        raise ValueError("--scheduler needs the extra 'dask': pip install 'agplan[dask]'") from None
+    runs.mkdir(parents=True, exist_ok=True)
+    own = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler, timeout=30) if own else scheduler
+    except (OSError, TimeoutError) as e:
+        raise ValueError(f"--scheduler {scheduler}: cannot connect ({e})") from None
+    bar, counter = _bar(len(jobs)), [0]
+    futures = [client.submit(run_job, j, threads, key=f"agplan-{j.name}", pure=False)
+               for j in jobs]
+    try:
+        remaining = list(futures)
+        while remaining:
+            try:
+                done, rest = dask_wait(remaining, timeout=0.2, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done, rest = set(), remaining
+            if stop_requested():
+                raise Interrupted()
+            for f in done:
+                _finish(f.result(), runs, bar, counter, len(jobs))
+            remaining = list(rest)
+    except BaseException:
+        client.cancel(futures)
+        raise
+    finally:
+        bar.close()
+        if own:
+            client.close()

@@ -1,0 +1,201 @@
+"""`agplan reproduce`: the job list, the statistics, the final swarm's terms, local and
+Dask executors giving the same numbers, resuming, bad input and Ctrl-C, and a --quick
+report with its tables and figures."""
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import agplan
+from agplan.cli import main
+from agplan.reproduce import SELECTIONS, Budget, Job, jobs_for, parse_seeds
+from agplan.reproduce.execute import pending, run_dask, run_local
+from agplan.reproduce.report import load_rows
+from agplan.reproduce.stats import describe, pareto_mask
+
+TINY = Budget(particles=12, iterations=4, ipopt_max_iter=3, rrt_samples=500)
+
+
+def test_jobs_are_unique_stable_and_named_from_their_configuration():
+    jobs = jobs_for(SELECTIONS, [1, 2], Budget())
+    names = [j.name for j in jobs]
+    assert len(names) == len(set(names))
+    assert names == [j.name for j in jobs_for(SELECTIONS, [1, 2], Budget())]
+    # Another budget, group, seed or smoothing is another folder.
+    j = jobs[0]
+    for other in (replace(j, particles=7), replace(j, group=2), replace(j, seed=9),
+                  replace(j, smooth=False), replace(j, encoding="controls")):
+        assert other.name != j.name
+    # Every part brings Experiment 1's AIWPSO runs it is compared with.
+    for part in ("exp5", "exp6", "exp7", "rrtstar", "sensitivity", "pareto"):
+        js = jobs_for([part], [1], Budget())
+        assert any(x.experiment == 1 and x.planner == "aiwpso" and x.swarm_terms for x in js), part
+    sens = jobs_for(["sensitivity"], [1], Budget())
+    assert {x.group for x in sens} == set(range(1, 8))
+    with pytest.raises(ValueError, match="--only bogus"):
+        jobs_for(["bogus"], [1], Budget())
+
+
+def test_parse_seeds_and_describe():
+    assert parse_seeds("1-3,7") == [1, 2, 3, 7]
+    for bad in ("", "a", "3-1", "1,,2"):
+        with pytest.raises(ValueError, match="--seeds"):
+            parse_seeds(bad)
+    assert describe([3.0, None, float("nan"), 1.0, 2.0]) == {"median": 2.0, "min": 1.0,
+                                                            "max": 3.0, "n": 3}
+    assert describe([None]) is None
+
+
+def test_pareto_mask_matches_brute_force(rng):
+    for n in (1, 2, 7, 60):
+        for _ in range(20):
+            p = rng.integers(0, 6, size=(n, 2)).astype(float)   # many ties
+            mask = pareto_mask(p)
+            for i in range(n):
+                dominated = any(np.all(p[j] <= p[i]) and np.any(p[j] < p[i]) for j in range(n))
+                assert mask[i] == (not dominated), (p, i)
+
+
+def test_swarm_terms_are_every_particles_terms_and_change_nothing(world):
+    sc = agplan.experiment(1)
+    kw = dict(particles=10, iterations=3, seed=4, progress=False, smooth=False)
+    for enc in ("tracker", "controls"):
+        a = agplan.plan(sc, world, options={"encoding": enc}, **kw)
+        b = agplan.plan(sc, world, options={"encoding": enc, "swarm_terms": True}, **kw)
+        assert "swarm_terms" not in a.extra
+        st = b.extra["swarm_terms"]
+        assert set(st) == set(agplan._core.TERM_KEYS)
+        assert all(len(v) == 10 for v in st.values())
+        assert a.objective == b.objective and np.array_equal(a.history, b.history)
+        five = sum(np.asarray(st[k]) for k in ("F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D"))
+        np.testing.assert_allclose(st["F_plain_sum"], five, rtol=1e-12)
+        w = sc.weights.as_tuple()
+        weighted = sum(wi * np.asarray(st[k]) for wi, k in
+                       zip(w, ("F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")))
+        pen = sum(np.asarray(st[k]) for k in ("punish_uav", "punish_ugv", "punish_constraints"))
+        np.testing.assert_allclose(st["F"], weighted + pen, rtol=1e-9)
+        # With 10 particles every personal best is a candidate of the exact ranking (16),
+        # so none of them beats the plan returned.
+        assert min(st["F"]) >= b.objective["F"] * (1 - 1e-9)
+    with pytest.raises(ValueError, match="swarm_terms"):
+        agplan.plan(sc, world, options={"swarm_terms": 1}, **kw)
+
+
+def _fingerprint(runs: Path, jobs):
+    out = {}
+    for r in load_rows(runs, jobs):
+        out[r["job"]] = (r["F"], r["feasible"], tuple(r["history"]),
+                         tuple(r["swarm_terms"]["F"]) if r["swarm_terms"] else None)
+    return out
+
+
+def test_dask_cluster_gives_the_local_executors_numbers(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    jobs = [Job(1, "aiwpso", s, enc, "guided", 4, TINY.particles, TINY.iterations,
+                swarm_terms=True, smooth=False) for s in (1, 2) for enc in ("tracker", "controls")]
+    run_local(jobs, tmp_path / "local", workers=2, stop_requested=lambda: False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        run_dask(jobs, tmp_path / "dask", client, stop_requested=lambda: False)
+    a, b = _fingerprint(tmp_path / "local", jobs), _fingerprint(tmp_path / "dask", jobs)
+    assert len(a) == len(jobs) and a == b
+    assert not pending(jobs, tmp_path / "dask")
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["--only", "exp1,bogus"], "--only"),
+    (["--seeds", "0"], "--seeds"),
+    (["--seeds", "two"], "--seeds"),
+    (["--workers", "0"], "--workers"),
+])
+def test_bad_input_names_the_flag_and_value(tmp_path, capsys, argv, flag):
+    assert main(["reproduce", "--out", str(tmp_path / "r"), *argv]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and argv[1].split(",")[-1] in err
+    assert not (tmp_path / "r" / "runs").exists()
+
+
+def test_bad_out_is_refused(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["reproduce", "--out", str(f), "--quick"]) == 2
+    assert "--out" in capsys.readouterr().err
+    d = tmp_path / "someone_else"
+    d.mkdir()
+    (d / "notes.txt").write_text("mine")
+    assert main(["reproduce", "--out", str(d), "--quick"]) == 2
+    assert "--out" in capsys.readouterr().err and (d / "notes.txt").read_text() == "mine"
+
+
+def test_ctrl_c_stops_promptly_and_a_rerun_resumes(tmp_path):
+    out = tmp_path / "r"
+    cmd = [sys.executable, "-m", "agplan.cli", "reproduce", "--out", str(out), "--quick",
+           "--seeds", "1", "--only", "exp1", "--workers", "2", "--no-figures"]
+    lines = []
+    with subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True) as proc:
+        t_end = time.time() + 120
+        for line in proc.stderr:
+            lines.append(line)
+            if "[1/4]" in line or time.time() > t_end:
+                break
+        assert any("[1/4]" in x for x in lines), "".join(lines)
+        t0 = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        rest = proc.stderr.read()
+        rc = proc.wait(timeout=30)
+        stopped_in = time.perf_counter() - t0
+    assert rc == 130, "".join(lines) + rest
+    assert "resumes" in rest
+    # Within a second or two on a quiet machine; the load of a shared one stretches it.
+    assert stopped_in < 3.0 * max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1)), stopped_in
+    done = sorted(p.name for p in (out / "runs").iterdir())
+    assert done and all(not n.startswith(".") for n in done), done
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    m = re.search(r"4 jobs, (\d+) already done, (\d+) to run", r.stderr)
+    assert m and int(m.group(1)) >= len(done) and int(m.group(1)) + int(m.group(2)) == 4, r.stderr
+
+
+def test_quick_report_has_every_table_and_figure(tmp_path):
+    out = tmp_path / "rep"
+    t0 = time.perf_counter()
+    rc = main(["reproduce", "--out", str(out), "--quick", "--seeds", "1",
+               "--only", "exp5,pareto", "--workers", "2"])
+    assert rc == 0
+    first = time.perf_counter() - t0
+    report = (out / "report.md").read_text()
+    for table in ("summary", "planners", "table6", "exp5", "pareto"):
+        assert (out / f"{table}.csv").is_file(), table
+        assert f"({table}.csv)" in report, table
+        with open(out / f"{table}.csv") as fh:
+            assert len(list(csv.reader(fh))) >= 2, table   # a header and rows
+    figs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
+    for name in ("fig5_8_exp1_topview", "fig5_8_exp1_speed", "fig9_pareto", "fig11_pso_topview",
+                 "sec53_convergence"):
+        assert any(name in f for f in figs), name
+    for f in figs:
+        p = out / f
+        assert p.is_file() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
+    assert "docs/model.md" in report and "§9" in report
+    # One verdict per claim, and the side-by-side variants.
+    with open(out / "summary.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows and all(r["verdict"] for r in rows)
+    assert any(r["ours_paper_setup"] for r in rows)
+    # A rerun plans nothing and rebuilds the same tables.
+    before = (out / "summary.csv").read_text()
+    t0 = time.perf_counter()
+    assert main(["reproduce", "--out", str(out), "--quick", "--seeds", "1",
+                 "--only", "exp5,pareto", "--no-figures"]) == 0
+    assert (out / "summary.csv").read_text() == before
+    assert time.perf_counter() - t0 < first
