@@ -16,10 +16,10 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 
 import agplan
 from agplan import planners
+from agplan.reproduce.stats import describe, fmt_stat, parse_seeds, pct_change
 
 TERMS = agplan._core.TERM_KEYS[:7]   # F, F_plain_sum and the five sub-objectives
 METRICS = ("goal_deviation_uav_m", "goal_deviation_ugv_m", "heading_change_ugv_rad",
@@ -31,19 +31,6 @@ PAPER = {
     "RRT* F_UGV_D over AIWPSO": "+59.1 %",
     "RRT* F_UAV_H over AIWPSO": "+120.4 %",
 }
-
-
-def parse_seeds(text: str) -> list:
-    seeds = []
-    for part in text.split(","):
-        if "-" in part:
-            a, b = part.split("-", 1)
-            seeds.extend(range(int(a), int(b) + 1))
-        else:
-            seeds.append(int(part))
-    if not seeds:
-        raise ValueError(f"--seeds gives no seed: {text!r}")
-    return seeds
 
 
 def run_one(world, scenario, planner, init, seed, args, out_dir: Path) -> dict:
@@ -74,28 +61,18 @@ def summarise(rows: list) -> dict:
         # all runs when none is feasible.
         ok = [r for r in rs if r["feasible"]] or rs
         for k in TERMS + METRICS + ("runtime_s",):
-            v = np.array([r[k] for r in (rs if k == "runtime_s" else ok) if r[k] is not None],
-                         dtype=float)
-            v = v[np.isfinite(v)]
-            s[k] = ({"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max())}
-                    if v.size else None)
+            s[k] = describe(r[k] for r in (rs if k == "runtime_s" else ok))
         out[f"{key[0]}/{key[1]}"] = s
     return out
 
 
 def fmt(stat, digits=1) -> str:
-    if stat is None:
-        return "n/a"
-    m, lo, hi = stat["median"], stat["min"], stat["max"]
-    if lo == hi:
-        return f"{m:,.{digits}f}"
-    return f"{m:,.{digits}f} [{lo:,.{digits}f}–{hi:,.{digits}f}]"
+    return fmt_stat(stat, digits)
 
 
 def ratio(a, b) -> str:
-    if a is None or b is None or not b["median"]:
-        return "n/a"
-    return f"{100.0 * (a['median'] / b['median'] - 1.0):+.1f} %"
+    p = pct_change(a and a["median"], b and b["median"])
+    return "n/a" if p is None else f"{p:+.1f} %"
 
 
 def markdown(summary: dict, args) -> str:

@@ -26,16 +26,11 @@ import agplan
 from agplan import _core
 from agplan.model.core import core_scenario, core_world
 from agplan.planners.guided import guided_controls, resolve_headings
+from agplan.reproduce.stats import describe, parse_seeds as span, rank_test
 
 TERMS = ("F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")
 
 
-def span(text):
-    out = []
-    for part in text.split(","):
-        a, _, b = part.partition("-")
-        out += list(range(int(a), int(b or a) + 1))
-    return out
 
 
 def run_one(exp, planner, seed, particles, iterations, polish=False):
@@ -58,12 +53,11 @@ def guided_seed_F(exp):
 
 
 def stats(xs):
-    xs = np.asarray(xs, dtype=float)
-    return float(np.median(xs)), float(xs.min()), float(xs.max())
+    d = describe(xs)
+    return d["median"], d["min"], d["max"]
 
 
 def report(doc, out: Path):
-    from scipy.stats import mannwhitneyu
     lines = ["| exp | planner | feasible | F median | F min-max | / ceiling | / guided seed | "
              "optimise s (median) | history falls |", "|---|---|---|---|---|---|---|---|---|"]
     tests = []
@@ -90,10 +84,10 @@ def report(doc, out: Path):
         a = [r["F"] for r in d.get("aiwpso", {}).values()]
         p = [r["F"] for r in d.get("pso", {}).values()]
         if len(a) >= 3 and len(p) >= 3:
-            u = mannwhitneyu(a, p, alternative="two-sided")
+            u = rank_test(a, p)
             diff = 100.0 * (np.median(a) - np.median(p)) / np.median(p)
-            tests.append(f"| {exp} | {len(a)} / {len(p)} | {diff:+.2f} % | {u.statistic:.0f} | "
-                         f"{u.pvalue:.3g} |")
+            tests.append(f"| {exp} | {len(a)} / {len(p)} | {diff:+.2f} % | {u['U']:.0f} | "
+                         f"{u['p']:.3g} |")
     text = "\n".join(lines)
     if tests:
         text += ("\n\nAIWPSO against PSO (tracker encoding), median F difference and "
