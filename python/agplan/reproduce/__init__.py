@@ -74,7 +74,8 @@ def reproduce(out, *, seeds: Sequence[int] = (1, 2, 3, 4, 5), quick: bool = Fals
             logging.getLogger("agplan.reproduce").warning("skipping the ipopt ceiling: %s", e)
     out = check_out(out)
     runs = out / RUNS
-    todo = pending(jobs, runs)
+    # The longest jobs (IPOPT's minutes) first, so that no worker is left with one at the end.
+    todo = sorted(pending(jobs, runs), key=lambda j: j.planner != "ipopt")
     import logging
     logging.getLogger("agplan.reproduce").info(
         "%d jobs, %d already done, %d to run (%s)", len(jobs), len(jobs) - len(todo), len(todo),
