@@ -106,9 +106,9 @@ def run_dask(jobs: Sequence[Job], runs: Path, scheduler, stop_requested: Callabl
     runs.mkdir(parents=True, exist_ok=True)
     own = not isinstance(scheduler, Client)
     try:
-        client = Client(scheduler, timeout=30) if own else scheduler
-    except (OSError, TimeoutError) as e:
-        raise ValueError(f"--scheduler {scheduler}: cannot connect ({e})") from None
+        client = Client(scheduler, timeout=10) if own else scheduler
+    except Exception as e:   # a bad address, nobody listening, a timeout: all the flag's
+        raise ValueError(f"--scheduler {scheduler}: cannot connect ({type(e).__name__}: {e})") from None
     bar, counter = _bar(len(jobs)), [0]
     futures = [client.submit(run_job, j, threads, key=f"agplan-{j.name}", pure=False)
                for j in jobs]
