@@ -50,6 +50,7 @@ def test_same_seed_same_path():
 
 
 @pytest.mark.parametrize("key,value", [("range", -1.0), ("goal_bias", 2.0), ("nonsense", 1),
+                                       ("max_iterations", -1),
                                        ("speed_scale", 0.0), ("smooth_m", -1.0),
                                        ("smooth_m", "x")])
 def test_bad_option_names_it(key, value):

@@ -16,6 +16,7 @@ static agplan_bindings::Binder reg([](py::module_& m) {
   py::class_<RrtStarConfig>(m, "RrtStarConfig", "Settings of the RRT* baseline (per stage).")
       .def(py::init<>())
       .def_readwrite("iterations", &RrtStarConfig::iterations)
+      .def_readwrite("max_iterations", &RrtStarConfig::max_iterations)
       .def_readwrite("time_limit_s", &RrtStarConfig::time_limit_s)
       .def_readwrite("range", &RrtStarConfig::range)
       .def_readwrite("goal_bias", &RrtStarConfig::goal_bias)

@@ -53,6 +53,7 @@ void RrtStarConfig::validate() const {
     throw std::invalid_argument(s.str());
   };
   if (iterations < 1) fail("iterations", double(iterations), "must be >= 1");
+  if (max_iterations < 0) fail("max_iterations", double(max_iterations), "must be >= 0");
   if (!(time_limit_s > 0)) fail("time_limit_s", time_limit_s, "must be > 0");
   if (!(range > 0) || !std::isfinite(range)) fail("range", range, "must be finite and > 0");
   if (!(goal_bias >= 0 && goal_bias <= 1)) fail("goal_bias", goal_bias, "must be in [0, 1]");
@@ -327,7 +328,9 @@ StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector
     const double best = planner->bestCost().value();
     if (std::isfinite(best) && (out.history.empty() || best < out.history.back()))
       out.history.push_back(best);
-    return samples.load() >= cfg.iterations ||
+    const long n = samples.load();
+    const bool reached = std::isfinite(best);
+    return (n >= cfg.iterations && (reached || n >= cfg.max_iterations)) ||
            std::chrono::duration<double>(Clock::now() - t0).count() >= budget_s ||
            (progress && progress->cancel.load());
   });

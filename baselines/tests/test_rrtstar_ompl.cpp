@@ -74,6 +74,33 @@ TEST(RrtStar, UnreachableGoalIsNoSolution) {
   EXPECT_NE(out.message.find("stage 1"), std::string::npos) << out.message;
 }
 
+TEST(RrtStar, GrowsPastTheBudgetOnlyUntilTheFirstPathReachesTheGoal) {
+  const World w = wall_world(false);
+  baselines::RrtStarConfig cfg;
+  cfg.iterations = 100;  // too few to get round the wall
+  cfg.time_limit_s = 60;
+  cfg.ugv_only = true;
+  PlanRequest req;
+  req.world = &w;
+  req.scenario = wall_scenario();
+  const auto cut = baselines::RrtStarPlanner(cfg).plan(req);
+  ASSERT_EQ(cut.status, Status::kNoSolution) << cut.message;
+  EXPECT_EQ(cut.ugv_iterations, 100);
+  cfg.max_iterations = 20000;
+  const auto on = baselines::RrtStarPlanner(cfg).plan(req);
+  ASSERT_EQ(on.status, Status::kSolved) << on.message;
+  EXPECT_GT(on.ugv_iterations, 100);
+  EXPECT_LT(on.ugv_iterations, 20000);  // stopped at the first path, not at the cap
+  EXPECT_EQ(on.ugv_history.size(), 1u);
+  // A budget under which the tree reaches the goal is not changed by the cap.
+  cfg.iterations = on.ugv_iterations + 500;
+  const auto a = baselines::RrtStarPlanner(cfg).plan(req);
+  cfg.max_iterations = 0;
+  const auto b = baselines::RrtStarPlanner(cfg).plan(req);
+  EXPECT_EQ(a.ugv_iterations, cfg.iterations);
+  EXPECT_TRUE(a.ugv_path == b.ugv_path);
+}
+
 TEST(RrtStar, SameSeedSamePath) {
   const World w = wall_world(false);
   const auto a = run(w, 7, 1500), b = run(w, 7, 1500);

@@ -15,6 +15,11 @@ struct RrtStarConfig {
   // comes first). Only an iteration-bound run is reproducible: the time limit cuts at a
   // machine-dependent point.
   long iterations = 200000;
+  // A tree whose branches have not reached the goal after `iterations` samples grows on,
+  // until the first does or `max_iterations` samples (when larger): which seeds need more
+  // samples is a matter of chance, and a tree that found a path is stopped at `iterations`
+  // as before, so each seed still gives one plan.
+  long max_iterations = 0;
   double time_limit_s = 10.0;
   // Samples farther than `range` (m) from the tree are pulled in to this distance. An edge
   // covers at most v_edge * 10 dt, so this also caps the edge length.

@@ -10,9 +10,10 @@ limit on the centreline, the UAV over the UGV in the middle of its band by the s
 route-relative law (docs/tracker.md). The plan is that one rollout: its controls, which
 plan() re-simulates exactly.
 
-The tree's budget is a sample count (`iterations`), so a seed gives the same plan; a time
-limit (`time_limit_s`, or plan()'s) cuts it only when asked, and the status then says
-`timeout`.
+The tree's budget is a sample count (`iterations`), so a seed gives the same plan; a tree
+none of whose branches has reached the goal by then grows on up to `max_iterations`
+samples (on Experiment 4 one seed in ten needs about twice the default). A time limit
+(`time_limit_s`, or plan()'s) cuts it only when asked, and the status then says `timeout`.
 """
 from __future__ import annotations
 
@@ -28,10 +29,11 @@ from .route import build_route_from_path, core_route
 from .swarm import centreline_knots
 
 DEFAULT_SAMPLES = 15000
+MAX_SAMPLES = 4 * DEFAULT_SAMPLES
 # The follower's options (the rest are the tree's, RrtStarConfig).
 FOLLOW_OPTIONS = ("speed_scale", "smooth_m")
 _FOLLOW_DEFAULTS = {"speed_scale": 1.0, "smooth_m": 20.0}
-_TREE_OPTIONS = ("iterations", "time_limit_s", "range", "goal_bias", "goal_tolerance",
+_TREE_OPTIONS = ("iterations", "max_iterations", "time_limit_s", "range", "goal_bias", "goal_tolerance",
                  "steps_per_edge", "dt", "k_steer", "k_speed", "ugv_speed", "land_tolerance",
                  "land_heading_tolerance")
 OPTIONS = _TREE_OPTIONS + FOLLOW_OPTIONS
@@ -39,11 +41,13 @@ HISTORY = "the UGV tree's best path length (m) after each improvement"
 
 
 def config(ctx: planners.PlanContext) -> "_core.RrtStarConfig":
-    """The core's options struct: the seed, DEFAULT_SAMPLES samples, no time limit unless
-    plan()'s time_limit_s or the option asks for one, and ctx.options."""
+    """The core's options struct: the seed, DEFAULT_SAMPLES samples (up to MAX_SAMPLES
+    until a branch reaches the goal), no time limit unless plan()'s time_limit_s or the
+    option asks for one, and ctx.options."""
     cfg = _core.RrtStarConfig()
     cfg.seed = int(ctx.seed) % (1 << 63)
     cfg.iterations = DEFAULT_SAMPLES
+    cfg.max_iterations = MAX_SAMPLES
     cfg.time_limit_s = math.inf if ctx.time_limit_s is None else max(1e-3, float(ctx.time_limit_s))
     cfg.ugv_only = True
     opts = {k: v for k, v in ctx.options.items() if k not in FOLLOW_OPTIONS}
