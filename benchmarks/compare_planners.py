@@ -1,18 +1,22 @@
 #!/usr/bin/env python3
-"""Every planner on the same problem, seeds and verifier (Experiments 5 and 7).
+"""Every planner on the same problems, seeds and verifier (the paper's Experiment 7 and its
+RRT* comparison).
 
-Runs each planner for each seed (the PSO family both with the paper's random
-initialisation and with agplan's guided default), saves every run under OUT/runs/, and
-writes OUT/compare.json and OUT/compare.md: the median and range over seeds of F, the five
-terms, goal deviations, heading changes and runtime, beside the paper's claims, plus one
-top-view figure of the first seed of each planner.
+Runs each planner at its default settings for each experiment and seed (seed by seed, so
+a partial run covers every planner), saves every run under OUT/runs/, and after every run
+OUT/compare.json; a rerun with the same OUT skips the runs already there. Writes
+OUT/compare.md: per experiment and planner the feasible count, the median and min-max over
+the feasible seeds of F and its five terms, the goal deviations and the median runtime;
+then the paper's claims beside ours, each with a verdict computed from the numbers, and
+the ratio of APSO's runtime to AIWPSO's at the same budget.
 
-    python benchmarks/compare_planners.py --experiment 1 --seeds 1-5 --out out/compare
+    python benchmarks/compare_planners.py --experiments 1-4 --seeds 1-10 --out out/compare
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -21,158 +25,282 @@ import numpy as np
 import agplan
 from agplan import planners
 
-TERMS = agplan._core.TERM_KEYS[:7]   # F, F_plain_sum and the five sub-objectives
-METRICS = ("goal_deviation_uav_m", "goal_deviation_ugv_m", "heading_change_ugv_rad",
-           "heading_change_uav_rad", "max_link_m")
+TERMS = ("F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")
+METRICS = ("goal_deviation_uav_m", "goal_deviation_ugv_m")
 PSO_FAMILY = ("aiwpso", "pso", "apso")
-PAPER = {
-    "AIWPSO F below PSO": "4.48 %",
-    "APSO goal deviation UGV / UAV": "19.38 m / 10.61 m",
-    "RRT* F_UGV_D over AIWPSO": "+59.1 %",
-    "RRT* F_UAV_H over AIWPSO": "+120.4 %",
-}
+DEFAULT_PLANNERS = "aiwpso,pso,apso,rrtstar"
+# The paper's claims (Sec. 5.5 and the RRT* comparison): relative to AIWPSO on Experiment 1.
+PAPER_RRT = {"F_UGV_D": 59.1, "F_UAV_H": 120.4}
+PAPER_APSO_DEV = {"goal_deviation_ugv_m": 19.38, "goal_deviation_uav_m": 10.61}
+TIME_RATIO_MAX = 2.0   # APSO at most twice AIWPSO's time at the same budget
 
 
-def parse_seeds(text: str) -> list:
-    seeds = []
+def span(text: str) -> list:
+    """"1-4,7" -> [1, 2, 3, 4, 7]."""
+    out = []
     for part in text.split(","):
-        if "-" in part:
-            a, b = part.split("-", 1)
-            seeds.extend(range(int(a), int(b) + 1))
-        else:
-            seeds.append(int(part))
-    if not seeds:
-        raise ValueError(f"--seeds gives no seed: {text!r}")
-    return seeds
+        a, _, b = part.strip().partition("-")
+        try:
+            out += list(range(int(a), int(b or a) + 1))
+        except ValueError:
+            raise ValueError(f"not a list of integers and ranges: {text!r}") from None
+    if not out:
+        raise ValueError(f"no value in {text!r}")
+    return out
 
 
-def run_one(world, scenario, planner, init, seed, args, out_dir: Path) -> dict:
+def run_key(exp, planner, init, seed) -> str:
+    return f"{exp}/{planner}/{init}/{seed}"
+
+
+def run_one(world, exp, planner, init, seed, args, out_dir: Path) -> dict:
     kw = dict(seed=seed, progress=False)
     if planner in PSO_FAMILY:
         kw.update(particles=args.particles, iterations=args.iterations, init=init)
     if args.time_limit and planner == "rrtstar":
         kw["time_limit_s"] = args.time_limit
-    res = agplan.plan(scenario, world, planner=planner, **kw)
+    res = agplan.plan(agplan.experiment(exp), world, planner=planner, **kw)
     res.save(out_dir, force=True)   # a re-run replaces its own earlier result
-    row = {"planner": planner, "init": init, "seed": seed, "status": res.status,
-           "feasible": bool(res.feasible), "runtime_s": res.runtime_s.get("total"),
-           "optimize_s": res.runtime_s.get("optimize"), "dir": str(out_dir)}
+    row = {"experiment": exp, "planner": planner, "init": init, "seed": seed,
+           "status": str(res.status), "feasible": bool(res.feasible),
+           "violations": sorted({v.constraint for v in res.violations}),
+           "runtime_s": res.runtime_s.get("total"), "optimize_s": res.runtime_s.get("optimize"),
+           "dir": str(out_dir)}
     row.update({k: res.objective.get(k) for k in TERMS})
     row.update({k: res.metrics.get(k) for k in METRICS})
     return row
 
 
+def stat(values) -> dict | None:
+    v = np.array([x for x in values if x is not None], dtype=float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return None
+    return {"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max()),
+            "n": int(v.size)}
+
+
 def summarise(rows: list) -> dict:
+    """{exp: {planner/init: summary}}; the costs over the feasible runs only (a failed
+    run's penalty would swamp the median), runtimes over all runs."""
     groups: dict = {}
     for r in rows:
-        groups.setdefault((r["planner"], r["init"]), []).append(r)
+        groups.setdefault(str(r["experiment"]), {}).setdefault(
+            f"{r['planner']}/{r['init']}", []).append(r)
     out = {}
-    for key, rs in groups.items():
-        s = {"runs": len(rs), "feasible": sum(r["feasible"] for r in rs),
-             "status": sorted({r["status"] for r in rs})}
-        # Costs of the feasible runs only (a failed run's penalty would swamp the median);
-        # all runs when none is feasible.
-        ok = [r for r in rs if r["feasible"]] or rs
-        for k in TERMS + METRICS + ("runtime_s",):
-            v = np.array([r[k] for r in (rs if k == "runtime_s" else ok) if r[k] is not None],
-                         dtype=float)
-            v = v[np.isfinite(v)]
-            s[k] = ({"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max())}
-                    if v.size else None)
-        out[f"{key[0]}/{key[1]}"] = s
+    for exp, by in sorted(groups.items(), key=lambda kv: int(kv[0])):
+        out[exp] = {}
+        for key, rs in by.items():
+            ok = [r for r in rs if r["feasible"]]
+            s = {"runs": len(rs), "feasible": len(ok),
+                 "status": sorted({r["status"] for r in rs}),
+                 "infeasible": {str(r["seed"]): r["violations"] for r in rs if not r["feasible"]},
+                 "runtime_s": stat(r["runtime_s"] for r in rs)}
+            for k in TERMS + METRICS:
+                s[k] = stat(r[k] for r in ok)
+            out[exp][key] = s
     return out
 
 
-def fmt(stat, digits=1) -> str:
-    if stat is None:
+def fmt(s, digits=0) -> str:
+    if s is None:
         return "n/a"
-    m, lo, hi = stat["median"], stat["min"], stat["max"]
-    if lo == hi:
-        return f"{m:,.{digits}f}"
-    return f"{m:,.{digits}f} [{lo:,.{digits}f}–{hi:,.{digits}f}]"
+    if s["min"] == s["max"]:
+        return f"{s['median']:,.{digits}f}"
+    return f"{s['median']:,.{digits}f} [{s['min']:,.{digits}f}–{s['max']:,.{digits}f}]"
 
 
-def ratio(a, b) -> str:
-    if a is None or b is None or not b["median"]:
-        return "n/a"
-    return f"{100.0 * (a['median'] / b['median'] - 1.0):+.1f} %"
+def relative(rows, exp, planner, term, ref) -> dict | None:
+    """The planner's term over the reference planner's median, in percent above it: the
+    ratio of the medians, and the range of each feasible seed's value over that median."""
+    mine = [r[term] for r in rows if r["experiment"] == exp and r["planner"] == planner
+            and r["feasible"]]
+    base = stat(r[term] for r in rows if r["experiment"] == exp and r["planner"] == ref
+                and r["feasible"])
+    if not mine or base is None or not base["median"]:
+        return None
+    pct = [100.0 * (x / base["median"] - 1.0) for x in mine]
+    return {"median": 100.0 * (float(np.median(mine)) / base["median"] - 1.0),
+            "min": min(pct), "max": max(pct), "n": len(pct)}
 
 
-def markdown(summary: dict, args) -> str:
-    cols = [("F", 1), ("F_plain_sum", 1), ("F_UAV_H", 1), ("F_UAV_E", 1), ("F_UAV_D", 1),
-            ("F_UGV_E", 1), ("F_UGV_D", 1), ("goal_deviation_uav_m", 3),
-            ("goal_deviation_ugv_m", 3), ("heading_change_ugv_rad", 2),
-            ("heading_change_uav_rad", 2), ("runtime_s", 1)]
-    lines = [f"Experiment {args.experiment}, seeds {args.seeds}: median [min–max] over the "
-             f"feasible seeds (all seeds where none is); runtime over all seeds; "
-             f"PSO family at {args.particles} particles x {args.iterations} iterations.", ""]
-    lines.append("| planner / init | feasible | status | " + " | ".join(c for c, _ in cols) + " |")
-    lines.append("|" + " --- |" * (3 + len(cols)))
-    for key, s in summary.items():
-        lines.append(f"| {key} | {s['feasible']}/{s['runs']} | {', '.join(s['status'])} | "
-                     + " | ".join(fmt(s[c], d) for c, d in cols) + " |")
-    g = lambda name, k: (summary.get(name) or {}).get(k)  # noqa: E731
-    lines += ["", "| claim | paper | agplan (guided init) | agplan (random init) |",
-              "| --- | --- | --- | --- |"]
-    lines.append(f"| AIWPSO F relative to PSO | -4.48 % | {ratio(g('aiwpso/guided', 'F'), g('pso/guided', 'F'))} "
-                 f"| {ratio(g('aiwpso/random', 'F'), g('pso/random', 'F'))} |")
-    lines.append("| APSO goal deviation UGV / UAV | 19.38 m / 10.61 m | "
-                 f"{fmt(g('apso/guided', 'goal_deviation_ugv_m'), 2)} / {fmt(g('apso/guided', 'goal_deviation_uav_m'), 2)} | "
-                 f"{fmt(g('apso/random', 'goal_deviation_ugv_m'), 2)} / {fmt(g('apso/random', 'goal_deviation_uav_m'), 2)} |")
-    lines.append(f"| RRT* F_UGV_D relative to AIWPSO | +59.1 % | {ratio(g('rrtstar/-', 'F_UGV_D'), g('aiwpso/guided', 'F_UGV_D'))} | |")
-    lines.append(f"| RRT* F_UAV_H relative to AIWPSO | +120.4 % | {ratio(g('rrtstar/-', 'F_UAV_H'), g('aiwpso/guided', 'F_UAV_H'))} | |")
+def verdict_relative(paper: float, ours: dict) -> str:
+    """One sentence: does a relative increase `paper` (%) hold in our per-experiment
+    results `ours` ({exp: relative(...)})?"""
+    got = {e: v for e, v in ours.items() if v is not None}
+    if not got:
+        return "Not measured: no experiment has feasible runs of both planners."
+    meds = ", ".join(f"{v['median']:+.1f} % (Exp. {e})" for e, v in got.items())
+    inside = [e for e, v in got.items() if v["min"] <= paper <= v["max"]]
+    same = [e for e, v in got.items() if v["median"] * paper > 0]
+    if len(inside) == len(got):
+        return (f"Supported: the paper's {paper:+.1f} % lies within our per-seed range on "
+                f"every experiment (medians {meds}).")
+    if len(same) == len(got):
+        bigger = all(abs(v["median"]) > abs(paper) for v in got.values())
+        return (f"Supported in direction, not in size: ours is {'larger' if bigger else 'smaller'}"
+                f" on {'every' if bigger or not any(abs(v['median']) > abs(paper) for v in got.values()) else 'some'}"
+                f" experiment (medians {meds}; the paper's {paper:+.1f} % within our per-seed range on "
+                f"{len(inside)} of {len(got)}).")
+    if not same:
+        return f"Not supported: ours has the opposite sign on every experiment (medians {meds})."
+    return (f"Mixed: the same sign as the paper's {paper:+.1f} % on {len(same)} of {len(got)} "
+            f"experiments (medians {meds}).")
+
+
+def verdict_deviation(paper: dict, ours: dict) -> str:
+    """One sentence on APSO's goal deviations (paper: metres, UGV and UAV) against ours
+    ({exp: {metric: stat}}): supported when our medians are within a factor of 2."""
+    vals = {m: [s[m] for s in ours.values() if s and s.get(m)] for m in paper}
+    if not all(vals.values()):
+        return "Not measured: no feasible APSO run."
+    hi = {m: max(s["max"] for s in v) for m, v in vals.items()}
+    med = {m: [s["median"] for s in v] for m, v in vals.items()}
+    near = all(paper[m] / 2 <= x <= 2 * paper[m] for m in paper for x in med[m])
+    text = (f"ours at most {hi['goal_deviation_ugv_m']:.3g} m (UGV) and "
+            f"{hi['goal_deviation_uav_m']:.3g} m (UAV) over every feasible seed")
+    if near:
+        return f"Supported: our medians are within a factor of 2 of the paper's; {text}."
+    if all(x < paper[m] / 2 for m in paper for x in med[m]):
+        return (f"Not supported: APSO lands on both goals, {text}, against the paper's "
+                f"{paper['goal_deviation_ugv_m']} / {paper['goal_deviation_uav_m']} m.")
+    return (f"Not supported: {text}, against the paper's {paper['goal_deviation_ugv_m']} / "
+            f"{paper['goal_deviation_uav_m']} m.")
+
+
+def time_ratios(summary: dict) -> dict:
+    """{exp: APSO's median runtime over AIWPSO's} where both ran."""
+    out = {}
+    for exp, by in summary.items():
+        a = (by.get("apso/guided") or {}).get("runtime_s")
+        b = (by.get("aiwpso/guided") or {}).get("runtime_s")
+        if a and b and b["median"] > 0:
+            out[exp] = a["median"] / b["median"]
+    return out
+
+
+def claims(rows: list, summary: dict) -> list:
+    """[(claim, paper, ours, verdict)] from the numbers."""
+    exps = sorted({r["experiment"] for r in rows})
+    out = []
+    for term, paper in PAPER_RRT.items():
+        ours = {e: relative(rows, e, "rrtstar", term, "aiwpso") for e in exps}
+        shown = "; ".join(f"Exp. {e}: {v['median']:+.1f} % [{v['min']:+.1f}…{v['max']:+.1f}]"
+                          for e, v in ours.items() if v) or "n/a"
+        out.append((f"RRT* {term} over AIWPSO", f"{paper:+.1f} %", shown,
+                    verdict_relative(paper, ours)))
+    dev = {e: summary[str(e)].get("apso/guided") for e in exps}
+    shown = "; ".join(f"Exp. {e}: {fmt(s['goal_deviation_ugv_m'], 3)} / "
+                      f"{fmt(s['goal_deviation_uav_m'], 3)} m" for e, s in dev.items()
+                      if s and s["goal_deviation_ugv_m"]) or "n/a"
+    out.append(("APSO goal deviation UGV / UAV",
+                f"{PAPER_APSO_DEV['goal_deviation_ugv_m']} / "
+                f"{PAPER_APSO_DEV['goal_deviation_uav_m']} m", shown,
+                verdict_deviation(PAPER_APSO_DEV, dev)))
+    ratios = time_ratios(summary)
+    if ratios:
+        worst = max(ratios.values())
+        v = (f"Met: at most {worst:.2f}x on every experiment." if worst <= TIME_RATIO_MAX
+             else f"Not met: up to {worst:.2f}x.")
+        out.append(("APSO runtime / AIWPSO runtime (same particles x iterations)",
+                    f"<= {TIME_RATIO_MAX:g}x (target)",
+                    "; ".join(f"Exp. {e}: {x:.2f}x" for e, x in ratios.items()), v))
+    return out
+
+
+def markdown(rows: list, summary: dict, args) -> str:
+    if not rows:
+        return "No runs yet.\n"
+    seeds = sorted({r["seed"] for r in rows})
+    lines = [f"Seeds {seeds[0]}–{seeds[-1]} ({len(seeds)}); PSO family at {args.particles} "
+             f"particles × {args.iterations} iterations (APSO: per segment), RRT* at its "
+             "default sample budget. F and terms: median [min–max] over the feasible seeds; "
+             "runtime: median over all seeds (wall-clock, s).", "",
+             "| exp | planner | feasible | F | F_UAV_H | F_UAV_E | F_UAV_D | F_UGV_E | F_UGV_D "
+             "| goal dev. UGV / UAV (m) | runtime s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for exp, by in summary.items():
+        for key, s in by.items():
+            dev = f"{fmt(s['goal_deviation_ugv_m'], 3)} / {fmt(s['goal_deviation_uav_m'], 3)}"
+            rt = f"{s['runtime_s']['median']:.1f}" if s["runtime_s"] else "n/a"
+            lines.append(f"| {exp} | {key.removesuffix('/guided').removesuffix('/-')} | "
+                         f"{s['feasible']}/{s['runs']} | "
+                         + " | ".join(fmt(s[t]) for t in TERMS) + f" | {dev} | {rt} |")
+    bad = [(e, k, seed, v) for e, by in summary.items() for k, s in by.items()
+           for seed, v in s["infeasible"].items()]
+    if bad:
+        lines += ["", "Infeasible runs: " + "; ".join(
+            f"Exp. {e} {k.split('/')[0]} seed {seed} ({', '.join(v) or 'no plan'})"
+            for e, k, seed, v in bad) + "."]
+    lines += ["", "| claim | paper | agplan | verdict |", "|---|---|---|---|"]
+    lines += [f"| {c} | {p} | {o} | {v} |" for c, p, o, v in claims(rows, summary)]
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--experiment", type=int, default=1)
+    ap.add_argument("--experiments", "--experiment", default="1")
     ap.add_argument("--seeds", default="1-5")
-    ap.add_argument("--planners", default=None, help="comma list (default: every registered)")
-    ap.add_argument("--inits", default="guided,random")
+    ap.add_argument("--planners", default=DEFAULT_PLANNERS, help="comma list")
+    ap.add_argument("--inits", default="guided", help="the PSO family's, comma list")
     ap.add_argument("--particles", type=int, default=planners.PSO_DEFAULTS.particles)
     ap.add_argument("--iterations", type=int, default=planners.PSO_DEFAULTS.iterations)
-    ap.add_argument("--time-limit", type=float, default=None, help="RRT* budget (s)")
-    ap.add_argument("--out", default="out/compare")
+    ap.add_argument("--time-limit", type=float, default=None, help="RRT*: a time limit (s)")
+    ap.add_argument("--out", type=Path, default=Path("out/compare"))
     args = ap.parse_args(argv)
     try:
-        seeds = parse_seeds(args.seeds)
-        names = args.planners.split(",") if args.planners else planners.names()
+        exps, seeds = span(args.experiments), span(args.seeds)
+        names = args.planners.split(",")
         for n in names:
             planners.get(n)
+        inits = args.inits.split(",")
+        for i in inits:
+            if i not in agplan.api.INITS:
+                raise ValueError(f"--inits: unknown init {i!r}")
     except ValueError as e:
         ap.error(str(e))
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "compare.json"
+    doc = json.loads(path.read_text()) if path.exists() else {}
+    done = doc.get("runs", {})
+    budget = {"particles": args.particles, "iterations": args.iterations,
+              "time_limit": args.time_limit}
+    if done and doc.get("budget") != budget:
+        ap.error(f"{path} holds runs at {doc.get('budget')}, not {budget}: use another --out")
     world = agplan.paper_world()
-    scenario = agplan.experiment(args.experiment)
-    out = Path(args.out)
-    rows = []
-    for name in names:
-        inits = args.inits.split(",") if name in PSO_FAMILY else ["-"]
-        for init in inits:
-            for seed in seeds:
-                d = out / "runs" / f"{name}_{init}_s{seed}"
-                row = run_one(world, scenario, name, init if init != "-" else "guided", seed,
-                              args, d)
-                row["init"] = init
-                rows.append(row)
-                print(f"{name:8s} {init:7s} seed {seed}: {row['status']:12s} feasible "
-                      f"{row['feasible']!s:5s} F {row['F']:.1f} dev {row['goal_deviation_ugv_m']:.3f}/"
-                      f"{row['goal_deviation_uav_m']:.3f} m  {row['runtime_s']:.1f} s", file=sys.stderr)
-    summary = summarise(rows)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "compare.json").write_text(json.dumps({"rows": rows, "summary": summary,
-                                                  "paper": PAPER}, indent=2) + "\n")
-    md = markdown(summary, args)
-    (out / "compare.md").write_text(md)
-    firsts = {}
-    for r in rows:
-        firsts.setdefault((r["planner"], r["init"]), r["dir"])
-    keys = [k for k in firsts if k[1] in ("guided", "-")]
-    if keys:
-        from agplan.report.plots import plot_comparison
-        plot_comparison([firsts[k] for k in keys], [k[0] for k in keys], out / "topview_compare.png",
-                        title=f"Experiment {args.experiment}, seed {seeds[0]}: every planner")
-    print(md)
+
+    def save():
+        rows = list(done.values())
+        summary = summarise(rows)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"budget": budget, "runs": done, "summary": summary},
+                                  indent=1) + "\n")
+        tmp.replace(path)
+        (args.out / "compare.md").write_text(markdown(rows, summary, args))
+        return rows, summary
+
+    for seed in seeds:   # seed by seed: a partial run has every planner
+        for exp in exps:
+            for name in names:
+                for init in (inits if name in PSO_FAMILY else ["-"]):
+                    key = run_key(exp, name, init, seed)
+                    if key in done:
+                        continue
+                    d = args.out / "runs" / f"exp{exp}_{name}_{init}_s{seed}"
+                    row = run_one(world, exp, name, init if init != "-" else "guided", seed,
+                                  args, d)
+                    row["init"] = init
+                    if row["status"] == "interrupted":   # not a result: rerun it next time
+                        print(f"{key}: interrupted, not saved", file=sys.stderr)
+                        return 130
+                    done[key] = row
+                    save()
+                    F = row["F"] if row["F"] is not None and math.isfinite(row["F"]) else math.nan
+                    print(f"exp {exp} {name:8s} {init:6s} seed {seed:2d}: {row['status']:10s} "
+                          f"feasible {row['feasible']!s:5s} F {F:,.0f} "
+                          f"{row['runtime_s']:.1f} s {','.join(row['violations'])}", flush=True)
+    save()
+    print((args.out / "compare.md").read_text())
     return 0
 
 

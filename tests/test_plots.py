@@ -153,6 +153,14 @@ def test_baseline_history_says_what_it_is(tmp_path):
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert len(labels) == 1 and labels[0].startswith(what)
     plt.close(fig)
+    # APSO's history is in its segments' measure, not F; the saved plan's F is drawn beside.
+    what = "sum over segments of each segment's best cost"
+    fig = _fig_convergence(_Run(fake_run(tmp_path, name="apso", settings={"history": what})))
+    ax = fig.axes[0]
+    assert ax.get_ylabel().startswith(what) and "best F" not in ax.get_ylabel()
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[0].startswith(what) and labels[1].startswith("F of the saved trajectory")
+    plt.close(fig)
     fig = _fig_convergence(_Run(fake_run(tmp_path, name="swarm")))
     assert fig.axes[0].get_ylabel().startswith("best F")
     plt.close(fig)
