@@ -109,3 +109,29 @@ def test_bad_encoding_is_named(world):
     with pytest.raises(ValueError, match="encoding"):
         agplan.plan(experiment(1), world, particles=8, iterations=1, seed=1,
                     options={"encoding": "knots"})
+
+
+
+def test_fast_tracker_rollout_agrees_with_the_exact_one(world, rng):
+    """The swarm ranks plans by its float tracker rollout: on plans that arrive clean, it
+    must agree with the double one it is re-simulated in, on every experiment."""
+    from agplan.planners.swarm import centreline_knots
+    cfg, cm, cw = _core.TrackerConfig(), core_margins(Margins()), core_world(world)
+    for exp in (1, 2, 3, 4):
+        sc = resolve_headings(world, experiment(exp))
+        csc, cr = core_scenario(sc), core_route(build_route(world, sc))
+        lo, hi = _box(cfg, sc)
+        sets = [centreline_knots(cfg, sc, Margins(), s) for s in (0.8, 1.0, 1.2)]
+        sets += [np.clip(sets[1] + rng.normal(0, 0.03, sets[1].shape) * (hi - lo), lo, hi)
+                 for _ in range(5)]
+        fast = _core.evaluate_tracker_fast(cw, csc, cr, cfg, np.vstack(sets), cm)
+        assert len(fast) == len(sets)
+        clean = 0
+        for kn, f in zip(sets, fast):
+            t = _core.simulate_tracker(cw, csc, cr, cfg, kn, cm)["optimiser_terms"]
+            if t["punish_constraints"] == 0 and t["punish_ugv"] + t["punish_uav"] < 1e-3:
+                clean += 1
+                assert f == pytest.approx(t["F"], rel=1e-3)
+        assert clean >= 3
+    with pytest.raises(ValueError, match="knots"):
+        _core.evaluate_tracker_fast(cw, csc, cr, cfg, np.zeros((cfg.knots + 1, 5)), cm)

@@ -79,4 +79,14 @@ void init_route(py::module_& m) {
       py::arg("world"), py::arg("scenario"), py::arg("route"), py::arg("config"),
       py::arg("knots"), py::arg("margins") = Margins::zero(),
       "Exact (double) rollout of K x 5 knots through the tracker: states, controls, terms.");
+  m.def(
+      "evaluate_tracker_fast",
+      [](const World& w, const Scenario& sc, const Route& route, const TrackerConfig& cfg,
+         const MatrixRM& knots, const Margins& margins) {
+        py::gil_scoped_release release;
+        return evaluate_tracker_fast(w, sc, route, cfg, knots, margins);
+      },
+      py::arg("world"), py::arg("scenario"), py::arg("route"), py::arg("config"),
+      py::arg("knots"), py::arg("margins"),
+      "F of n knot sets stacked as (n*K) x 5, by the swarm's float tracker rollout.");
 }

@@ -79,4 +79,44 @@ std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
   return F;
 }
 
+std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc,
+                                          const Route& route, const TrackerConfig& cfg,
+                                          const MatrixRM& knots, const Margins& margins) {
+  using detail::kBlock;
+  sc.validate();
+  cfg.validate();
+  route.validate();
+  const int Kn = cfg.knots;
+  if (knots.cols() != kTrackerChannels || knots.rows() == 0 || knots.rows() % Kn != 0) {
+    std::ostringstream s;
+    s << "knots must be (n*K) x 5 with K = " << Kn << ", got " << knots.rows() << " x "
+      << knots.cols();
+    throw std::invalid_argument(s.str());
+  }
+  const std::size_t n = std::size_t(knots.rows() / Kn);
+  const std::size_t ld = (n + kBlock - 1) / kBlock * kBlock;
+  const std::size_t D = std::size_t(Kn) * kTrackerChannels;
+  const auto m = detail::make_params<float>(world, sc, margins, world.elevation_f().data(),
+                                            world.edt_f().data(), world.sdf_f().data());
+  const auto data = detail::make_tracker<float>(route, cfg, sc, m);
+  const auto box = tracker_box(cfg, sc.limits, margins);
+  // The swarm's layout, [block][c*K + j][lane]; padding lanes repeat the last set.
+  std::vector<float> X(D * ld);
+  for (std::size_t p = 0; p < ld; ++p) {
+    const Index q = Index(std::min(p, n - 1));
+    for (int c = 0; c < kTrackerChannels; ++c)
+      for (int j = 0; j < Kn; ++j)
+        X[p / kBlock * D * kBlock + (std::size_t(c) * Kn + j) * kBlock + p % kBlock] =
+            float(std::clamp(knots(q * Kn + j, c), box.lo[c], box.hi[c]));
+  }
+  std::vector<double> F(n);
+  float terms[detail::kNumTerms * kBlock];
+  const auto& K = detail::fast_kernels();
+  for (std::size_t b = 0; b < ld; b += kBlock) {
+    K.evaluate_tracker(m, data.params, X.data() + b / kBlock * D * kBlock, terms);
+    for (std::size_t p = b; p < std::min(n, b + kBlock); ++p) F[p] = terms[detail::kF * kBlock + (p - b)];
+  }
+  return F;
+}
+
 }  // namespace agplan

@@ -90,6 +90,12 @@ void check_knots(const Scenario& sc, const Route& route, const TrackerConfig& cf
 std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
                                   const MatrixRM& controls, const Margins& margins);
 
+// The same for the tracker encoding: F of each of n knot sets given as an (n*K) x 5 matrix
+// (set-major, clipped to tracker_box), through the swarm's own float tracker rollout.
+std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc,
+                                          const Route& route, const TrackerConfig& cfg,
+                                          const MatrixRM& knots, const Margins& margins);
+
 // Name of the kernel variant chosen at run time ("avx512", "avx2" or "generic").
 const char* kernel_isa();
 
