@@ -20,33 +20,21 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
 
 import agplan
 from agplan import planners
+from agplan.reproduce import paper
+from agplan.reproduce.stats import describe, fmt_stat, parse_seeds, pct_change, rank_test
 
 TERMS = ("F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")
 METRICS = ("goal_deviation_uav_m", "goal_deviation_ugv_m")
 PSO_FAMILY = ("aiwpso", "pso", "apso")
 DEFAULT_PLANNERS = "aiwpso,pso,apso,rrtstar"
-# The paper's claims (Sec. 5.5 and the RRT* comparison): relative to AIWPSO on Experiment 1.
-PAPER_RRT = {"F_UGV_D": 59.1, "F_UAV_H": 120.4}
-PAPER_APSO_DEV = {"goal_deviation_ugv_m": 19.38, "goal_deviation_uav_m": 10.61}
+# The paper's claims (Sec. 5.5): RRT*'s terms relative to AIWPSO's on Experiment 1 (%),
+# APSO's goal deviations (m).
+PAPER_RRT = {k: pct_change(paper.RRTSTAR[k], paper.TABLE6[1][k]) for k in ("F_UGV_D", "F_UAV_H")}
+PAPER_APSO_DEV = {k: paper.EXP7[k] for k in METRICS}
 TIME_RATIO_MAX = 2.0   # APSO at most twice AIWPSO's time at the same budget
-
-
-def span(text: str) -> list:
-    """"1-4,7" -> [1, 2, 3, 4, 7]."""
-    out = []
-    for part in text.split(","):
-        a, _, b = part.strip().partition("-")
-        try:
-            out += list(range(int(a), int(b or a) + 1))
-        except ValueError:
-            raise ValueError(f"not a list of integers and ranges: {text!r}") from None
-    if not out:
-        raise ValueError(f"no value in {text!r}")
-    return out
 
 
 def run_key(exp, planner, init, seed) -> str:
@@ -71,15 +59,6 @@ def run_one(world, exp, planner, init, seed, args, out_dir: Path) -> dict:
     return row
 
 
-def stat(values) -> dict | None:
-    v = np.array([x for x in values if x is not None], dtype=float)
-    v = v[np.isfinite(v)]
-    if not v.size:
-        return None
-    return {"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max()),
-            "n": int(v.size)}
-
-
 def summarise(rows: list) -> dict:
     """{exp: {planner/init: summary}}; the costs over the feasible runs only (a failed
     run's penalty would swamp the median), runtimes over all runs."""
@@ -95,57 +74,55 @@ def summarise(rows: list) -> dict:
             s = {"runs": len(rs), "feasible": len(ok),
                  "status": sorted({r["status"] for r in rs}),
                  "infeasible": {str(r["seed"]): r["violations"] for r in rs if not r["feasible"]},
-                 "runtime_s": stat(r["runtime_s"] for r in rs)}
+                 "runtime_s": describe(r["runtime_s"] for r in rs)}
             for k in TERMS + METRICS:
-                s[k] = stat(r[k] for r in ok)
+                s[k] = describe(r[k] for r in ok)
             out[exp][key] = s
     return out
 
 
 def fmt(s, digits=0) -> str:
-    if s is None:
-        return "n/a"
-    if s["min"] == s["max"]:
-        return f"{s['median']:,.{digits}f}"
-    return f"{s['median']:,.{digits}f} [{s['min']:,.{digits}f}–{s['max']:,.{digits}f}]"
+    return fmt_stat(s, digits)
 
 
 def relative(rows, exp, planner, term, ref) -> dict | None:
-    """The planner's term over the reference planner's median, in percent above it: the
-    ratio of the medians, and the range of each feasible seed's value over that median."""
-    mine = [r[term] for r in rows if r["experiment"] == exp and r["planner"] == planner
-            and r["feasible"]]
-    base = stat(r[term] for r in rows if r["experiment"] == exp and r["planner"] == ref
-                and r["feasible"])
-    if not mine or base is None or not base["median"]:
+    """How far the planner's term lies above the reference planner's on one experiment
+    (feasible runs), in percent: the ratio of the medians, the range of each seed's value
+    over the reference median, and a two-sided rank test of the two samples."""
+    pick = lambda name: [r[term] for r in rows if r["experiment"] == exp  # noqa: E731
+                         and r["planner"] == name and r["feasible"]]
+    mine, base = describe(pick(planner)), describe(pick(ref))
+    if mine is None or base is None or not base["median"]:
         return None
-    pct = [100.0 * (x / base["median"] - 1.0) for x in mine]
-    return {"median": 100.0 * (float(np.median(mine)) / base["median"] - 1.0),
-            "min": min(pct), "max": max(pct), "n": len(pct)}
+    pct = [pct_change(x, base["median"]) for x in pick(planner)]
+    return {"median": pct_change(mine["median"], base["median"]), "min": min(pct),
+            "max": max(pct), "n": len(pct), "test": rank_test(pick(planner), pick(ref))}
 
 
 def verdict_relative(paper: float, ours: dict) -> str:
-    """One sentence: does a relative increase `paper` (%) hold in our per-experiment
-    results `ours` ({exp: relative(...)})?"""
+    """One sentence: does the paper's relative increase `paper` (%) hold in our
+    per-experiment results `ours` ({exp: relative(...)})? Its size counts as reproduced
+    where it lies within our per-seed range."""
     got = {e: v for e, v in ours.items() if v is not None}
     if not got:
         return "Not measured: no experiment has feasible runs of both planners."
-    meds = ", ".join(f"{v['median']:+.1f} % (Exp. {e})" for e, v in got.items())
-    inside = [e for e, v in got.items() if v["min"] <= paper <= v["max"]]
-    same = [e for e, v in got.items() if v["median"] * paper > 0]
-    if len(inside) == len(got):
-        return (f"Supported: the paper's {paper:+.1f} % lies within our per-seed range on "
-                f"every experiment (medians {meds}).")
+    meds = ", ".join(f"{v['median']:+.1f} %" for v in got.values())
+    inside = sum(v["min"] <= paper <= v["max"] for v in got.values())
+    same = [v for v in got.values() if v["median"] * paper > 0]
+    sig = sum(1 for v in same if v["test"] and v["test"]["p"] < 0.05)
+    where = f"{len(got)} experiment{'s' if len(got) > 1 else ''}"
+    if inside == len(got):
+        return (f"Supported: the paper's {paper:+.1f} % lies within our per-seed range on all "
+                f"{where} (medians {meds}).")
     if len(same) == len(got):
-        bigger = all(abs(v["median"]) > abs(paper) for v in got.values())
-        return (f"Supported in direction, not in size: ours is {'larger' if bigger else 'smaller'}"
-                f" on {'every' if bigger or not any(abs(v['median']) > abs(paper) for v in got.values()) else 'some'}"
-                f" experiment (medians {meds}; the paper's {paper:+.1f} % within our per-seed range on "
-                f"{len(inside)} of {len(got)}).")
+        size = ("larger" if all(abs(v["median"]) > abs(paper) for v in same) else
+                "smaller" if all(abs(v["median"]) < abs(paper) for v in same) else "different")
+        return (f"Direction supported, size not: ours is {size} than the paper's {paper:+.1f} % "
+                f"on all {where} (medians {meds}; rank test p < 0.05 on {sig}).")
     if not same:
-        return f"Not supported: ours has the opposite sign on every experiment (medians {meds})."
-    return (f"Mixed: the same sign as the paper's {paper:+.1f} % on {len(same)} of {len(got)} "
-            f"experiments (medians {meds}).")
+        return (f"Not supported: ours has the opposite sign to the paper's {paper:+.1f} % on all "
+                f"{where} (medians {meds}).")
+    return (f"Mixed: the paper's sign on {len(same)} of {where} (medians {meds}).")
 
 
 def verdict_deviation(paper: dict, ours: dict) -> str:
@@ -185,8 +162,10 @@ def claims(rows: list, summary: dict) -> list:
     out = []
     for term, paper in PAPER_RRT.items():
         ours = {e: relative(rows, e, "rrtstar", term, "aiwpso") for e in exps}
-        shown = "; ".join(f"Exp. {e}: {v['median']:+.1f} % [{v['min']:+.1f}…{v['max']:+.1f}]"
-                          for e, v in ours.items() if v) or "n/a"
+        shown = "; ".join(
+            f"Exp. {e}: {v['median']:+.1f} % [{v['min']:+.1f}…{v['max']:+.1f}]"
+            + (f", p = {v['test']['p']:.2g}" if v["test"] else "")
+            for e, v in ours.items() if v) or "n/a"
         out.append((f"RRT* {term} over AIWPSO", f"{paper:+.1f} %", shown,
                     verdict_relative(paper, ours)))
     dev = {e: summary[str(e)].get("apso/guided") for e in exps}
@@ -249,7 +228,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/compare"))
     args = ap.parse_args(argv)
     try:
-        exps, seeds = span(args.experiments), span(args.seeds)
+        exps = parse_seeds(args.experiments, "--experiments")
+        seeds = parse_seeds(args.seeds)
         names = args.planners.split(",")
         for n in names:
             planners.get(n)

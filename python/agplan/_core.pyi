@@ -81,6 +81,8 @@ class Progress:
 class PsoConfig:
     particles: int; iterations: int; c1: float; c2: float; w_max: float; w_min: float
     adaptive_inertia: bool; w_fixed: float; velocity_clamp: float; threads: int; seed: int
+    exact_candidates: int
+    swarm_terms: bool  # also return each particle's personal-best terms
     def validate(self) -> None: ...
 
 class PlanOutput:
@@ -88,6 +90,9 @@ class PlanOutput:
     controls: npt.NDArray[np.float64]
     best_cost: float
     history: list[float]
+    # (n, len(TERM_KEYS)) reported terms of each particle's personal best, with
+    # PsoConfig.swarm_terms; (0, 0) otherwise.
+    swarm_terms: npt.NDArray[np.float64]
     iterations: int
     evaluations: int
     runtime_s: float
@@ -100,3 +105,31 @@ class SwarmPlanner:
     def plan(self, world: World, scenario: Scenario, margins: Margins,
              initial: Sequence[npt.NDArray[np.float64]] = ..., time_limit_s: float = ...,
              progress: Optional[Progress] = ...) -> PlanOutput: ...
+
+class Route:
+    def __init__(self) -> None: ...
+    ds: float
+    x: list[float]; y: list[float]; tx: list[float]; ty: list[float]; v_limit: list[float]
+    width_left: list[float]; width_right: list[float]; ground: list[float]
+    uav_x: list[float]; uav_y: list[float]; uav_tx: list[float]; uav_ty: list[float]
+    uav_ratio: list[float]; uav_width_left: list[float]; uav_width_right: list[float]
+    @property
+    def length(self) -> float: ...
+    def __len__(self) -> int: ...
+    def validate(self) -> None: ...
+
+class TrackerConfig:
+    def __init__(self) -> None: ...
+    knots: int; lead_max: float; offset_max: float; speed_min: float; speed_max: float
+    accel_fraction: float; stop_brake: float; uav_stop_brake: float; lat_fraction: float
+    bank_fraction: float; speed_gain: float; uav_gain: float; yaw_gain: float
+    climb_gain: float
+    def validate(self) -> None: ...
+
+def tracker_box(config: TrackerConfig, limits: Limits,
+                margins: Margins) -> tuple[list[float], list[float]]: ...
+def simulate_tracker(world: World, scenario: Scenario, route: Route, config: TrackerConfig,
+                     knots: npt.NDArray[np.float64], margins: Margins = ...) -> dict: ...
+def evaluate_tracker_fast(world: World, scenario: Scenario, route: Route,
+                          config: TrackerConfig, knots: npt.NDArray[np.float64],
+                          margins: Margins) -> list[float]: ...
