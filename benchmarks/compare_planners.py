@@ -20,7 +20,6 @@ import math
 import sys
 from pathlib import Path
 
-
 import agplan
 from agplan import planners
 from agplan.reproduce import paper
