@@ -191,6 +191,10 @@ def test_polish_keeps_only_a_verified_cheaper_plan(valley):
     assert pol["F_after"] < pol["F_before"]
     assert res.runtime_s["polish"] <= 4.0 + 2.0
     assert res.settings["polish"] is True
+    smoothed = agplan.plan(sc, valley, particles=10, iterations=3, seed=1, progress=False,
+                           polish=True, polish_time_limit_s=4.0)
+    assert smoothed.extra["polish"]["accepted"]
+    assert smoothed.smoothing["outcome"] == "off" and "polished" in smoothed.smoothing["reason"]
 
 
 def test_solve_stops_on_cancel_and_on_time(valley):

@@ -221,6 +221,10 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
         smoothing["reason"] = "smoothing switched off (--no-smooth)"
     elif not has_plan:
         smoothing["reason"] = "no plan to smooth"
+    elif (raw.extra or {}).get("polish", {}).get("accepted"):
+        # The NLP's local optimum of the same model, at its constraints: a refit can only
+        # move it off that optimum, and trying costs seconds of the polish's budget.
+        smoothing["reason"] = "the plan is polished (the NLP's optimum): not smoothed"
     elif token is not None and token.requested:
         smoothing.update(outcome="interrupted", reason=f"{token.reason} before smoothing")
     else:
