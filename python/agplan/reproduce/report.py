@@ -554,12 +554,18 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
             c.ours[VARIANT_LABEL[v]] = (
                 f"{fmt_stat(R.stat('goal_deviation_ugv_m', planner='apso', variant=v), 2)} / "
                 f"{fmt_stat(R.stat('goal_deviation_uav_m', planner='apso', variant=v), 2)} m")
-        dev = R.median("goal_deviation_ugv_m", planner="apso")
-        c.ratio = _fmt_ratio(_ratio(dev, paper.EXP7["goal_deviation_ugv_m"]))
-        c.verdict = ("Not measured." if dev is None else
-                     "Supported: APSO misses the goal by more than 1 m." if dev > 1.0 else
-                     "Not supported with the default encoding: APSO's segments land on their key "
-                     "points, so it pays in F, not in goal deviation.")
+        devs = {v: R.median("goal_deviation_ugv_m", planner="apso", variant=v)
+                for v in (DEFAULT, PAPER_SETUP)}
+        missed = [VARIANT_LABEL[v] for v, d in devs.items() if d is not None and d > 1.0]
+        c.ratio = _fmt_ratio(_ratio(devs[PAPER_SETUP], paper.EXP7["goal_deviation_ugv_m"]))
+        c.verdict = ("Not measured." if all(d is None for d in devs.values()) else
+                     "Supported on both variants: APSO misses the goal by more than 1 m."
+                     if len(missed) == 2 else
+                     f"Supported with {missed[0]} only: there APSO misses the goal by more than "
+                     "1 m; with the other the tracker lands every segment on its key point, so "
+                     "APSO pays in F, not in goal deviation." if missed else
+                     "Not supported: APSO's segments land on their key points, so it pays in F, "
+                     "not in goal deviation.")
         claims.append(c)
         for key, words in (("F_UGV_D", "F_UGV.D"), ("F_UAV_D", "F_UAV.D"), ("F_UGV_E", "F_UGV.E"),
                            ("F_UAV_E", "F_UAV.E"), ("heading_change_uav_rad", "ΔΨ_UAV")):
