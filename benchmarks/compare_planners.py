@@ -84,6 +84,11 @@ def fmt(s, digits=0) -> str:
     return fmt_stat(s, digits)
 
 
+def fmt_dev(s) -> str:
+    """A goal deviation (m): one number where every seed lands within a millimetre."""
+    return "0.000" if s is not None and s["max"] < 5e-4 else fmt_stat(s, 3)
+
+
 def relative(rows, exp, planner, term, ref) -> dict | None:
     """How far the planner's term lies above the reference planner's on one experiment
     (feasible runs), in percent: the ratio of the medians, the range of each seed's value
@@ -168,8 +173,8 @@ def claims(rows: list, summary: dict) -> list:
         out.append((f"RRT* {term} over AIWPSO", f"{paper:+.1f} %", shown,
                     verdict_relative(paper, ours)))
     dev = {e: summary[str(e)].get("apso/guided") for e in exps}
-    shown = "; ".join(f"Exp. {e}: {fmt(s['goal_deviation_ugv_m'], 3)} / "
-                      f"{fmt(s['goal_deviation_uav_m'], 3)} m" for e, s in dev.items()
+    shown = "; ".join(f"Exp. {e}: {fmt_dev(s['goal_deviation_ugv_m'])} / "
+                      f"{fmt_dev(s['goal_deviation_uav_m'])} m" for e, s in dev.items()
                       if s and s["goal_deviation_ugv_m"]) or "n/a"
     out.append(("APSO goal deviation UGV / UAV",
                 f"{PAPER_APSO_DEV['goal_deviation_ugv_m']} / "
@@ -197,9 +202,10 @@ def markdown(rows: list, summary: dict, args) -> str:
              "| exp | planner | feasible | F | F_UAV_H | F_UAV_E | F_UAV_D | F_UGV_E | F_UGV_D "
              "| goal dev. UGV / UAV (m) | runtime s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    order = {name: i for i, name in enumerate(DEFAULT_PLANNERS.split(","))}
     for exp, by in summary.items():
-        for key, s in by.items():
-            dev = f"{fmt(s['goal_deviation_ugv_m'], 3)} / {fmt(s['goal_deviation_uav_m'], 3)}"
+        for key, s in sorted(by.items(), key=lambda kv: (order.get(kv[0].split("/")[0], 99), kv[0])):
+            dev = f"{fmt_dev(s['goal_deviation_ugv_m'])} / {fmt_dev(s['goal_deviation_uav_m'])}"
             rt = f"{s['runtime_s']['median']:.1f}" if s["runtime_s"] else "n/a"
             lines.append(f"| {exp} | {key.removesuffix('/guided').removesuffix('/-')} | "
                          f"{s['feasible']}/{s['runs']} | "
