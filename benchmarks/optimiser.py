@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """How well the swarm optimises (docs/tracker.md): AIWPSO and PSO in the tracker encoding
 on Experiments 1-4, against the guided seed of the per-step encoding and, when CasADi is
-installed, the gradient-based ceiling (`--planner ipopt`) and `--polish`.
+installed, the gradient-based reference (`--planner ipopt`, a local optimum from the guided
+seed) and `--polish`.
 
 For each experiment and seed it runs the default `agplan.plan` (AIWPSO, tracker encoding,
 600 x 1000, smoothing on) and the same with standard PSO, records F, the five terms,
 feasibility, the optimisation time and the exact history, then writes OUT/optimiser.json,
-OUT/optimiser.md (median and min-max per experiment, ratios to the ceiling and the seed, a
+OUT/optimiser.md (median and min-max per experiment, ratios to ipopt's F and the seed, a
 Mann-Whitney rank test of AIWPSO against PSO) and OUT/convergence_expN.png (median
 history of both with their ranges). Results are saved after every run, and a rerun with
 the same OUT skips what is already there.
@@ -58,7 +59,7 @@ def stats(xs):
 
 
 def report(doc, out: Path):
-    lines = ["| exp | planner | feasible | F median | F min-max | / ceiling | / guided seed | "
+    lines = ["| exp | planner | feasible | F median | F min-max | / ipopt | / guided seed | "
              "optimise s (median) | history falls |", "|---|---|---|---|---|---|---|---|---|"]
     tests = []
     for exp, d in sorted(doc["experiments"].items()):
@@ -78,7 +79,7 @@ def report(doc, out: Path):
                          f"{med:,.0f} | {lo:,.0f}-{hi:,.0f} | {ratio_c} | {ratio_s} | "
                          f"{t_opt:.2f} | {falls}/{len(runs)} |")
         if ceil:
-            lines.append(f"| {exp} | ipopt (ceiling) | {d['ipopt']['feasible']} | "
+            lines.append(f"| {exp} | ipopt (from the guided seed) | {d['ipopt']['feasible']} | "
                          f"{ceil:,.0f} | | 1.000 | {ceil / seed_F:.3f} | "
                          f"{d['ipopt']['optimize_s']:.0f} | |")
         a = [r["F"] for r in d.get("aiwpso", {}).values()]
@@ -114,7 +115,7 @@ def figures(doc, out: Path):
             ax.plot(it, np.median(H, axis=0), color=colour,
                     label=f"{planner.upper()} (median of {len(H)} seeds, range shaded)")
         if "ipopt" in d:
-            ax.axhline(d["ipopt"]["F"], color="k", ls="--", lw=1, label="ipopt (ceiling)")
+            ax.axhline(d["ipopt"]["F"], color="k", ls="--", lw=1, label="ipopt from the guided seed (a local optimum)")
         ax.set_xlabel("iteration")
         ax.set_ylabel("best F so far (exact, double precision)")
         ax.set_title(f"Experiment {exp}: tracker encoding, 600 particles")
@@ -131,7 +132,7 @@ def main(argv=None):
     ap.add_argument("--particles", type=int, default=600)
     ap.add_argument("--iterations", type=int, default=1000)
     ap.add_argument("--planners", default="aiwpso,pso")
-    ap.add_argument("--ipopt", action="store_true", help="the ceiling, once per experiment")
+    ap.add_argument("--ipopt", action="store_true", help="planner ipopt, once per experiment")
     ap.add_argument("--polish-seeds", default="", help="seeds to rerun with --polish")
     ap.add_argument("--out", type=Path, default=Path("out/optimiser"))
     args = ap.parse_args(argv)
