@@ -226,10 +226,13 @@ def test_ctrl_c_interrupts_ipopt(valley, monkeypatch):
         return solve(self, w0, **kw)
 
     monkeypatch.setattr(nlp.Transcription, "solve", solve_with_ctrl_c)
+    # The handler before the run, restored after it (default_int_handler, or SIG_IGN when
+    # the test runner itself was started in the background).
+    before = signal.getsignal(signal.SIGINT)
     res = agplan.plan(_valley_scenario(), valley, planner="ipopt", progress=False, smooth=False)
     assert res.status == "interrupted"
     assert res.settings["iterations_run"] <= 5
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_bad_options_name_the_field(valley):
