@@ -44,6 +44,8 @@ test: ctest pytest
 # The core, the baselines and the module built with AddressSanitizer and
 # UndefinedBehaviorSanitizer; ctest and pytest run under them (python loads the ASan
 # runtime first through LD_PRELOAD; leaks are not checked, CPython keeps memory on purpose).
+# The NLP's tests are left out: CasADi's prebuilt library aborts (SIGABRT, no sanitizer
+# report) inside casadi.interpolant under the preloaded runtime, in no agplan code.
 SAN_BUILD := build/sanitize
 SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g
 SAN_ENV := ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1 \
@@ -62,7 +64,8 @@ test-sanitize: venv
 	cp -r --no-dereference python/agplan $(SAN_BUILD)/pkg/ && rm -f $(SAN_BUILD)/pkg/agplan/_core*.so
 	cp $(SAN_BUILD)/_core*.so $(SAN_BUILD)/pkg/agplan/
 	$(SAN_ENV) LD_PRELOAD="$$(g++ -print-file-name=libasan.so) $$(g++ -print-file-name=libubsan.so)" \
-	  PYTHONPATH=$(abspath $(SAN_BUILD)/pkg) $(PY) -m pytest tests -q -p no:cacheprovider
+	  PYTHONPATH=$(abspath $(SAN_BUILD)/pkg) $(PY) -m pytest tests -q -p no:cacheprovider -rf \
+	  -k "not nlp and not ipopt and not polish"
 
 bench: venv
 	$(PY) benchmarks/bench_exp1.py --out out/bench
