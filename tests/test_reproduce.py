@@ -199,3 +199,48 @@ def test_quick_report_has_every_table_and_figure(tmp_path):
                  "--only", "exp5,pareto", "--no-figures"]) == 0
     assert (out / "summary.csv").read_text() == before
     assert time.perf_counter() - t0 < first
+
+
+# ---------------------------------------------------------------- verdicts on made-up rows
+
+def _row(planner="aiwpso", variant=("tracker", "guided"), seed=1, group=4, smooth=True,
+         experiment=1, **values):
+    from agplan.reproduce.report import METRICS, TERMS
+    row = {"job": f"{planner}-{variant}-{group}-{seed}-{smooth}", "dir": "", "experiment": experiment,
+           "planner": planner, "encoding": variant[0] if variant else "-",
+           "init": variant[1] if variant else "-", "group": group, "seed": seed, "smooth": smooth,
+           "status": "ok", "feasible": True, "smoothing": "smoothed", "runtime_s": 1.0,
+           "optimize_s": 1.0, "history": [], "swarm_terms": None, "raw_F": None}
+    for k in TERMS + ("F_no_terminal",):
+        row[k] = 1000.0
+    for k in METRICS:
+        row[k] = row["raw_" + k] = 0.0
+    row.update(values)
+    return row
+
+
+def _verdicts(tmp_path, rows, selection, seeds=(1, 2, 3)):
+    from agplan.reproduce.report import build_report
+    build_report(rows, tmp_path, seeds=list(seeds), budget=TINY, selection=selection,
+                 quick=False, figures=False)
+    with open(tmp_path / "summary.csv") as fh:
+        return {r["claim"]: r["verdict"] for r in csv.DictReader(fh)}
+
+
+def test_apso_goal_miss_counts_only_where_aiwpso_reaches_its_goal(tmp_path):
+    paper = ("controls", "random")
+    rows = []
+    for s in (1, 2, 3):
+        rows += [_row(seed=s), _row("apso", seed=s),
+                 # The paper's setup: APSO misses by 19 m, but AIWPSO by 941 m.
+                 _row(variant=paper, seed=s, goal_deviation_ugv_m=941.0 + s),
+                 _row("apso", paper, seed=s, goal_deviation_ugv_m=19.0 + s)]
+    v = _verdicts(tmp_path, rows, ["exp7"])["APSO misses the goal (UGV / UAV), AIWPSO does not"]
+    assert not v.startswith("Supported"), v
+    assert "943.00 m" in v and "cannot be judged" in v, v
+    # Where AIWPSO does reach its goal, APSO's miss supports the claim.
+    rows = [r for r in rows if r["encoding"] != "controls"]
+    rows += [_row(variant=paper, seed=s) for s in (1, 2, 3)]
+    rows += [_row("apso", paper, seed=s, goal_deviation_ugv_m=19.0) for s in (1, 2, 3)]
+    v = _verdicts(tmp_path, rows, ["exp7"])["APSO misses the goal (UGV / UAV), AIWPSO does not"]
+    assert v.startswith("Supported with controls/random only"), v

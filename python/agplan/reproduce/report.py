@@ -194,6 +194,48 @@ def _direction_verdict(what: str, paper_pct: float, ours: Optional[float],
     return f"Not supported: {what} changes by {ours:+.1f} % where the paper reports {paper_pct:+.1f} %{ptxt}."
 
 
+def _goal_miss(R: "Runs", variant) -> Optional[float]:
+    """AIWPSO's median goal miss on Experiment 1 (the larger of UGV and UAV per run)."""
+    d = describe(max(r["goal_deviation_ugv_m"] or 0.0, r["goal_deviation_uav_m"] or 0.0)
+                 for r in Runs.judged(R.select(variant=variant)))
+    return None if d is None else d["median"]
+
+
+def _goal_miss_verdict(apso: Dict, aiwpso: Dict, tol: float = 1.0) -> str:
+    """Sec. 5.5's "APSO misses the goal, AIWPSO does not", per variant: a variant
+    supports it only where APSO misses by more than `tol` and AIWPSO reaches its goal
+    within `tol`; where AIWPSO misses too, the claim cannot be judged there."""
+    if all(d is None for d in apso.values()):
+        return "Not measured."
+    support, unjudged, reasons = [], [], []
+    for v, d in apso.items():
+        lab, a = VARIANT_LABEL[v], aiwpso.get(v)
+        if d is None:
+            reasons.append(f"{lab} has no APSO runs")
+        elif a is None:
+            unjudged.append(lab)
+            reasons.append(f"{lab} has no AIWPSO runs to compare with")
+        elif a > tol:
+            unjudged.append(lab)
+            reasons.append(f"with {lab} AIWPSO itself misses its goal by {fmt_num(a, 2)} m, "
+                           "so the claim cannot be judged there")
+        elif d > tol:
+            support.append(lab)
+        else:
+            reasons.append(f"with {lab} APSO's segments land on their key points "
+                           f"({fmt_num(d, 2)} m), so it pays in F, not in goal deviation")
+    why = "; ".join(reasons)
+    if support and not reasons:
+        return (f"Supported on {' and '.join(support)}: APSO misses the goal by more than "
+                f"{tol:g} m, AIWPSO reaches it within {tol:g} m.")
+    if support:
+        return (f"Supported with {' and '.join(support)} only: there APSO misses the goal by "
+                f"more than {tol:g} m and AIWPSO reaches it; {why}.")
+    if unjudged and len(unjudged) == len([d for d in apso.values() if d is not None]):
+        return f"Cannot be judged: {why}."
+    return f"Not supported: {why}."
+
+
 # ----------------------------------------------------------------------- the report
 
 def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, selection,
@@ -556,16 +598,8 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 f"{fmt_stat(R.stat('goal_deviation_uav_m', planner='apso', variant=v), 2)} m")
         devs = {v: R.median("goal_deviation_ugv_m", planner="apso", variant=v)
                 for v in (DEFAULT, PAPER_SETUP)}
-        missed = [VARIANT_LABEL[v] for v, d in devs.items() if d is not None and d > 1.0]
         c.ratio = _fmt_ratio(_ratio(devs[PAPER_SETUP], paper.EXP7["goal_deviation_ugv_m"]))
-        c.verdict = ("Not measured." if all(d is None for d in devs.values()) else
-                     "Supported on both variants: APSO misses the goal by more than 1 m."
-                     if len(missed) == 2 else
-                     f"Supported with {missed[0]} only: there APSO misses the goal by more than "
-                     "1 m; with the other the tracker lands every segment on its key point, so "
-                     "APSO pays in F, not in goal deviation." if missed else
-                     "Not supported: APSO's segments land on their key points, so it pays in F, "
-                     "not in goal deviation.")
+        c.verdict = _goal_miss_verdict(devs, {v: _goal_miss(R, v) for v in devs})
         claims.append(c)
         for key, words in (("F_UGV_D", "F_UGV.D"), ("F_UAV_D", "F_UAV.D"), ("F_UGV_E", "F_UGV.E"),
                            ("F_UAV_E", "F_UAV.E"), ("heading_change_uav_rad", "ΔΨ_UAV")):
