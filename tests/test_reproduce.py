@@ -244,3 +244,32 @@ def test_apso_goal_miss_counts_only_where_aiwpso_reaches_its_goal(tmp_path):
     rows += [_row("apso", paper, seed=s, goal_deviation_ugv_m=19.0) for s in (1, 2, 3)]
     v = _verdicts(tmp_path, rows, ["exp7"])["APSO misses the goal (UGV / UAV), AIWPSO does not"]
     assert v.startswith("Supported with controls/random only"), v
+
+
+def _sensitivity_rows(factors, noise):
+    """Every weight group's runs: each term rises linearly over the groups to `factors`
+    (max / min) and every seed multiplies it by its `noise`."""
+    rows = []
+    for g in range(1, 8):
+        for s, n in enumerate(noise, 1):
+            vals = {k: 1000.0 * (1 + (f - 1) * (g - 1) / 6) * n for k, f in factors.items()}
+            rows.append(_row(seed=s, group=g, **vals))
+    return rows
+
+
+def test_sensitivity_verdict_weighs_the_gap_against_seed_noise_and_the_papers_size(tmp_path):
+    claim = ("Energy and height terms are more sensitive to the weights than the length terms "
+             "(variation factors 4.1-7.3 against 2.3)")
+    ours = {"F_UAV_H": 1.46, "F_UAV_E": 1.2, "F_UGV_E": 1.09, "F_UGV_D": 1.02, "F_UAV_D": 1.01}
+    # 1.09 against 1.02, while the seeds of one group spread by x1.1: noise.
+    v = _verdicts(tmp_path, _sensitivity_rows(ours, (0.95, 1.0, 1.05)), ["sensitivity"])[claim]
+    assert v.startswith("Not distinguishable from seed noise"), v
+    # The same factors with quiet seeds: the order holds, the paper's size (2.3-7.3) does not.
+    v = _verdicts(tmp_path, _sensitivity_rows(ours, (1.0, 1.001, 1.002)), ["sensitivity"])[claim]
+    assert v.startswith("Order holds, size does not") and "1.01-1.46" in v, v
+    theirs = {"F_UAV_H": 7.3, "F_UAV_E": 6.5, "F_UGV_E": 4.1, "F_UGV_D": 2.3, "F_UAV_D": 2.3}
+    v = _verdicts(tmp_path, _sensitivity_rows(theirs, (1.0, 1.001, 1.002)), ["sensitivity"])[claim]
+    assert v.startswith("Supported"), v
+    swapped = {**theirs, "F_UGV_E": 2.0}
+    v = _verdicts(tmp_path, _sensitivity_rows(swapped, (1.0, 1.001, 1.002)), ["sensitivity"])[claim]
+    assert v.startswith("Not supported"), v

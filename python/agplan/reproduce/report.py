@@ -236,6 +236,46 @@ def _goal_miss_verdict(apso: Dict, aiwpso: Dict, tol: float = 1.0) -> str:
     return f"Not supported: {why}."
 
 
+def _seed_spread(stats: Sequence[Optional[dict]]) -> Optional[float]:
+    """A term's spread over seeds within one weight group, as a factor (max / min over
+    the seeds), the median over the groups; None without two seeds in any group."""
+    fs = [st["max"] / st["min"] for st in stats if st and st["n"] >= 2 and st["min"] > 0]
+    return float(np.median(fs)) if fs else None
+
+
+def _sensitivity_verdict(facs: Dict[str, Optional[float]], seed: Dict[str, Optional[float]]) -> str:
+    """Sec. 5.2's "energy and height terms vary more with the weights than the length
+    terms": the order of the variation factors, whether the deciding gap (the smallest
+    energy/height factor over the largest length factor) exceeds the seed spread within a
+    group, and whether the factors are of the paper's size."""
+    e_k = [k for k in ("F_UAV_H", "F_UAV_E", "F_UGV_E") if facs.get(k)]
+    d_k = [k for k in ("F_UGV_D", "F_UAV_D") if facs.get(k)]
+    if not e_k or not d_k:
+        return "Not measured."
+    lo = min(e_k, key=lambda k: facs[k])
+    hi = max(d_k, key=lambda k: facs[k])
+    gap = f"{lo} {facs[lo]:.3g} against {hi} {facs[hi]:.3g}"
+    if facs[lo] <= facs[hi]:
+        return f"Not supported: an energy/height factor is not above a length factor ({gap})."
+    noise = [x for x in (seed.get(lo), seed.get(hi)) if x is not None]
+    if not noise:
+        noise_txt = " (seed spread unknown: one seed per group)"
+    elif facs[lo] / facs[hi] <= max(noise) or facs[lo] <= max(noise):
+        return (f"Not distinguishable from seed noise: the deciding difference ({gap}) is "
+                f"below the spread over seeds within a group (×{max(noise):.3g}).")
+    else:
+        noise_txt = f" (beyond the seed spread within a group, ×{max(noise):.3g})"
+    small = [k for k in e_k + d_k if facs[k] < 0.5 * paper.SENSITIVITY_FACTORS[k]]
+    if small:
+        ours = [facs[k] for k in e_k + d_k]
+        theirs = list(paper.SENSITIVITY_FACTORS.values())
+        return (f"Order holds, size does not: every energy/height factor exceeds every length "
+                f"factor ({gap}){noise_txt}, but ours span {min(ours):.3g}-{max(ours):.3g} "
+                f"against the paper's {min(theirs):.3g}-{max(theirs):.3g}.")
+    return (f"Supported: every energy/height factor exceeds every length factor "
+            f"({gap}){noise_txt}.")
+
+
 # ----------------------------------------------------------------------- the report
 
 def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, selection,
@@ -355,12 +395,14 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                    "Table 3, ours (tracker/guided; tracker/random in the CSV) beside the paper's",
                    ["group", "term", "paper", "ours", "ratio"])
         med = {v: {} for v in VARIANTS[:2]}
+        spread = {v: {} for v in VARIANTS[:2]}
         for g in range(1, 8):
             for i, term in enumerate(paper.TERMS5):
                 p = paper.TABLE4[g][i]
                 stats = {v: R.stat(term, variant=v, group=g) for v in VARIANTS[:2]}
                 for v in VARIANTS[:2]:
                     med[v].setdefault(term, {})[g] = stats[v] and stats[v]["median"]
+                    spread[v].setdefault(term, []).append(stats[v])
                 a = stats[DEFAULT]
                 ra = _ratio(a and a["median"], p)
                 t4.add([g, term, fmt_num(p), fmt_stat(a), _fmt_ratio(ra)],
@@ -387,14 +429,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                   "than the length terms (variation factors 4.1-7.3 against 2.3)",
                   "F_UAV_H 7.33, F_UAV_E 6.52, F_UGV_E 4.14 vs F_UGV_D 2.34, F_UAV_D 2.29")
         c.ours[VARIANT_LABEL[DEFAULT]] = ", ".join(f"{k} {_fmt_ratio(v)}" for k, v in facs.items())
-        e_f = [facs[k] for k in ("F_UAV_H", "F_UAV_E", "F_UGV_E") if facs[k]]
-        d_f = [facs[k] for k in ("F_UGV_D", "F_UAV_D") if facs[k]]
-        if e_f and d_f:
-            c.verdict = ("Supported: every energy/height factor exceeds every length factor."
-                         if min(e_f) > max(d_f) else
-                         "Not supported: some energy/height factor is below a length factor.")
-        else:
-            c.verdict = "Not measured."
+        c.verdict = _sensitivity_verdict(facs, {k: _seed_spread(spread[DEFAULT][k]) for k in facs})
         claims.append(c)
         c = Claim("5.2 (Table 4)", "Shifting weight from length to energy (Group 1 → 7) lowers "
                   "F_UGV.D and F_UAV.D and raises F_UGV.E and F_UAV.E",
