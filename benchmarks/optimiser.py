@@ -27,7 +27,7 @@ import agplan
 from agplan import _core
 from agplan.model.core import core_scenario, core_world
 from agplan.planners.guided import guided_controls, resolve_headings
-from agplan.reproduce.stats import describe, parse_seeds as span, rank_test
+from agplan.reproduce.stats import describe, parse_seeds as span, rank_test, untested
 
 TERMS = ("F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")
 
@@ -87,8 +87,9 @@ def report(doc, out: Path):
         if len(a) >= 3 and len(p) >= 3:
             u = rank_test(a, p)
             diff = 100.0 * (np.median(a) - np.median(p)) / np.median(p)
-            tests.append(f"| {exp} | {len(a)} / {len(p)} | {diff:+.2f} % | {u['U']:.0f} | "
-                         f"{u['p']:.3g} |")
+            tests.append(f"| {exp} | {len(a)} / {len(p)} | {diff:+.2f} % | "
+                         + (f"{u['U']:.0f} | {u['p']:.3g} |" if u else
+                            f"- | {untested(a, p, ('AIWPSO', 'PSO'))} |"))
     text = "\n".join(lines)
     if tests:
         text += ("\n\nAIWPSO against PSO (tracker encoding), median F difference and "

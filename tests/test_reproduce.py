@@ -273,3 +273,20 @@ def test_sensitivity_verdict_weighs_the_gap_against_seed_noise_and_the_papers_si
     swapped = {**theirs, "F_UGV_E": 2.0}
     v = _verdicts(tmp_path, _sensitivity_rows(swapped, (1.0, 1.001, 1.002)), ["sensitivity"])[claim]
     assert v.startswith("Not supported"), v
+
+
+def test_rank_test_makes_no_test_on_a_sample_of_one_value(tmp_path):
+    from agplan.reproduce.stats import rank_test, untested
+    same, spread = [5.0] * 5, [6.0, 7.0, 8.0, 9.0, 10.0]
+    assert rank_test(same, spread) is None and rank_test(spread, same) is None
+    assert untested(same, spread, ("AIWPSO", "PSO")) == "AIWPSO identical on every seed"
+    assert rank_test([1.0], spread) is None and "fewer than 2" in untested([1.0], spread)
+    t = rank_test([1.0, 2.0, 3.0, 4.0, 5.0], spread)
+    assert t is not None and t["p"] < 0.05 and untested([1.0, 2.0], spread) is None
+    # The verdicts and the table say so instead of quoting the tie correction's p.
+    seeds = [1, 2, 3, 4, 5]
+    rows = [_row(seed=s, F=900.0) for s in seeds]
+    rows += [_row("pso", seed=s, F=1000.0 + s) for s in seeds]
+    v = _verdicts(tmp_path, rows, ["exp5"], seeds)["AIWPSO's F is below standard PSO's"]
+    assert "AIWPSO identical on every seed" in v and "p =" not in v, v
+    assert "AIWPSO identical on every seed" in (tmp_path / "report.md").read_text()

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import paper
 from .jobs import DEFAULT_GROUP, VARIANTS, Job
-from .stats import describe, fmt_num, fmt_stat, pareto_mask, pct_change, rank_test
+from .stats import describe, fmt_num, fmt_stat, pareto_mask, pct_change, rank_test, untested
 
 __all__ = ["load_rows", "build_report", "TERMS"]
 
@@ -171,17 +171,32 @@ class Claim:
         self.verdict = ""
 
 
+def _compare(key: str, a: List[dict], b: List[dict], names: Sequence[str]):
+    """The rank test of `key` over the judged rows of a against b, and why there is none."""
+    xa = [r[key] for r in Runs.judged(a)]
+    xb = [r[key] for r in Runs.judged(b)]
+    return rank_test(xa, xb), untested(xa, xb, names)
+
+
+def _p_cell(test: Optional[dict], why: Optional[str]) -> str:
+    if test is not None:
+        return f"{test['p']:.3g}"
+    return "n/a" if why is None or why.startswith("fewer") else why
+
+
 def _direction_verdict(what: str, paper_pct: float, ours: Optional[float],
-                       test: Optional[dict], k: int) -> str:
-    """A sentence on a relative claim (a percentage change of the paper's)."""
+                       test: Optional[dict], k: int, why: Optional[str] = None) -> str:
+    """A sentence on a relative claim (a percentage change of the paper's); `why` says
+    why there is no test."""
     if ours is None:
         return f"Not measured: no runs for {what}."
     same = (ours < 0) == (paper_pct < 0) and ours != 0
     sig = test is not None and test["p"] < 0.05
     size = abs(ours) >= 0.5 * abs(paper_pct)
-    ptxt = "" if test is None else f" (Mann-Whitney p = {test['p']:.2g}, {k} seeds each)"
+    why = why or "fewer than 2 seeds a side"
+    ptxt = f" (untested: {why})" if test is None else f" (Mann-Whitney p = {test['p']:.2g}, {k} seeds each)"
     if test is None and same:
-        return (f"Same direction, untested (fewer than 2 seeds a side): {what} changes by "
+        return (f"Same direction, untested ({why}): {what} changes by "
                 f"{ours:+.1f} % against the paper's {paper_pct:+.1f} %.")
     if same and sig and size:
         return f"Supported: {what} changes by {ours:+.1f} % against the paper's {paper_pct:+.1f} %{ptxt}."
@@ -518,10 +533,10 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 a = R.stat(term, variant=v)
                 b = R.stat(term, planner="pso", variant=v)
                 ch = pct_change(a and a["median"], b and b["median"])
-                test = rank_test([r[term] for r in Runs.judged(R.select(variant=v))],
-                                 [r[term] for r in Runs.judged(R.select(planner="pso", variant=v))])
+                test, why = _compare(term, R.select(variant=v), R.select(planner="pso", variant=v),
+                                     ("AIWPSO", "PSO"))
                 t5.add([VARIANT_LABEL[v], term, fmt_stat(a), fmt_stat(b), _fmt_pct(ch),
-                        _fmt_pct(paper_pct[term]), "n/a" if test is None else f"{test['p']:.3g}"],
+                        _fmt_pct(paper_pct[term]), _p_cell(test, why)],
                        {"encoding": v[0], "init": v[1], "term": term, **_stat_cols("aiwpso", a),
                         **_stat_cols("pso", b), "change_pct": ch, "paper_pct": paper_pct[term],
                         "p": test and test["p"]})
@@ -533,11 +548,11 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 ch = pct_change(R.median(term, variant=v), R.median(term, planner="pso", variant=v))
                 res[v] = ch
                 c.ours[VARIANT_LABEL[v]] = _fmt_pct(ch)
-            test = rank_test([r[term] for r in Runs.judged(R.select(variant=DEFAULT))],
-                             [r[term] for r in Runs.judged(R.select(planner="pso", variant=DEFAULT))])
+            test, why = _compare(term, R.select(variant=DEFAULT),
+                                 R.select(planner="pso", variant=DEFAULT), ("AIWPSO", "PSO"))
             c.ratio = _fmt_ratio(_ratio(res[DEFAULT], paper_pct[term]))
             c.verdict = _direction_verdict(f"AIWPSO's {words} relative to PSO's (default)",
-                                           paper_pct[term], res[DEFAULT], test, K)
+                                           paper_pct[term], res[DEFAULT], test, K, why)
             claims.append(c)
         if figures:
             figs.append(("Sec. 5.3: convergence of AIWPSO and PSO on Experiment 1 (median and range over seeds)",
@@ -586,12 +601,12 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                              "through these plans breaks a limit the verifier checks.")
             else:
                 v = applied[0]
-                test = rank_test([r[key] for r in Runs.judged(R.select(variant=v))],
-                                 [r[key] for r in Runs.judged(R.select(variant=v, smooth=False))])
+                test, why = _compare(key, R.select(variant=v), R.select(variant=v, smooth=False),
+                                     ("the smoothed plan", "the raw plan"))
                 ch = pct_change(R.median(key, variant=v), R.median(key, variant=v, smooth=False))
                 c.ratio = _fmt_ratio(_ratio(ch, pp))
                 c.verdict = _direction_verdict(f"{words} after smoothing ({VARIANT_LABEL[v]})", pp,
-                                               ch, test, K)
+                                               ch, test, K, why)
                 if v != DEFAULT:
                     c.verdict += (" The default's smoothing returned the raw plan (fallback_raw), "
                                   f"so the claim is judged on {VARIANT_LABEL[v]}.")
@@ -646,11 +661,11 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
             for v in (DEFAULT, PAPER_SETUP):
                 res[v] = pct_change(R.median(key, variant=v), R.median(key, planner="apso", variant=v))
                 c.ours[VARIANT_LABEL[v]] = _fmt_pct(res[v])
-            test = rank_test([r[key] for r in Runs.judged(R.select(variant=DEFAULT))],
-                             [r[key] for r in Runs.judged(R.select(planner="apso", variant=DEFAULT))])
+            test, why = _compare(key, R.select(variant=DEFAULT),
+                                 R.select(planner="apso", variant=DEFAULT), ("AIWPSO", "APSO"))
             c.ratio = _fmt_ratio(_ratio(res[DEFAULT], pp))
             c.verdict = _direction_verdict(f"AIWPSO's {words} relative to APSO's (default)", pp,
-                                           res[DEFAULT], test, K)
+                                           res[DEFAULT], test, K, why)
             claims.append(c)
         if figures:
             figs += _figs_pair(R, R.representative(planner="apso"), "apso", figdir, "fig14_apso",
@@ -675,10 +690,10 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
             c = Claim("5.5", f"RRT*'s {words} relative to AIWPSO's", _fmt_pct(pp))
             ch = pct_change(R.median(key, planner="rrtstar", variant=None), R.median(key))
             c.ours[VARIANT_LABEL[DEFAULT]] = _fmt_pct(ch)
-            test = rank_test([r[key] for r in Runs.judged(R.select(planner="rrtstar", variant=None))],
-                             [r[key] for r in Runs.judged(R.select(variant=DEFAULT))])
+            test, why = _compare(key, R.select(planner="rrtstar", variant=None),
+                                 R.select(variant=DEFAULT), ("RRT*", "AIWPSO"))
             c.ratio = _fmt_ratio(_ratio(ch, pp))
-            c.verdict = _direction_verdict(f"RRT*'s {words} relative to AIWPSO's", pp, ch, test, K)
+            c.verdict = _direction_verdict(f"RRT*'s {words} relative to AIWPSO's", pp, ch, test, K, why)
             claims.append(c)
         if figures:
             figs += _figs_pair(R, R.representative(planner="rrtstar", variant=None), "rrtstar",

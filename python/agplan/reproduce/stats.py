@@ -7,7 +7,7 @@ from typing import Iterable, List, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["parse_seeds", "describe", "fmt_stat", "fmt_num", "rank_test", "pareto_mask",
+__all__ = ["parse_seeds", "describe", "fmt_stat", "fmt_num", "rank_test", "untested", "pareto_mask",
            "pct_change"]
 
 
@@ -63,15 +63,32 @@ def pct_change(a: Optional[float], b: Optional[float]) -> Optional[float]:
     return 100.0 * (a / b - 1.0)
 
 
+def _finite(xs: Sequence[float]) -> List[float]:
+    return [x for x in xs if x is not None and math.isfinite(x)]
+
+
 def rank_test(a: Sequence[float], b: Sequence[float]) -> Optional[dict]:
-    """Two-sided Mann-Whitney U of a against b: {"U", "p"}; None below 2 values each."""
-    a = [x for x in a if x is not None and math.isfinite(x)]
-    b = [x for x in b if x is not None and math.isfinite(x)]
-    if len(a) < 2 or len(b) < 2:
+    """Two-sided Mann-Whitney U of a against b: {"U", "p"}; None (no test) below 2 values
+    a side or when a side holds one value only (e.g. every seed landed on the same plan:
+    its p would measure the tie correction, not a difference)."""
+    a, b = _finite(a), _finite(b)
+    if untested(a, b) is not None:
         return None
     from scipy.stats import mannwhitneyu
     r = mannwhitneyu(a, b, alternative="two-sided")
     return {"U": float(r.statistic), "p": float(r.pvalue)}
+
+
+def untested(a: Sequence[float], b: Sequence[float],
+             names: Sequence[str] = ("the first sample", "the second sample")) -> Optional[str]:
+    """Why rank_test(a, b) makes no test, in words naming the samples; None when it does."""
+    a, b = _finite(a), _finite(b)
+    if len(a) < 2 or len(b) < 2:
+        return "fewer than 2 seeds a side"
+    same = [n for n, xs in zip(names, (a, b)) if len(set(xs)) == 1]
+    if same:
+        return f"{' and '.join(same)} identical on every seed"
+    return None
 
 
 def pareto_mask(points: np.ndarray) -> np.ndarray:
