@@ -290,3 +290,30 @@ def test_rank_test_makes_no_test_on_a_sample_of_one_value(tmp_path):
     v = _verdicts(tmp_path, rows, ["exp5"], seeds)["AIWPSO's F is below standard PSO's"]
     assert "AIWPSO identical on every seed" in v and "p =" not in v, v
     assert "AIWPSO identical on every seed" in (tmp_path / "report.md").read_text()
+
+
+def test_an_incomplete_or_unreadable_job_folder_is_pending_and_replaced(tmp_path):
+    from agplan.reproduce.jobs import JobOutput, clean_stale, write_job
+    runs = tmp_path / "runs"
+    jobs = [Job(1, "aiwpso", s, "tracker", "guided", 4, 3, 2) for s in (1, 2, 3)]
+    good = {"result.json": b'{"status": "ok", "feasible": true}', "trajectory.csv": b"t\n0\n"}
+    write_job(runs, JobOutput(jobs[0].name, files=good))
+    # A crash left a folder without result.json, another with a truncated one.
+    (runs / jobs[1].name).mkdir()
+    (runs / jobs[1].name / "trajectory.csv").write_text("t\n")
+    (runs / jobs[2].name).mkdir()
+    (runs / jobs[2].name / "result.json").write_text('{"status": "o')
+    assert pending(jobs, runs) == jobs[1:]
+    assert [r["job"] for r in load_rows(runs, jobs)] == [jobs[0].name]
+    for j in jobs[1:]:
+        write_job(runs, JobOutput(j.name, files=good))
+        assert sorted(p.name for p in (runs / j.name).iterdir()) == ["result.json", "trajectory.csv"]
+    assert not pending(jobs, runs)
+    # Scratch folders of a dead writer go; those of a live process stay.
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    for name in (f".x.tmp-{dead}", f".x.old-{dead}", f".y.tmp-{os.getppid()}"):
+        (runs / name).mkdir()
+        (runs / name / "result.json").write_text("{}")
+    assert sorted(clean_stale(runs)) == [f".x.old-{dead}", f".x.tmp-{dead}"]
+    assert (runs / f".y.tmp-{os.getppid()}").is_dir()

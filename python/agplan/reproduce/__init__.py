@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 from .execute import Interrupted, pending, run_dask, run_local
-from .jobs import SELECTIONS, Budget, Job, jobs_for, run_job
+from .jobs import SELECTIONS, Budget, Job, clean_stale, jobs_for, run_job
 from .report import build_report, load_rows
 from .stats import parse_seeds
 
@@ -74,6 +74,7 @@ def reproduce(out, *, seeds: Sequence[int] = (1, 2, 3, 4, 5), quick: bool = Fals
             logging.getLogger("agplan.reproduce").warning("skipping the ipopt ceiling: %s", e)
     out = check_out(out)
     runs = out / RUNS
+    clean_stale(runs)
     # The longest jobs (IPOPT's minutes) first, so that no worker is left with one at the end.
     todo = sorted(pending(jobs, runs), key=lambda j: j.planner != "ipopt")
     import logging

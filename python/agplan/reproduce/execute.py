@@ -15,7 +15,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Callable, List, Optional, Sequence
 
-from .jobs import Job, JobOutput, run_job, worker_init, write_job
+from .jobs import Job, JobOutput, read_result, run_job, worker_init, write_job
 
 __all__ = ["pending", "run_local", "run_dask", "Interrupted"]
 
@@ -27,8 +27,9 @@ class Interrupted(Exception):
 
 
 def pending(jobs: Sequence[Job], runs: Path) -> List[Job]:
-    """The jobs without a result folder under `runs`."""
-    return [j for j in jobs if not (runs / j.name / "result.json").is_file()]
+    """The jobs without a complete result folder under `runs` (one whose result.json is
+    missing or unreadable is planned again and replaced)."""
+    return [j for j in jobs if read_result(runs / j.name) is None]
 
 
 def _bar(total: int):

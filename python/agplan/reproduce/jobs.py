@@ -7,7 +7,10 @@ exists is done and an interrupted reproduce resumes where it stopped.
 """
 from __future__ import annotations
 
+import json
 import os
+import re
+import shutil
 import tempfile
 import threading
 from dataclasses import asdict, dataclass, field
@@ -223,15 +226,61 @@ def run_job(job: Job, threads: int = 0, stop_event=None) -> JobOutput:
     return JobOutput(job.name, files=files, seconds=seconds, summary=summary)
 
 
+def read_result(folder: Path) -> Optional[dict]:
+    """The job folder's result.json, or None when it is missing or unreadable (a folder
+    left half-written by a crash or by hand): such a job is not done."""
+    try:
+        doc = json.loads((folder / "result.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:   # someone else's process
+        return True
+    return True
+
+
+def clean_stale(out: Path) -> List[str]:
+    """Remove the scratch folders (.NAME.tmp-PID, .NAME.old-PID) that a killed writer
+    left in `out`; those of a running process stay. Returns the names removed."""
+    removed = []
+    if not out.is_dir():
+        return removed
+    for p in out.iterdir():
+        m = _SCRATCH.fullmatch(p.name)
+        if m and p.is_dir() and (int(m.group(1)) == os.getpid() or not _alive(int(m.group(1)))):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p.name)
+    return removed
+
+
+_SCRATCH = re.compile(r"\..+\.(?:tmp|old)-(\d+)")
+
+
 def write_job(out: Path, output: JobOutput) -> Optional[Path]:
-    """Write a finished job's files into out/<name>/ atomically (a folder that exists is a
-    finished job); None for a cancelled one."""
+    """Write a finished job's files into out/<name>/ atomically (a folder with a readable
+    result.json is a finished job), replacing an incomplete folder of that name; None for
+    a cancelled job."""
     if not output.files:
         return None
     final = out / output.name
     tmp = out / f".{output.name}.tmp-{os.getpid()}"
-    tmp.mkdir(parents=True, exist_ok=True)
+    old = out / f".{output.name}.old-{os.getpid()}"
+    for p in (tmp, old):
+        if p.exists():
+            shutil.rmtree(p)
+    tmp.mkdir(parents=True)
     for name, data in output.files.items():
         (tmp / name).write_bytes(data)
+    # os.replace cannot put a folder onto a non-empty one: move the old one aside first.
+    if final.exists():
+        os.replace(final, old)
     os.replace(tmp, final)
+    shutil.rmtree(old, ignore_errors=True)
     return final

@@ -8,7 +8,6 @@ when none is feasible), so that one run's constraint penalty does not swamp a me
 from __future__ import annotations
 
 import csv
-import json
 import math
 import shutil
 from pathlib import Path
@@ -17,7 +16,7 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from . import paper
-from .jobs import DEFAULT_GROUP, VARIANTS, Job
+from .jobs import DEFAULT_GROUP, VARIANTS, Job, read_result
 from .stats import describe, fmt_num, fmt_stat, pareto_mask, pct_change, rank_test, untested
 
 __all__ = ["load_rows", "build_report", "TERMS"]
@@ -40,10 +39,9 @@ def load_rows(runs: Path, jobs: Sequence[Job]) -> List[dict]:
     penalties, the terms, metrics (smoothed and raw), runtime, history, swarm terms."""
     rows = []
     for job in jobs:
-        path = runs / job.name / "result.json"
-        if not path.is_file():
+        doc = read_result(runs / job.name)
+        if doc is None:
             continue
-        doc = json.loads(path.read_text())
         obj, met = doc.get("objective") or {}, doc.get("metrics") or {}
         raw = doc.get("raw") or {}
         row = {"job": job.name, "dir": str(runs / job.name), "experiment": job.experiment,
