@@ -317,3 +317,34 @@ def test_an_incomplete_or_unreadable_job_folder_is_pending_and_replaced(tmp_path
         (runs / name / "result.json").write_text("{}")
     assert sorted(clean_stale(runs)) == [f".x.old-{dead}", f".x.tmp-{dead}"]
     assert (runs / f".y.tmp-{os.getppid()}").is_dir()
+
+
+def test_a_failing_job_is_reported_and_the_others_go_on(tmp_path, monkeypatch, capsys):
+    import agplan.planners
+    import agplan.reproduce as rp
+    good = Job(1, "aiwpso", 1, "tracker", "guided", 4, TINY.particles, TINY.iterations)
+    bad = replace(good, encoding="bogus")     # passes the job list, raises in the planner
+    rrt = Job(1, "rrtstar", 1)
+    monkeypatch.setattr(rp, "jobs_for", lambda selection, seeds, budget: [bad, good, rrt])
+    real_get = agplan.planners.get
+
+    def get(name):   # a build without OMPL
+        if name == "rrtstar":
+            raise ValueError("planner 'rrtstar' is not available in this build: no OMPL")
+        return real_get(name)
+
+    monkeypatch.setattr(agplan.planners, "get", get)
+    out = tmp_path / "r"
+    assert main(["reproduce", "--out", str(out), "--seeds", "1", "--only", "exp1",
+                 "--no-figures"]) == 1
+    err = capsys.readouterr().err
+    assert "1 job(s) failed" in err and bad.name in err
+    assert not pending([good], out / "runs") and pending([bad], out / "runs") == [bad]
+    report = (out / "report.md").read_text()
+    assert f"job `{bad.name}` failed: ValueError" in report and "bogus" in report
+    assert "planner `rrtstar` skipped" in report and "no OMPL" in report
+    assert rrt.name not in report
+    # The executor alone: the failure is returned, the good job written.
+    failed = run_local([bad, good], tmp_path / "runs", 1, lambda: False)
+    assert [n for n, _ in failed] == [bad.name]
+    assert not pending([good], tmp_path / "runs")

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 EXIT_FEASIBLE, EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_JOBS_FAILED = 1   # reproduce: some jobs raised; the report has the rest
 
 # How many violations the plan summary prints (`agplan verify DIR` prints them all).
 SUMMARY_VIOLATIONS = 10
@@ -282,6 +283,11 @@ def _cmd_reproduce(args) -> int:
         print(f"agplan: interrupted; the finished jobs are in {args.out}/runs, and the same "
               f"command resumes", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except rp.JobsFailed as e:
+        print(e.report)
+        print(f"agplan: {e}; {e.report} lists them, and the same command plans them again",
+              file=sys.stderr)
+        return EXIT_JOBS_FAILED
     finally:
         for sig, h in old.items():
             signal.signal(sig, h)

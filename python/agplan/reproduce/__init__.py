@@ -10,6 +10,7 @@ DIR/report.md, DIR/*.csv and DIR/figures/*.png are rebuilt from all of them.
 """
 from __future__ import annotations
 
+import logging
 import time
 from pathlib import Path
 from typing import Callable, Optional, Sequence
@@ -19,13 +20,26 @@ from .jobs import SELECTIONS, Budget, Job, clean_stale, jobs_for, run_job
 from .report import build_report, load_rows
 from .stats import parse_seeds
 
-__all__ = ["reproduce", "check_out", "Budget", "Job", "SELECTIONS", "Interrupted", "jobs_for",
-           "run_job", "parse_seeds"]
+__all__ = ["reproduce", "check_out", "Budget", "Job", "SELECTIONS", "Interrupted", "JobsFailed",
+           "jobs_for", "run_job", "parse_seeds"]
+
+log = logging.getLogger("agplan.reproduce")
 
 RUNS = "runs"
 # What may sit in a reproduce folder besides the runs (so that --out refuses a folder that
 # holds something else, e.g. a result folder of agplan plan).
 _OWN = {RUNS, "figures", "report.md"}
+
+
+class JobsFailed(RuntimeError):
+    """Some jobs raised: the report (`report`) is built from the others and lists them
+    (`failed`: job name, error); a rerun plans them again."""
+
+    def __init__(self, report: Path, failed):
+        self.report, self.failed = report, list(failed)
+        super().__init__(f"{len(self.failed)} job(s) failed: "
+                         + "; ".join(f"{n} ({e})" for n, e in self.failed[:3])
+                         + (" ..." if len(self.failed) > 3 else ""))
 
 
 def check_out(out) -> Path:
@@ -55,7 +69,8 @@ def reproduce(out, *, seeds: Sequence[int] = (1, 2, 3, 4, 5), quick: bool = Fals
               stop_requested: Callable[[], bool] = lambda: False, figures: bool = True) -> Path:
     """Run (or resume) the jobs and write DIR/report.md; return its path. `scheduler` is
     a Dask scheduler address or a distributed.Client; without it the jobs run in
-    `workers` local processes. Raises Interrupted when `stop_requested()` turns true."""
+    `workers` local processes. Raises Interrupted when `stop_requested()` turns true, and
+    JobsFailed (after writing the report of the rest) when some jobs raised."""
     seeds = list(seeds)
     if not seeds or any(not isinstance(s, int) or isinstance(s, bool) or s < 0 for s in seeds):
         raise ValueError(f"--seeds must be non-negative integers, got {seeds!r}")
@@ -64,29 +79,35 @@ def reproduce(out, *, seeds: Sequence[int] = (1, 2, 3, 4, 5), quick: bool = Fals
     selection = list(only) if only else list(SELECTIONS)
     budget = Budget.quick() if quick else Budget()
     jobs = jobs_for(selection, seeds, budget)
-    if "ipopt" in selection:
-        from .. import planners
+    # A planner this build lacks (ipopt without the extra, rrtstar without OMPL): report
+    # the rest and say why, rather than fail each of its jobs.
+    from .. import planners
+    skipped = {}
+    for name in sorted({j.planner for j in jobs}):
         try:
-            planners.get("ipopt")
-        except ValueError as e:   # without the extra: report the rest, say why
-            jobs = [j for j in jobs if j.planner != "ipopt"]
-            import logging
-            logging.getLogger("agplan.reproduce").warning("skipping the ipopt ceiling: %s", e)
+            planners.get(name)
+        except ValueError as e:
+            skipped[name] = str(e)
+            log.warning("skipping %s: %s", name, e)
+    jobs = [j for j in jobs if j.planner not in skipped]
     out = check_out(out)
     runs = out / RUNS
     clean_stale(runs)
     # The longest jobs (IPOPT's minutes) first, so that no worker is left with one at the end.
     todo = sorted(pending(jobs, runs), key=lambda j: j.planner != "ipopt")
-    import logging
-    logging.getLogger("agplan.reproduce").info(
+    log.info(
         "%d jobs, %d already done, %d to run (%s)", len(jobs), len(jobs) - len(todo), len(todo),
         f"Dask scheduler {scheduler}" if scheduler is not None else f"{workers} local worker(s)")
     t0 = time.perf_counter()
     if scheduler is not None:
-        run_dask(todo, runs, scheduler, stop_requested)
+        failed = run_dask(todo, runs, scheduler, stop_requested)
     else:
-        run_local(todo, runs, workers, stop_requested)
+        failed = run_local(todo, runs, workers, stop_requested)
     wall = time.perf_counter() - t0
     rows = load_rows(runs, jobs)
-    return build_report(rows, out, seeds=seeds, budget=budget, selection=selection, quick=quick,
-                        wall_s=wall if todo else None, figures=figures)
+    report = build_report(rows, out, seeds=seeds, budget=budget, selection=selection,
+                          quick=quick, wall_s=wall if todo else None, figures=figures,
+                          failed=failed, skipped=skipped)
+    if failed:
+        raise JobsFailed(report, failed)
+    return report

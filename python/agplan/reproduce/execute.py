@@ -13,17 +13,22 @@ import os
 import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Callable, List, Optional, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from typing import Callable, List, Optional, Sequence, Tuple
 
 from .jobs import Job, JobOutput, read_result, run_job, worker_init, write_job
 
-__all__ = ["pending", "run_local", "run_dask", "Interrupted"]
+__all__ = ["pending", "run_local", "run_dask", "Interrupted", "Failures"]
 
 log = logging.getLogger("agplan.reproduce")
 
 
 class Interrupted(Exception):
     """Ctrl-C (or SIGTERM) stopped the run; the finished jobs are written."""
+
+
+# (job name, error) of every job that raised: the run goes on without it.
+Failures = List[Tuple[str, str]]
 
 
 def pending(jobs: Sequence[Job], runs: Path) -> List[Job]:
@@ -39,10 +44,19 @@ def _bar(total: int):
                 leave=False)
 
 
-def _finish(output: JobOutput, runs: Path, bar, counter: list, total: int) -> None:
-    write_job(runs, output)
+def _finish(name: str, result: Callable[[], JobOutput], runs: Path, bar, counter: list,
+            total: int, failed: Failures) -> None:
+    """Write one finished job; a job that raised (or whose files cannot be written) is
+    logged and recorded in `failed`, and the others go on."""
     counter[0] += 1
     bar.update(1)
+    try:
+        output = result()
+        write_job(runs, output)
+    except Exception as e:
+        failed.append((name, f"{type(e).__name__}: {e}"))
+        log.error("[%d/%d] %s: FAILED (%s: %s)", counter[0], total, name, type(e).__name__, e)
+        return
     log.info("[%d/%d] %s: %s", counter[0], total, output.name, output.summary)
 
 
@@ -51,18 +65,24 @@ def threads_per_job(workers: int) -> int:
 
 
 def run_local(jobs: Sequence[Job], runs: Path, workers: int,
-              stop_requested: Callable[[], bool]) -> None:
+              stop_requested: Callable[[], bool]) -> Failures:
     """Run `jobs` in `workers` processes; `stop_requested` is polled (the caller's signal
-    handler sets it) and stops the run promptly with Interrupted."""
+    handler sets it) and stops the run promptly with Interrupted. Returns the jobs that
+    failed (the others are written)."""
+    failed: Failures = []
     if not jobs:
-        return
+        return failed
     runs.mkdir(parents=True, exist_ok=True)
     ctx = mp.get_context("spawn")   # no fork of a process that may hold OpenMP threads
     stop = ctx.Event()
     threads = threads_per_job(workers)
     bar, counter = _bar(len(jobs)), [0]
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init,
-                               initargs=(stop,))
+
+    def new_pool():
+        return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init,
+                                   initargs=(stop,))
+
+    pool = new_pool()
     futures = {}
     try:
         todo = list(jobs)
@@ -72,11 +92,15 @@ def run_local(jobs: Sequence[Job], runs: Path, workers: int,
                 j = todo.pop(0)
                 futures[pool.submit(run_job, j, threads)] = j
             done, _ = wait(list(futures), timeout=0.2, return_when=FIRST_COMPLETED)
+            for f in done:
+                _finish(futures.pop(f).name, f.result, runs, bar, counter, len(jobs), failed)
+            # A worker that died (a crash in the core, the OOM killer) breaks the pool and
+            # fails the jobs in flight: a fresh one runs the rest.
+            if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
+                pool.shutdown(wait=False, cancel_futures=True)
+                pool = new_pool()
             if stop_requested():
                 raise Interrupted()
-            for f in done:
-                futures.pop(f)
-                _finish(f.result(), runs, bar, counter, len(jobs))
     except BaseException:
         stop.set()
         for f in futures:
@@ -91,15 +115,17 @@ def run_local(jobs: Sequence[Job], runs: Path, workers: int,
     finally:
         bar.close()
     pool.shutdown(wait=True)
+    return failed
 
 
 def run_dask(jobs: Sequence[Job], runs: Path, scheduler, stop_requested: Callable[[], bool],
-             threads: int = 0) -> None:
+             threads: int = 0) -> Failures:
     """Run `jobs` on a Dask cluster: `scheduler` is an address (tcp://host:8786) or an
     existing distributed.Client. Results come back to this process, which writes them,
-    so the workers need no shared file system."""
+    so the workers need no shared file system. Returns the jobs that failed."""
+    failed: Failures = []
     if not jobs:
-        return
+        return failed
     try:
         from distributed import Client, wait as dask_wait
     except ImportError:
@@ -113,6 +139,7 @@ def run_dask(jobs: Sequence[Job], runs: Path, scheduler, stop_requested: Callabl
     bar, counter = _bar(len(jobs)), [0]
     futures = [client.submit(run_job, j, threads, key=f"agplan-{j.name}", pure=False)
                for j in jobs]
+    names = {f.key: j.name for f, j in zip(futures, jobs)}
     try:
         remaining = list(futures)
         while remaining:
@@ -123,7 +150,7 @@ def run_dask(jobs: Sequence[Job], runs: Path, scheduler, stop_requested: Callabl
             if stop_requested():
                 raise Interrupted()
             for f in done:
-                _finish(f.result(), runs, bar, counter, len(jobs))
+                _finish(names[f.key], f.result, runs, bar, counter, len(jobs), failed)
             remaining = list(rest)
     except BaseException:
         client.cancel(futures)
@@ -132,3 +159,4 @@ def run_dask(jobs: Sequence[Job], runs: Path, scheduler, stop_requested: Callabl
         bar.close()
         if own:
             client.close()
+    return failed

@@ -292,9 +292,10 @@ def _sensitivity_verdict(facs: Dict[str, Optional[float]], seed: Dict[str, Optio
 # ----------------------------------------------------------------------- the report
 
 def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, selection,
-                 quick: bool, wall_s: Optional[float] = None, figures: bool = True) -> Path:
+                 quick: bool, wall_s: Optional[float] = None, figures: bool = True,
+                 failed: Sequence = (), skipped: Optional[Dict[str, str]] = None) -> Path:
     """Write out/report.md, out/*.csv and out/figures/*.png from the rows; return the
-    report's path."""
+    report's path. `failed` (job name, error) and `skipped` (planner: why) are listed."""
     out.mkdir(parents=True, exist_ok=True)
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
@@ -766,6 +767,13 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
         "`controls/guided`); the summary shows the first two side by side, the tables all. "
         "Medians and ranges are over the feasible seeds (over all seeds where none is).", "",
     ]
+    if failed or skipped:
+        head += ["## Not in this report", ""]
+        head += [f"- planner `{n}` skipped: {why}" for n, why in sorted((skipped or {}).items())]
+        head += [f"- job `{n}` failed: {err.splitlines()[0] if err else ''}" for n, err in failed]
+        if failed:
+            head += ["", f"{len(failed)} job(s) failed; the same command plans them again."]
+        head += [""]
     body = head + ["## Summary", "", summary, ""]
     body += ["## Tables", ""] + [s + "\n" for s in sections]
     if figs:
