@@ -348,3 +348,15 @@ def test_a_failing_job_is_reported_and_the_others_go_on(tmp_path, monkeypatch, c
     failed = run_local([bad, good], tmp_path / "runs", 1, lambda: False)
     assert [n for n, _ in failed] == [bad.name]
     assert not pending([good], tmp_path / "runs")
+
+
+def test_ctrl_c_while_the_report_is_built_still_exits_130(tmp_path, monkeypatch, capsys):
+    import agplan.reproduce as rp
+
+    def reproduce(out, **kw):   # the signal arrives after the last poll of stop_requested
+        os.kill(os.getpid(), signal.SIGINT)
+        return Path(out) / "report.md"
+
+    monkeypatch.setattr(rp, "reproduce", reproduce)
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--seeds", "1"]) == 130
+    assert "interrupted" in capsys.readouterr().err

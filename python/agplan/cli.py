@@ -280,18 +280,24 @@ def _cmd_reproduce(args) -> int:
                               scheduler=args.scheduler, figures=not args.no_figures,
                               stop_requested=lambda: stop["signal"] is not None)
     except rp.Interrupted:
-        print(f"agplan: interrupted; the finished jobs are in {args.out}/runs, and the same "
-              f"command resumes", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        report = None
     except rp.JobsFailed as e:
-        print(e.report)
-        print(f"agplan: {e}; {e.report} lists them, and the same command plans them again",
-              file=sys.stderr)
-        return EXIT_JOBS_FAILED
+        report = e
     finally:
         for sig, h in old.items():
             signal.signal(sig, h)
         log.removeHandler(handler)
+    # A Ctrl-C that came after the last poll (while the report was built or the pool shut
+    # down) only set the flag: it is still an interruption.
+    if report is None or stop["signal"] is not None:
+        print(f"agplan: interrupted; the finished jobs are in {args.out}/runs, and the same "
+              f"command resumes", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if isinstance(report, rp.JobsFailed):
+        print(report.report)
+        print(f"agplan: {report}; {report.report} lists them, and the same command plans "
+              f"them again", file=sys.stderr)
+        return EXIT_JOBS_FAILED
     print(report)
     return EXIT_FEASIBLE
 
