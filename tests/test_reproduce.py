@@ -360,3 +360,45 @@ def test_ctrl_c_while_the_report_is_built_still_exits_130(tmp_path, monkeypatch,
     monkeypatch.setattr(rp, "reproduce", reproduce)
     assert main(["reproduce", "--out", str(tmp_path / "r"), "--seeds", "1"]) == 130
     assert "interrupted" in capsys.readouterr().err
+
+
+def test_dask_poll_survives_distributeds_timeout_and_writes_its_jobs_before_a_stop(
+        tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    from agplan.reproduce.execute import Interrupted
+    from agplan.reproduce.jobs import JobOutput
+
+    class OldTimeout(Exception):   # asyncio's TimeoutError before Python 3.11
+        pass
+
+    class Future:
+        def __init__(self, key, job):
+            self.key, self.job = key, job
+
+        def result(self):
+            return JobOutput(self.job.name, files={"result.json": b"{}"}, summary="ok")
+
+    class Client:
+        def submit(self, fn, job, threads, key, pure):
+            return Future(key, job)
+
+        def cancel(self, futures):
+            pass
+
+    polls = []
+
+    def wait(fs, timeout, return_when):
+        polls.append(len(fs))
+        if len(polls) == 1:
+            raise OldTimeout()
+        return {fs[0]}, set(fs[1:])
+
+    monkeypatch.setattr(distributed, "Client", Client)
+    monkeypatch.setattr(distributed, "wait", wait)
+    monkeypatch.setattr(distributed, "TimeoutError", OldTimeout)
+    jobs = [Job(1, "aiwpso", s, "tracker", "guided", 4, 3, 2) for s in (1, 2)]
+    # Ctrl-C arrives while the first job's result comes in: it is written all the same.
+    with pytest.raises(Interrupted):
+        run_dask(jobs, tmp_path, Client(), stop_requested=lambda: len(polls) >= 2)
+    assert polls == [2, 2]
+    assert pending(jobs, tmp_path) == jobs[1:]

@@ -7,6 +7,7 @@ exactly when its folder exists, whatever the executor; Ctrl-C cancels the runnin
 """
 from __future__ import annotations
 
+import asyncio
 import logging
 import multiprocessing as mp
 import os
@@ -127,9 +128,13 @@ def run_dask(jobs: Sequence[Job], runs: Path, scheduler, stop_requested: Callabl
     if not jobs:
         return failed
     try:
+        import distributed
         from distributed import Client, wait as dask_wait
     except ImportError:
         raise ValueError("--scheduler needs the extra 'dask': pip install 'agplan[dask]'") from None
+    # Before Python 3.11 the wait's timeout is asyncio's (distributed's) TimeoutError, not
+    # the builtin one.
+    timeouts = (TimeoutError, asyncio.TimeoutError, getattr(distributed, "TimeoutError", TimeoutError))
     runs.mkdir(parents=True, exist_ok=True)
     own = not isinstance(scheduler, Client)
     try:
@@ -145,13 +150,14 @@ def run_dask(jobs: Sequence[Job], runs: Path, scheduler, stop_requested: Callabl
         while remaining:
             try:
                 done, rest = dask_wait(remaining, timeout=0.2, return_when="FIRST_COMPLETED")
-            except TimeoutError:
+            except timeouts:
                 done, rest = set(), remaining
-            if stop_requested():
-                raise Interrupted()
+            # The jobs of this poll are written before a stop: they are done.
             for f in done:
                 _finish(names[f.key], f.result, runs, bar, counter, len(jobs), failed)
             remaining = list(rest)
+            if stop_requested():
+                raise Interrupted()
     except BaseException:
         client.cancel(futures)
         raise
