@@ -402,3 +402,18 @@ def test_dask_poll_survives_distributeds_timeout_and_writes_its_jobs_before_a_st
         run_dask(jobs, tmp_path, Client(), stop_requested=lambda: len(polls) >= 2)
     assert polls == [2, 2]
     assert pending(jobs, tmp_path) == jobs[1:]
+
+
+def test_sub_millimetre_goal_deviations_are_compared_in_metres(tmp_path):
+    rows = []
+    for s in (1, 2, 3):
+        rows += [_row(seed=s, goal_deviation_ugv_m=1e-4, goal_deviation_uav_m=0.5),
+                 _row("apso", seed=s, goal_deviation_ugv_m=4e-4, goal_deviation_uav_m=1.0)]
+    _verdicts(tmp_path, rows, ["exp7"])
+    with open(tmp_path / "exp7.csv") as fh:
+        got = {r["quantity"]: r for r in csv.DictReader(fh)
+               if (r["encoding"], r["init"]) == ("tracker", "guided")}
+    ugv = got["goal_deviation_ugv_m"]
+    assert ugv["change_pct"] == "" and float(ugv["change_m"]) == pytest.approx(-3e-4)
+    assert "-0.0003 m" in (tmp_path / "report.md").read_text()
+    assert float(got["goal_deviation_uav_m"]["change_pct"]) == pytest.approx(-50.0)

@@ -629,15 +629,22 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 a = R.stat(key, planner="apso", variant=v)
                 b = R.stat(key, variant=v)
                 ch = pct_change(b and b["median"], a and a["median"])
+                dm = None
+                # Both on their goals within a millimetre: a percentage of a few tenths of
+                # a millimetre is noise, so the change is the difference in metres.
+                if key.startswith("goal_deviation") and a and b and \
+                        max(abs(a["median"]), abs(b["median"])) < 1e-3:
+                    ch, dm = None, b["median"] - a["median"]
                 pa = paper.EXP7.get(key)
                 pb = paper.EXP7_AIWPSO_F_UAV_D if key == "F_UAV_D" else paper.TABLE6[1].get(key) \
                     if key.startswith("F") else paper.EXP6["smoothed"].get(key)
                 pch = pct_change(pb, pa) if pa is not None and pb is not None else None
-                t7.add([VARIANT_LABEL[v], key, fmt_stat(a, 2), fmt_stat(b, 2), _fmt_pct(ch),
+                t7.add([VARIANT_LABEL[v], key, fmt_stat(a, 2), fmt_stat(b, 2),
+                        _fmt_pct(ch) if dm is None else f"{dm:+.3g} m",
                         fmt_num(pa, 2) if pa is not None else "-", _fmt_pct(pch)],
                        {"encoding": v[0], "init": v[1], "quantity": key, **_stat_cols("apso", a),
-                        **_stat_cols("aiwpso", b), "change_pct": ch, "paper_apso": pa,
-                        "paper_change_pct": pch})
+                        **_stat_cols("aiwpso", b), "change_pct": ch, "change_m": dm,
+                        "paper_apso": pa, "paper_change_pct": pch})
         sections.append(t7.write(out))
         c = Claim("5.5", "APSO misses the goal (UGV / UAV), AIWPSO does not",
                   "19.38 m / 10.61 m")
