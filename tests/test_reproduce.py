@@ -417,3 +417,12 @@ def test_sub_millimetre_goal_deviations_are_compared_in_metres(tmp_path):
     assert ugv["change_pct"] == "" and float(ugv["change_m"]) == pytest.approx(-3e-4)
     assert "-0.0003 m" in (tmp_path / "report.md").read_text()
     assert float(got["goal_deviation_uav_m"]["change_pct"]) == pytest.approx(-50.0)
+
+
+def test_verdicts_count_the_seeds_that_were_tested(tmp_path):
+    seeds = [1, 2, 3, 4, 5]
+    # Two of AIWPSO's five seeds are infeasible: the test compares 3 against 5.
+    rows = [_row(seed=s, F=900.0 + s, feasible=s > 2) for s in seeds]
+    rows += [_row("pso", seed=s, F=1000.0 + s) for s in seeds]
+    v = _verdicts(tmp_path, rows, ["exp5"], seeds)["AIWPSO's F is below standard PSO's"]
+    assert "3 / 5 seeds" in v and "5 seeds each" not in v, v

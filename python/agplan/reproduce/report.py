@@ -173,7 +173,10 @@ def _compare(key: str, a: List[dict], b: List[dict], names: Sequence[str]):
     """The rank test of `key` over the judged rows of a against b, and why there is none."""
     xa = [r[key] for r in Runs.judged(a)]
     xb = [r[key] for r in Runs.judged(b)]
-    return rank_test(xa, xb), untested(xa, xb, names)
+    test = rank_test(xa, xb)
+    if test is not None:   # the seeds tested: those left after the feasibility filter
+        test["n"] = (len(xa), len(xb))
+    return test, untested(xa, xb, names)
 
 
 def _p_cell(test: Optional[dict], why: Optional[str]) -> str:
@@ -192,7 +195,12 @@ def _direction_verdict(what: str, paper_pct: float, ours: Optional[float],
     sig = test is not None and test["p"] < 0.05
     size = abs(ours) >= 0.5 * abs(paper_pct)
     why = why or "fewer than 2 seeds a side"
-    ptxt = f" (untested: {why})" if test is None else f" (Mann-Whitney p = {test['p']:.2g}, {k} seeds each)"
+    if test is None:
+        ptxt = f" (untested: {why})"
+    else:
+        na, nb = test.get("n", (k, k))
+        ptxt = (f" (Mann-Whitney p = {test['p']:.2g}, "
+                + (f"{na} seeds each)" if na == nb else f"{na} / {nb} seeds)"))
     if test is None and same:
         return (f"Same direction, untested ({why}): {what} changes by "
                 f"{ours:+.1f} % against the paper's {paper_pct:+.1f} %.")
