@@ -426,3 +426,16 @@ def test_verdicts_count_the_seeds_that_were_tested(tmp_path):
     rows += [_row("pso", seed=s, F=1000.0 + s) for s in seeds]
     v = _verdicts(tmp_path, rows, ["exp5"], seeds)["AIWPSO's F is below standard PSO's"]
     assert "3 / 5 seeds" in v and "5 seeds each" not in v, v
+
+
+def test_no_ratio_to_an_infeasible_ipopt_plan(tmp_path):
+    rows = [_row(seed=s, F=1000.0) for s in (1, 2)]
+    for feasible in (True, False):
+        ipopt = _row("ipopt", None, seed=0, F=800.0, feasible=feasible)
+        _verdicts(tmp_path, rows + [ipopt], ["exp1", "ipopt"], (1, 2))
+        with open(tmp_path / "planners.csv") as fh:
+            got = [r["F_over_ipopt"] for r in csv.DictReader(fh) if r["planner"] == "aiwpso"]
+        assert got == (["1.25"] if feasible else [""]), (feasible, got)
+        with open(tmp_path / "summary.csv") as fh:
+            v = [r["verdict"] for r in csv.DictReader(fh) if "ceiling" in r["claim"]]
+        assert v and v[0].startswith("Measured" if feasible else "Not measured"), v

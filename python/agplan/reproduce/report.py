@@ -317,8 +317,9 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
     ceiling = {e: r for e, r in ceiling.items() if r is not None}
 
     def ipopt_F(e):
+        # An infeasible IPOPT plan is no ceiling: its F holds constraint penalties.
         r = ceiling.get(e)
-        return None if r is None else r["F"]
+        return None if r is None or not r["feasible"] else r["F"]
 
     sel = set(selection)
     # ---- every planner, per experiment
@@ -356,7 +357,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
     t.note = ("\"F without terminal\" is F less the terminal penalties of Eq. (9) and (14) "
               "(10⁷ per metre of goal miss): what F would be if both vehicles arrived. "
               "\"F / ipopt\" is the median F over the F of `--planner ipopt` on the same "
-              "experiment (the gradient-based ceiling)"
+              "experiment (the gradient-based ceiling; n/a where IPOPT's plan is infeasible)"
               + (f"; in --quick, IPOPT stops after {budget.ipopt_max_iter} iterations, so "
                  "it is no ceiling and the ratio only shows the wiring." if quick else "."))
     sections.append(t.write(out))
@@ -718,6 +719,8 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
         for v in (DEFAULT, PAPER_SETUP):
             c.ours[VARIANT_LABEL[v]] = _fmt_ratio(_ratio(R.median("F", variant=v), ipopt_F(1)))
         c.verdict = ("Wiring only: IPOPT was capped for --quick." if quick else
+                     "Not measured: IPOPT's plan of Experiment 1 is infeasible, so it is no "
+                     "ceiling." if ipopt_F(1) is None else
                      "Measured: the ratio says how far the swarm is from a local optimum of the NLP.")
         claims.append(c)
 
