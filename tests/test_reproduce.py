@@ -199,3 +199,243 @@ def test_quick_report_has_every_table_and_figure(tmp_path):
                  "--only", "exp5,pareto", "--no-figures"]) == 0
     assert (out / "summary.csv").read_text() == before
     assert time.perf_counter() - t0 < first
+
+
+# ---------------------------------------------------------------- verdicts on made-up rows
+
+def _row(planner="aiwpso", variant=("tracker", "guided"), seed=1, group=4, smooth=True,
+         experiment=1, **values):
+    from agplan.reproduce.report import METRICS, TERMS
+    row = {"job": f"{planner}-{variant}-{group}-{seed}-{smooth}", "dir": "", "experiment": experiment,
+           "planner": planner, "encoding": variant[0] if variant else "-",
+           "init": variant[1] if variant else "-", "group": group, "seed": seed, "smooth": smooth,
+           "status": "ok", "feasible": True, "smoothing": "smoothed", "runtime_s": 1.0,
+           "optimize_s": 1.0, "history": [], "swarm_terms": None, "raw_F": None}
+    for k in TERMS + ("F_no_terminal",):
+        row[k] = 1000.0
+    for k in METRICS:
+        row[k] = row["raw_" + k] = 0.0
+    row.update(values)
+    return row
+
+
+def _verdicts(tmp_path, rows, selection, seeds=(1, 2, 3)):
+    from agplan.reproduce.report import build_report
+    build_report(rows, tmp_path, seeds=list(seeds), budget=TINY, selection=selection,
+                 quick=False, figures=False)
+    with open(tmp_path / "summary.csv") as fh:
+        return {r["claim"]: r["verdict"] for r in csv.DictReader(fh)}
+
+
+def test_apso_goal_miss_counts_only_where_aiwpso_reaches_its_goal(tmp_path):
+    paper = ("controls", "random")
+    rows = []
+    for s in (1, 2, 3):
+        rows += [_row(seed=s), _row("apso", seed=s),
+                 # The paper's setup: APSO misses by 19 m, but AIWPSO by 941 m.
+                 _row(variant=paper, seed=s, goal_deviation_ugv_m=941.0 + s),
+                 _row("apso", paper, seed=s, goal_deviation_ugv_m=19.0 + s)]
+    v = _verdicts(tmp_path, rows, ["exp7"])["APSO misses the goal (UGV / UAV), AIWPSO does not"]
+    assert not v.startswith("Supported"), v
+    assert "943.00 m" in v and "cannot be judged" in v, v
+    # Where AIWPSO does reach its goal, APSO's miss supports the claim.
+    rows = [r for r in rows if r["encoding"] != "controls"]
+    rows += [_row(variant=paper, seed=s) for s in (1, 2, 3)]
+    rows += [_row("apso", paper, seed=s, goal_deviation_ugv_m=19.0) for s in (1, 2, 3)]
+    v = _verdicts(tmp_path, rows, ["exp7"])["APSO misses the goal (UGV / UAV), AIWPSO does not"]
+    assert v.startswith("Supported with controls/random only"), v
+
+
+def _sensitivity_rows(factors, noise):
+    """Every weight group's runs: each term rises linearly over the groups to `factors`
+    (max / min) and every seed multiplies it by its `noise`."""
+    rows = []
+    for g in range(1, 8):
+        for s, n in enumerate(noise, 1):
+            vals = {k: 1000.0 * (1 + (f - 1) * (g - 1) / 6) * n for k, f in factors.items()}
+            rows.append(_row(seed=s, group=g, **vals))
+    return rows
+
+
+def test_sensitivity_verdict_weighs_the_gap_against_seed_noise_and_the_papers_size(tmp_path):
+    claim = ("Energy and height terms are more sensitive to the weights than the length terms "
+             "(variation factors 4.1-7.3 against 2.3)")
+    ours = {"F_UAV_H": 1.46, "F_UAV_E": 1.2, "F_UGV_E": 1.09, "F_UGV_D": 1.02, "F_UAV_D": 1.01}
+    # 1.09 against 1.02, while the seeds of one group spread by x1.1: noise.
+    v = _verdicts(tmp_path, _sensitivity_rows(ours, (0.95, 1.0, 1.05)), ["sensitivity"])[claim]
+    assert v.startswith("Not distinguishable from seed noise"), v
+    # The same factors with quiet seeds: the order holds, the paper's size (2.3-7.3) does not.
+    v = _verdicts(tmp_path, _sensitivity_rows(ours, (1.0, 1.001, 1.002)), ["sensitivity"])[claim]
+    assert v.startswith("Order holds, size does not") and "1.01-1.46" in v, v
+    theirs = {"F_UAV_H": 7.3, "F_UAV_E": 6.5, "F_UGV_E": 4.1, "F_UGV_D": 2.3, "F_UAV_D": 2.3}
+    v = _verdicts(tmp_path, _sensitivity_rows(theirs, (1.0, 1.001, 1.002)), ["sensitivity"])[claim]
+    assert v.startswith("Supported"), v
+    swapped = {**theirs, "F_UGV_E": 2.0}
+    v = _verdicts(tmp_path, _sensitivity_rows(swapped, (1.0, 1.001, 1.002)), ["sensitivity"])[claim]
+    assert v.startswith("Not supported"), v
+
+
+def test_rank_test_makes_no_test_on_a_sample_of_one_value(tmp_path):
+    from agplan.reproduce.stats import rank_test, untested
+    same, spread = [5.0] * 5, [6.0, 7.0, 8.0, 9.0, 10.0]
+    assert rank_test(same, spread) is None and rank_test(spread, same) is None
+    assert untested(same, spread, ("AIWPSO", "PSO")) == "AIWPSO identical on every seed"
+    assert rank_test([1.0], spread) is None and "fewer than 2" in untested([1.0], spread)
+    t = rank_test([1.0, 2.0, 3.0, 4.0, 5.0], spread)
+    assert t is not None and t["p"] < 0.05 and untested([1.0, 2.0], spread) is None
+    # The verdicts and the table say so instead of quoting the tie correction's p.
+    seeds = [1, 2, 3, 4, 5]
+    rows = [_row(seed=s, F=900.0) for s in seeds]
+    rows += [_row("pso", seed=s, F=1000.0 + s) for s in seeds]
+    v = _verdicts(tmp_path, rows, ["exp5"], seeds)["AIWPSO's F is below standard PSO's"]
+    assert "AIWPSO identical on every seed" in v and "p =" not in v, v
+    assert "AIWPSO identical on every seed" in (tmp_path / "report.md").read_text()
+
+
+def test_an_incomplete_or_unreadable_job_folder_is_pending_and_replaced(tmp_path):
+    from agplan.reproduce.jobs import JobOutput, clean_stale, write_job
+    runs = tmp_path / "runs"
+    jobs = [Job(1, "aiwpso", s, "tracker", "guided", 4, 3, 2) for s in (1, 2, 3)]
+    good = {"result.json": b'{"status": "ok", "feasible": true}', "trajectory.csv": b"t\n0\n"}
+    write_job(runs, JobOutput(jobs[0].name, files=good))
+    # A crash left a folder without result.json, another with a truncated one.
+    (runs / jobs[1].name).mkdir()
+    (runs / jobs[1].name / "trajectory.csv").write_text("t\n")
+    (runs / jobs[2].name).mkdir()
+    (runs / jobs[2].name / "result.json").write_text('{"status": "o')
+    assert pending(jobs, runs) == jobs[1:]
+    assert [r["job"] for r in load_rows(runs, jobs)] == [jobs[0].name]
+    for j in jobs[1:]:
+        write_job(runs, JobOutput(j.name, files=good))
+        assert sorted(p.name for p in (runs / j.name).iterdir()) == ["result.json", "trajectory.csv"]
+    assert not pending(jobs, runs)
+    # Scratch folders of a dead writer go; those of a live process stay.
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    for name in (f".x.tmp-{dead}", f".x.old-{dead}", f".y.tmp-{os.getppid()}"):
+        (runs / name).mkdir()
+        (runs / name / "result.json").write_text("{}")
+    assert sorted(clean_stale(runs)) == [f".x.old-{dead}", f".x.tmp-{dead}"]
+    assert (runs / f".y.tmp-{os.getppid()}").is_dir()
+
+
+def test_a_failing_job_is_reported_and_the_others_go_on(tmp_path, monkeypatch, capsys):
+    import agplan.planners
+    import agplan.reproduce as rp
+    good = Job(1, "aiwpso", 1, "tracker", "guided", 4, TINY.particles, TINY.iterations)
+    bad = replace(good, encoding="bogus")     # passes the job list, raises in the planner
+    rrt = Job(1, "rrtstar", 1)
+    monkeypatch.setattr(rp, "jobs_for", lambda selection, seeds, budget: [bad, good, rrt])
+    real_get = agplan.planners.get
+
+    def get(name):   # a build without OMPL
+        if name == "rrtstar":
+            raise ValueError("planner 'rrtstar' is not available in this build: no OMPL")
+        return real_get(name)
+
+    monkeypatch.setattr(agplan.planners, "get", get)
+    out = tmp_path / "r"
+    assert main(["reproduce", "--out", str(out), "--seeds", "1", "--only", "exp1",
+                 "--no-figures"]) == 1
+    err = capsys.readouterr().err
+    assert "1 job(s) failed" in err and bad.name in err
+    assert not pending([good], out / "runs") and pending([bad], out / "runs") == [bad]
+    report = (out / "report.md").read_text()
+    assert f"job `{bad.name}` failed: ValueError" in report and "bogus" in report
+    assert "planner `rrtstar` skipped" in report and "no OMPL" in report
+    assert rrt.name not in report
+    # The executor alone: the failure is returned, the good job written.
+    failed = run_local([bad, good], tmp_path / "runs", 1, lambda: False)
+    assert [n for n, _ in failed] == [bad.name]
+    assert not pending([good], tmp_path / "runs")
+
+
+def test_ctrl_c_while_the_report_is_built_still_exits_130(tmp_path, monkeypatch, capsys):
+    import agplan.reproduce as rp
+
+    def reproduce(out, **kw):   # the signal arrives after the last poll of stop_requested
+        os.kill(os.getpid(), signal.SIGINT)
+        return Path(out) / "report.md"
+
+    monkeypatch.setattr(rp, "reproduce", reproduce)
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--seeds", "1"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_dask_poll_survives_distributeds_timeout_and_writes_its_jobs_before_a_stop(
+        tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    from agplan.reproduce.execute import Interrupted
+    from agplan.reproduce.jobs import JobOutput
+
+    class OldTimeout(Exception):   # asyncio's TimeoutError before Python 3.11
+        pass
+
+    class Future:
+        def __init__(self, key, job):
+            self.key, self.job = key, job
+
+        def result(self):
+            return JobOutput(self.job.name, files={"result.json": b"{}"}, summary="ok")
+
+    class Client:
+        def submit(self, fn, job, threads, key, pure):
+            return Future(key, job)
+
+        def cancel(self, futures):
+            pass
+
+    polls = []
+
+    def wait(fs, timeout, return_when):
+        polls.append(len(fs))
+        if len(polls) == 1:
+            raise OldTimeout()
+        return {fs[0]}, set(fs[1:])
+
+    monkeypatch.setattr(distributed, "Client", Client)
+    monkeypatch.setattr(distributed, "wait", wait)
+    monkeypatch.setattr(distributed, "TimeoutError", OldTimeout)
+    jobs = [Job(1, "aiwpso", s, "tracker", "guided", 4, 3, 2) for s in (1, 2)]
+    # Ctrl-C arrives while the first job's result comes in: it is written all the same.
+    with pytest.raises(Interrupted):
+        run_dask(jobs, tmp_path, Client(), stop_requested=lambda: len(polls) >= 2)
+    assert polls == [2, 2]
+    assert pending(jobs, tmp_path) == jobs[1:]
+
+
+def test_sub_millimetre_goal_deviations_are_compared_in_metres(tmp_path):
+    rows = []
+    for s in (1, 2, 3):
+        rows += [_row(seed=s, goal_deviation_ugv_m=1e-4, goal_deviation_uav_m=0.5),
+                 _row("apso", seed=s, goal_deviation_ugv_m=4e-4, goal_deviation_uav_m=1.0)]
+    _verdicts(tmp_path, rows, ["exp7"])
+    with open(tmp_path / "exp7.csv") as fh:
+        got = {r["quantity"]: r for r in csv.DictReader(fh)
+               if (r["encoding"], r["init"]) == ("tracker", "guided")}
+    ugv = got["goal_deviation_ugv_m"]
+    assert ugv["change_pct"] == "" and float(ugv["change_m"]) == pytest.approx(-3e-4)
+    assert "-0.0003 m" in (tmp_path / "report.md").read_text()
+    assert float(got["goal_deviation_uav_m"]["change_pct"]) == pytest.approx(-50.0)
+
+
+def test_verdicts_count_the_seeds_that_were_tested(tmp_path):
+    seeds = [1, 2, 3, 4, 5]
+    # Two of AIWPSO's five seeds are infeasible: the test compares 3 against 5.
+    rows = [_row(seed=s, F=900.0 + s, feasible=s > 2) for s in seeds]
+    rows += [_row("pso", seed=s, F=1000.0 + s) for s in seeds]
+    v = _verdicts(tmp_path, rows, ["exp5"], seeds)["AIWPSO's F is below standard PSO's"]
+    assert "3 / 5 seeds" in v and "5 seeds each" not in v, v
+
+
+def test_no_ratio_to_an_infeasible_ipopt_plan(tmp_path):
+    rows = [_row(seed=s, F=1000.0) for s in (1, 2)]
+    for feasible in (True, False):
+        ipopt = _row("ipopt", None, seed=0, F=800.0, feasible=feasible)
+        _verdicts(tmp_path, rows + [ipopt], ["exp1", "ipopt"], (1, 2))
+        with open(tmp_path / "planners.csv") as fh:
+            got = [r["F_over_ipopt"] for r in csv.DictReader(fh) if r["planner"] == "aiwpso"]
+        assert got == (["1.25"] if feasible else [""]), (feasible, got)
+        with open(tmp_path / "summary.csv") as fh:
+            v = [r["verdict"] for r in csv.DictReader(fh) if "ceiling" in r["claim"]]
+        assert v and v[0].startswith("Measured" if feasible else "Not measured"), v

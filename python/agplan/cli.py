@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 EXIT_FEASIBLE, EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_JOBS_FAILED = 1   # reproduce: some jobs raised; the report has the rest
 
 # How many violations the plan summary prints (`agplan verify DIR` prints them all).
 SUMMARY_VIOLATIONS = 10
@@ -279,13 +280,24 @@ def _cmd_reproduce(args) -> int:
                               scheduler=args.scheduler, figures=not args.no_figures,
                               stop_requested=lambda: stop["signal"] is not None)
     except rp.Interrupted:
-        print(f"agplan: interrupted; the finished jobs are in {args.out}/runs, and the same "
-              f"command resumes", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        report = None
+    except rp.JobsFailed as e:
+        report = e
     finally:
         for sig, h in old.items():
             signal.signal(sig, h)
         log.removeHandler(handler)
+    # A Ctrl-C that came after the last poll (while the report was built or the pool shut
+    # down) only set the flag: it is still an interruption.
+    if report is None or stop["signal"] is not None:
+        print(f"agplan: interrupted; the finished jobs are in {args.out}/runs, and the same "
+              f"command resumes", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if isinstance(report, rp.JobsFailed):
+        print(report.report)
+        print(f"agplan: {report}; {report.report} lists them, and the same command plans "
+              f"them again", file=sys.stderr)
+        return EXIT_JOBS_FAILED
     print(report)
     return EXIT_FEASIBLE
 

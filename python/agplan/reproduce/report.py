@@ -8,7 +8,6 @@ when none is feasible), so that one run's constraint penalty does not swamp a me
 from __future__ import annotations
 
 import csv
-import json
 import math
 import shutil
 from pathlib import Path
@@ -17,8 +16,8 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from . import paper
-from .jobs import DEFAULT_GROUP, VARIANTS, Job
-from .stats import describe, fmt_num, fmt_stat, pareto_mask, pct_change, rank_test
+from .jobs import DEFAULT_GROUP, VARIANTS, Job, read_result
+from .stats import describe, fmt_num, fmt_stat, pareto_mask, pct_change, rank_test, untested
 
 __all__ = ["load_rows", "build_report", "TERMS"]
 
@@ -40,10 +39,9 @@ def load_rows(runs: Path, jobs: Sequence[Job]) -> List[dict]:
     penalties, the terms, metrics (smoothed and raw), runtime, history, swarm terms."""
     rows = []
     for job in jobs:
-        path = runs / job.name / "result.json"
-        if not path.is_file():
+        doc = read_result(runs / job.name)
+        if doc is None:
             continue
-        doc = json.loads(path.read_text())
         obj, met = doc.get("objective") or {}, doc.get("metrics") or {}
         raw = doc.get("raw") or {}
         row = {"job": job.name, "dir": str(runs / job.name), "experiment": job.experiment,
@@ -171,17 +169,40 @@ class Claim:
         self.verdict = ""
 
 
+def _compare(key: str, a: List[dict], b: List[dict], names: Sequence[str]):
+    """The rank test of `key` over the judged rows of a against b, and why there is none."""
+    xa = [r[key] for r in Runs.judged(a)]
+    xb = [r[key] for r in Runs.judged(b)]
+    test = rank_test(xa, xb)
+    if test is not None:   # the seeds tested: those left after the feasibility filter
+        test["n"] = (len(xa), len(xb))
+    return test, untested(xa, xb, names)
+
+
+def _p_cell(test: Optional[dict], why: Optional[str]) -> str:
+    if test is not None:
+        return f"{test['p']:.3g}"
+    return "n/a" if why is None or why.startswith("fewer") else why
+
+
 def _direction_verdict(what: str, paper_pct: float, ours: Optional[float],
-                       test: Optional[dict], k: int) -> str:
-    """A sentence on a relative claim (a percentage change of the paper's)."""
+                       test: Optional[dict], k: int, why: Optional[str] = None) -> str:
+    """A sentence on a relative claim (a percentage change of the paper's); `why` says
+    why there is no test."""
     if ours is None:
         return f"Not measured: no runs for {what}."
     same = (ours < 0) == (paper_pct < 0) and ours != 0
     sig = test is not None and test["p"] < 0.05
     size = abs(ours) >= 0.5 * abs(paper_pct)
-    ptxt = "" if test is None else f" (Mann-Whitney p = {test['p']:.2g}, {k} seeds each)"
+    why = why or "fewer than 2 seeds a side"
+    if test is None:
+        ptxt = f" (untested: {why})"
+    else:
+        na, nb = test.get("n", (k, k))
+        ptxt = (f" (Mann-Whitney p = {test['p']:.2g}, "
+                + (f"{na} seeds each)" if na == nb else f"{na} / {nb} seeds)"))
     if test is None and same:
-        return (f"Same direction, untested (fewer than 2 seeds a side): {what} changes by "
+        return (f"Same direction, untested ({why}): {what} changes by "
                 f"{ours:+.1f} % against the paper's {paper_pct:+.1f} %.")
     if same and sig and size:
         return f"Supported: {what} changes by {ours:+.1f} % against the paper's {paper_pct:+.1f} %{ptxt}."
@@ -194,12 +215,95 @@ def _direction_verdict(what: str, paper_pct: float, ours: Optional[float],
     return f"Not supported: {what} changes by {ours:+.1f} % where the paper reports {paper_pct:+.1f} %{ptxt}."
 
 
+def _goal_miss(R: "Runs", variant) -> Optional[float]:
+    """AIWPSO's median goal miss on Experiment 1 (the larger of UGV and UAV per run)."""
+    d = describe(max(r["goal_deviation_ugv_m"] or 0.0, r["goal_deviation_uav_m"] or 0.0)
+                 for r in Runs.judged(R.select(variant=variant)))
+    return None if d is None else d["median"]
+
+
+def _goal_miss_verdict(apso: Dict, aiwpso: Dict, tol: float = 1.0) -> str:
+    """Sec. 5.5's "APSO misses the goal, AIWPSO does not", per variant: a variant
+    supports it only where APSO misses by more than `tol` and AIWPSO reaches its goal
+    within `tol`; where AIWPSO misses too, the claim cannot be judged there."""
+    if all(d is None for d in apso.values()):
+        return "Not measured."
+    support, unjudged, reasons = [], [], []
+    for v, d in apso.items():
+        lab, a = VARIANT_LABEL[v], aiwpso.get(v)
+        if d is None:
+            reasons.append(f"{lab} has no APSO runs")
+        elif a is None:
+            unjudged.append(lab)
+            reasons.append(f"{lab} has no AIWPSO runs to compare with")
+        elif a > tol:
+            unjudged.append(lab)
+            reasons.append(f"with {lab} AIWPSO itself misses its goal by {fmt_num(a, 2)} m, "
+                           "so the claim cannot be judged there")
+        elif d > tol:
+            support.append(lab)
+        else:
+            reasons.append(f"with {lab} APSO's segments land on their key points "
+                           f"({fmt_num(d, 2)} m), so it pays in F, not in goal deviation")
+    why = "; ".join(reasons)
+    if support and not reasons:
+        return (f"Supported on {' and '.join(support)}: APSO misses the goal by more than "
+                f"{tol:g} m, AIWPSO reaches it within {tol:g} m.")
+    if support:
+        return (f"Supported with {' and '.join(support)} only: there APSO misses the goal by "
+                f"more than {tol:g} m and AIWPSO reaches it; {why}.")
+    if unjudged and len(unjudged) == len([d for d in apso.values() if d is not None]):
+        return f"Cannot be judged: {why}."
+    return f"Not supported: {why}."
+
+
+def _seed_spread(stats: Sequence[Optional[dict]]) -> Optional[float]:
+    """A term's spread over seeds within one weight group, as a factor (max / min over
+    the seeds), the median over the groups; None without two seeds in any group."""
+    fs = [st["max"] / st["min"] for st in stats if st and st["n"] >= 2 and st["min"] > 0]
+    return float(np.median(fs)) if fs else None
+
+
+def _sensitivity_verdict(facs: Dict[str, Optional[float]], seed: Dict[str, Optional[float]]) -> str:
+    """Sec. 5.2's "energy and height terms vary more with the weights than the length
+    terms": the order of the variation factors, whether the deciding gap (the smallest
+    energy/height factor over the largest length factor) exceeds the seed spread within a
+    group, and whether the factors are of the paper's size."""
+    e_k = [k for k in ("F_UAV_H", "F_UAV_E", "F_UGV_E") if facs.get(k)]
+    d_k = [k for k in ("F_UGV_D", "F_UAV_D") if facs.get(k)]
+    if not e_k or not d_k:
+        return "Not measured."
+    lo = min(e_k, key=lambda k: facs[k])
+    hi = max(d_k, key=lambda k: facs[k])
+    gap = f"{lo} {facs[lo]:.3g} against {hi} {facs[hi]:.3g}"
+    if facs[lo] <= facs[hi]:
+        return f"Not supported: an energy/height factor is not above a length factor ({gap})."
+    noise = [x for x in (seed.get(lo), seed.get(hi)) if x is not None]
+    if not noise:
+        noise_txt = " (seed spread unknown: one seed per group)"
+    elif facs[lo] / facs[hi] <= max(noise) or facs[lo] <= max(noise):
+        return (f"Not distinguishable from seed noise: the deciding difference ({gap}) is "
+                f"below the spread over seeds within a group (×{max(noise):.3g}).")
+    else:
+        noise_txt = f" (beyond the seed spread within a group, ×{max(noise):.3g})"
+    small = [k for k in e_k + d_k if facs[k] < 0.5 * paper.SENSITIVITY_FACTORS[k]]
+    if small:
+        ours = [facs[k] for k in e_k + d_k]
+        theirs = list(paper.SENSITIVITY_FACTORS.values())
+        return (f"Order holds, size does not: every energy/height factor exceeds every length "
+                f"factor ({gap}){noise_txt}, but ours span {min(ours):.3g}-{max(ours):.3g} "
+                f"against the paper's {min(theirs):.3g}-{max(theirs):.3g}.")
+    return (f"Supported: every energy/height factor exceeds every length factor "
+            f"({gap}){noise_txt}.")
+
+
 # ----------------------------------------------------------------------- the report
 
 def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, selection,
-                 quick: bool, wall_s: Optional[float] = None, figures: bool = True) -> Path:
+                 quick: bool, wall_s: Optional[float] = None, figures: bool = True,
+                 failed: Sequence = (), skipped: Optional[Dict[str, str]] = None) -> Path:
     """Write out/report.md, out/*.csv and out/figures/*.png from the rows; return the
-    report's path."""
+    report's path. `failed` (job name, error) and `skipped` (planner: why) are listed."""
     out.mkdir(parents=True, exist_ok=True)
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
@@ -213,8 +317,9 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
     ceiling = {e: r for e, r in ceiling.items() if r is not None}
 
     def ipopt_F(e):
+        # An infeasible IPOPT plan is no ceiling: its F holds constraint penalties.
         r = ceiling.get(e)
-        return None if r is None else r["F"]
+        return None if r is None or not r["feasible"] else r["F"]
 
     sel = set(selection)
     # ---- every planner, per experiment
@@ -252,7 +357,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
     t.note = ("\"F without terminal\" is F less the terminal penalties of Eq. (9) and (14) "
               "(10⁷ per metre of goal miss): what F would be if both vehicles arrived. "
               "\"F / ipopt\" is the median F over the F of `--planner ipopt` on the same "
-              "experiment (the gradient-based ceiling)"
+              "experiment (the gradient-based ceiling; n/a where IPOPT's plan is infeasible)"
               + (f"; in --quick, IPOPT stops after {budget.ipopt_max_iter} iterations, so "
                  "it is no ceiling and the ratio only shows the wiring." if quick else "."))
     sections.append(t.write(out))
@@ -313,12 +418,14 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                    "Table 3, ours (tracker/guided; tracker/random in the CSV) beside the paper's",
                    ["group", "term", "paper", "ours", "ratio"])
         med = {v: {} for v in VARIANTS[:2]}
+        spread = {v: {} for v in VARIANTS[:2]}
         for g in range(1, 8):
             for i, term in enumerate(paper.TERMS5):
                 p = paper.TABLE4[g][i]
                 stats = {v: R.stat(term, variant=v, group=g) for v in VARIANTS[:2]}
                 for v in VARIANTS[:2]:
                     med[v].setdefault(term, {})[g] = stats[v] and stats[v]["median"]
+                    spread[v].setdefault(term, []).append(stats[v])
                 a = stats[DEFAULT]
                 ra = _ratio(a and a["median"], p)
                 t4.add([g, term, fmt_num(p), fmt_stat(a), _fmt_ratio(ra)],
@@ -345,14 +452,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                   "than the length terms (variation factors 4.1-7.3 against 2.3)",
                   "F_UAV_H 7.33, F_UAV_E 6.52, F_UGV_E 4.14 vs F_UGV_D 2.34, F_UAV_D 2.29")
         c.ours[VARIANT_LABEL[DEFAULT]] = ", ".join(f"{k} {_fmt_ratio(v)}" for k, v in facs.items())
-        e_f = [facs[k] for k in ("F_UAV_H", "F_UAV_E", "F_UGV_E") if facs[k]]
-        d_f = [facs[k] for k in ("F_UGV_D", "F_UAV_D") if facs[k]]
-        if e_f and d_f:
-            c.verdict = ("Supported: every energy/height factor exceeds every length factor."
-                         if min(e_f) > max(d_f) else
-                         "Not supported: some energy/height factor is below a length factor.")
-        else:
-            c.verdict = "Not measured."
+        c.verdict = _sensitivity_verdict(facs, {k: _seed_spread(spread[DEFAULT][k]) for k in facs})
         claims.append(c)
         c = Claim("5.2 (Table 4)", "Shifting weight from length to energy (Group 1 → 7) lowers "
                   "F_UGV.D and F_UAV.D and raises F_UGV.E and F_UAV.E",
@@ -441,10 +541,10 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 a = R.stat(term, variant=v)
                 b = R.stat(term, planner="pso", variant=v)
                 ch = pct_change(a and a["median"], b and b["median"])
-                test = rank_test([r[term] for r in Runs.judged(R.select(variant=v))],
-                                 [r[term] for r in Runs.judged(R.select(planner="pso", variant=v))])
+                test, why = _compare(term, R.select(variant=v), R.select(planner="pso", variant=v),
+                                     ("AIWPSO", "PSO"))
                 t5.add([VARIANT_LABEL[v], term, fmt_stat(a), fmt_stat(b), _fmt_pct(ch),
-                        _fmt_pct(paper_pct[term]), "n/a" if test is None else f"{test['p']:.3g}"],
+                        _fmt_pct(paper_pct[term]), _p_cell(test, why)],
                        {"encoding": v[0], "init": v[1], "term": term, **_stat_cols("aiwpso", a),
                         **_stat_cols("pso", b), "change_pct": ch, "paper_pct": paper_pct[term],
                         "p": test and test["p"]})
@@ -456,11 +556,11 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 ch = pct_change(R.median(term, variant=v), R.median(term, planner="pso", variant=v))
                 res[v] = ch
                 c.ours[VARIANT_LABEL[v]] = _fmt_pct(ch)
-            test = rank_test([r[term] for r in Runs.judged(R.select(variant=DEFAULT))],
-                             [r[term] for r in Runs.judged(R.select(planner="pso", variant=DEFAULT))])
+            test, why = _compare(term, R.select(variant=DEFAULT),
+                                 R.select(planner="pso", variant=DEFAULT), ("AIWPSO", "PSO"))
             c.ratio = _fmt_ratio(_ratio(res[DEFAULT], paper_pct[term]))
             c.verdict = _direction_verdict(f"AIWPSO's {words} relative to PSO's (default)",
-                                           paper_pct[term], res[DEFAULT], test, K)
+                                           paper_pct[term], res[DEFAULT], test, K, why)
             claims.append(c)
         if figures:
             figs.append(("Sec. 5.3: convergence of AIWPSO and PSO on Experiment 1 (median and range over seeds)",
@@ -509,12 +609,12 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                              "through these plans breaks a limit the verifier checks.")
             else:
                 v = applied[0]
-                test = rank_test([r[key] for r in Runs.judged(R.select(variant=v))],
-                                 [r[key] for r in Runs.judged(R.select(variant=v, smooth=False))])
+                test, why = _compare(key, R.select(variant=v), R.select(variant=v, smooth=False),
+                                     ("the smoothed plan", "the raw plan"))
                 ch = pct_change(R.median(key, variant=v), R.median(key, variant=v, smooth=False))
                 c.ratio = _fmt_ratio(_ratio(ch, pp))
                 c.verdict = _direction_verdict(f"{words} after smoothing ({VARIANT_LABEL[v]})", pp,
-                                               ch, test, K)
+                                               ch, test, K, why)
                 if v != DEFAULT:
                     c.verdict += (" The default's smoothing returned the raw plan (fallback_raw), "
                                   f"so the claim is judged on {VARIANT_LABEL[v]}.")
@@ -538,15 +638,22 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 a = R.stat(key, planner="apso", variant=v)
                 b = R.stat(key, variant=v)
                 ch = pct_change(b and b["median"], a and a["median"])
+                dm = None
+                # Both on their goals within a millimetre: a percentage of a few tenths of
+                # a millimetre is noise, so the change is the difference in metres.
+                if key.startswith("goal_deviation") and a and b and \
+                        max(abs(a["median"]), abs(b["median"])) < 1e-3:
+                    ch, dm = None, b["median"] - a["median"]
                 pa = paper.EXP7.get(key)
                 pb = paper.EXP7_AIWPSO_F_UAV_D if key == "F_UAV_D" else paper.TABLE6[1].get(key) \
                     if key.startswith("F") else paper.EXP6["smoothed"].get(key)
                 pch = pct_change(pb, pa) if pa is not None and pb is not None else None
-                t7.add([VARIANT_LABEL[v], key, fmt_stat(a, 2), fmt_stat(b, 2), _fmt_pct(ch),
+                t7.add([VARIANT_LABEL[v], key, fmt_stat(a, 2), fmt_stat(b, 2),
+                        _fmt_pct(ch) if dm is None else f"{dm:+.3g} m",
                         fmt_num(pa, 2) if pa is not None else "-", _fmt_pct(pch)],
                        {"encoding": v[0], "init": v[1], "quantity": key, **_stat_cols("apso", a),
-                        **_stat_cols("aiwpso", b), "change_pct": ch, "paper_apso": pa,
-                        "paper_change_pct": pch})
+                        **_stat_cols("aiwpso", b), "change_pct": ch, "change_m": dm,
+                        "paper_apso": pa, "paper_change_pct": pch})
         sections.append(t7.write(out))
         c = Claim("5.5", "APSO misses the goal (UGV / UAV), AIWPSO does not",
                   "19.38 m / 10.61 m")
@@ -556,16 +663,8 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 f"{fmt_stat(R.stat('goal_deviation_uav_m', planner='apso', variant=v), 2)} m")
         devs = {v: R.median("goal_deviation_ugv_m", planner="apso", variant=v)
                 for v in (DEFAULT, PAPER_SETUP)}
-        missed = [VARIANT_LABEL[v] for v, d in devs.items() if d is not None and d > 1.0]
         c.ratio = _fmt_ratio(_ratio(devs[PAPER_SETUP], paper.EXP7["goal_deviation_ugv_m"]))
-        c.verdict = ("Not measured." if all(d is None for d in devs.values()) else
-                     "Supported on both variants: APSO misses the goal by more than 1 m."
-                     if len(missed) == 2 else
-                     f"Supported with {missed[0]} only: there APSO misses the goal by more than "
-                     "1 m; with the other the tracker lands every segment on its key point, so "
-                     "APSO pays in F, not in goal deviation." if missed else
-                     "Not supported: APSO's segments land on their key points, so it pays in F, "
-                     "not in goal deviation.")
+        c.verdict = _goal_miss_verdict(devs, {v: _goal_miss(R, v) for v in devs})
         claims.append(c)
         for key, words in (("F_UGV_D", "F_UGV.D"), ("F_UAV_D", "F_UAV.D"), ("F_UGV_E", "F_UGV.E"),
                            ("F_UAV_E", "F_UAV.E"), ("heading_change_uav_rad", "ΔΨ_UAV")):
@@ -577,11 +676,11 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
             for v in (DEFAULT, PAPER_SETUP):
                 res[v] = pct_change(R.median(key, variant=v), R.median(key, planner="apso", variant=v))
                 c.ours[VARIANT_LABEL[v]] = _fmt_pct(res[v])
-            test = rank_test([r[key] for r in Runs.judged(R.select(variant=DEFAULT))],
-                             [r[key] for r in Runs.judged(R.select(planner="apso", variant=DEFAULT))])
+            test, why = _compare(key, R.select(variant=DEFAULT),
+                                 R.select(planner="apso", variant=DEFAULT), ("AIWPSO", "APSO"))
             c.ratio = _fmt_ratio(_ratio(res[DEFAULT], pp))
             c.verdict = _direction_verdict(f"AIWPSO's {words} relative to APSO's (default)", pp,
-                                           res[DEFAULT], test, K)
+                                           res[DEFAULT], test, K, why)
             claims.append(c)
         if figures:
             figs += _figs_pair(R, R.representative(planner="apso"), "apso", figdir, "fig14_apso",
@@ -606,10 +705,10 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
             c = Claim("5.5", f"RRT*'s {words} relative to AIWPSO's", _fmt_pct(pp))
             ch = pct_change(R.median(key, planner="rrtstar", variant=None), R.median(key))
             c.ours[VARIANT_LABEL[DEFAULT]] = _fmt_pct(ch)
-            test = rank_test([r[key] for r in Runs.judged(R.select(planner="rrtstar", variant=None))],
-                             [r[key] for r in Runs.judged(R.select(variant=DEFAULT))])
+            test, why = _compare(key, R.select(planner="rrtstar", variant=None),
+                                 R.select(variant=DEFAULT), ("RRT*", "AIWPSO"))
             c.ratio = _fmt_ratio(_ratio(ch, pp))
-            c.verdict = _direction_verdict(f"RRT*'s {words} relative to AIWPSO's", pp, ch, test, K)
+            c.verdict = _direction_verdict(f"RRT*'s {words} relative to AIWPSO's", pp, ch, test, K, why)
             claims.append(c)
         if figures:
             figs += _figs_pair(R, R.representative(planner="rrtstar", variant=None), "rrtstar",
@@ -620,6 +719,8 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
         for v in (DEFAULT, PAPER_SETUP):
             c.ours[VARIANT_LABEL[v]] = _fmt_ratio(_ratio(R.median("F", variant=v), ipopt_F(1)))
         c.verdict = ("Wiring only: IPOPT was capped for --quick." if quick else
+                     "Not measured: IPOPT's plan of Experiment 1 is infeasible, so it is no "
+                     "ceiling." if ipopt_F(1) is None else
                      "Measured: the ratio says how far the swarm is from a local optimum of the NLP.")
         claims.append(c)
 
@@ -684,6 +785,13 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
         "`controls/guided`); the summary shows the first two side by side, the tables all. "
         "Medians and ranges are over the feasible seeds (over all seeds where none is).", "",
     ]
+    if failed or skipped:
+        head += ["## Not in this report", ""]
+        head += [f"- planner `{n}` skipped: {why}" for n, why in sorted((skipped or {}).items())]
+        head += [f"- job `{n}` failed: {err.splitlines()[0] if err else ''}" for n, err in failed]
+        if failed:
+            head += ["", f"{len(failed)} job(s) failed; the same command plans them again."]
+        head += [""]
     body = head + ["## Summary", "", summary, ""]
     body += ["## Tables", ""] + [s + "\n" for s in sections]
     if figs:
