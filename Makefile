@@ -44,8 +44,9 @@ test: ctest pytest
 # The core, the baselines and the module built with AddressSanitizer and
 # UndefinedBehaviorSanitizer; ctest and pytest run under them (python loads the ASan
 # runtime first through LD_PRELOAD; leaks are not checked, CPython keeps memory on purpose).
-# The NLP's tests are left out: CasADi's prebuilt library aborts (SIGABRT, no sanitizer
-# report) inside casadi.interpolant under the preloaded runtime, in no agplan code.
+# It runs as a build without the extra nlp (sitecustomize hides casadi, also from the
+# tests' child processes): CasADi's prebuilt library aborts (SIGABRT, no sanitizer report)
+# inside casadi.interpolant and nlpsol under the preloaded runtime, in no agplan code.
 SAN_BUILD := build/sanitize
 SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g
 SAN_ENV := ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1 \
@@ -63,9 +64,11 @@ test-sanitize: venv
 	rm -rf $(SAN_BUILD)/pkg && mkdir -p $(SAN_BUILD)/pkg
 	cp -r --no-dereference python/agplan $(SAN_BUILD)/pkg/ && rm -f $(SAN_BUILD)/pkg/agplan/_core*.so
 	cp $(SAN_BUILD)/_core*.so $(SAN_BUILD)/pkg/agplan/
+	mkdir -p $(SAN_BUILD)/nonlp && printf 'import sys\nsys.modules["casadi"] = None\n' \
+	  > $(SAN_BUILD)/nonlp/sitecustomize.py
 	$(SAN_ENV) LD_PRELOAD="$$(g++ -print-file-name=libasan.so) $$(g++ -print-file-name=libubsan.so)" \
-	  PYTHONPATH=$(abspath $(SAN_BUILD)/pkg) $(PY) -m pytest tests -q -p no:cacheprovider -rf \
-	  -k "not nlp and not ipopt and not polish"
+	  PYTHONPATH=$(abspath $(SAN_BUILD)/pkg):$(abspath $(SAN_BUILD)/nonlp) \
+	  $(PY) -m pytest tests -q -p no:cacheprovider -rf
 
 bench: venv
 	$(PY) benchmarks/bench_exp1.py --out out/bench
