@@ -48,6 +48,22 @@ namespace agplan {
 
 const char* kernel_isa() { return detail::fast_kernels().isa; }
 
+namespace {
+// F of n particles laid out in whole blocks: rollout(b, terms) simulates the block that
+// starts at particle b; padding lanes are dropped.
+template <class Rollout>
+std::vector<double> block_F(std::size_t n, Rollout&& rollout) {
+  using detail::kBlock;
+  std::vector<double> F(n);
+  float terms[detail::kNumTerms * kBlock];
+  for (std::size_t b = 0; b < n; b += kBlock) {
+    rollout(b, terms);
+    for (std::size_t p = b; p < std::min(n, b + kBlock); ++p) F[p] = terms[detail::kF * kBlock + (p - b)];
+  }
+  return F;
+}
+}  // namespace
+
 std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
                                   const MatrixRM& controls, const Margins& margins) {
   using detail::kBlock;
@@ -69,14 +85,8 @@ std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
       for (int k = 0; k < kControlDim; ++k)
         X[(std::size_t(i) * kControlDim + k) * ld + p] =
             float(std::clamp(controls(Index(p) * sc.N + i, k), -box[k], box[k]));
-  std::vector<double> F(n);
-  float terms[detail::kNumTerms * kBlock];
   const auto& K = detail::fast_kernels();
-  for (std::size_t b = 0; b < ld; b += kBlock) {
-    K.evaluate(m, X.data() + b, ld, terms);
-    for (std::size_t p = b; p < std::min(n, b + kBlock); ++p) F[p] = terms[detail::kF * kBlock + (p - b)];
-  }
-  return F;
+  return block_F(n, [&](std::size_t b, float* terms) { K.evaluate(m, X.data() + b, ld, terms); });
 }
 
 std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc,
@@ -109,14 +119,10 @@ std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc
         X[p / kBlock * D * kBlock + (std::size_t(c) * Kn + j) * kBlock + p % kBlock] =
             float(std::clamp(knots(q * Kn + j, c), box.lo[c], box.hi[c]));
   }
-  std::vector<double> F(n);
-  float terms[detail::kNumTerms * kBlock];
   const auto& K = detail::fast_kernels();
-  for (std::size_t b = 0; b < ld; b += kBlock) {
+  return block_F(n, [&](std::size_t b, float* terms) {
     K.evaluate_tracker(m, data.params, X.data() + b / kBlock * D * kBlock, terms);
-    for (std::size_t p = b; p < std::min(n, b + kBlock); ++p) F[p] = terms[detail::kF * kBlock + (p - b)];
-  }
-  return F;
+  });
 }
 
 }  // namespace agplan
