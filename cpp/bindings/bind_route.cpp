@@ -50,6 +50,7 @@ void init_route(py::module_& m) {
       .def_readwrite("uav_gain", &TrackerConfig::uav_gain)
       .def_readwrite("yaw_gain", &TrackerConfig::yaw_gain)
       .def_readwrite("climb_gain", &TrackerConfig::climb_gain)
+      .def_readwrite("lost_clearance", &TrackerConfig::lost_clearance)
       .def("validate", &TrackerConfig::validate);
 
   m.def(

@@ -3,6 +3,8 @@
 #include "kernel_fast.hpp"
 #include "rng.hpp"
 
+#include <vector>
+
 #ifndef AGPLAN_ISA
 #define AGPLAN_ISA generic
 #endif
@@ -114,8 +116,7 @@ void evaluate_tracker(const ModelParams<float>& m, const TrackerParams<float>& t
 
 // In the tracker encoding a particle has a few dozen dimensions, so the whole block is
 // moved first (Eq. 24-25, clamped as in the controls encoding), then simulated.
-void iterate_tracker(const ModelParams<float>& m, const TrackerParams<float>& t,
-                     const SwarmView& s, std::size_t p0, float* terms) {
+void move(const SwarmView& s, std::size_t p0) {
   alignas(64) std::uint32_t st[kBlock];
   alignas(64) float w[kBlock];
   for (int p = 0; p < kBlock; ++p) {
@@ -133,7 +134,48 @@ void iterate_tracker(const ModelParams<float>& m, const TrackerParams<float>& t,
     move_dimension<false>(x, v, pb, st, w, g, lo, hi, vm, c1, c2, nullptr);
   }
   for (int p = 0; p < kBlock; ++p) s.rng[p0 + p] = st[p];
-  evaluate_tracker(m, t, s.X + base, terms);
+}
+
+int tracker_pass(const ModelParams<float>& m, const TrackerParams<float>& t, const SwarmView& s,
+                 const LaneStore& store, const std::uint32_t* slots, int count, int i0,
+                 int i1) {
+  // Lanes past `count` repeat the last slot and are not saved.
+  std::uint32_t slot[kBlock];
+  for (int p = 0; p < kBlock; ++p) slot[p] = slots[p < count ? p : count - 1];
+  thread_local std::vector<float> kn;
+  kn.resize(s.D * kBlock);
+  for (std::size_t d = 0; d < s.D; ++d)
+    for (int p = 0; p < kBlock; ++p) kn[d * kBlock + p] = s.X[s.at(d, slot[p])];
+  TrackerControls<float, kBlock> src(m, t, kn.data(), kBlock);
+  Lanes<float, kBlock> L;
+  float* const comps[LaneStore::kComps] = {
+      L.st.ux, L.st.uy, L.st.uz, L.st.uv, L.st.uroll, L.st.upitch, L.st.uyaw,
+      L.st.gx, L.st.gy, L.st.gv, L.st.gh, L.st.gs, L.st.gedt,
+      L.sH, L.sE, L.sD, L.tE, L.tD, L.pen, L.dU, L.dG,
+      src.state(0), src.state(1), src.state(2)};
+  const std::size_t ld = store.ld;
+  if (i0 == 0) {
+    start_lanes(m, L);
+  } else {
+    for (int c = 0; c < LaneStore::kComps; ++c)
+      for (int p = 0; p < kBlock; ++p) comps[c][p] = store.lanes[c * ld + slot[p]];
+    for (int p = 0; p < kBlock; ++p) L.done[p] = false;
+  }
+  alignas(64) float terms[kNumTerms * kBlock];
+  const int steps =
+      m.circles
+          ? advance<float, kBlock, false, decltype(src), true>(m, src, L, i0, i1, terms, {})
+          : advance<float, kBlock, false, decltype(src), false>(m, src, L, i0, i1, terms, {});
+  for (int p = 0; p < count; ++p) {
+    const std::size_t j = slot[p];
+    store.done[j] = L.done[p];
+    if (L.done[p]) {
+      for (int k = 0; k < kNumTerms; ++k) store.terms[k * ld + j] = terms[k * kBlock + p];
+    } else {
+      for (int c = 0; c < LaneStore::kComps; ++c) store.lanes[c * ld + j] = comps[c][p];
+    }
+  }
+  return steps;
 }
 
 void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved) {
@@ -157,7 +199,7 @@ void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved)
 
 const FastKernels& AGPLAN_CAT(kernels_, AGPLAN_ISA)() {
   static const FastKernels k{AGPLAN_STR(AGPLAN_ISA), &evaluate, &iterate, &evaluate_tracker,
-                             &iterate_tracker, &keep_best};
+                             &move, &tracker_pass, &keep_best};
   return k;
 }
 

@@ -37,6 +37,20 @@ struct SwarmView {
   }
 };
 
+// The tracker encoding's rollouts run in passes of kPassSteps steps: after each pass the
+// plans that still move are regrouped into full blocks, so that the ones that have stopped
+// on their goals (or given up) leave the vector lanes to those that have not. LaneStore
+// keeps, per slot, what a rollout carries from one pass to the next.
+constexpr int kPassSteps = 32;
+struct LaneStore {
+  // 13 state components (BlockState), 8 running sums (Lanes), 3 of the tracker.
+  static constexpr int kComps = 24;
+  float* lanes = nullptr;         // [kComps][ld]
+  float* terms = nullptr;         // [kNumTerms][ld], final once done
+  std::uint8_t* done = nullptr;   // [ld]
+  std::size_t ld = 0;
+};
+
 struct FastKernels {
   const char* isa;
   // Terms of kBlock particles whose controls are U[(i*5 + k)*stride + p]: terms[t*kBlock + p].
@@ -49,8 +63,14 @@ struct FastKernels {
   // The tracker encoding: the same two entries, the knots of a block read from X.
   void (*evaluate_tracker)(const ModelParams<float>& m, const TrackerParams<float>& t,
                            const float* X, float* terms);
-  void (*iterate_tracker)(const ModelParams<float>& m, const TrackerParams<float>& t,
-                          const SwarmView& s, std::size_t p0, float* terms);
+  // The swarm update (Eq. 24-25, velocity clamping) of the block starting at p0.
+  void (*move)(const SwarmView& s, std::size_t p0);
+  // Steps i0 .. i1-1 of the rollouts of the `count` (<= kBlock) slots listed, knots read
+  // from s.X; started afresh when i0 == 0, else resumed from `store`, and saved back to
+  // it (terms and done flag of every slot whose rollout ended). Returns the steps run.
+  int (*tracker_pass)(const ModelParams<float>& m, const TrackerParams<float>& t,
+                      const SwarmView& s, const LaneStore& store, const std::uint32_t* slots,
+                      int count, int i0, int i1);
   // P <- X for the particles of the block whose mask is set.
   void (*keep_best)(const SwarmView& s, std::size_t p0, const std::uint8_t* improved);
 };

@@ -11,6 +11,9 @@
 #include <cmath>
 #include <cstddef>
 #include <type_traits>
+#include <utility>
+#include <cstdio>
+#include <cstdlib>
 
 namespace agplan::detail {
 
@@ -167,7 +170,19 @@ ModelParams<T> make_params(const World& w, const Scenario& sc, const Margins& m,
   return p;
 }
 
-enum TermIndex { kF, kUavH, kUavE, kUavD, kUgvE, kUgvD, kPunUav, kPunUgv, kPunCon, kNumTerms };
+// kSettled: the check step from which a plan stood still (its state and its control
+// source's state repeat), N if never; its rollout ended there (the fast path only).
+enum TermIndex {
+  kF, kUavH, kUavE, kUavD, kUgvE, kUgvD, kPunUav, kPunUgv, kPunCon, kSettled, kNumTerms
+};
+
+// A control source that can tell whether its own state changed over a step (the tracker's
+// progress and phases): `snapshot()` before the step, `unchanged(p)` after it. Sources
+// without it (the per-step encoding, whose controls change every step) never settle.
+template <class S, class = void> struct CanSettle : std::false_type {};
+template <class S>
+struct CanSettle<S, std::void_t<decltype(std::declval<S&>().snapshot())>> : std::true_type {};
+constexpr int kSettleEvery = 8;
 
 // Optional full output of one block (exact path only): row-major per particle.
 template <class T>
@@ -183,7 +198,58 @@ template <class T, int B>
 struct BlockState {
   alignas(64) T ux[B], uy[B], uz[B], uv[B], uroll[B], upitch[B], uyaw[B];
   alignas(64) T gx[B], gy[B], gv[B], gh[B], gs[B];
+  // The UGV's clearance at state i (distance to undrivable ground, no margin), for control
+  // sources that react to it; large before the first step.
+  alignas(64) T gedt[B];
 };
+
+// Everything a block's rollout carries from one step to the next, so that a rollout can be
+// stopped after any step and resumed, in another block (the swarm regroups the plans that
+// still move, kernel_fast.cpp). done[p]: lane p's terms are final and written.
+template <class T, int B>
+struct Lanes {
+  BlockState<T, B> st;
+  alignas(64) T sH[B], sE[B], sD[B], tE[B], tD[B], pen[B], dU[B], dG[B];
+  bool done[B];
+};
+
+template <class T, int B>
+void start_lanes(const ModelParams<T>& m, Lanes<T, B>& L) {
+  BlockState<T, B>& st = L.st;
+  for (int p = 0; p < B; ++p) {
+    st.ux[p] = m.x0[0]; st.uy[p] = m.x0[1]; st.uz[p] = m.x0[2]; st.uv[p] = m.x0[3];
+    st.uroll[p] = 0; st.upitch[p] = m.x0[5]; st.uyaw[p] = m.x0[6];
+    st.gx[p] = m.g0[0]; st.gy[p] = m.g0[1]; st.gv[p] = m.g0[2]; st.gh[p] = m.g0[3];
+    st.gs[p] = m.g0[4];
+    st.gedt[p] = T(1e30);
+    L.sH[p] = L.sE[p] = L.sD[p] = L.tE[p] = L.tD[p] = L.pen[p] = L.dU[p] = L.dG[p] = 0;
+    L.done[p] = false;
+  }
+}
+
+// Lane p's terms into terms[t*B + p], with `rest` more steps that each add d[0..5] to the
+// running sums (sH, sE, sD, tE, tD, pen) of a plan that stands still.
+template <class T, int B>
+void finish_lane(const ModelParams<T>& m, const Lanes<T, B>& L, int p, T rest, const T* d,
+                 T settled, T* __restrict terms) {
+  const T sH = L.sH[p] + rest * d[0], sE = L.sE[p] + rest * d[1], sD = L.sD[p] + rest * d[2];
+  const T tE = L.tE[p] + rest * d[3], tD = L.tD[p] + rest * d[4], pen = L.pen[p] + rest * d[5];
+  const T gv = L.st.gv[p];
+  const T last_lat = vmax(T(0), gv * gv * vabs(k_tan(L.st.gs[p])) * m.inv_wheelbase - m.lat_max);
+  const T pc = m.penalty * (pen + last_lat);
+  const T pu = m.terminal * L.dU[p], pg = m.terminal * L.dG[p];
+  terms[kUavH * B + p] = sH;
+  terms[kUavE * B + p] = sE;
+  terms[kUavD * B + p] = sD;
+  terms[kUgvE * B + p] = tE;
+  terms[kUgvD * B + p] = tD;
+  terms[kPunUav * B + p] = pu;
+  terms[kPunUgv * B + p] = pg;
+  terms[kPunCon * B + p] = pc;
+  terms[kSettled * B + p] = settled;
+  terms[kF * B + p] = m.b[0] * sH + m.b[1] * sE + m.b[2] * sD + m.b[3] * tE + m.b[4] * tD +
+                      pu + pg + pc;
+}
 
 // Where a rollout reads the commanded controls of step i: step(i, state)[k * stride() + p],
 // called before step i is integrated, with the block's state i. This one reads a control
@@ -198,24 +264,24 @@ struct StridedControls {
   std::size_t stride() const { return ld; }
 };
 
-// Simulates B particles and writes terms[t*B + p]. With Record, also writes every state
-// (the exact path).
+// Steps i0 .. i1-1 of a block's rollout. A lane that stands still (float path, sources
+// that can tell) is finished at the check where that is seen: the rest of its horizon
+// repeats that step. At i1 == N every lane left is finished. Returns the steps run (fewer
+// than i1 - i0 when every lane is done before). With Record, also writes every state (the
+// exact path, which never stops early).
 template <class T, int B, bool Record, class Source, bool Circles = false>
-void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
-                   const Recorder<T>& rec) {
-  BlockState<T, B> st;
+int advance(const ModelParams<T>& m, Source& src, Lanes<T, B>& L, int i0, int i1,
+            T* __restrict terms, const Recorder<T>& rec) {
+  BlockState<T, B>& st = L.st;
   T* __restrict ux = st.ux; T* __restrict uy = st.uy; T* __restrict uz = st.uz;
   T* __restrict uv = st.uv; T* __restrict uroll = st.uroll; T* __restrict upitch = st.upitch;
   T* __restrict uyaw = st.uyaw;
   T* __restrict gx = st.gx; T* __restrict gy = st.gy; T* __restrict gv = st.gv;
   T* __restrict gh = st.gh; T* __restrict gs = st.gs;
-  alignas(64) T sH[B], sE[B], sD[B], tE[B], tD[B], pen[B], dU[B], dG[B];
-  for (int p = 0; p < B; ++p) {
-    ux[p] = m.x0[0]; uy[p] = m.x0[1]; uz[p] = m.x0[2]; uv[p] = m.x0[3];
-    uroll[p] = 0; upitch[p] = m.x0[5]; uyaw[p] = m.x0[6];
-    gx[p] = m.g0[0]; gy[p] = m.g0[1]; gv[p] = m.g0[2]; gh[p] = m.g0[3]; gs[p] = m.g0[4];
-    sH[p] = sE[p] = sD[p] = tE[p] = tD[p] = pen[p] = dU[p] = dG[p] = 0;
-  }
+  T* __restrict sH = L.sH; T* __restrict sE = L.sE; T* __restrict sD = L.sD;
+  T* __restrict tE = L.tE; T* __restrict tD = L.tD; T* __restrict pen = L.pen;
+  T* __restrict dU = L.dU; T* __restrict dG = L.dG;
+  T* __restrict gedt_out = st.gedt;
   // Every parameter as a local value: loads through `m` inside the loop are not provably
   // invariant to GCC, and that alone stops the vectoriser.
   const int N = m.N;
@@ -232,7 +298,25 @@ void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
   T zx[NC], zy[NC], zr[NC];
   for (int z = 0; z < NC; ++z) zx[z] = m.cx[z], zy[z] = m.cy[z], zr[z] = m.cr[z];
   const std::size_t ld = src.stride();
-  for (int i = 0; i < N; ++i) {
+  // Standstill: once a plan's state and its source's state repeat over a step, every later
+  // step repeats that step, terms included. The float path checks every kSettleEvery steps.
+  constexpr bool Settle = !Record && CanSettle<Source>::value;
+  alignas(64) T prev[12][B];
+  alignas(64) T acc0[6][B];
+  int i = i0;
+  for (; i < i1; ++i) {
+    const bool check = Settle && i % kSettleEvery == kSettleEvery - 1;
+    if constexpr (Settle) {
+      if (check) {
+        src.snapshot();
+        const T* cur[12] = {ux, uy, uz, uv, uroll, upitch, uyaw, gx, gy, gv, gh, gs};
+        for (int c = 0; c < 12; ++c)
+          for (int p = 0; p < B; ++p) prev[c][p] = cur[c][p];
+        const T* acc[6] = {sH, sE, sD, tE, tD, pen};
+        for (int c = 0; c < 6; ++c)
+          for (int p = 0; p < B; ++p) acc0[c][p] = acc[c][p];
+      }
+    }
     const T* __restrict u = src.step(i, st);
     // The lateral limit counts states 1..N (docs/discretisation.md): state 0 is the given
     // start, which may be moving and steering when a plan continues another one.
@@ -296,7 +380,9 @@ void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
       sD[p] += du; tD[p] += dg; dU[p] = du; dG[p] = dg;
       const T band = vmax(T(0), band_lo - h) + vmax(T(0), h - band_hi);
       const T clr = vmax(T(0), uav_clr - (uz[p] - bilinear(gridH, ux[p], uy[p])));
-      const T gclr = vmax(T(0), ugv_clr - bilinear(gridE, gx[p], gy[p]));
+      const T gedt = bilinear(gridE, gx[p], gy[p]);
+      gedt_out[p] = gedt;
+      const T gclr = vmax(T(0), ugv_clr - gedt);
       T nfd;
       if constexpr (Circles) {
         nfd = T(1e30);
@@ -331,24 +417,45 @@ void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
         rec.roll_rate[std::size_t(p) * N + i] = roll_rate;
       }
     }
+    if constexpr (Settle) {
+      if (check) {
+        const T* cur[12] = {ux, uy, uz, uv, uroll, upitch, uyaw, gx, gy, gv, gh, gs};
+        const T* acc[6] = {sH, sE, sD, tE, tD, pen};
+        bool all = true;
+        for (int p = 0; p < B; ++p) {
+          if (L.done[p]) continue;
+          bool still = src.unchanged(p);
+          for (int c = 0; c < 12; ++c) still = still && cur[c][p] == prev[c][p];
+          if (still) {
+            T d[6];
+            for (int c = 0; c < 6; ++c) d[c] = acc[c][p] - acc0[c][p];
+            finish_lane(m, L, p, T(N - 1 - i), d, T(i), terms);
+            L.done[p] = true;
+          }
+          all = all && L.done[p];
+        }
+        if (all) return i + 1 - i0;
+      }
+    }
   }
-#pragma GCC ivdep
-  for (int p = 0; p < B; ++p) {
-    const T last_lat = vmax(
-        T(0), gv[p] * gv[p] * vabs(k_tan(gs[p])) * m.inv_wheelbase - m.lat_max);
-    const T pc = m.penalty * (pen[p] + last_lat);
-    const T pu = m.terminal * dU[p], pg = m.terminal * dG[p];
-    terms[kUavH * B + p] = sH[p];
-    terms[kUavE * B + p] = sE[p];
-    terms[kUavD * B + p] = sD[p];
-    terms[kUgvE * B + p] = tE[p];
-    terms[kUgvD * B + p] = tD[p];
-    terms[kPunUav * B + p] = pu;
-    terms[kPunUgv * B + p] = pg;
-    terms[kPunCon * B + p] = pc;
-    terms[kF * B + p] = m.b[0] * sH[p] + m.b[1] * sE[p] + m.b[2] * sD[p] + m.b[3] * tE[p] +
-                        m.b[4] * tD[p] + pu + pg + pc;
+  if (i1 == N) {
+    const T zero[6] = {};
+    for (int p = 0; p < B; ++p)
+      if (!L.done[p]) {
+        finish_lane(m, L, p, T(0), zero, T(N), terms);
+        L.done[p] = true;
+      }
   }
+  return i1 - i0;
+}
+
+// A whole rollout of B particles from the start: terms[t*B + p].
+template <class T, int B, bool Record, class Source, bool Circles = false>
+void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
+                   const Recorder<T>& rec) {
+  Lanes<T, B> L;
+  start_lanes(m, L);
+  advance<T, B, Record, Source, Circles>(m, src, L, 0, m.N, terms, rec);
 }
 
 }  // namespace agplan::detail

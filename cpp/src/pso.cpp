@@ -145,7 +145,7 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
 
   // Per-thread phase clocks (CPU time of the thread, so that a busy machine does not
   // inflate them), a cache line apart; read once per block, not per step.
-  struct alignas(64) PhaseClock { double evaluate = 0, keep_best = 0; };
+  struct alignas(64) PhaseClock { double evaluate = 0, keep_best = 0, steps = 0; };
   std::vector<PhaseClock> clocks(static_cast<std::size_t>(threads));
   const double setup_s = std::chrono::duration<double>(Clock::now() - t0).count();
   double serial_s = 0, init_s = 0;
@@ -156,25 +156,81 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   // Blocks are handed out dynamically: on a shared machine a descheduled thread would
   // otherwise hold the whole iteration at the barrier. Every particle's numbers depend on
   // its own stream only, so the assignment of blocks to threads does not change results.
-  auto evaluate_all = [&](bool with_update) {
+  auto parallel_blocks = [&](long count, auto&& body) {
 #ifdef _OPENMP
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
 #endif
-    for (long b = 0; b < long(nblocks); ++b) {
+    for (long b = 0; b < count; ++b) {
 #ifdef _OPENMP
       PhaseClock& clk = clocks[std::size_t(omp_get_thread_num())];
 #else
       PhaseClock& clk = clocks[0];
 #endif
+      body(b, clk);
+    }
+  };
+
+  // The tracker encoding's passes (kernel_fast.hpp): every slot's rollout, regrouped after
+  // each pass among the slots whose rollout has not ended. Grouping goes by slot order, so
+  // it does not depend on the threads either.
+  std::vector<float> lane_comps, lane_terms;
+  std::vector<std::uint8_t> lane_done;
+  std::vector<std::uint32_t> natural, active;
+  detail::LaneStore store;
+  if (tracker) {
+    lane_comps.resize(std::size_t(detail::LaneStore::kComps) * ld);
+    lane_terms.resize(std::size_t(detail::kNumTerms) * ld);
+    lane_done.resize(ld);
+    natural.resize(ld);
+    for (std::size_t p = 0; p < ld; ++p) natural[p] = std::uint32_t(p);
+    active.reserve(ld);
+    store.lanes = lane_comps.data(); store.terms = lane_terms.data();
+    store.done = lane_done.data(); store.ld = ld;
+  }
+  auto evaluate_tracker_all = [&](bool with_update) {
+    parallel_blocks(long(nblocks), [&](long b, PhaseClock& clk) {
+      const double ta = thread_cpu_s();
+      const std::size_t p0 = std::size_t(b) * kBlock;
+      if (with_update) K.move(s, p0);
+      const int steps = K.tracker_pass(m, tp, s, store, natural.data() + p0, kBlock, 0,
+                                       std::min(N, detail::kPassSteps));
+      clk.steps += double(steps) * kBlock;
+      clk.evaluate += thread_cpu_s() - ta;
+    });
+    for (int i0 = detail::kPassSteps; i0 < N; i0 += detail::kPassSteps) {
+      active.clear();
+      for (std::size_t p = 0; p < n; ++p)
+        if (!lane_done[p]) active.push_back(std::uint32_t(p));
+      if (active.empty()) break;
+      const int i1 = std::min(N, i0 + detail::kPassSteps);
+      parallel_blocks(long((active.size() + kBlock - 1) / kBlock), [&](long g, PhaseClock& clk) {
+        const double ta = thread_cpu_s();
+        const std::size_t a0 = std::size_t(g) * kBlock;
+        const int count = int(std::min<std::size_t>(kBlock, active.size() - a0));
+        const int steps = K.tracker_pass(m, tp, s, store, active.data() + a0, count, i0, i1);
+        clk.steps += double(steps) * kBlock;
+        clk.evaluate += thread_cpu_s() - ta;
+      });
+    }
+    const double tb = thread_cpu_s();
+    for (std::size_t p = 0; p < n; ++p) {
+      const float fi = float(sane(lane_terms[std::size_t(detail::kF) * ld + p]));
+      f[p] = fi;
+      improved[p] = fi < pf[p];
+      if (improved[p]) pf[p] = fi;
+    }
+    if (with_update)
+      for (std::size_t p0 = 0; p0 < ld; p0 += kBlock) K.keep_best(s, p0, improved.data());
+    clocks[0].keep_best += thread_cpu_s() - tb;
+  };
+
+  auto evaluate_all = [&](bool with_update) {
+    if (tracker) return evaluate_tracker_all(with_update);
+    parallel_blocks(long(nblocks), [&](long b, PhaseClock& clk) {
       const std::size_t p0 = std::size_t(b) * kBlock;
       float terms[detail::kNumTerms * kBlock];
       const double ta = thread_cpu_s();
-      if (tracker) {
-        if (with_update)
-          K.iterate_tracker(m, tp, s, p0, terms);
-        else
-          K.evaluate_tracker(m, tp, X.data() + s.block(p0), terms);
-      } else if (with_update) {
+      if (with_update) {
         K.iterate(m, s, p0, terms);
       } else {
         K.evaluate(m, X.data() + s.block(p0), kBlock, terms);
@@ -187,11 +243,12 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       }
       const double tb = thread_cpu_s();
       clk.evaluate += tb - ta;
+      clk.steps += double(N) * kBlock;
       if (with_update) {
         K.keep_best(s, p0, improved.data());
         clk.keep_best += thread_cpu_s() - tb;
       }
-    }
+    });
   };
 
   std::size_t best = 0;
@@ -358,10 +415,13 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   for (const auto& c : clocks) {
     sum.evaluate += c.evaluate;
     sum.keep_best += c.keep_best;
+    sum.steps += c.steps;
   }
   out.profile = {{"setup", setup_s}, {"init_evaluate", init_s},
                  {"iterate", sum.evaluate}, {"keep_best", sum.keep_best},
-                 {"serial", serial_s}, {"threads", double(threads)}};
+                 {"serial", serial_s}, {"threads", double(threads)},
+                 // lane-steps the kernel integrated (padding and finished lanes included)
+                 {"simulated_steps", sum.steps}};
   return out;
 }
 

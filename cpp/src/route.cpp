@@ -48,6 +48,7 @@ void TrackerConfig::validate() const {
   if (knots < 2 || knots > 64) bad("knots", "in [2, 64]", knots);  // detail::kMaxKnots
   if (!(lead_max >= 0 && lead_max <= 1e4)) bad("lead_max", "in [0, 1e4] m", lead_max);
   if (!(offset_max >= 0 && offset_max <= 1)) bad("offset_max", "in [0, 1]", offset_max);
+  if (!(lost_clearance >= 0 && lost_clearance <= 1e4)) bad("lost_clearance", "in [0, 1e4] m", lost_clearance);
   if (!(std::isfinite(speed_min) && speed_min > 0)) bad("speed_min", "finite and > 0", speed_min);
   if (!(speed_max >= speed_min && speed_max <= 100)) bad("speed_max", "in [speed_min, 100]", speed_max);
   if (!(accel_fraction > 0 && accel_fraction <= 1)) bad("accel_fraction", "in (0, 1]", accel_fraction);

@@ -31,7 +31,7 @@ struct TrackerParams {
   T yaw_rate = 0, tan_bank = 0, pitch_rate = 0, pitch_hard = 0, sin_pitch_hard = 0;
   T ugv_v_cmd = 0, uav_v_cmd = 0;
   T speed_gain = 1, uav_gain = 0.5, yaw_gain = 2, climb_gain = 0.8;
-  T lead_max = 40, offset_max = 0.9;
+  T lead_max = 40, offset_max = 0.9, lost_clearance = 1;
 };
 
 // Owns the route arrays converted to T and moved into the kernel's frame.
@@ -89,6 +89,7 @@ TrackerData<T> make_tracker(const Route& r, const TrackerConfig& c, const Scenar
   p.speed_gain = T(c.speed_gain); p.uav_gain = T(c.uav_gain);
   p.yaw_gain = T(c.yaw_gain); p.climb_gain = T(c.climb_gain);
   p.lead_max = T(c.lead_max); p.offset_max = T(c.offset_max);
+  p.lost_clearance = T(c.lost_clearance);
   return d;
 }
 
@@ -131,6 +132,19 @@ class TrackerControls {
 
   static constexpr std::size_t stride() { return B; }
 
+  // The tracker's own state (progress and phases) before a step, and whether a lane's
+  // came out of it unchanged: with an unchanged vehicle state, the lane then repeats.
+  void snapshot() {
+    for (int p = 0; p < B; ++p) s0_[p] = s_[p], pg0_[p] = phase_g_[p], pu0_[p] = phase_u_[p];
+  }
+  bool unchanged(int p) const {
+    return s_[p] == s0_[p] && phase_g_[p] == pg0_[p] && phase_u_[p] == pu0_[p];
+  }
+  // The tracker's own state of a lane, for a rollout stopped and resumed elsewhere:
+  // c = 0 progress along the route, 1 the UGV's phase, 2 the UAV's.
+  static constexpr int kStateDim = 3;
+  T* state(int c) { return c == 0 ? s_ : c == 1 ? phase_g_ : phase_u_; }
+
   // The final approach's laws are only evaluated (vectorised, branch-free) for blocks
   // where some particle is near its goal; elsewhere they are compiled out.
   template <class State>
@@ -166,6 +180,7 @@ class TrackerControls {
     const T t_lat_hard = t.lat_hard;
     const T t_lead_max = t.lead_max;
     const T t_offset_max = t.offset_max;
+    const T t_lost_clearance = t.lost_clearance;
     const T t_pitch_hard = t.pitch_hard;
     const T t_pitch_rate = t.pitch_rate;
     const T* __restrict t_px = t.px;
@@ -208,6 +223,10 @@ class TrackerControls {
       const T s1 = vclamp(T(k0) * ds + (x1 - t_px[k0]) * t_tx[k0] + (y1 - t_py[k0]) * t_ty[k0],
                           T(0), length);
       sarr[p] = s1;
+      // Lost: the UGV's clearance (of state i, from the model) is below lost_clearance, it
+      // has run off its road. Both vehicles then brake to a stop and hold: such a plan is
+      // infeasible anyway, and a rollout at rest costs nothing more to finish.
+      const bool lost = st.gedt[p] < t_lost_clearance;
       const T rem = length - s1;
       const T egx = gg0 - x1, egy = gg1 - y1;
       const T dist_g = k_sqrt(egx * egx + egy * egy);
@@ -258,9 +277,14 @@ class TrackerControls {
       // from its position to the goal with a steering that can be zeroed in the next step,
       // the UGV is aligned: from then on it drives a straight line onto the goal, its speed
       // chosen so that the last hop ends on it (d / dt), and stops.
+      // Phases of the UGV: 0 cruise, 1 aligned on its final line (this step), 2 on it,
+      // 3 lost. Without Final every lane is cruising.
       T ph = T(0);
+      bool failed = false;
+      if constexpr (!Final) phg[p] = lost ? T(3) : T(0);
       if constexpr (Final) {
         ph = phg[p];
+        failed = (ph == T(3)) | ((ph == T(0)) & lost);
         const T p2x = x1 + v1 * ch1 * dt, p2y = y1 + v1 * sh1 * dt;
         const T bx = gg0 - p2x, by = gg1 - p2y;
         const T b_along = ch1 * bx + sh1 * by;
@@ -268,7 +292,7 @@ class TrackerControls {
         const T tanA = b_err * Lw / vmax(v1 * dt, T(1e-6));
         const T phiA = k_atan(tanA);
         const T zero_step = t_steer_rate * dt;
-        const bool align = (ph == T(0)) & (rem_g < T(25)) & (b_along > T(0)) & (v1 > T(0.05)) &
+        const bool align = !failed & (ph == T(0)) & (rem_g < T(25)) & (b_along > T(0)) & (v1 > T(0.05)) &
                            (vabs(phiA - gs) <= zero_step) & (vabs(phiA) <= zero_step) &
                            (v1 * v1 * vabs(tanA) * inv_L <= t_lat_hard);
         om = align ? (phiA - gs) * inv_dt : om;
@@ -278,7 +302,9 @@ class TrackerControls {
         const T d_line = vmax(T(0), egx * ch1 + egy * sh1);
         const T v_line = vmin(stop_speed(d_line, stop_b, dt), d_line * inv_dt);
         ag = ph >= T(1) ? vclamp((v_line - gv) * inv_dt, -a_g, a_g) : ag;
-        phg[p] = align ? T(1) : (ph >= T(1) ? T(2) : ph);
+        ag = failed ? vclamp(-gv * inv_dt, -a_g, a_g) : ag;
+        om = failed ? -gs * inv_dt : om;
+        phg[p] = failed ? T(3) : (align ? T(1) : (ph >= T(1) ? T(2) : ph));
       }
 
       // ------------------------------------------------------------------ UAV
@@ -309,7 +335,7 @@ class TrackerControls {
       const T dxy2 = eux * eux + euy * euy;
       const T dist_u = k_sqrt(dxy2 + euz * euz);
       // Once the UGV is on its final line the UAV heads for its own goal.
-      const bool parked = ph >= T(1);
+      const bool parked = (ph >= T(1)) & !failed;
       vdx = parked ? t_uav_gain * eux : vdx;
       vdy = parked ? t_uav_gain * euy : vdy;
       T vh = k_sqrt(vdx * vdx + vdy * vdy);
@@ -370,6 +396,10 @@ class TrackerControls {
         q = pu >= T(1) ? T(0) : q;
         r = pu >= T(1) ? T(0) : r;
         phu[p] = on_line ? T(1) : pu;
+        // The UGV lost its road: stop, level off and hold.
+        au = failed ? vclamp(-uv * inv_dt, -a_u, a_u) : au;
+        q = failed ? vclamp(-pitch * inv_dt, -t_pitch_rate, t_pitch_rate) : q;
+        r = failed ? T(0) : r;
       }
 
       out[0 * B + p] = au;
@@ -388,6 +418,7 @@ class TrackerControls {
   alignas(64) T s_[B];
   alignas(64) T phase_g_[B];
   alignas(64) T phase_u_[B];
+  alignas(64) T s0_[B], pg0_[B], pu0_[B];
   alignas(64) T buf_[kControlDim * B];
 };
 

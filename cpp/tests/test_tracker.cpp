@@ -3,10 +3,14 @@
 #include "agplan/model.hpp"
 #include "agplan/planner.hpp"
 #include "fixtures.hpp"
+#include "kernel_fast.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
+#include <vector>
 
 namespace agplan {
 namespace {
@@ -73,6 +77,102 @@ TEST(Tracker, SwarmOnKnotsFallsAndNeedsTheRoute) {
   EXPECT_LT(out.history.back(), out.history.front());
   for (std::size_t i = 1; i < out.history.size(); ++i) EXPECT_LE(out.history[i], out.history[i - 1]);
   EXPECT_EQ(out.knots.rows(), cfg.tracker.knots);
+}
+
+// The swarm's rollouts run in passes, regrouped after each among the plans that still
+// move (kernel_fast.hpp): stopping a rollout and resuming it in another block, next to
+// other plans, must give what one rollout straight through gives.
+TEST(Tracker, RolloutsResumedInOtherBlocksMatchOneStraightThrough) {
+  using detail::kBlock;
+  const World w = test::valley_world();
+  Scenario sc = test::valley_scenario(200);
+  const Route route = valley_route(sc);
+  TrackerConfig cfg;
+  const Margins mg;
+  const auto m = detail::make_params<float>(w, sc, mg, w.elevation_f().data(), w.edt_f().data(),
+                                            w.sdf_f().data());
+  const auto data = detail::make_tracker<float>(route, cfg, sc, m);
+  const TrackerBox box = tracker_box(cfg, sc.limits, mg);
+  const std::size_t n = 3 * kBlock, D = std::size_t(cfg.knots) * kTrackerChannels;
+  std::vector<float> X(D * n);
+  detail::SwarmView s;
+  s.X = X.data(); s.D = D; s.ld = n; s.knots = cfg.knots;
+  std::mt19937 gen(11);
+  for (std::size_t p = 0; p < n; ++p)
+    for (std::size_t d = 0; d < D; ++d) {
+      const int c = s.channel(d);
+      // Near the centreline at moderate speed, so that most plans arrive and stop early.
+      const double mid = c == kUgvSpeed ? 1.0 : c == kUavHeight ? 20.0 : 0.0;
+      const double half = 0.15 * (box.hi[c] - box.lo[c]);
+      const double u = std::uniform_real_distribution<double>(-half, half)(gen);
+      X[s.at(d, p)] = float(std::clamp(mid + u, box.lo[c], box.hi[c]));
+    }
+  const auto& K = detail::fast_kernels();
+  std::vector<float> straight(n);
+  for (std::size_t p0 = 0; p0 < n; p0 += kBlock) {
+    float terms[detail::kNumTerms * kBlock];
+    K.evaluate_tracker(m, data.params, X.data() + s.block(p0), terms);
+    for (int p = 0; p < kBlock; ++p) straight[p0 + p] = terms[detail::kF * kBlock + p];
+  }
+  std::vector<float> comps(std::size_t(detail::LaneStore::kComps) * n);
+  std::vector<float> terms(std::size_t(detail::kNumTerms) * n);
+  std::vector<std::uint8_t> done(n, 0);
+  detail::LaneStore store{comps.data(), terms.data(), done.data(), n};
+  // Short passes, and each regrouping in reverse order: lanes change block and position.
+  const int pass = 16;
+  std::vector<std::uint32_t> active(n);
+  for (std::size_t p = 0; p < n; ++p) active[p] = std::uint32_t(p);
+  int stopped_early = 0;
+  for (int i0 = 0; i0 < sc.N; i0 += pass) {
+    for (std::size_t a0 = 0; a0 < active.size(); a0 += kBlock) {
+      const int count = int(std::min<std::size_t>(kBlock, active.size() - a0));
+      K.tracker_pass(m, data.params, s, store, active.data() + a0, count, i0,
+                     std::min(sc.N, i0 + pass));
+    }
+    std::vector<std::uint32_t> next;
+    for (auto it = active.rbegin(); it != active.rend(); ++it)
+      if (!done[*it]) next.push_back(*it);
+    active.swap(next);
+  }
+  for (std::size_t p = 0; p < n; ++p) {
+    ASSERT_TRUE(done[p]) << p;
+    const float F = terms[std::size_t(detail::kF) * n + p];
+    EXPECT_NEAR(F, straight[p], 1e-5 * std::abs(straight[p])) << p;
+    stopped_early += terms[std::size_t(detail::kSettled) * n + p] < float(sc.N);
+  }
+  EXPECT_GT(stopped_early, int(n) / 2);  // the shortcut must actually be exercised
+}
+
+// A route that leaves the drivable band: the UGV follows it off the road until its
+// clearance drops below lost_clearance, then both vehicles stop and stay stopped.
+TEST(Tracker, ARouteOffTheRoadStopsBothVehicles) {
+  const World w = test::valley_world();
+  Scenario sc = test::valley_scenario(200);
+  Route route = valley_route(sc);
+  for (std::size_t k = 0; k < route.x.size(); ++k) {
+    // From x = 80 on, climb north at 0.3 m per metre: out of the band (|y - 60| <= 12).
+    const double dx = std::max(0.0, route.x[k] - 80.0);
+    route.y[k] = 60.0 + 0.3 * dx;
+    const double n = std::hypot(1.0, dx > 0 ? 0.3 : 0.0);
+    route.tx[k] = 1.0 / n; route.ty[k] = (dx > 0 ? 0.3 : 0.0) / n;
+  }
+  TrackerConfig cfg;
+  MatrixRM kn = MatrixRM::Zero(cfg.knots, kTrackerChannels);
+  kn.col(kUgvSpeed).setConstant(1.0);
+  kn.col(kUavHeight).setConstant(20.0);
+  const Rollout r = simulate_tracker(w, sc, route, cfg, kn);
+  const Index last = r.ugv.rows() - 1;
+  EXPECT_EQ(r.ugv(last, 2), 0.0);   // UGV speed
+  EXPECT_EQ(r.uav(last, 3), 0.0);   // UAV speed
+  EXPECT_LT(w.clearance(r.ugv(last, 0), r.ugv(last, 1)), 5.0);
+  EXPECT_GT(r.terms.punish_ugv, 1e8);  // far from its goal
+  // It stops where it has just lost the road, not further on.
+  EXPECT_LT(r.ugv(last, 1), 60.0 + 12.0 + 10.0);
+  cfg.lost_clearance = 0.0;  // never lost: it drives on up the slope
+  const Rollout on = simulate_tracker(w, sc, route, cfg, kn);
+  EXPECT_GT(on.ugv(on.ugv.rows() - 1, 1), r.ugv(last, 1) + 10.0);
+  cfg.lost_clearance = -1.0;
+  EXPECT_THROW(cfg.validate(), std::invalid_argument);
 }
 
 }  // namespace

@@ -123,7 +123,7 @@ class TrackerConfig:
     knots: int; lead_max: float; offset_max: float; speed_min: float; speed_max: float
     accel_fraction: float; stop_brake: float; uav_stop_brake: float; lat_fraction: float
     bank_fraction: float; speed_gain: float; uav_gain: float; yaw_gain: float
-    climb_gain: float
+    climb_gain: float; lost_clearance: float
     def validate(self) -> None: ...
 
 def tracker_box(config: TrackerConfig, limits: Limits,

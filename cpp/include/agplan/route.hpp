@@ -59,6 +59,9 @@ struct TrackerConfig {
   double uav_gain = 0.5;          // 1/s, UAV position loop (carrot)
   double yaw_gain = 2.0;          // 1/s, UAV heading loop
   double climb_gain = 0.8;        // 1/s, UAV height loop
+  // The UGV has run off its road once its clearance (distance to undrivable ground) is
+  // below this: the tracker then stops both vehicles (docs/tracker.md).
+  double lost_clearance = 1.0;
   void validate() const;
 };
 

@@ -75,7 +75,7 @@ SWARM_OPTIONS = ("c1", "c2", "w_max", "w_min", "w_fixed", "velocity_clamp")
 # particle's personal-best terms at the end (the final swarm, e.g. for its Pareto front).
 # What a particle is, and the tracker encoding's knots (TrackerConfig.validate()).
 ENCODINGS = ("tracker", "controls")
-TRACKER_OPTIONS = ("knots", "lead_max", "offset_max", "speed_min", "speed_max")
+TRACKER_OPTIONS = ("knots", "lead_max", "offset_max", "speed_min", "speed_max", "lost_clearance")
 
 # The core's defaults (Table 2 of the paper), for plan()'s and the CLI's defaults.
 PSO_DEFAULTS = _core.PsoConfig()
