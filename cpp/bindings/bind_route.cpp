@@ -83,11 +83,12 @@ void init_route(py::module_& m) {
   m.def(
       "evaluate_tracker_fast",
       [](const World& w, const Scenario& sc, const Route& route, const TrackerConfig& cfg,
-         const MatrixRM& knots, const Margins& margins) {
+         const MatrixRM& knots, const Margins& margins, bool stop_early) {
         py::gil_scoped_release release;
-        return evaluate_tracker_fast(w, sc, route, cfg, knots, margins);
+        return evaluate_tracker_fast(w, sc, route, cfg, knots, margins, stop_early);
       },
       py::arg("world"), py::arg("scenario"), py::arg("route"), py::arg("config"),
-      py::arg("knots"), py::arg("margins"),
-      "F of n knot sets stacked as (n*K) x 5, by the swarm's float tracker rollout.");
+      py::arg("knots"), py::arg("margins"), py::arg("stop_early") = true,
+      "F of n knot sets stacked as (n*K) x 5, by the swarm's float tracker rollout "
+      "(stop_early=False: every step of the horizon integrated).");
 }

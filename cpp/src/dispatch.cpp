@@ -91,7 +91,8 @@ std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
 
 std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc,
                                           const Route& route, const TrackerConfig& cfg,
-                                          const MatrixRM& knots, const Margins& margins) {
+                                          const MatrixRM& knots, const Margins& margins,
+                                          bool stop_early) {
   using detail::kBlock;
   sc.validate();
   cfg.validate();
@@ -121,7 +122,7 @@ std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc
   }
   const auto& K = detail::fast_kernels();
   return block_F(n, [&](std::size_t b, float* terms) {
-    K.evaluate_tracker(m, data.params, X.data() + b / kBlock * D * kBlock, terms);
+    K.evaluate_tracker(m, data.params, X.data() + b / kBlock * D * kBlock, terms, stop_early);
   });
 }
 

@@ -3,6 +3,10 @@
 #include "kernel_fast.hpp"
 #include "rng.hpp"
 
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
+
 #include <vector>
 
 #ifndef AGPLAN_ISA
@@ -17,13 +21,29 @@ namespace agplan::detail {
 
 namespace {
 
+// Denormal floats flushed to zero inside the kernel only. A plan coming to rest on its goal
+// drives speeds, rates and errors into the denormal range, where every operation takes a
+// microcode assist of about a hundred cycles: measured, a horizon with the vehicles parked
+// cost 5x the same horizon moving. (-ffast-math does not set this for a shared library;
+// the flags are restored on exit, so the caller's arithmetic is untouched.)
+class FlushDenormals {
+ public:
+#if defined(__SSE__)
+  FlushDenormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | 0x8040u); }  // FTZ | DAZ
+  ~FlushDenormals() { _mm_setcsr(saved_); }
+ private:
+  unsigned saved_;
+#endif
+};
+
 // Both no-fly variants are compiled; the choice is made once per block, outside the loop.
-template <class Source>
+template <bool StopEarly = true, class Source>
 void rollout(const ModelParams<float>& m, Source& src, float* terms) {
+  const FlushDenormals ftz;
   if (m.circles)
-    rollout_block<float, kBlock, false, Source, true>(m, src, terms, Recorder<float>{});
+    rollout_block<float, kBlock, false, Source, true, StopEarly>(m, src, terms, Recorder<float>{});
   else
-    rollout_block<float, kBlock, false, Source, false>(m, src, terms, Recorder<float>{});
+    rollout_block<float, kBlock, false, Source, false, StopEarly>(m, src, terms, Recorder<float>{});
 }
 
 void evaluate(const ModelParams<float>& m, const float* U, std::size_t stride, float* terms) {
@@ -109,9 +129,14 @@ void iterate(const ModelParams<float>& m, const SwarmView& s, std::size_t p0, fl
 }
 
 void evaluate_tracker(const ModelParams<float>& m, const TrackerParams<float>& t,
-                      const float* X, float* terms) {
+                      const float* X, float* terms, bool stop_early) {
+  // Without stop_early every rollout runs to the end of the horizon: the reference the
+  // early finish is tested against.
   TrackerControls<float, kBlock> src(m, t, X, kBlock);
-  rollout(m, src, terms);
+  if (stop_early)
+    rollout<true>(m, src, terms);
+  else
+    rollout<false>(m, src, terms);
 }
 
 // In the tracker encoding a particle has a few dozen dimensions, so the whole block is
@@ -162,6 +187,7 @@ int tracker_pass(const ModelParams<float>& m, const TrackerParams<float>& t, con
     for (int p = 0; p < kBlock; ++p) L.done[p] = false;
   }
   alignas(64) float terms[kNumTerms * kBlock];
+  const FlushDenormals ftz;
   const int steps =
       m.circles
           ? advance<float, kBlock, false, decltype(src), true>(m, src, L, i0, i1, terms, {})

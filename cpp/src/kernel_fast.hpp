@@ -43,13 +43,23 @@ struct SwarmView {
 // keeps, per slot, what a rollout carries from one pass to the next.
 constexpr int kPassSteps = 32;
 struct LaneStore {
-  // 13 state components (BlockState), 8 running sums (Lanes), 3 of the tracker.
+  // 13 state components (BlockState), 8 running sums (Lanes), 3 of the tracker, in the
+  // order tracker_pass lists them.
   static constexpr int kComps = 24;
+  static constexpr int kEdt = 12, kProgress = 21, kPhaseUgv = 22;
   float* lanes = nullptr;         // [kComps][ld]
   float* terms = nullptr;         // [kNumTerms][ld], final once done
   std::uint8_t* done = nullptr;   // [ld]
   std::size_t ld = 0;
 };
+
+// Whether the rollout saved in slot p needs the tracker's final laws on its next step
+// (TrackerControls::step): the same test, on the saved state.
+inline bool needs_final(const TrackerParams<float>& t, const LaneStore& store, std::size_t p) {
+  const auto at = [&](int c) { return store.lanes[std::size_t(c) * store.ld + p]; };
+  return TrackerControls<float, kBlock>::needs_final(t, at(LaneStore::kProgress),
+                                                     at(LaneStore::kPhaseUgv), at(LaneStore::kEdt));
+}
 
 struct FastKernels {
   const char* isa;
@@ -61,8 +71,9 @@ struct FastKernels {
   void (*iterate)(const ModelParams<float>& m, const SwarmView& s, std::size_t p0,
                   float* terms);
   // The tracker encoding: the same two entries, the knots of a block read from X.
+  // (stop_early: finish a plan once it stands still, as the swarm does.)
   void (*evaluate_tracker)(const ModelParams<float>& m, const TrackerParams<float>& t,
-                           const float* X, float* terms);
+                           const float* X, float* terms, bool stop_early);
   // The swarm update (Eq. 24-25, velocity clamping) of the block starting at p0.
   void (*move)(const SwarmView& s, std::size_t p0);
   // Steps i0 .. i1-1 of the rollouts of the `count` (<= kBlock) slots listed, knots read

@@ -269,8 +269,8 @@ struct StridedControls {
 // repeats that step. At i1 == N every lane left is finished. Returns the steps run (fewer
 // than i1 - i0 when every lane is done before). With Record, also writes every state (the
 // exact path, which never stops early).
-template <class T, int B, bool Record, class Source, bool Circles = false>
-int advance(const ModelParams<T>& m, Source& src, Lanes<T, B>& L, int i0, int i1,
+template <class T, int B, bool Record, class Source, bool Circles = false, bool StopEarly = true>
+__attribute__((noinline)) int advance(const ModelParams<T>& m, Source& src, Lanes<T, B>& L, int i0, int i1,
             T* __restrict terms, const Recorder<T>& rec) {
   BlockState<T, B>& st = L.st;
   T* __restrict ux = st.ux; T* __restrict uy = st.uy; T* __restrict uz = st.uz;
@@ -300,7 +300,7 @@ int advance(const ModelParams<T>& m, Source& src, Lanes<T, B>& L, int i0, int i1
   const std::size_t ld = src.stride();
   // Standstill: once a plan's state and its source's state repeat over a step, every later
   // step repeats that step, terms included. The float path checks every kSettleEvery steps.
-  constexpr bool Settle = !Record && CanSettle<Source>::value;
+  constexpr bool Settle = !Record && StopEarly && CanSettle<Source>::value;
   alignas(64) T prev[12][B];
   alignas(64) T acc0[6][B];
   int i = i0;
@@ -450,12 +450,12 @@ int advance(const ModelParams<T>& m, Source& src, Lanes<T, B>& L, int i0, int i1
 }
 
 // A whole rollout of B particles from the start: terms[t*B + p].
-template <class T, int B, bool Record, class Source, bool Circles = false>
+template <class T, int B, bool Record, class Source, bool Circles = false, bool StopEarly = true>
 void rollout_block(const ModelParams<T>& m, Source& src, T* __restrict terms,
                    const Recorder<T>& rec) {
   Lanes<T, B> L;
   start_lanes(m, L);
-  advance<T, B, Record, Source, Circles>(m, src, L, 0, m.N, terms, rec);
+  advance<T, B, Record, Source, Circles, StopEarly>(m, src, L, 0, m.N, terms, rec);
 }
 
 }  // namespace agplan::detail

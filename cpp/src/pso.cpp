@@ -198,9 +198,13 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       clk.evaluate += thread_cpu_s() - ta;
     });
     for (int i0 = detail::kPassSteps; i0 < N; i0 += detail::kPassSteps) {
+      // Plans that need the tracker's final laws (near their goal, arriving, or lost) go
+      // after those still cruising, so that cruising blocks keep the cheaper variant.
       active.clear();
-      for (std::size_t p = 0; p < n; ++p)
-        if (!lane_done[p]) active.push_back(std::uint32_t(p));
+      for (const bool final_laws : {false, true})
+        for (std::size_t p = 0; p < n; ++p)
+          if (!lane_done[p] && detail::needs_final(tp, store, p) == final_laws)
+            active.push_back(std::uint32_t(p));
       if (active.empty()) break;
       const int i1 = std::min(N, i0 + detail::kPassSteps);
       parallel_blocks(long((active.size() + kBlock - 1) / kBlock), [&](long g, PhaseClock& clk) {

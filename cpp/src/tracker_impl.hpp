@@ -89,7 +89,8 @@ TrackerData<T> make_tracker(const Route& r, const TrackerConfig& c, const Scenar
   p.speed_gain = T(c.speed_gain); p.uav_gain = T(c.uav_gain);
   p.yaw_gain = T(c.yaw_gain); p.climb_gain = T(c.climb_gain);
   p.lead_max = T(c.lead_max); p.offset_max = T(c.offset_max);
-  p.lost_clearance = T(c.lost_clearance);
+  // Never above half the clearance limit: a plan that keeps its clearance is never lost.
+  p.lost_clearance = T(std::min(c.lost_clearance, 0.5 * L.ugv_clearance_m));
   return d;
 }
 
@@ -145,14 +146,22 @@ class TrackerControls {
   static constexpr int kStateDim = 3;
   T* state(int c) { return c == 0 ? s_ : c == 1 ? phase_g_ : phase_u_; }
 
-  // The final approach's laws are only evaluated (vectorised, branch-free) for blocks
-  // where some particle is near its goal; elsewhere they are compiled out.
+  // The final approach's laws (and the lost road's) are only evaluated (vectorised,
+  // branch-free) for blocks where some particle needs them; elsewhere they are compiled
+  // out, which gives the same laws (up to float rounding under -ffast-math) for the lanes
+  // that do not need them.
   template <class State>
   __attribute__((always_inline)) inline const T* step(int /*i*/, const State& st) {
     bool near = false;
-    const T far = t_.length - T(45);  // > 25 m plus a step at top speed
-    for (int p = 0; p < B; ++p) near = near | (phase_g_[p] != T(0)) | (s_[p] > far);
+    for (int p = 0; p < B; ++p) near = near | needs_final(t_, s_[p], phase_g_[p], st.gedt[p]);
     return near ? run<true>(st) : run<false>(st);
+  }
+
+  // Whether a lane at progress s, UGV phase `phase` and clearance `edt` needs the final
+  // laws on its next step: near its goal (> 25 m plus a step at top speed to go), on its
+  // final approach, or lost (including a lane that has just lost its road).
+  static bool needs_final(const TrackerParams<T>& t, T s, T phase, T edt) {
+    return (phase != T(0)) | (s > t.length - T(45)) | (edt < t.lost_clearance);
   }
 
  private:
@@ -223,10 +232,6 @@ class TrackerControls {
       const T s1 = vclamp(T(k0) * ds + (x1 - t_px[k0]) * t_tx[k0] + (y1 - t_py[k0]) * t_ty[k0],
                           T(0), length);
       sarr[p] = s1;
-      // Lost: the UGV's clearance (of state i, from the model) is below lost_clearance, it
-      // has run off its road. Both vehicles then brake to a stop and hold: such a plan is
-      // infeasible anyway, and a rollout at rest costs nothing more to finish.
-      const bool lost = st.gedt[p] < t_lost_clearance;
       const T rem = length - s1;
       const T egx = gg0 - x1, egy = gg1 - y1;
       const T dist_g = k_sqrt(egx * egx + egy * egy);
@@ -278,12 +283,15 @@ class TrackerControls {
       // the UGV is aligned: from then on it drives a straight line onto the goal, its speed
       // chosen so that the last hop ends on it (d / dt), and stops.
       // Phases of the UGV: 0 cruise, 1 aligned on its final line (this step), 2 on it,
-      // 3 lost. Without Final every lane is cruising.
+      // 3 lost. Without Final every lane is cruising, far from its goal and on its road.
       T ph = T(0);
       bool failed = false;
-      if constexpr (!Final) phg[p] = lost ? T(3) : T(0);
       if constexpr (Final) {
         ph = phg[p];
+        // Lost: the UGV's clearance (of state i, from the model) is below lost_clearance,
+        // it has run off its road. Both vehicles then brake to a stop and hold: such a plan
+        // is infeasible anyway, and a rollout at rest costs nothing more to finish.
+        const bool lost = st.gedt[p] < t_lost_clearance;
         failed = (ph == T(3)) | ((ph == T(0)) & lost);
         const T p2x = x1 + v1 * ch1 * dt, p2y = y1 + v1 * sh1 * dt;
         const T bx = gg0 - p2x, by = gg1 - p2y;
@@ -303,7 +311,7 @@ class TrackerControls {
         const T v_line = vmin(stop_speed(d_line, stop_b, dt), d_line * inv_dt);
         ag = ph >= T(1) ? vclamp((v_line - gv) * inv_dt, -a_g, a_g) : ag;
         ag = failed ? vclamp(-gv * inv_dt, -a_g, a_g) : ag;
-        om = failed ? -gs * inv_dt : om;
+        om = failed ? vclamp(-gs * inv_dt, -t_steer_rate, t_steer_rate) : om;
         phg[p] = failed ? T(3) : (align ? T(1) : (ph >= T(1) ? T(2) : ph));
       }
 

@@ -92,9 +92,12 @@ std::vector<double> evaluate_fast(const World& world, const Scenario& sc,
 
 // The same for the tracker encoding: F of each of n knot sets given as an (n*K) x 5 matrix
 // (set-major, clipped to tracker_box), through the swarm's own float tracker rollout.
+// stop_early: finish each rollout once its plan stands still, as the swarm does (false:
+// integrate every step of the horizon, the reference for that shortcut).
 std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc,
                                           const Route& route, const TrackerConfig& cfg,
-                                          const MatrixRM& knots, const Margins& margins);
+                                          const MatrixRM& knots, const Margins& margins,
+                                          bool stop_early = true);
 
 // Name of the kernel variant chosen at run time ("avx512", "avx2" or "generic").
 const char* kernel_isa();
