@@ -5,8 +5,9 @@ and in the tracker encoding, alternately, --rounds times each, and reports the C
 the kernel's `iterate` phase per particle and horizon step (the minimum over the rounds:
 on a shared machine the minimum is the least disturbed run). Two figures per encoding:
 * per horizon step: iterate time / (particles x iterations x N), what the run costs;
-* per simulated step: the same over the steps the kernel actually integrated (a block
-  stops once every plan in it stands still on its goal), what a step costs.
+* per integrated step: the same over the lane-steps the kernel actually integrated (a
+  tracker plan is finished once it stands still, and the plans still moving are
+  regrouped every 32 steps; padding lanes of the last block count), what a step costs.
 
     python benchmarks/step_cost.py [--experiment 1] [--particles 600] [--iterations 1000]
 
@@ -70,7 +71,7 @@ def main(argv=None) -> int:
     best = {enc: min(r, key=lambda x: x["iterate_s"]) for enc, r in runs.items()}
     print(f"Experiment {a.experiment}, {a.particles} particles x {a.iterations} iterations, "
           f"N = {csc.N}, 1 thread, kernel {_core.kernel_isa()}, min of {a.rounds} rounds")
-    print("| encoding | ns / horizon step | ns / simulated step | steps simulated | F |")
+    print("| encoding | ns / horizon step | ns / integrated step | lane-steps integrated / horizon steps | F |")
     print("|---|---|---|---|---|")
     for enc, b in best.items():
         print(f"| {enc} | {b['ns_per_horizon_step']:.2f} | {b['ns_per_simulated_step']:.2f} | "
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
     c, t = best["controls"], best["tracker"]
     ratio_h = t["ns_per_horizon_step"] / c["ns_per_horizon_step"]
     ratio_s = t["ns_per_simulated_step"] / c["ns_per_simulated_step"]
-    print(f"tracker / controls: {ratio_h:.2f}x per horizon step, {ratio_s:.2f}x per simulated step")
+    print(f"tracker / controls: {ratio_h:.2f}x per horizon step, {ratio_s:.2f}x per integrated step")
     if a.json:
         a.json.write_text(json.dumps({"best": best, "runs": runs, "ratio_horizon": ratio_h,
                                       "ratio_simulated": ratio_s}, indent=1))

@@ -135,3 +135,11 @@ def test_fast_tracker_rollout_agrees_with_the_exact_one(world, rng):
         assert clean >= 3
     with pytest.raises(ValueError, match="knots"):
         _core.evaluate_tracker_fast(cw, csc, cr, cfg, np.zeros((cfg.knots + 1, 5)), cm)
+
+
+def test_default_plan_returns_a_feasible_candidate_when_the_best_break_a_constraint(world):
+    """Experiment 4, seed 2: every one of the swarm's 17 best candidates dips under the
+    UGV's clearance between two steps (the swarm's margins judge the states); the planner
+    looks further down its personal bests and returns one the verifier accepts."""
+    res = agplan.plan(experiment(4), world, seed=2, progress=False, smooth=False)
+    assert res.feasible, res.violations

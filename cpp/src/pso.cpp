@@ -362,12 +362,15 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     std::vector<std::size_t> order(n);
     for (std::size_t p = 0; p < n; ++p) order[p] = p;
     const std::size_t top = std::min<std::size_t>(n, std::size_t(cfg.exact_candidates));
-    std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(top), order.end(),
-                      [&](std::size_t a, std::size_t b) { return pf[a] < pf[b] || (pf[a] == pf[b] && a < b); });
+    const auto by_cost = [&](std::size_t a, std::size_t b) {
+      return pf[a] < pf[b] || (pf[a] == pf[b] && a < b);
+    };
+    std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(top), order.end(), by_cost);
     // The kernel's own terms judge the states only and with margins; the verifier also
-    // checks between the steps. The plan returned is the candidate whose reported F (the
-    // verifier's judgement, no margins) is lowest: the incumbent and the best personal
-    // bests, so that one fine plan is not lost to a violation between two steps.
+    // checks between the steps. The plan returned is, of the incumbent and the best
+    // personal bests, one that breaks no constraint as the verifier measures if any does,
+    // and the one of lowest reported F (the verifier's judgement, no margins) among
+    // those: one fine plan is not lost to a violation between two steps.
     // The history stays in the optimiser's measure (double, margins); best_cost is the
     // reported F of the plan returned.
     std::vector<MatrixRM> cands;
@@ -379,15 +382,30 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       cands.push_back(std::move(a));
     }
     double best_reported = std::numeric_limits<double>::infinity();
-    for (const MatrixRM& a : cands) {
+    bool clean = false;  // the plan chosen breaks no constraint, as the verifier measures
+    auto judge_candidate = [&](const MatrixRM& a) {
       Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a)
                           : simulate(world, sc, a);
       const double f = std::isfinite(r.terms.F) ? r.terms.F : 1e300;
-      if (f < best_reported) {
+      const bool ok = r.terms.punish_constraints == 0.0;
+      if ((ok && !clean) || (ok == clean && f < best_reported)) {  // clean first, then F
         best_reported = f;
+        clean = ok;
         incumbent = a;
         if (tracker) out.controls = std::move(r.controls);
       }
+    };
+    for (const MatrixRM& a : cands) judge_candidate(a);
+    // When every one of them breaks a constraint between two steps (the swarm's margins
+    // judge the states only), look further down the personal bests, in order, for the
+    // first that breaks none: a few dozen exact rollouts against returning an infeasible
+    // plan from a swarm that holds feasible ones.
+    if (!clean && top < n) {
+      const std::size_t more = std::min<std::size_t>(n, top + 8 * std::size_t(cfg.exact_candidates));
+      std::partial_sort(order.begin() + std::ptrdiff_t(top), order.begin() + std::ptrdiff_t(more),
+                        order.end(), by_cost);
+      for (std::size_t r = top; r < more && !clean; ++r)
+        judge_candidate(as_plan(P.data() + s.at(0, order[r]), kBlock));
     }
     if (!out.history.empty()) out.history.back() = incumbent_cost;
     serial_s += since(ts);
