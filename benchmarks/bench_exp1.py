@@ -73,6 +73,9 @@ def time_core(pb: Problem, n: int, K: int, N: int, threads: int, initial) -> tup
     _, csc = pb.core_scenario(N)
     cfg = _core.PsoConfig()
     cfg.particles, cfg.iterations, cfg.threads, cfg.seed = n, K, threads, pb.seed
+    # The paper's per-step encoding, which the NumPy reference implements (the tracker
+    # encoding is timed by benchmarks/step_cost.py and optimiser.py).
+    cfg.encoding = _core.Encoding.controls
     out = _core.SwarmPlanner(cfg).plan(pb.cworld, csc, pb.cmargins, initial, float("inf"), None)
     if Status.of(out.status) is not Status.solved:
         raise RuntimeError(f"core run ended {Status.of(out.status)}: {out.message}")
