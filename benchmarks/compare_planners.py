@@ -80,10 +80,6 @@ def summarise(rows: list) -> dict:
     return out
 
 
-def fmt(s, digits=0) -> str:
-    return fmt_stat(s, digits)
-
-
 def fmt_dev(s) -> str:
     """A goal deviation (m): one number where every seed lands within a millimetre."""
     return "0.000" if s is not None and s["max"] < 5e-4 else fmt_stat(s, 3)
@@ -209,7 +205,7 @@ def markdown(rows: list, summary: dict, args) -> str:
             rt = f"{s['runtime_s']['median']:.1f}" if s["runtime_s"] else "n/a"
             lines.append(f"| {exp} | {key.removesuffix('/guided').removesuffix('/-')} | "
                          f"{s['feasible']}/{s['runs']} | "
-                         + " | ".join(fmt(s[t]) for t in TERMS) + f" | {dev} | {rt} |")
+                         + " | ".join(fmt_stat(s[t], 0) for t in TERMS) + f" | {dev} | {rt} |")
     bad = [(e, k, seed, v) for e, by in summary.items() for k, s in by.items()
            for seed, v in s["infeasible"].items()]
     if bad:
@@ -262,7 +258,6 @@ def main(argv=None) -> int:
                                   indent=1) + "\n")
         tmp.replace(path)
         (args.out / "compare.md").write_text(markdown(rows, summary, args))
-        return rows, summary
 
     for seed in seeds:   # seed by seed: a partial run has every planner
         for exp in exps:

@@ -25,7 +25,7 @@ import numpy as np
 
 import agplan
 from agplan import _core
-from agplan.model.core import core_scenario, core_world
+from agplan.model.core import exact_rollout
 from agplan.planners.guided import guided_controls, resolve_headings
 from agplan.reproduce.stats import describe, parse_seeds as span, rank_test, untested
 
@@ -49,8 +49,7 @@ def run_one(exp, planner, seed, particles, iterations, polish=False):
 def guided_seed_F(exp):
     world = agplan.paper_world()
     sc = resolve_headings(world, agplan.experiment(exp))
-    u = guided_controls(world, sc)
-    return float(_core.simulate(core_world(world), core_scenario(sc), u)["terms"]["F"])
+    return exact_rollout(world, sc, guided_controls(world, sc))[3]["F"]
 
 
 def stats(xs):

@@ -23,17 +23,16 @@ from pathlib import Path
 import numpy as np
 
 import agplan
-from agplan import _core
 from agplan.model.checks import nearest_road_point
-from agplan.model.core import core_scenario, core_world
+from agplan.model.core import exact_rollout
 from agplan.planners.guided import guided_controls, resolve_headings
 from agplan.world.roads import road_path
 
 
 def draw_pairs(world, k: int, min_distance: float, height: float, seed: int):
-    """k scenarios between valid road points joined by the road."""
+    """k (scenario, metres of road) between valid road points joined by the road."""
     rng = np.random.default_rng(seed)
-    limits = agplan.Scenario.from_points((0, 0, 0), (1, 1, 1)).limits
+    limits = agplan.Limits()
     x0, x1, y0, y1 = world.bounds
     out, tries = [], 0
     while len(out) < k:
@@ -48,12 +47,13 @@ def draw_pairs(world, k: int, min_distance: float, height: float, seed: int):
         if math.hypot(bx - ax, by - ay) < min_distance:
             continue
         try:
-            road_path(world, (ax, ay), (bx, by))
+            road = road_path(world, (ax, ay), (bx, by))
         except ValueError:
             continue
         za = float(world.height(ax, ay)) + height
         zb = float(world.height(bx, by)) + height
-        out.append(agplan.Scenario.from_points((ax, ay, za), (bx, by, zb)))
+        out.append((agplan.Scenario.from_points((ax, ay, za), (bx, by, zb)),
+                    float(np.hypot(*np.diff(road, axis=0).T).sum())))
     return out
 
 
@@ -75,8 +75,7 @@ def main(argv=None):
     path = args.out / "road_points.json"
     doc = json.loads(path.read_text()) if path.exists() else {"runs": {}}
     world = agplan.paper_world()
-    cw = core_world(world)
-    for j, sc in enumerate(draw_pairs(world, args.pairs, args.min_distance, args.height,
+    for j, (sc, road_m) in enumerate(draw_pairs(world, args.pairs, args.min_distance, args.height,
                                       args.draw_seed)):
         key = f"{j}"
         if key in doc["runs"]:
@@ -86,14 +85,12 @@ def main(argv=None):
                           iterations=args.iterations, progress=False)
         rs = resolve_headings(world, sc)
         try:
-            seed_F = float(_core.simulate(cw, core_scenario(rs), guided_controls(world, rs))
-                           ["terms"]["F"])
+            seed_F = exact_rollout(world, rs, guided_controls(world, rs))[3]["F"]
         except ValueError:
             seed_F = None
         doc["runs"][key] = {
             "start": list(sc.start_uav), "goal": list(sc.goal_uav),
-            "road_m": float(np.hypot(*np.diff(road_path(world, sc.start_ugv, sc.goal_ugv),
-                                              axis=0).T).sum()),
+            "road_m": road_m,
             "feasible": bool(res.feasible), "status": str(res.status), "F": res.objective["F"],
             "guided_seed_F": seed_F, "arrival_ugv_s": res.metrics["arrival_time_ugv_s"],
             "optimize_s": res.runtime_s["optimize"], "total_s": time.perf_counter() - t,

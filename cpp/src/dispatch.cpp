@@ -111,18 +111,20 @@ std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc
                                             world.edt_f().data(), world.sdf_f().data());
   const auto data = detail::make_tracker<float>(route, cfg, sc, m);
   const auto box = tracker_box(cfg, sc.limits, margins);
-  // The swarm's layout, [block][c*K + j][lane]; padding lanes repeat the last set.
+  // The swarm's layout (SwarmView::at); padding lanes repeat the last set.
   std::vector<float> X(D * ld);
+  detail::SwarmView layout;
+  layout.D = D;
   for (std::size_t p = 0; p < ld; ++p) {
     const Index q = Index(std::min(p, n - 1));
     for (int c = 0; c < kTrackerChannels; ++c)
       for (int j = 0; j < Kn; ++j)
-        X[p / kBlock * D * kBlock + (std::size_t(c) * Kn + j) * kBlock + p % kBlock] =
+        X[layout.at(std::size_t(c) * Kn + j, p)] =
             float(std::clamp(knots(q * Kn + j, c), box.lo[c], box.hi[c]));
   }
   const auto& K = detail::fast_kernels();
   return block_F(n, [&](std::size_t b, float* terms) {
-    K.evaluate_tracker(m, data.params, X.data() + b / kBlock * D * kBlock, terms, stop_early);
+    K.evaluate_tracker(m, data.params, X.data() + layout.block(b), terms, stop_early);
   });
 }
 

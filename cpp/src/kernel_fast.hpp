@@ -45,7 +45,7 @@ constexpr int kPassSteps = 32;
 struct LaneStore {
   // 13 state components (BlockState), 8 running sums (Lanes), 3 of the tracker, in the
   // order tracker_pass lists them.
-  static constexpr int kComps = 24;
+  static constexpr int kComps = 13 + 8 + TrackerControls<float, kBlock>::kStateDim;
   static constexpr int kEdt = 12, kProgress = 21, kPhaseUgv = 22;
   float* lanes = nullptr;         // [kComps][ld]
   float* terms = nullptr;         // [kNumTerms][ld], final once done
@@ -70,8 +70,8 @@ struct FastKernels {
   // velocity clamping) fused with the evaluation of the moved particles.
   void (*iterate)(const ModelParams<float>& m, const SwarmView& s, std::size_t p0,
                   float* terms);
-  // The tracker encoding: the same two entries, the knots of a block read from X.
-  // (stop_early: finish a plan once it stands still, as the swarm does.)
+  // The tracker encoding, a block whose knots are X[(c*K + j)*kBlock + p]; stop_early
+  // finishes a plan once it stands still, as the swarm's passes do.
   void (*evaluate_tracker)(const ModelParams<float>& m, const TrackerParams<float>& t,
                            const float* X, float* terms, bool stop_early);
   // The swarm update (Eq. 24-25, velocity clamping) of the block starting at p0.

@@ -12,8 +12,6 @@
 #include <cstddef>
 #include <type_traits>
 #include <utility>
-#include <cstdio>
-#include <cstdlib>
 
 namespace agplan::detail {
 

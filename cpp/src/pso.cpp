@@ -170,12 +170,20 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     }
   };
 
+  // A particle's new cost: its personal best improves on a strictly lower one.
+  auto take_cost = [&](std::size_t p, float raw) {
+    const float fi = float(sane(raw));
+    f[p] = fi;
+    improved[p] = fi < pf[p];
+    if (improved[p]) pf[p] = fi;
+  };
+
   // The tracker encoding's passes (kernel_fast.hpp): every slot's rollout, regrouped after
   // each pass among the slots whose rollout has not ended. Grouping goes by slot order, so
   // it does not depend on the threads either.
   std::vector<float> lane_comps, lane_terms;
   std::vector<std::uint8_t> lane_done;
-  std::vector<std::uint32_t> natural, active;
+  std::vector<std::uint32_t> natural, active, finishing;
   detail::LaneStore store;
   if (tracker) {
     lane_comps.resize(std::size_t(detail::LaneStore::kComps) * ld);
@@ -184,6 +192,7 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     natural.resize(ld);
     for (std::size_t p = 0; p < ld; ++p) natural[p] = std::uint32_t(p);
     active.reserve(ld);
+    finishing.reserve(ld);
     store.lanes = lane_comps.data(); store.terms = lane_terms.data();
     store.done = lane_done.data(); store.ld = ld;
   }
@@ -201,10 +210,11 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       // Plans that need the tracker's final laws (near their goal, arriving, or lost) go
       // after those still cruising, so that cruising blocks keep the cheaper variant.
       active.clear();
-      for (const bool final_laws : {false, true})
-        for (std::size_t p = 0; p < n; ++p)
-          if (!lane_done[p] && detail::needs_final(tp, store, p) == final_laws)
-            active.push_back(std::uint32_t(p));
+      finishing.clear();
+      for (std::size_t p = 0; p < n; ++p)
+        if (!lane_done[p])
+          (detail::needs_final(tp, store, p) ? finishing : active).push_back(std::uint32_t(p));
+      active.insert(active.end(), finishing.begin(), finishing.end());
       if (active.empty()) break;
       const int i1 = std::min(N, i0 + detail::kPassSteps);
       parallel_blocks(long((active.size() + kBlock - 1) / kBlock), [&](long g, PhaseClock& clk) {
@@ -217,12 +227,7 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       });
     }
     const double tb = thread_cpu_s();
-    for (std::size_t p = 0; p < n; ++p) {
-      const float fi = float(sane(lane_terms[std::size_t(detail::kF) * ld + p]));
-      f[p] = fi;
-      improved[p] = fi < pf[p];
-      if (improved[p]) pf[p] = fi;
-    }
+    for (std::size_t p = 0; p < n; ++p) take_cost(p, lane_terms[std::size_t(detail::kF) * ld + p]);
     if (with_update)
       for (std::size_t p0 = 0; p0 < ld; p0 += kBlock) K.keep_best(s, p0, improved.data());
     clocks[0].keep_best += thread_cpu_s() - tb;
@@ -239,12 +244,7 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       } else {
         K.evaluate(m, X.data() + s.block(p0), kBlock, terms);
       }
-      for (int p = 0; p < kBlock; ++p) {
-        const float fi = float(sane(terms[detail::kF * kBlock + p]));
-        f[p0 + p] = fi;
-        improved[p0 + p] = fi < pf[p0 + p];
-        if (improved[p0 + p]) pf[p0 + p] = fi;
-      }
+      for (int p = 0; p < kBlock; ++p) take_cost(p0 + p, terms[detail::kF * kBlock + p]);
       const double tb = thread_cpu_s();
       clk.evaluate += tb - ta;
       clk.steps += double(N) * kBlock;

@@ -186,7 +186,7 @@ def _p_cell(test: Optional[dict], why: Optional[str]) -> str:
 
 
 def _direction_verdict(what: str, paper_pct: float, ours: Optional[float],
-                       test: Optional[dict], k: int, why: Optional[str] = None) -> str:
+                       test: Optional[dict], why: Optional[str] = None) -> str:
     """A sentence on a relative claim (a percentage change of the paper's); `why` says
     why there is no test."""
     if ours is None:
@@ -198,7 +198,7 @@ def _direction_verdict(what: str, paper_pct: float, ours: Optional[float],
     if test is None:
         ptxt = f" (untested: {why})"
     else:
-        na, nb = test.get("n", (k, k))
+        na, nb = test["n"]  # _compare's seeds tested
         ptxt = (f" (Mann-Whitney p = {test['p']:.2g}, "
                 + (f"{na} seeds each)" if na == nb else f"{na} / {nb} seeds)"))
     if test is None and same:
@@ -560,7 +560,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                                  R.select(planner="pso", variant=DEFAULT), ("AIWPSO", "PSO"))
             c.ratio = _fmt_ratio(_ratio(res[DEFAULT], paper_pct[term]))
             c.verdict = _direction_verdict(f"AIWPSO's {words} relative to PSO's (default)",
-                                           paper_pct[term], res[DEFAULT], test, K, why)
+                                           paper_pct[term], res[DEFAULT], test, why)
             claims.append(c)
         if figures:
             figs.append(("Sec. 5.3: convergence of AIWPSO and PSO on Experiment 1 (median and range over seeds)",
@@ -614,7 +614,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 ch = pct_change(R.median(key, variant=v), R.median(key, variant=v, smooth=False))
                 c.ratio = _fmt_ratio(_ratio(ch, pp))
                 c.verdict = _direction_verdict(f"{words} after smoothing ({VARIANT_LABEL[v]})", pp,
-                                               ch, test, K, why)
+                                               ch, test, why)
                 if v != DEFAULT:
                     c.verdict += (" The default's smoothing returned the raw plan (fallback_raw), "
                                   f"so the claim is judged on {VARIANT_LABEL[v]}.")
@@ -680,7 +680,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                                  R.select(planner="apso", variant=DEFAULT), ("AIWPSO", "APSO"))
             c.ratio = _fmt_ratio(_ratio(res[DEFAULT], pp))
             c.verdict = _direction_verdict(f"AIWPSO's {words} relative to APSO's (default)", pp,
-                                           res[DEFAULT], test, K, why)
+                                           res[DEFAULT], test, why)
             claims.append(c)
         if figures:
             figs += _figs_pair(R, R.representative(planner="apso"), "apso", figdir, "fig14_apso",
@@ -708,7 +708,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
             test, why = _compare(key, R.select(planner="rrtstar", variant=None),
                                  R.select(variant=DEFAULT), ("RRT*", "AIWPSO"))
             c.ratio = _fmt_ratio(_ratio(ch, pp))
-            c.verdict = _direction_verdict(f"RRT*'s {words} relative to AIWPSO's", pp, ch, test, K, why)
+            c.verdict = _direction_verdict(f"RRT*'s {words} relative to AIWPSO's", pp, ch, test, why)
             claims.append(c)
         if figures:
             figs += _figs_pair(R, R.representative(planner="rrtstar", variant=None), "rrtstar",
