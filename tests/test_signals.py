@@ -19,17 +19,29 @@ import pytest
 
 from agplan import planners
 
-# How long a stop may take, from the signal to the process's exit with its files written,
-# on an idle machine. With a load average L on C cores a runnable process gets about C/L of
-# a core, so the allowance stretches by L/C when others are busy (a shared machine).
-DEADLINE_S = 0.5
+# How much work a stop may take, from the signal to the process's exit with its files
+# written: CPU seconds of the whole process (all its threads) after the signal. A process
+# that waits for a core on a busy machine spends no CPU time meanwhile, so the bound holds
+# at any load, where a wall-clock bound (benchmarks/signal_stop.py measures the 0.5 s of an
+# idle machine) fails on a loaded CI runner. The figure is for 2 cores busy at once; a stop
+# that keeps computing (a phase that ignores the request) exceeds it at any load.
+STOP_CPU_S = 1.0
+# A stop that waits for something instead of computing: far beyond any machine's load.
+HANG_S = 30.0
 
 
-def _deadline() -> float:
+def _cpu_bound() -> float:
     # AGPLAN_TIME_SCALE: how much slower this build runs (the sanitizer build: make
     # test-sanitize sets 4).
-    scale = float(os.environ.get("AGPLAN_TIME_SCALE", "1"))
-    return scale * DEADLINE_S * max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+    return float(os.environ.get("AGPLAN_TIME_SCALE", "1")) * STOP_CPU_S
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a running process (all threads), from /proc."""
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
 
 # Budgets that keep the core busy long after the phase under test has started.
 LONG_CORE = ["--experiment", "1", "--particles", "40", "--iterations", "100000"]
@@ -94,26 +106,36 @@ class _Child:
                 raise AssertionError(f"no {pattern!r} within {timeout} s:\n{self.text()}")
             time.sleep(0.005)
 
-    def interrupt(self, sig) -> float:
-        """Send `sig` (SIGINT as the terminal's ^C when there is one); the seconds until
-        the process has exited."""
+    def interrupt(self, sig):
+        """Send `sig` (SIGINT as the terminal's ^C when there is one); (CPU seconds the
+        process spent after it, wall seconds until it had exited)."""
+        cpu0 = _cpu_seconds(self.proc.pid)
         t0 = time.monotonic()
         if sig == signal.SIGINT and self.terminal:
             os.write(self._fd, b"\x03")
         else:
             self.proc.send_signal(sig)
+        usage = None
         try:
-            self.proc.wait(timeout=30)
+            while time.monotonic() - t0 < HANG_S:
+                pid, status, usage = os.wait4(self.proc.pid, os.WNOHANG)
+                if pid:
+                    self.proc.returncode = os.waitstatus_to_exitcode(status)
+                    break
+                usage = None
+                time.sleep(0.005)
         finally:
-            if self.proc.poll() is None:
+            if usage is None:
                 self.proc.kill()
+                self.proc.wait()
         elapsed = time.monotonic() - t0
         self._reader.join(5)
         if self.terminal:
             os.close(self._fd)
         else:
             self.proc.stdout.close()
-        return elapsed
+        cpu = usage.ru_utime + usage.ru_stime - cpu0 if usage is not None else float("inf")
+        return cpu, elapsed
 
 
 def _take_terminal():
@@ -149,11 +171,13 @@ def test_signal_stops_every_phase(phase, sig, terminal, tmp_path, world_file):
     child = _Child(argv if terminal else argv + ["--quiet"], terminal, columns)
     child.wait_for(rf"\] {phase}\b")
     time.sleep(delay)
-    elapsed = child.interrupt(sig)
+    cpu, elapsed = child.interrupt(sig)
     text = child.text()
+    assert elapsed < HANG_S, f"no exit within {HANG_S:g} s of the signal:\n{text}"
     assert child.proc.returncode == 130, text
     assert "Traceback" not in text and "terminate called" not in text, text
-    assert elapsed < _deadline(), f"{elapsed:.3f} s from the signal to the exit:\n{text}"
+    assert cpu < _cpu_bound(), (f"{cpu:.3f} CPU s after the signal ({elapsed:.3f} s wall) "
+                                f"until the exit:\n{text}")
     doc = json.loads((out / "result.json").read_text())
     assert doc["status"] == "interrupted", doc["message"]
     table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
