@@ -26,6 +26,16 @@ def world():
 
 
 @pytest.fixture
+def no_planning(monkeypatch):
+    """Fail the test if the CLI gets as far as planning."""
+    import agplan.api
+
+    def refuse(*a, **k):
+        raise AssertionError("plan() was called; the request should have been refused first")
+    monkeypatch.setattr(agplan.api, "plan", refuse)
+
+
+@pytest.fixture
 def rng():
     return np.random.default_rng(12345)
 

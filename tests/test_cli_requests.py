@@ -18,16 +18,6 @@ from agplan.scenario import EXPERIMENTS, Limits, Scenario
 TINY = ["--particles", "20", "--iterations", "2", "--seed", "1", "--quiet", "--no-plots"]
 
 
-@pytest.fixture
-def no_planning(monkeypatch):
-    """Fail the test if the CLI gets as far as planning."""
-    import agplan.api
-
-    def refuse(*a, **k):
-        raise AssertionError("plan() was called; the request should have been refused first")
-    monkeypatch.setattr(agplan.api, "plan", refuse)
-
-
 def _err(capsys) -> str:
     err = capsys.readouterr().err
     assert "Traceback" not in err

@@ -389,13 +389,42 @@ def _parse_options(items) -> dict:
 def _cmd_plan(args, token, scenario=None, world=None) -> int:
     if args.scenario is not None and scenario is None:
         return _plan_scenario(args, token)
-    from .api import plan
-    from .report.results import check_out_dir, result_dir, write_result_files
-    from .model.scenario import Scenario, Weights, experiment
+    from .report.results import kept_entries, result_dir, write_result_files
     from .model.status import Status
     # Everything the run needs is checked before it starts: a bad --out found after
-    # minutes of planning would lose them.
-    check_out_dir(args.out, args.force, "--out")
+    # minutes of planning would lose them. The hidden folder the result is written into
+    # is made now, so a place that cannot be written to is found now too.
+    figures_note = ""
+    with result_dir(args.out, args.force, "--out") as tmp:
+        res, world = _plan_request(args, token, scenario, world)
+        interrupted = res.status is Status.interrupted or token.requested
+        token.enter("writing")
+        kept = kept_entries(args.out)
+        write_result_files(res, tmp)
+        if args.no_plots:
+            pass
+        elif interrupted:
+            figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
+        else:
+            figures_note = _draw_figures(tmp, world)
+    if figures_note:
+        print(f"agplan: {figures_note}", file=sys.stderr)
+    if kept and not args.quiet:
+        print(f"agplan: kept what is not agplan's own in {args.out}: {', '.join(kept)} "
+              f"(exports among them are of the earlier plan: export again with --force)",
+              file=sys.stderr)
+    if not args.quiet:
+        print(f"agplan plan -> {args.out}")
+        _print_summary(res)
+    if interrupted:
+        return EXIT_INTERRUPTED
+    return EXIT_FEASIBLE if res.feasible else EXIT_INFEASIBLE
+
+
+def _plan_request(args, token, scenario, world):
+    """(the result, the world it was planned on) of the plan the flags ask for."""
+    from .api import plan
+    from .model.scenario import Scenario, Weights, experiment
     if args.experiment is None and args.start is None:
         args.experiment = 1
     if (args.start is None) != (args.goal is None):
@@ -423,25 +452,7 @@ def _cmd_plan(args, token, scenario=None, world=None) -> int:
                progress=None if not args.quiet else False, smooth=not args.no_smooth,
                options=options, polish=args.polish, polish_time_limit_s=args.polish_time_limit,
                cancel=token, **run)
-    interrupted = res.status is Status.interrupted or token.requested
-    figures_note = ""
-    token.enter("writing")
-    with result_dir(args.out, args.force, "--out") as tmp:
-        write_result_files(res, tmp)
-        if args.no_plots:
-            pass
-        elif interrupted:
-            figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
-        else:
-            figures_note = _draw_figures(tmp, world)
-    if figures_note:
-        print(f"agplan: {figures_note}", file=sys.stderr)
-    if not args.quiet:
-        print(f"agplan plan -> {args.out}")
-        _print_summary(res)
-    if interrupted:
-        return EXIT_INTERRUPTED
-    return EXIT_FEASIBLE if res.feasible else EXIT_INFEASIBLE
+    return res, world
 
 
 def _draw_figures(run_dir, world) -> str:

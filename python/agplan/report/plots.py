@@ -42,7 +42,8 @@ UGV_COLOR = "#1f4fd6"      # blue
 NOFLY_COLOR = "#ff8c00"    # orange
 GOAL_COLOR = "#2ca02c"     # green
 ROAD_GREY_3D = (0.42, 0.42, 0.44)
-FIGURES = ("terrain3d", "topview", "speed", "acceleration", "distance", "convergence")
+# The names are the result folder's (results.RESULT_FILES): `--force` replaces these.
+from .results import FIGURES  # noqa: E402
 
 _RC = {
     "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 9.5,

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import secrets
 import shutil
 import warnings
@@ -111,13 +112,35 @@ def _raw_summary(raw: dict) -> dict:
 
 
 RESULT_FILE = "result.json"
+# What agplan writes into a result folder, and so what --force replaces: the result, the
+# figures (report.plots draws FIGURES in any of FIGURE_FORMATS) and the 3-D scene. Every
+# other entry of the folder (exports, the user's notes) is kept.
+RESULT_FILES = (RESULT_FILE, "trajectory.csv", "scene.html")
+FIGURES = ("terrain3d", "topview", "speed", "acceleration", "distance", "convergence")
+FIGURE_FORMATS = ("png", "pdf", "svg")
+
+
+def is_result_file(name: str) -> bool:
+    """Whether `name` in a result folder is one of agplan's own files (see RESULT_FILES)."""
+    stem, _, ext = name.rpartition(".")
+    return name in RESULT_FILES or (stem in FIGURES and ext in FIGURE_FORMATS)
+
+
+def kept_entries(out_dir) -> list:
+    """The names in `out_dir` that are not agplan's own files: what replacing the result
+    in it keeps (sorted; none when the folder does not exist)."""
+    out = Path(out_dir)
+    if not out.is_dir():
+        return []
+    return sorted(e.name for e in out.iterdir() if not is_result_file(e.name))
 
 
 def check_out_dir(out_dir, force: bool = False, name: str = "out_dir") -> Path:
     """Raise ValueError, naming `name` (the caller's word for the folder, e.g. "--out"),
     unless a result can be written to `out_dir`: it does not exist yet (its nearest
     existing parent being a writable folder), or it is an empty folder, or it holds an
-    earlier agplan result (a result.json) and `force` is set. Returns the folder, resolved."""
+    earlier agplan result (a result.json) and `force` is set (which replaces only
+    agplan's own files; see RESULT_FILES). Returns the folder, resolved."""
     out = Path(out_dir).expanduser().resolve()
     if out.exists() or out.is_symlink():
         if not out.is_dir():
@@ -146,19 +169,29 @@ def check_out_dir(out_dir, force: bool = False, name: str = "out_dir") -> Path:
 
 @contextmanager
 def result_dir(out_dir, force: bool = False, name: str = "out_dir"):
-    """Write a result atomically: the block writes into a new folder beside `out_dir`,
-    which is renamed to `out_dir` when the block ends without an exception (replacing an
-    earlier result only with `force`); on an exception the folder is removed. A crash or a
-    kill therefore leaves either the earlier state or the whole new result (and at worst a
-    hidden `.NAME.tmp-*` folder beside it), never a half-written result."""
+    """Write a result atomically: the block writes into a new hidden folder beside
+    `out_dir`, which is renamed to `out_dir` when the block ends without an exception
+    (replacing an earlier result only with `force`, and keeping the entries of the earlier
+    folder that are not agplan's own files); on an exception the folder is removed. A crash
+    or a kill therefore leaves either the earlier state or the whole new result, never a
+    half-written one. The hidden folder is made before the block runs, so a place that
+    cannot be written to fails at once (ValueError naming `name`); its name holds the
+    writer's process id, and a later write removes those whose process is gone."""
+    _remove_stale(Path(out_dir).expanduser().resolve())
     out = check_out_dir(out_dir, force, name)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".{out.name}.tmp-{secrets.token_hex(4)}"
-    tmp.mkdir()
+    made = _make_parents(out.parent, name, out_dir)
+    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+    try:
+        tmp.mkdir()
+    except OSError as e:
+        _remove_made(made)
+        raise ValueError(f"{name} {out_dir}: cannot write in {out.parent} "
+                         f"({e.strerror or e})") from None
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_made(made)
         raise
     try:
         _publish(tmp, out, force, name, out_dir)
@@ -167,16 +200,101 @@ def result_dir(out_dir, force: bool = False, name: str = "out_dir"):
         raise
 
 
+def _make_parents(parent: Path, name: str, shown) -> list:
+    """Create the missing folders up to `parent`; the ones made, deepest first."""
+    made = []
+    p = parent
+    while not p.exists():
+        made.append(p)
+        p = p.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        _remove_made(made)
+        raise ValueError(f"{name} {shown}: cannot create {parent} ({e.strerror or e})") from None
+    return made
+
+
+def _remove_made(made: list) -> None:
+    for p in made:   # deepest first; only while they are still empty
+        try:
+            p.rmdir()
+        except OSError:
+            return
+
+
+# The hidden siblings result_dir makes: .NAME.tmp-PID-HEX (the result being written) and
+# .NAME.old-PID-HEX (the earlier result while the new one is renamed into place).
+def _sibling_pattern(out: Path):
+    return re.compile(rf"\.{re.escape(out.name)}\.(tmp|old)-(\d+)-[0-9a-f]+")
+
+
+def _process_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:      # e.g. another user's process: it exists
+        return True
+    return True
+
+
+def _remove_stale(out: Path) -> None:
+    """Clear what a killed writer left beside `out`: its half-written folder is removed,
+    and an earlier result it had moved aside goes back to `out` when nothing took its
+    place (the writer died between the two renames of _publish)."""
+    pattern = _sibling_pattern(out)
+    try:
+        entries = list(out.parent.iterdir())
+    except OSError:
+        return
+    stale = []
+    for e in entries:
+        m = pattern.fullmatch(e.name)
+        if m and int(m.group(2)) > 0 and not _process_alive(int(m.group(2))):
+            stale.append((m.group(1) != "old", e))   # the moved-aside result first
+    for is_tmp, e in sorted(stale):
+        if not is_tmp and not out.exists() and not out.is_symlink():
+            try:
+                os.rename(e, out)
+                continue
+            except OSError:
+                pass
+        shutil.rmtree(e, ignore_errors=True)
+
+
 def _publish(tmp: Path, out: Path, force: bool, name: str, shown) -> None:
     check_out_dir(out, force, name)   # again: the folder may have changed meanwhile
     if out.is_dir() and any(out.iterdir()):
-        old = out.parent / f".{out.name}.old-{secrets.token_hex(4)}"
+        # The user's entries go into the new result as hard links (copies where the file
+        # system has none): until the renames below, the earlier folder is whole.
+        for entry in kept_entries(out):
+            _link_tree(out / entry, tmp / entry)
+        old = out.parent / f".{out.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
         os.rename(out, old)
         os.rename(tmp, out)
         shutil.rmtree(old, ignore_errors=True)
     else:
         os.replace(tmp, out)   # onto nothing, or onto an empty folder
     _fsync_dir(out.parent)
+
+
+def _link_file(src, dst) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def _link_tree(src: Path, dst: Path) -> None:
+    if src.is_symlink():
+        os.symlink(os.readlink(src), dst)
+    elif src.is_dir():
+        shutil.copytree(src, dst, symlinks=True, copy_function=_link_file)
+    else:
+        _link_file(src, dst)
 
 
 def _fsync_dir(path: Path) -> None:
