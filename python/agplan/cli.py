@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 from pathlib import Path
@@ -33,6 +34,11 @@ def _numbers(text: str, n: int, what: str):
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
     if n and len(vals) != n:
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    names = what.split(",")
+    for i, v in enumerate(vals):
+        if not math.isfinite(v):
+            field = names[i] if len(names) == len(vals) else f"value {i + 1}"
+            raise argparse.ArgumentTypeError(f"{field} must be a finite number, got {text!r}")
     return tuple(vals)
 
 
@@ -117,9 +123,12 @@ def _builtin_world():
     return world
 
 
-def _over_ground(world, point):
-    """(x, y, Z over the ground at (x, y)) -> (x, y, absolute z)."""
+def _over_ground(world, point, flag: str):
+    """(x, y, Z over the ground at (x, y)) -> (x, y, absolute z); a point off the map is
+    refused before the ground under it is looked up (outside, it would be extrapolated)."""
+    from .model.checks import check_on_map, fmt_m
     x, y, z = point
+    check_on_map(world, (x, y), f"{flag} {','.join(fmt_m(v) for v in point)}:")
     return (x, y, float(world.height(x, y)) + z)
 
 
@@ -439,8 +448,8 @@ def _plan_request(args, token, scenario, world):
         world = _terrain_world(args)
         if world is None:
             world = _builtin_world()
-        sc = Scenario.from_points(_over_ground(world, args.start), _over_ground(world, args.goal),
-                                  name="custom", **kw)
+        sc = Scenario.from_points(_over_ground(world, args.start, "--start"),
+                                  _over_ground(world, args.goal, "--goal"), name="custom", **kw)
     else:
         world = _terrain_world(args)
         sc = experiment(args.experiment, **kw)
@@ -522,36 +531,35 @@ def _cmd_world(args) -> int:
 
 
 def _print_nearest(w, xy) -> int:
-    from .model.checks import nearest_road_point, uav_z_range
+    from .model.checks import check_on_map, fmt_m, nearest_road_point, uav_z_range
     from .model.scenario import Limits
     lim = Limits()
-    xmin, xmax, ymin, ymax = w.bounds
-    if not (xmin <= xy[0] <= xmax and ymin <= xy[1] <= ymax):
-        raise ValueError(f"--nearest {xy[0]:g},{xy[1]:g} is outside the map x [{xmin:g}, {xmax:g}], "
-                         f"y [{ymin:g}, {ymax:g}]")
+    check_on_map(w, xy, f"--nearest {fmt_m(xy[0])},{fmt_m(xy[1])}:", lim)
     near = nearest_road_point(w, xy, lim)
     if near is None:
         print("no road cell in this world has room for the UGV")
         return EXIT_INFEASIBLE
     x, y, d = near
     lo, hi = uav_z_range(w, (x, y), (x, y), lim)
-    print(f"nearest valid road point to ({xy[0]:g}, {xy[1]:g}): ({x:g}, {y:g}), {d:.2f} m away")
+    print(f"nearest valid road point to ({fmt_m(xy[0])}, {fmt_m(xy[1])}): ({fmt_m(x)}, "
+          f"{fmt_m(y)}), {d:.2f} m away")
     print(f"  ground {float(w.height(x, y)):.2f} m, road clearance {float(w.clearance(x, y)):.2f} m "
           f"(needs {lim.ugv_clearance_m:g} m)")
     ground = float(w.height(x, y))
     print(f"  UAV over it: Z in [{lo - ground:.2f}, {hi - ground:.2f}] m over the ground "
           f"(absolute z [{lo:.2f}, {hi:.2f}] m)")
-    print(f"  e.g. --start {x:g},{y:g},{0.5 * (lo + hi) - ground:.1f}")
+    print(f"  e.g. --start {fmt_m(x)},{fmt_m(y)},{0.5 * (lo + hi) - ground:.1f}")
     return 0
 
 
 def _print_info(w, builtin: bool) -> None:
-    from .model.checks import uav_z_range
+    from .model.checks import fmt_m, uav_z_range
     from .model.scenario import EXPERIMENTS, Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
     rows, cols = w.shape
-    print(f"map: x [{xmin:g}, {xmax:g}] m, y [{ymin:g}, {ymax:g}] m ({rows} x {cols} cells of "
+    print(f"map: x [{fmt_m(xmin)}, {fmt_m(xmax)}] m, y [{fmt_m(ymin)}, {fmt_m(ymax)}] m "
+          f"({rows} x {cols} cells of "
           f"{w.cell_size:g} m)")
     print(f"elevation: {float(w.elevation.min()):.2f} to {float(w.elevation.max()):.2f} m")
     print(f"roads: {float(w.drivable.mean()) * 100:.1f} % of the cells drivable; "
@@ -565,7 +573,7 @@ def _print_info(w, builtin: bool) -> None:
         for p in (start, goal):
             ground = float(w.height(p[0], p[1]))
             lo, hi = uav_z_range(w, p, p, lim)
-            parts.append(f"{p[0]:g},{p[1]:g},{p[2] - ground:g} (Z in [{lo - ground:.1f}, "
+            parts.append(f"{fmt_m(p[0])},{fmt_m(p[1])},{fmt_m(p[2] - ground)} (Z in [{lo - ground:.1f}, "
                          f"{hi - ground:.1f}])")
         print(f"  {n}: {parts[0]} -> {parts[1]}")
 

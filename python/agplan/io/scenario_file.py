@@ -127,6 +127,10 @@ def load_scenario(path):
     if ground is None:
         from ..world import paper_world
         ground = paper_world()
+    # Off the map the ground would be extrapolated: refuse the point before looking it up.
+    from ..model.checks import check_on_map, fmt_m
+    for key, p in (("start", start), ("goal", goal)):
+        check_on_map(ground, p[:2], f"{key} [{', '.join(map(fmt_m, p))}]:")
     start = (start[0], start[1], float(ground.height(start[0], start[1])) + start[2])
     goal = (goal[0], goal[1], float(ground.height(goal[0], goal[1])) + goal[2])
 

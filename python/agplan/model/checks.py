@@ -12,15 +12,41 @@ import numpy as np
 from .scenario import Scenario
 
 __all__ = ["validate_problem", "validate_settings", "nearest_road_point", "uav_z_range",
-           "describe_nearest", "ROAD_ROOM_M"]
+           "describe_nearest", "check_on_map", "fmt_m", "ROAD_ROOM_M"]
 
 # Extra EDT a suggested road point has beyond the UGV clearance: the guided seeding's
 # road search (roads.road_path) starts only on cells with that much room.
 ROAD_ROOM_M = 1.5
 
 
+def fmt_m(v) -> str:
+    """A coordinate or height in metres as people write it: fixed notation to the
+    millimetre, no trailing zeros (UTM northings stay 4047390.5, not 4.04739e+06)."""
+    text = f"{float(v):.3f}".rstrip("0").rstrip(".")
+    return "0" if text == "-0" else text
+
+
 def _fmt(p) -> str:
-    return "(" + ", ".join(f"{float(v):g}" for v in p) + ")"
+    return "(" + ", ".join(fmt_m(v) for v in p) + ")"
+
+
+def _bounds_text(world) -> str:
+    xmin, xmax, ymin, ymax = world.bounds
+    return f"x [{fmt_m(xmin)}, {fmt_m(xmax)}], y [{fmt_m(ymin)}, {fmt_m(ymax)}]"
+
+
+def check_on_map(world, xy, what: str, limits=None) -> None:
+    """ValueError unless (x, y) is a finite point on the map; the message starts with
+    `what` (e.g. "--start 5000,75,15:") and names the nearest valid road point."""
+    x, y = float(xy[0]), float(xy[1])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{what} X and Y must be finite numbers, got {fmt_m(x)}, {fmt_m(y)}")
+    xmin, xmax, ymin, ymax = world.bounds
+    if not (xmin <= x <= xmax and ymin <= y <= ymax):
+        from .scenario import Limits
+        raise ValueError(f"{what} ({fmt_m(x)}, {fmt_m(y)}) is outside the map "
+                         f"{_bounds_text(world)}; "
+                         + describe_nearest(world, (x, y), limits or Limits()))
 
 
 def validate_problem(world, sc: Scenario) -> None:
@@ -34,8 +60,7 @@ def validate_problem(world, sc: Scenario) -> None:
     xmin, xmax, ymin, ymax = world.bounds
     for name, p in (("start_uav", su), ("goal_uav", gu), ("start_ugv", sg), ("goal_ugv", gg)):
         if not (xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):
-            raise ValueError(f"{name} {_fmt(p)} is outside the map x [{xmin:g}, {xmax:g}], "
-                             f"y [{ymin:g}, {ymax:g}]")
+            raise ValueError(f"{name} {_fmt(p)} is outside the map {_bounds_text(world)}")
     for name, p in (("start_ugv", sg), ("goal_ugv", gg)):
         clr = float(world.clearance(p[0], p[1]))
         if clr < L.ugv_clearance_m:
@@ -56,7 +81,8 @@ def validate_problem(world, sc: Scenario) -> None:
                              f"outside the band [{L.h_min_m:g}, {L.h_max_m:g}] m (z is "
                              f"absolute); {_z_hint(lo, hi)}")
         if bool(world.in_nofly(p[0], p[1])):
-            raise ValueError(f"{name} {_fmt(p)} is inside a no-fly zone")
+            raise ValueError(f"{name} {_fmt(p)} is inside a no-fly zone; "
+                             + describe_nearest(world, p, L))
     h0 = su[2] - float(world.height(sg[0], sg[1]))
     sep = math.sqrt((su[0] - sg[0]) ** 2 + (su[1] - sg[1]) ** 2 + h0 ** 2)
     if sep > L.link_max_m:
@@ -107,7 +133,7 @@ def describe_nearest(world, xy, limits) -> str:
     x, y, d = near
     lo, hi = uav_z_range(world, (x, y), (x, y), limits)
     ground = float(world.height(x, y))
-    return (f"the nearest valid road point is ({x:g}, {y:g}), {d:.2f} m away; a UAV over it "
+    return (f"the nearest valid road point is ({fmt_m(x)}, {fmt_m(y)}), {d:.2f} m away; a UAV over it "
             f"flies {lo - ground:g}-{hi - ground:g} m over the ground there, absolute z in "
             f"[{lo:.2f}, {hi:.2f}] m")
 
