@@ -28,8 +28,9 @@ $(VENV)/.installed: $(SOURCES) | deps
 
 venv: deps $(VENV)/.installed
 
+# --force: a second `make demo` replaces the first one's result (other files in out/demo stay).
 demo: venv
-	$(VENV)/bin/agplan plan --experiment 1 --seed 1 --out out/demo
+	$(VENV)/bin/agplan plan --experiment 1 --seed 1 --out out/demo --force
 
 ctest: deps
 	cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=Release -DAGPLAN_BUILD_PYTHON=OFF -DAGPLAN_BUILD_TESTS=ON >/dev/null
