@@ -202,3 +202,47 @@ def test_ompl_log_of_several_runs(tmp_path, georun):
 def test_export_without_a_result_is_bad_input(tmp_path, capsys):
     assert main(["export", str(tmp_path), "--to", "csv"]) == 2
     assert "no result.json" in capsys.readouterr().err
+
+
+def _fresh_copy(run, to):
+    """The result alone, without the exports other tests wrote into the shared run."""
+    to.mkdir()
+    for name in ("result.json", "trajectory.csv"):
+        shutil.copy(run / name, to / name)
+    return to
+
+
+@pytest.mark.parametrize("to", ["csv", "geojson", "qgc", "rosbag", "ompl-log"])
+def test_second_export_is_refused_without_force(to, georun, tmp_path, capsys):
+    """One rule for every format, --out's: an earlier export's file is replaced only with
+    --force, and the refusal names it."""
+    from agplan.io.export import OUTPUTS
+    if to == "rosbag":
+        pytest.importorskip("rosbags")
+    run = _fresh_copy(georun[0], tmp_path / "run")
+    assert main(["export", str(run), "--to", to]) == 0
+    capsys.readouterr()
+    names = [n for n in OUTPUTS[to] if (run / n).exists()]
+    assert names
+    for n in names:   # what the user may have done with the earlier export
+        target = run / n / "metadata.yaml" if n == "rosbag" else run / n
+        target.write_text(target.read_text() + "# edited\n")
+    assert main(["export", str(run), "--to", to]) == 2
+    err = capsys.readouterr().err
+    assert f"{names[0]}" in err and "--force" in err and "Traceback" not in err
+    assert all("# edited" in (run / n / "metadata.yaml" if n == "rosbag" else run / n).read_text()
+               for n in names)
+    assert main(["export", str(run), "--to", to, "--force"]) == 0
+    assert not any("# edited" in (run / n / "metadata.yaml" if n == "rosbag" else run / n).read_text()
+                   for n in names)
+    assert sorted(p.name for p in run.iterdir() if p.name.startswith(".")) == []
+
+
+def test_force_does_not_replace_a_folder_that_is_no_bag(georun, tmp_path, capsys):
+    pytest.importorskip("rosbags")
+    run = _fresh_copy(georun[0], tmp_path / "run")
+    (run / "rosbag").mkdir()
+    (run / "rosbag" / "mine.txt").write_text("keep\n")
+    assert main(["export", str(run), "--to", "rosbag", "--force"]) == 2
+    assert "not a ROS 2 bag" in capsys.readouterr().err
+    assert (run / "rosbag" / "mine.txt").read_text() == "keep\n"

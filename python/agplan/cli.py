@@ -222,6 +222,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="where x=0, y=0 of a world without a CRS lies (qgc, geojson)")
     ex.add_argument("--every", type=float, default=1.0, metavar="SECONDS",
                     help="qgc: one waypoint per this many seconds (and the last step)")
+    ex.add_argument("--force", action="store_true",
+                    help="replace the format's files of an earlier export in DIR")
 
     rp = sub.add_parser("reproduce", help="run every experiment of the paper's Section 5 and "
                         "write DIR/report.md with its tables (CSV) and figures (PNG)")
@@ -621,7 +623,8 @@ def _cmd_scenario(args) -> int:
 
 def _cmd_export(args) -> int:
     from .io.export import export
-    for path in export(args.dir, args.to, origin=args.origin, every_s=args.every):
+    for path in export(args.dir, args.to, origin=args.origin, every_s=args.every,
+                       force=args.force):
         print(path)
     return 0
 

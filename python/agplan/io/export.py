@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import secrets
+import shutil
 import socket
 from datetime import datetime, timezone
 from pathlib import Path
@@ -21,6 +24,11 @@ import numpy as np
 __all__ = ["FORMATS", "export", "Run", "load_run", "to_wgs84"]
 
 FORMATS = ("csv", "geojson", "qgc", "rosbag", "ompl-log")
+# What each format writes inside the run's folder. One rule for all of them, --out's: an
+# export that finds one of its files there already is refused, naming it, unless `force`.
+OUTPUTS = {"csv": ("uav.csv", "ugv.csv"),
+           "geojson": ("trajectory.geojson", "trajectory.wgs84.geojson"),
+           "qgc": ("uav.plan",), "rosbag": ("rosbag",), "ompl-log": ("agplan.ompl.log",)}
 
 
 class Run:
@@ -184,9 +192,14 @@ def _rosbag(run: Run) -> List[Path]:
         raise ValueError("--to rosbag needs the extra 'ros': pip install 'agplan[ros]'") from None
     ts = get_typestore(Stores.ROS2_HUMBLE)
     T = ts.types
-    path = run.dir / "rosbag"
-    if path.exists():
-        raise ValueError(f"{path} exists already; remove it to export again")
+    final = run.dir / "rosbag"
+    if final.exists() and not (final / "metadata.yaml").is_file():
+        raise ValueError(f"{final} is not a ROS 2 bag (no metadata.yaml); it is not replaced")
+    # The bag is written in a hidden folder and swapped in whole (the Writer wants a new
+    # path, and names the bag's file after the folder: so rosbag/ inside the hidden one).
+    tmp = run.dir / f".rosbag.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+    tmp.mkdir()
+    path = tmp / "rosbag"
 
     def stamp(t):
         sec = int(math.floor(t))
@@ -203,17 +216,32 @@ def _rosbag(run: Run) -> List[Path]:
     }
     Path_, Pose, PoseStamped = T["nav_msgs/msg/Path"], T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseStamped"]
     Point, Quaternion = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"]
-    with Writer(path, version=8) as writer:
-        for name, (x, y, z, q) in vehicles.items():
-            poses = [PoseStamped(header=header(t), pose=Pose(
-                position=Point(x=float(x[i]), y=float(y[i]), z=float(z[i])),
-                orientation=Quaternion(x=float(q[0][i]), y=float(q[1][i]), z=float(q[2][i]),
-                                       w=float(q[3][i]))))
-                for i, t in enumerate(run.t)]
-            msg = Path_(header=header(0.0), poses=poses)
-            conn = writer.add_connection(f"/agplan/{name}/path", Path_.__msgtype__, typestore=ts)
-            writer.write(conn, 0, ts.serialize_cdr(msg, Path_.__msgtype__))
-    return [path]
+    try:
+        with Writer(path, version=8) as writer:
+            for name, (x, y, z, q) in vehicles.items():
+                poses = [PoseStamped(header=header(t), pose=Pose(
+                    position=Point(x=float(x[i]), y=float(y[i]), z=float(z[i])),
+                    orientation=Quaternion(x=float(q[0][i]), y=float(q[1][i]), z=float(q[2][i]),
+                                           w=float(q[3][i]))))
+                    for i, t in enumerate(run.t)]
+                msg = Path_(header=header(0.0), poses=poses)
+                conn = writer.add_connection(f"/agplan/{name}/path", Path_.__msgtype__, typestore=ts)
+                writer.write(conn, 0, ts.serialize_cdr(msg, Path_.__msgtype__))
+        _swap_in(path, final)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return [final]
+
+
+def _swap_in(new: Path, final: Path) -> None:
+    """Put the folder `new` at `final`, replacing a folder there."""
+    if final.exists():
+        old = final.parent / f".{final.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
+        os.rename(final, old)
+        os.rename(new, final)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.rename(new, final)
 
 
 # ---------------------------------------------------------------------------- OMPL log
@@ -278,20 +306,31 @@ def _ompl_log(root: Path) -> List[Path]:
 
 # ---------------------------------------------------------------------------- entry
 def export(out_dir, to: str, *, origin: Optional[Sequence[float]] = None,
-           every_s: float = 1.0) -> List[Path]:
+           every_s: float = 1.0, force: bool = False) -> List[Path]:
     """Write `to` (one of FORMATS) for the run in `out_dir`, inside it; the paths written.
-    "ompl-log" takes every run in out_dir and its subdirectories."""
+    "ompl-log" takes every run in out_dir and its subdirectories. A file of the format
+    (OUTPUTS) that is there already is replaced only with `force` (ValueError naming it
+    otherwise), as `agplan plan --out` treats an earlier result."""
     if to not in FORMATS:
         raise ValueError(f"to must be one of {', '.join(FORMATS)}, got {to!r}")
     if not (isinstance(every_s, (int, float)) and math.isfinite(every_s) and every_s > 0):
         raise ValueError(f"every_s must be finite and > 0, got {every_s!r}")
+    folder = Path(out_dir)
+    there = [name for name in OUTPUTS[to] if (folder / name).exists() or (folder / name).is_symlink()]
+    if there and not force:
+        raise ValueError(f"{folder}: {', '.join(there)} exist(s) already (an earlier export); "
+                         f"pass --force (Python: force=True) to replace it")
     if to == "ompl-log":
-        return _ompl_log(Path(out_dir))
+        return _ompl_log(folder)
     run = Run(out_dir)
     if to == "csv":
         return _csv(run)
     if to == "geojson":
-        return _geojson(run, origin)
+        written = _geojson(run, origin)
+        for name in OUTPUTS[to]:   # an earlier export's WGS84 file this one has no CRS for
+            if folder / name not in written and name in there:
+                (folder / name).unlink()
+        return written
     if to == "qgc":
         return _qgc(run, origin, every_s)
     return _rosbag(run)
