@@ -82,3 +82,27 @@ def test_utm_sized_world_prints_plain_numbers(world, tmp_path, capsys):
     assert "e+0" not in err and "(512300, 4047300)" in err and "nearest valid road point" in err
     assert main(["world", "--world", str(path), "--info"]) == 0
     assert "x [512000, 512998] m, y [4047000, 4048198] m" in capsys.readouterr().out
+
+
+# --------------------------------------------------------------------------- flags
+
+@pytest.mark.parametrize("typo, flag", [("--partcles", "--particles"), ("--iteratons", "--iterations"),
+                                        ("--fource", "--force"), ("--experimnt", "--experiment")])
+def test_misspelt_flag_gets_a_suggestion(typo, flag, tmp_path, capsys, no_planning):
+    assert main(["plan", typo, "5", "--out", str(tmp_path / "o")]) == 2
+    assert f"{typo}: did you mean {flag}?" in _err(capsys)
+
+
+def test_misspelt_flag_of_another_command(tmp_path, capsys):
+    assert main(["export", str(tmp_path), "--to", "csv", "--orgin", "1,2"]) == 2
+    assert "--orgin: did you mean --origin?" in _err(capsys)
+    assert main(["plan", "--xyzzy", "--out", str(tmp_path / "o")]) == 2
+    assert "did you mean" not in _err(capsys)     # nothing close: no guess
+
+
+def test_plan_without_points_says_it_plans_experiment_1(tmp_path, capsys):
+    assert main(["plan", "--out", str(tmp_path / "o")] + TINY[:-2] + ["--no-plots"]) == 0
+    err = _err(capsys)
+    assert "planning the paper's Experiment 1 (515,75,15 -> 875,1092,18)" in err
+    assert main(["plan", "--out", str(tmp_path / "q")] + TINY) == 0
+    assert "Experiment 1" not in _err(capsys)      # --quiet: nothing but errors

@@ -73,3 +73,20 @@ def test_bad_scenario_names_the_key(tmp_path, capsys, text, match):
         load_scenario(tmp_path / "bad.yaml")
     assert main(["plan", "--scenario", str(tmp_path / "bad.yaml"), "--out", str(tmp_path / "o"),
                  "--quiet", "--no-plots"]) == 2
+
+
+def test_every_bad_key_is_reported_at_once(tmp_path, capsys):
+    f = tmp_path / "bad.yaml"
+    f.write_text("start: [515, 75, 15]\ngoal: [875, 1092]\nspeed: 3\ncolour: red\n"
+                 "limits: {link: 70, h_min_m: low}\nsolver: {particles: many, planer: pso}\n"
+                 "world: {builtin: paper, max_slope_deg: 9}\n")
+    with pytest.raises(ValueError) as e:
+        load_scenario(f)
+    msg = str(e.value)
+    for part in ("speed, colour: unknown keys", "goal must be [x, y, Z]", "limits.link: unknown key",
+                 "limits.h_min_m must be a number", "solver.planer: unknown key",
+                 "solver.particles must be of type int", "world.max_slope_deg: only for world.dem"):
+        assert part in msg, part
+    assert msg.startswith(f"{f}: 7 problems: ")
+    assert main(["plan", "--scenario", str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "7 problems" in capsys.readouterr().err

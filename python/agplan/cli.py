@@ -21,10 +21,35 @@ Z_HELP = ("Z of --start and --goal is the UAV's height over the ground under the
 
 
 class _Parser(argparse.ArgumentParser):
+    def parse_known_args(self, args=None, namespace=None):
+        self._argv = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
+
     def error(self, message):  # argparse exits 2 already; keep the message short
         self.print_usage(sys.stderr)
-        print(f"agplan: error: {message}", file=sys.stderr)
+        print(f"agplan: error: {message}{self._did_you_mean(message)}", file=sys.stderr)
         sys.exit(EXIT_BAD_INPUT)
+
+    def _did_you_mean(self, message: str) -> str:
+        """'; did you mean --particles?' for an unknown flag close to one the command has."""
+        import difflib
+        prefix = "unrecognized arguments: "
+        if not message.startswith(prefix):
+            return ""
+        parser = self
+        for action in self._actions:   # the subcommand's parser, when one was named
+            if isinstance(action, argparse._SubParsersAction):
+                named = [a for a in getattr(self, "_argv", []) if a in action.choices]
+                if named:
+                    parser = action.choices[named[0]]
+        known = [o for a in parser._actions for o in a.option_strings if o.startswith("--")]
+        hints = []
+        for word in message[len(prefix):].split():
+            flag = word.split("=", 1)[0]
+            close = difflib.get_close_matches(flag, known, n=1, cutoff=0.75) if flag.startswith("-") else []
+            if close:
+                hints.append(f"{flag}: did you mean {close[0]}?")
+        return "; " + "; ".join(hints) if hints else ""
 
 
 def _numbers(text: str, n: int, what: str):
@@ -435,9 +460,16 @@ def _cmd_plan(args, token, scenario=None, world=None) -> int:
 def _plan_request(args, token, scenario, world):
     """(the result, the world it was planned on) of the plan the flags ask for."""
     from .api import plan
-    from .model.scenario import Scenario, Weights, experiment
-    if args.experiment is None and args.start is None:
+    from .model.checks import fmt_m
+    from .model.scenario import EXPERIMENTS, Scenario, Weights, experiment
+    if args.experiment is None and args.start is None and scenario is None:
+        # Chosen over refusing: `agplan plan --out DIR` stays the shortest first run.
         args.experiment = 1
+        if not args.quiet:
+            start, goal = EXPERIMENTS[1]
+            print(f"agplan: no --experiment, --start or --scenario given: planning the paper's "
+                  f"Experiment 1 ({','.join(map(fmt_m, start))} -> {','.join(map(fmt_m, goal))})",
+                  file=sys.stderr)
     if (args.start is None) != (args.goal is None):
         raise ValueError("--start and --goal go together")
     run = _check_planner_flags(args)

@@ -33,9 +33,33 @@ def _yaml():
 
 
 def _unknown(d: dict, allowed, where: str) -> None:
-    for k in d:
-        if k not in allowed:
-            raise ValueError(f"{where}{k}: unknown key (allowed: {', '.join(allowed)})")
+    bad = [k for k in d if k not in allowed]
+    if bad:
+        raise ValueError(f"{', '.join(f'{where}{k}' for k in bad)}: unknown "
+                         f"key{'s' if len(bad) > 1 else ''} (allowed: {', '.join(allowed)})")
+
+
+class _Problems:
+    """Collects what is wrong with a scenario file, so that one run reports all of it:
+    `with problems:` around each check that stands on its own."""
+
+    def __init__(self, path: Path):
+        self.path, self.found = path, []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, err, tb):
+        if kind is not None and issubclass(kind, ValueError):
+            self.found.append(str(err))
+            return True
+        return False
+
+    def raise_any(self) -> None:
+        if len(self.found) == 1:
+            raise ValueError(self.found[0])
+        if self.found:
+            raise ValueError(f"{self.path}: {len(self.found)} problems: " + "; ".join(self.found))
 
 
 def _number(v, key: str, integer: bool = False):
@@ -117,12 +141,39 @@ def load_scenario(path):
         raise ValueError(f"{path}: not YAML ({e})") from None
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: a scenario file is a mapping of {', '.join(TOP_KEYS)}")
-    _unknown(doc, TOP_KEYS, "")
+    problems = _Problems(path)
+    with problems:
+        _unknown(doc, TOP_KEYS, "")
+    points = {}
     for k in ("start", "goal"):
-        if k not in doc:
-            raise ValueError(f"{k}: missing ([x, y, Z], Z over the ground under the UGV)")
-    start, goal = _point(doc["start"], "start"), _point(doc["goal"], "goal")
-    world = _world(doc.get("world"), path.parent)
+        with problems:
+            if k not in doc:
+                raise ValueError(f"{k}: missing ([x, y, Z], Z over the ground under the UGV)")
+            points[k] = _point(doc[k], k)
+    kw = {}
+    with problems:
+        if "N" in doc:
+            kw["N"] = _number(doc["N"], "N", integer=True)
+    with problems:
+        if "dt" in doc:
+            kw["dt"] = float(_number(doc["dt"], "dt"))
+    with problems:
+        kw["limits"] = _limits(doc.get("limits") or {}, problems)
+    with problems:
+        if "weights" in doc:
+            kw["weights"] = _weights(doc["weights"])
+    solver = doc.get("solver") or {}
+    with problems:
+        _solver(solver, problems)
+    with problems:
+        if doc.get("seed") is not None:
+            _number(doc["seed"], "seed", integer=True)
+    world = None
+    with problems:
+        world = _world(doc.get("world"), path.parent)
+    problems.raise_any()
+
+    start, goal = points["start"], points["goal"]
     ground = world
     if ground is None:
         from ..world import paper_world
@@ -130,53 +181,56 @@ def load_scenario(path):
     # Off the map the ground would be extrapolated: refuse the point before looking it up.
     from ..model.checks import check_on_map, fmt_m
     for key, p in (("start", start), ("goal", goal)):
-        check_on_map(ground, p[:2], f"{key} [{', '.join(map(fmt_m, p))}]:")
+        with problems:
+            check_on_map(ground, p[:2], f"{key} [{', '.join(map(fmt_m, p))}]:")
+    problems.raise_any()
     start = (start[0], start[1], float(ground.height(start[0], start[1])) + start[2])
     goal = (goal[0], goal[1], float(ground.height(goal[0], goal[1])) + goal[2])
-
-    kw = {}
-    if "N" in doc:
-        kw["N"] = _number(doc["N"], "N", integer=True)
-    if "dt" in doc:
-        kw["dt"] = float(_number(doc["dt"], "dt"))
-    lim = doc.get("limits") or {}
-    if not isinstance(lim, dict):
-        raise ValueError(f"limits must be a mapping, got {lim!r}")
-    names = [f.name for f in fields(Limits)]
-    _unknown(lim, names, "limits.")
-    # An infinite limit switches it off (YAML writes it .inf).
-    kw["limits"] = Limits(**{k: math.inf if v == math.inf else float(_number(v, f"limits.{k}"))
-                             for k, v in lim.items()})
-    if "weights" in doc:
-        w = doc["weights"]
-        if isinstance(w, dict):
-            _unknown(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
-            kw["weights"] = Weights(**{k: float(_number(v, f"weights.{k}")) for k, v in w.items()})
-        elif isinstance(w, list):
-            kw["weights"] = Weights.from_sequence([_number(v, f"weights[{i}]") for i, v in enumerate(w)])
-        else:
-            raise ValueError(f"weights must be [b1, ..., b5] or a mapping, got {w!r}")
     name = doc.get("name", path.stem)
     sc = Scenario.from_points(start, goal, name=str(name), **kw)
     sc.validate()
+    return sc, world, dict(solver), doc.get("seed")
 
-    solver = doc.get("solver") or {}
+
+def _limits(lim, problems: _Problems) -> Limits:
+    if not isinstance(lim, dict):
+        raise ValueError(f"limits must be a mapping, got {lim!r}")
+    names = [f.name for f in fields(Limits)]
+    with problems:
+        _unknown(lim, names, "limits.")
+    values = {}
+    for k, v in lim.items():
+        with problems:
+            # An infinite limit switches it off (YAML writes it .inf).
+            if k in names:
+                values[k] = math.inf if v == math.inf else float(_number(v, f"limits.{k}"))
+    return Limits(**values)
+
+
+def _weights(w) -> Weights:
+    if isinstance(w, dict):
+        _unknown(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
+        return Weights(**{k: float(_number(v, f"weights.{k}")) for k, v in w.items()})
+    if isinstance(w, list):
+        return Weights.from_sequence([_number(v, f"weights[{i}]") for i, v in enumerate(w)])
+    raise ValueError(f"weights must be [b1, ..., b5] or a mapping, got {w!r}")
+
+
+def _solver(solver, problems: _Problems) -> None:
     if not isinstance(solver, dict):
         raise ValueError(f"solver must be a mapping, got {solver!r}")
-    _unknown(solver, tuple(SOLVER_KEYS), "solver.")
+    with problems:
+        _unknown(solver, tuple(SOLVER_KEYS), "solver.")
     for k, v in solver.items():
-        t = SOLVER_KEYS[k]
-        if v is None and k in ("time_limit_s", "encoding"):
+        t = SOLVER_KEYS.get(k)
+        if t is None or (v is None and k in ("time_limit_s", "encoding")):
             continue
         ok = (isinstance(v, bool) if t is bool else
               isinstance(v, (int, float)) and not isinstance(v, bool) if t is float else
               isinstance(v, int) and not isinstance(v, bool) if t is int else isinstance(v, t))
-        if not ok:
-            raise ValueError(f"solver.{k} must be of type {t.__name__}, got {v!r}")
-    seed = doc.get("seed")
-    if seed is not None:
-        _number(seed, "seed", integer=True)
-    return sc, world, dict(solver), seed
+        with problems:
+            if not ok:
+                raise ValueError(f"solver.{k} must be of type {t.__name__}, got {v!r}")
 
 
 def scenario_document(n: int, *, planner: str = "aiwpso", particles: Optional[int] = None,
