@@ -19,6 +19,35 @@ def examples(n: int) -> int:
     return max(1, int(round(n * FUZZ_SCALE)))
 
 
+def validate_result_file(path) -> None:
+    """Fail unless `path` (a result.json) holds what agplan's published schema allows."""
+    import json
+
+    import jsonschema
+    from agplan.report.results import result_schema
+    validator = jsonschema.Draft202012Validator(result_schema())
+    with open(path) as fh:
+        doc = json.load(fh)
+    errors = sorted(validator.iter_errors(doc), key=lambda e: list(e.path))
+    assert not errors, f"{path} breaks result.schema.json: " + "; ".join(
+        f"{'/'.join(map(str, e.path)) or '(top)'}: {e.message[:200]}" for e in errors[:5])
+
+
+@pytest.fixture(scope="session", autouse=True)
+def results_match_the_schema():
+    """Every result a test writes in this process is validated against result.schema.json
+    as it is written (the signal tests validate their children's)."""
+    from agplan.report import results
+    write = results.write_result_files
+
+    def write_and_validate(res, out):
+        write(res, out)
+        validate_result_file(os.path.join(out, results.RESULT_FILE))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(results, "write_result_files", write_and_validate)
+        yield
+
+
 @pytest.fixture(scope="session")
 def world():
     from agplan.world.worldgen import paper_world

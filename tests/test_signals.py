@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from agplan import planners
+from conftest import validate_result_file
 
 # How much work a stop may take, from the signal to the process's exit with its files
 # written: CPU seconds of the whole process (all its threads) after the signal. A process
@@ -179,6 +180,7 @@ def test_signal_stops_every_phase(phase, sig, terminal, tmp_path, world_file):
     assert cpu < _cpu_bound(), (f"{cpu:.3f} CPU s after the signal ({elapsed:.3f} s wall) "
                                 f"until the exit:\n{text}")
     doc = json.loads((out / "result.json").read_text())
+    validate_result_file(out / "result.json")
     assert doc["status"] == "interrupted", doc["message"]
     table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
     assert table.shape[0] == doc["scenario"]["N"] + 1 and np.all(np.isfinite(table))

@@ -18,7 +18,7 @@ from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
-           "write_result_files"]
+           "write_result_files", "result_schema"]
 
 STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
                  "ugv_x", "ugv_y", "ugv_v", "ugv_heading", "ugv_steer"]
@@ -346,6 +346,15 @@ def write_result_files(res, out: Path) -> None:
     # %.17g round-trips doubles, so `agplan verify DIR` sees exactly the planned states.
     np.savetxt(out / "trajectory.csv", table, delimiter=",", fmt="%.17g",
                header=",".join(TRAJECTORY_COLUMNS), comments="")
+
+
+SCHEMA_FILE = Path(__file__).with_name("result.schema.json")
+
+
+def result_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of result.json; its `x-trajectory-csv` lists the
+    columns of trajectory.csv. Every key result.json may hold is in it, described."""
+    return json.loads(SCHEMA_FILE.read_text())
 
 
 def load_result(out_dir):
