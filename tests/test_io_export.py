@@ -246,3 +246,44 @@ def test_force_does_not_replace_a_folder_that_is_no_bag(georun, tmp_path, capsys
     assert main(["export", str(run), "--to", "rosbag", "--force"]) == 2
     assert "not a ROS 2 bag" in capsys.readouterr().err
     assert (run / "rosbag" / "mine.txt").read_text() == "keep\n"
+
+
+def _ompl_planners(log: str) -> dict:
+    """{planner name: run count} of an OMPL benchmark log."""
+    lines = log.splitlines()
+    k = next(i for i, line in enumerate(lines) if line.endswith(" planners"))
+    out = {}
+    i = k + 1
+    for _ in range(int(lines[k].split()[0])):
+        name = lines[i]
+        i += 1
+        i += int(lines[i].split()[0]) + 1           # common properties
+        i += int(lines[i].split()[0]) + 1           # property names
+        runs = int(lines[i].split()[0])
+        out[name] = runs
+        i += runs + 2                               # the runs and the closing "."
+    return out
+
+
+def test_ompl_log_keeps_problems_and_configurations_apart(tmp_path, georun, capsys):
+    _, dem = georun
+    root = tmp_path / "bench"
+    _plan(dem, root / "a1", "--seed", "1")
+    _plan(dem, root / "a2", "--seed", "2", "--threads", "1")   # threads: the same configuration
+    _plan(dem, root / "a-big", "--seed", "1", "--particles", "24")
+    _plan(dem, root / "apso", "--seed", "1", "--planner", "apso")
+    _plan(dem, root / "other", "--seed", "1", "--weights", "0.2,0.2,0.2,0.2,0.2")
+    assert main(["export", str(root), "--to", "ompl-log"]) == 0
+    logs = sorted(root.glob("agplan.ompl*.log"))
+    assert [p.name for p in logs] == ["agplan.ompl-1.log", "agplan.ompl-2.log"]
+    got = sorted((_ompl_planners(p.read_text()) for p in logs), key=len)
+    assert got == [{"aiwpso": 1},
+                   {"aiwpso[particles=20]": 2, "aiwpso[particles=24]": 1, "apso": 1}]
+    text = max((p.read_text() for p in logs), key=len)
+    assert "2 runs per planner" in text and "3 planners" in text
+    # Again, over one problem only: one log, and --force removes the two of before.
+    shutil.rmtree(root / "other")
+    assert main(["export", str(root), "--to", "ompl-log"]) == 2
+    assert "agplan.ompl-1.log" in capsys.readouterr().err
+    assert main(["export", str(root), "--to", "ompl-log", "--force"]) == 0
+    assert [p.name for p in root.glob("agplan.ompl*.log")] == ["agplan.ompl.log"]

@@ -24,11 +24,12 @@ import numpy as np
 __all__ = ["FORMATS", "export", "Run", "load_run", "to_wgs84"]
 
 FORMATS = ("csv", "geojson", "qgc", "rosbag", "ompl-log")
-# What each format writes inside the run's folder. One rule for all of them, --out's: an
+# What each format writes inside the run's folder (glob patterns). One rule for all of them, --out's: an
 # export that finds one of its files there already is refused, naming it, unless `force`.
 OUTPUTS = {"csv": ("uav.csv", "ugv.csv"),
            "geojson": ("trajectory.geojson", "trajectory.wgs84.geojson"),
-           "qgc": ("uav.plan",), "rosbag": ("rosbag",), "ompl-log": ("agplan.ompl.log",)}
+           "qgc": ("uav.plan",), "rosbag": ("rosbag",),
+           "ompl-log": ("agplan.ompl.log", "agplan.ompl-*.log")}
 
 
 class Run:
@@ -256,13 +257,62 @@ def _runs_below(root: Path) -> List[Path]:
     return dirs
 
 
+# Settings that record what a run did rather than how it was configured: runs that differ
+# only in these are one planner configuration (the thread count does not change a result).
+_RUN_RECORDS = ("iterations_run", "evaluations", "guided_seeds", "threads", "kernel")
+
+
+def _problem_key(doc: dict) -> str:
+    """What makes two runs the same problem: the scenario but its name, and the world."""
+    sc = {k: v for k, v in (doc.get("scenario") or {}).items() if k != "name"}
+    return json.dumps([sc, doc.get("world") or {}], sort_keys=True)
+
+
+def _configuration(doc: dict) -> dict:
+    return {k: v for k, v in (doc.get("settings") or {}).items() if k not in _RUN_RECORDS}
+
+
+def _planner_names(docs) -> dict:
+    """One OMPL planner per configuration: the agplan planner's name, followed by the
+    settings in which its configurations differ where it ran in several."""
+    configs = {}
+    for d in docs:
+        configs.setdefault(d["planner"], {}).setdefault(
+            json.dumps(_configuration(d), sort_keys=True), _configuration(d))
+    names = {}
+    for planner, variants in configs.items():
+        differ = sorted({k for c in variants.values() for k in c
+                         if any(c.get(k) != o.get(k) for o in variants.values())})
+        for key, c in variants.items():
+            label = ",".join(f"{k}={json.dumps(c.get(k))}" for k in differ)
+            names[(planner, key)] = f"{planner}[{label}]" if label else planner
+    return names
+
+
 def _ompl_log(root: Path) -> List[Path]:
     """The log format of ompl::tools::Benchmark, which ompl_benchmark_statistics turns into
-    the database Planner Arena reads; one planner per agplan planner name."""
+    the database Planner Arena reads: one experiment (log file) per problem, one planner per
+    planner configuration."""
     docs = [json.loads((d / "result.json").read_text()) for d in _runs_below(root)]
+    problems = {}
+    for d in docs:
+        problems.setdefault(_problem_key(d), []).append(d)
+    groups = list(problems.values())
+    if len(groups) == 1:
+        paths = [root / "agplan.ompl.log"]
+    else:
+        paths = [root / f"agplan.ompl-{k + 1}.log" for k in range(len(groups))]
+    for path, group in zip(paths, groups):
+        path.write_text("\n".join(_ompl_experiment(group)) + "\n")
+    return paths
+
+
+def _ompl_experiment(docs) -> List[str]:
+    names = _planner_names(docs)
     by_planner = {}
     for d in docs:
-        by_planner.setdefault(d["planner"], []).append(d)
+        key = (d["planner"], json.dumps(_configuration(d), sort_keys=True))
+        by_planner.setdefault(names[key], []).append(d)
     props = [("time", "REAL", lambda d: d["runtime_s"]["total"]),
              ("solved", "BOOLEAN", lambda d: int(bool(d["feasible"]))),
              ("status", "ENUM", lambda d: STATUSES.index(d["status"]) if d["status"] in STATUSES else -1),
@@ -299,9 +349,7 @@ def _ompl_log(root: Path) -> List[Path]:
                   f"{len(runs)} runs"]
         lines += ["".join(f"{cell(f(d))}; " for _, _, f in props) for d in runs]
         lines.append(".")
-    path = root / "agplan.ompl.log"
-    path.write_text("\n".join(lines) + "\n")
-    return [path]
+    return lines
 
 
 # ---------------------------------------------------------------------------- entry
@@ -316,21 +364,25 @@ def export(out_dir, to: str, *, origin: Optional[Sequence[float]] = None,
     if not (isinstance(every_s, (int, float)) and math.isfinite(every_s) and every_s > 0):
         raise ValueError(f"every_s must be finite and > 0, got {every_s!r}")
     folder = Path(out_dir)
-    there = [name for name in OUTPUTS[to] if (folder / name).exists() or (folder / name).is_symlink()]
+    there = sorted({p.name for pattern in OUTPUTS[to] for p in folder.glob(pattern)})
     if there and not force:
         raise ValueError(f"{folder}: {', '.join(there)} exist(s) already (an earlier export); "
                          f"pass --force (Python: force=True) to replace it")
     if to == "ompl-log":
-        return _ompl_log(folder)
-    run = Run(out_dir)
-    if to == "csv":
-        return _csv(run)
-    if to == "geojson":
-        written = _geojson(run, origin)
-        for name in OUTPUTS[to]:   # an earlier export's WGS84 file this one has no CRS for
-            if folder / name not in written and name in there:
-                (folder / name).unlink()
-        return written
-    if to == "qgc":
-        return _qgc(run, origin, every_s)
-    return _rosbag(run)
+        written = _ompl_log(folder)
+    else:
+        run = Run(out_dir)
+        if to == "csv":
+            written = _csv(run)
+        elif to == "geojson":
+            written = _geojson(run, origin)
+        elif to == "qgc":
+            written = _qgc(run, origin, every_s)
+        else:
+            written = _rosbag(run)
+    # An earlier export's file this one did not write again (a WGS84 GeoJSON it has no CRS
+    # for now, an OMPL log of a problem no longer there) would not match the rest.
+    for name in there:
+        if folder / name not in written and (folder / name).is_file():
+            (folder / name).unlink()
+    return written
