@@ -439,3 +439,52 @@ def test_no_ratio_to_an_infeasible_ipopt_plan(tmp_path):
         with open(tmp_path / "summary.csv") as fh:
             v = [r["verdict"] for r in csv.DictReader(fh) if "ceiling" in r["claim"]]
         assert v and v[0].startswith("Measured" if feasible else "Not measured"), v
+
+
+def test_summary_holds_short_verdicts_that_agree_with_their_sentences(tmp_path):
+    """The summary table: a word or two per verdict, the sentences numbered below it; the
+    PCHIP row says where smoothing returned the raw plan (its +0.0 %) and judges on the
+    variant that smoothed; no verdict is both "Not supported" and "untested"; the APSO
+    goal miss has no ratio; the link to docs/model.md works from a folder anywhere."""
+    paper = ("controls", "random")
+    rows = []
+    for s in (1, 2, 3):
+        for v, smoothed, raw in ((("tracker", "guided"), "fallback_raw", 10.0),
+                                 (paper, "smoothed", 10.0)):
+            rows += [_row(variant=v, seed=s, smoothing=smoothed, smooth=True,
+                          heading_change_ugv_rad=raw if smoothed != "smoothed" else 9.0 + 0.01 * s,
+                          heading_change_uav_rad=raw if smoothed != "smoothed" else 9.5 + 0.01 * s),
+                     _row(variant=v, seed=s, smooth=False, smoothing="off",
+                          heading_change_ugv_rad=raw, heading_change_uav_rad=raw)]
+        rows += [_row("apso", seed=s, goal_deviation_ugv_m=19.0)]
+    out = tmp_path / "elsewhere" / "rep"
+    from agplan.reproduce.report import build_report
+    build_report(rows, out, seeds=[1, 2, 3], budget=TINY, selection=["exp6", "exp7"],
+                 quick=False, figures=False)
+    report = (out / "report.md").read_text()
+    summary = report.split("## Summary", 1)[1].split("## Tables", 1)[0]
+    table = [line for line in summary.splitlines() if line.startswith("|")]
+    header = [c.strip() for c in table[0].strip("|").split("|")]
+    assert header[-1] == "verdict" and "ratio ours/paper" not in header
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in table[2:]]
+    assert all(len(r[-1]) <= 40 for r in cells), [r[-1] for r in cells]
+    pchip = next(r for r in cells if "PCHIP smoothing lowers Δθ_UGV" in r[2])
+    assert pchip[4] == "+0.0 % (raw returned)" and pchip[5].startswith("-")
+    k = pchip[0]
+    sentence = re.search(rf"^{k}\. (.*)$", summary, re.M).group(1)
+    assert "controls/random" in sentence and sentence.startswith(pchip[6])
+    with open(out / "summary.csv") as fh:
+        got = list(csv.DictReader(fh))
+    assert not [r["verdict"] for r in got
+                if r["verdict"].startswith("Not supported") and "untested" in r["verdict"]]
+    miss = next(r for r in got if r["claim"].startswith("APSO misses the goal"))
+    assert miss["ratio"] == ""
+    link = re.search(r"\[docs/model\.md\]\(([^)]+)\)", report).group(1)
+    assert (out / link).resolve() == (Path(__file__).parents[1] / "docs" / "model.md").resolve()
+
+
+def test_untested_opposite_direction_is_said_as_such():
+    from agplan.reproduce.report import _direction_verdict
+    v = _direction_verdict("F", -10.0, +4.0, None, "one seed")
+    assert v.startswith("Opposite direction, untested (one seed)"), v
+    assert _direction_verdict("F", -10.0, 0.01, None).startswith("No measurable change")

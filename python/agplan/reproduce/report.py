@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+import re
 import shutil
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
@@ -161,6 +163,13 @@ def _fmt_pct(p: Optional[float]) -> str:
 
 # ----------------------------------------------------------------------- claims
 
+def _short_verdict(verdict: str) -> str:
+    """The verdict's word(s) for a table cell: the sentence up to its colon, without
+    its parenthesis ("Same direction, untested (why): ..." -> "Same direction, untested")."""
+    head = verdict.split(": ", 1)[0].rstrip(".")
+    return re.sub(r"\s*\([^)]*\)", "", head).strip() or verdict
+
+
 class Claim:
     def __init__(self, section: str, claim: str, paper_value: str):
         self.section, self.claim, self.paper_value = section, claim, paper_value
@@ -195,15 +204,20 @@ def _direction_verdict(what: str, paper_pct: float, ours: Optional[float],
     sig = test is not None and test["p"] < 0.05
     size = abs(ours) >= 0.5 * abs(paper_pct)
     why = why or "fewer than 2 seeds a side"
+    if f"{ours:+.1f}" in ("+0.0", "-0.0"):
+        same = False   # what prints as no change is judged as none
     if test is None:
         ptxt = f" (untested: {why})"
     else:
         na, nb = test["n"]  # _compare's seeds tested
         ptxt = (f" (Mann-Whitney p = {test['p']:.2g}, "
                 + (f"{na} seeds each)" if na == nb else f"{na} / {nb} seeds)"))
-    if test is None and same:
-        return (f"Same direction, untested ({why}): {what} changes by "
-                f"{ours:+.1f} % against the paper's {paper_pct:+.1f} %.")
+    if f"{ours:+.1f}" in ("+0.0", "-0.0"):
+        return (f"No measurable change: {what} changes by {ours:+.1f} % against the paper's "
+                f"{paper_pct:+.1f} %{ptxt}.")
+    if test is None:
+        return (f"{'Same' if same else 'Opposite'} direction, untested ({why}): {what} changes "
+                f"by {ours:+.1f} % against the paper's {paper_pct:+.1f} %.")
     if same and sig and size:
         return f"Supported: {what} changes by {ours:+.1f} % against the paper's {paper_pct:+.1f} %{ptxt}."
     if same and sig:
@@ -298,6 +312,15 @@ def _sensitivity_verdict(facs: Dict[str, Optional[float]], seed: Dict[str, Optio
 
 
 # ----------------------------------------------------------------------- the report
+
+def _model_doc(out: Path) -> str:
+    """docs/model.md as a link that works from `out` (relative to it), or its name where
+    the sources are not beside the package (an installed agplan)."""
+    doc = Path(__file__).resolve().parents[3] / "docs" / "model.md"
+    if not doc.is_file():
+        return "docs/model.md of the agplan sources"
+    return f"[docs/model.md]({Path(os.path.relpath(doc, Path(out).resolve())).as_posix()})"
+
 
 def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, selection,
                  quick: bool, wall_s: Optional[float] = None, figures: bool = True,
@@ -595,13 +618,14 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
             pp = pct_change(paper.EXP6["smoothed"][key], paper.EXP6["raw"][key])
             c = Claim("5.4", f"PCHIP smoothing lowers {words}", _fmt_pct(pp))
             res = {}
-            for v in (DEFAULT, PAPER_SETUP):
-                res[v] = pct_change(R.median(key, variant=v), R.median(key, variant=v, smooth=False))
-                c.ours[VARIANT_LABEL[v]] = _fmt_pct(res[v])
             # Smoothing is kept only when the verifier accepts it: judge the claim on the
             # first variant (default first) where a smoothed plan was returned.
             applied = [v for v in VARIANTS if any((r["smoothing"] or "").startswith("smoothed")
                                                   for r in R.select(variant=v))]
+            for v in (DEFAULT, PAPER_SETUP):
+                res[v] = pct_change(R.median(key, variant=v), R.median(key, variant=v, smooth=False))
+                # A variant whose every run returned the raw plan shows why it has no change.
+                c.ours[VARIANT_LABEL[v]] = _fmt_pct(res[v]) + ("" if v in applied else " (raw returned)")
             if not applied:
                 outs = sorted({r["smoothing"] for r in R.select(variant=DEFAULT) if r["smoothing"]})
                 c.verdict = ("Not testable: smoothing returned the raw plan on every run of every "
@@ -663,7 +687,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 f"{fmt_stat(R.stat('goal_deviation_uav_m', planner='apso', variant=v), 2)} m")
         devs = {v: R.median("goal_deviation_ugv_m", planner="apso", variant=v)
                 for v in (DEFAULT, PAPER_SETUP)}
-        c.ratio = _fmt_ratio(_ratio(devs[PAPER_SETUP], paper.EXP7["goal_deviation_ugv_m"]))
+        # No ratio: a miss of ours over the paper's miss says nothing about the claim.
         c.verdict = _goal_miss_verdict(devs, {v: _goal_miss(R, v) for v in devs})
         claims.append(c)
         for key, words in (("F_UGV_D", "F_UGV.D"), ("F_UAV_D", "F_UAV.D"), ("F_UGV_E", "F_UGV.E"),
@@ -747,14 +771,16 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
     # ---- the summary table of claims
     labels = [VARIANT_LABEL[DEFAULT], VARIANT_LABEL[PAPER_SETUP]]
     ts = Table("summary", "Summary: the paper's claims and our measurement",
-               ["sec.", "claim", "paper", f"ours: {labels[0]} (agplan default)",
-                f"ours: {labels[1]} (paper's setup)", "ratio ours/paper", "verdict"])
-    for c in claims:
-        ts.add([c.section, c.claim, c.paper_value, c.ours.get(labels[0], "-"),
-                c.ours.get(labels[1], "-"), c.ratio or "-", c.verdict],
+               ["", "sec.", "claim", "paper", f"ours: {labels[0]} (default)",
+                f"ours: {labels[1]} (paper's setup)", "verdict"])
+    for k, c in enumerate(claims, 1):
+        ts.add([str(k), c.section, c.claim, c.paper_value, c.ours.get(labels[0], "-"),
+                c.ours.get(labels[1], "-"), _short_verdict(c.verdict)],
                {"section": c.section, "claim": c.claim, "paper": c.paper_value,
                 "ours_default": c.ours.get(labels[0]), "ours_paper_setup": c.ours.get(labels[1]),
                 "ratio": c.ratio, "verdict": c.verdict})
+    # The table holds a word per verdict; the sentences, numbered as its rows, follow it.
+    ts.note = "\n".join(f"{k}. {c.verdict}" for k, c in enumerate(claims, 1))
     summary = ts.write(out)
 
     # ---- runs.csv: every job, flat
@@ -775,7 +801,7 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
         "paper's F is not the β-weighted sum of its own sub-objectives (for Experiment 1 that "
         "sum is 42,805, the plain sum 152,212), and its F_UGV.D of 50,988 is below what any "
         "UGV path of Experiment 1 can reach at 45 m/s and Δt = 0.2 s (about 64,000): its map "
-        "scale or its sum differs ([docs/model.md](../../docs/model.md) §9, and the readings "
+        f"scale or its sum differs ({_model_doc(out)} §9, and the readings "
         "agplan makes in §3-§5 there). Compare planners with each other on the same world and "
         "with the paper by ratios between planners; the verdicts below judge directions and "
         "relative sizes, never absolute values.", "",
