@@ -13,7 +13,7 @@ option(AGPLAN_BUILD_TESTS "Build the GoogleTest suite" OFF)
 option(AGPLAN_WITH_OMPL "Find OMPL (baselines)" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Threads REQUIRED)
 if(AGPLAN_WITH_OMPL)
   # OMPL 1.5.2 on Debian defines no imported target and lists Boost .so files the -dev
   # package does not install; libompl.so brings its Boost runtimes, so link it alone.
@@ -63,7 +63,7 @@ add_library(agplan_core STATIC
   ${AGPLAN_KERNEL_OBJECTS})
 add_library(agplan::core ALIAS agplan_core)
 target_include_directories(agplan_core PUBLIC cpp/include PRIVATE cpp/src)
-target_link_libraries(agplan_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX m)
+target_link_libraries(agplan_core PUBLIC Eigen3::Eigen Threads::Threads m)
 target_compile_options(agplan_core PRIVATE ${AGPLAN_WARNINGS} -O2)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   target_compile_definitions(agplan_core PRIVATE AGPLAN_HAVE_X86_VARIANTS)
@@ -123,6 +123,7 @@ if(AGPLAN_BUILD_TESTS)
     cpp/tests/test_model.cpp
     cpp/tests/test_planner.cpp
     cpp/tests/test_tracker.cpp
+    cpp/tests/test_work_pool.cpp
     ${AGPLAN_BASELINE_TESTS})
   target_link_libraries(agplan_tests PRIVATE agplan_baselines agplan::core GTest::gtest
                         GTest::gtest_main)

@@ -130,3 +130,18 @@ def test_angle_limits_must_stay_below_a_right_angle():
     from agplan.scenario import Limits
     with pytest.raises(ValueError, match="uav_pitch_max"):
         Limits(uav_pitch_max=2.0).validate()
+
+
+@pytest.mark.parametrize("pool", ["shared", "adaptive"])
+def test_same_bits_whether_the_pool_shares_passes_or_not(world, monkeypatch, pool):
+    # 96 particles are three blocks per pass, so the second thread takes real work (the
+    # pool's adaptive mode may also run passes alone); the bits must not move.
+    monkeypatch.setenv("AGPLAN_POOL", pool)
+    kw = dict(particles=96, iterations=12, seed=5, smooth=False)
+    a = agplan.plan(experiment(1), world, threads=1, **kw)
+    b = agplan.plan(experiment(1), world, threads=2, **kw)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    np.testing.assert_array_equal(a.history, b.history)
+    assert b.extra["threads"]["used"] == 2
+    if pool == "shared":
+        assert b.extra["threads"]["solo_passes"] == 0

@@ -2,6 +2,7 @@
 #include "agplan/model.hpp"
 #include "kernel_fast.hpp"
 #include "rng.hpp"
+#include "work_pool.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -10,9 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include <thread>
 
 namespace agplan {
 
@@ -136,12 +135,9 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   P = X;
 
   int threads = cfg.threads;
-#ifdef _OPENMP
-  if (threads == 0) threads = omp_get_num_procs();
-#else
-  threads = 1;
-#endif
+  if (threads == 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
   threads = std::max(1, std::min<int>(threads, int(nblocks)));
+  detail::WorkPool pool(threads);
 
   // Per-thread phase clocks (CPU time of the thread, so that a busy machine does not
   // inflate them), a cache line apart; read once per block, not per step.
@@ -153,21 +149,11 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     return std::chrono::duration<double>(Clock::now() - a).count();
   };
 
-  // Blocks are handed out dynamically: on a shared machine a descheduled thread would
-  // otherwise hold the whole iteration at the barrier. Every particle's numbers depend on
-  // its own stream only, so the assignment of blocks to threads does not change results.
+  // Blocks are claimed one at a time by whichever thread is running (work_pool.hpp: a
+  // descheduled thread holds no pass up). Every particle's numbers depend on its own
+  // stream only, so the assignment of blocks to threads does not change results.
   auto parallel_blocks = [&](long count, auto&& body) {
-#ifdef _OPENMP
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-#endif
-    for (long b = 0; b < count; ++b) {
-#ifdef _OPENMP
-      PhaseClock& clk = clocks[std::size_t(omp_get_thread_num())];
-#else
-      PhaseClock& clk = clocks[0];
-#endif
-      body(b, clk);
-    }
+    pool.run(count, [&](long b, int worker) { body(b, clocks[std::size_t(worker)]); });
   };
 
   // A particle's new cost: its personal best improves on a strictly lower one.
@@ -415,16 +401,13 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
     const auto ts = Clock::now();
     out.swarm_terms.resize(Index(n), Index(kTermFields.size()));
     // Rows are independent exact rollouts: any thread order gives the same matrix.
-#ifdef _OPENMP
-#pragma omp parallel for schedule(dynamic, 8) num_threads(threads)
-#endif
-    for (long p = 0; p < long(n); ++p) {
+    pool.run(long(n), [&](long p, int) {
       const MatrixRM a = as_plan(P.data() + s.at(0, std::size_t(p)), kBlock);
       const Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a)
                                 : simulate(world, sc, a);
       for (std::size_t k = 0; k < kTermFields.size(); ++k)
         out.swarm_terms(Index(p), Index(k)) = r.terms.*kTermFields[k].value;
-    }
+    });
     serial_s += since(ts);
   }
   if (tracker) {
@@ -442,6 +425,8 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   out.profile = {{"setup", setup_s}, {"init_evaluate", init_s},
                  {"iterate", sum.evaluate}, {"keep_best", sum.keep_best},
                  {"serial", serial_s}, {"threads", double(threads)},
+                 // passes the pool ran on the calling thread alone (helpers not paying)
+                 {"passes", double(pool.passes())}, {"solo_passes", double(pool.solo_passes())},
                  // lane-steps the kernel integrated (padding and finished lanes included)
                  {"simulated_steps", sum.steps}};
   return out;

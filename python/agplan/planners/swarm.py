@@ -185,7 +185,11 @@ def _swarm(adaptive: bool):
                     "velocity_clamp": cfg.velocity_clamp, "kernel": _core.kernel_isa(),
                     "encoding": "tracker" if tracker else "controls",
                     "guided_seeds": len(initial)}
-        extra = {}
+        prof = dict(out.profile)
+        # How the core's threads shared the passes (cpp/src/work_pool.hpp): a pass runs on
+        # the calling thread alone where the other threads were found not to pay.
+        extra = {"threads": {"used": int(prof.get("threads", 1)), "passes": int(prof.get("passes", 0)),
+                             "solo_passes": int(prof.get("solo_passes", 0))}}
         if tracker:
             settings.update({k: getattr(cfg.tracker, k) for k in TRACKER_OPTIONS})
             if _core.has_plan(out.status):
