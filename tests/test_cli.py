@@ -34,7 +34,12 @@ def test_plan_writes_the_contract_files(planned):
     assert doc["feasible"] is True and doc["violations"] == []
     assert OBJECTIVE_KEYS <= doc["objective"].keys()
     assert METRIC_KEYS <= doc["metrics"].keys()
-    assert {"optimize", "total"} <= doc["runtime_s"].keys()
+    rt = doc["runtime_s"]
+    assert {"optimize", "total", "plan", "startup", "world", "write", "figures"} <= rt.keys()
+    # total is the whole command: every phase of it, and the plan with its optimisation
+    assert rt["total"] >= rt["startup"] + rt["world"] + rt["plan"] + rt["write"] + rt["figures"] - 1e-6
+    assert rt["plan"] >= rt["optimize"] > 0 and min(rt.values()) >= 0
+    assert rt["figures"] < 0.05 and rt["startup"] < 1.0   # --no-plots; main() from Python
     assert {"particles", "iterations", "N", "dt", "weights"} <= doc["settings"].keys()
     sc = doc["scenario"]
     assert sc["start_uav"] == [515.0, 75.0, 15.0] and sc["goal_ugv"] == [875.0, 1092.0]
@@ -115,3 +120,19 @@ def test_option_reaches_the_swarm(tmp_path):
                  "--out", str(out), "--quiet", "--no-plots"]) in (0, 3)
     settings = json.loads((out / "result.json").read_text())["settings"]
     assert settings["velocity_clamp"] == 0.05 and settings["c1"] == 1.5
+
+
+def test_figures_are_drawn_after_the_result_is_on_disk(tmp_path, monkeypatch):
+    # A figure that fails costs no result, and the time it took is in runtime_s.figures.
+    import agplan.report.plots as plots
+    seen = {}
+
+    def failing(run_dir, world=None):
+        seen["result_there"] = (tmp_path / "out" / "result.json").is_file()
+        raise RuntimeError("no figures today")
+    monkeypatch.setattr(plots, "plot_run", failing)
+    code = main(["plan", "--experiment", "1", "--particles", "30", "--iterations", "3",
+                 "--seed", "4", "--out", str(tmp_path / "out"), "--quiet"])
+    assert code == 0 and seen == {"result_there": True}
+    rt = json.loads((tmp_path / "out" / "result.json").read_text())["runtime_s"]
+    assert rt["figures"] > 0 and rt["total"] >= rt["figures"]

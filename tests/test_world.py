@@ -186,3 +186,35 @@ def test_validation_reports_the_value():
         World(np.zeros((3, 3)), np.ones((3, 3), bool), -3.0)
     with pytest.raises(ValueError, match="got 2"):
         World(np.zeros((3, 3)), np.ones((3, 3), bool), 1.0, nofly=[[(0, 0), (1, 1)]])
+
+
+def test_paper_world_cache_gives_the_generated_world_and_survives_damage(tmp_path, monkeypatch):
+    from agplan.world import worldgen
+    monkeypatch.setenv("AGPLAN_CACHE_DIR", str(tmp_path))
+    fresh = worldgen._generate(2.0)
+    first = worldgen.paper_world()          # builds and stores
+    files = list(tmp_path.glob("paper-world-*.npz"))
+    assert len(files) == 1
+    cached = worldgen.paper_world()         # reads the file
+    for w in (first, cached):
+        np.testing.assert_array_equal(w.elevation, fresh.elevation)
+        np.testing.assert_array_equal(w.drivable, fresh.drivable)
+        np.testing.assert_array_equal(w.edt_grid, fresh.edt_grid)
+        np.testing.assert_array_equal(w.sdf_grid, fresh.sdf_grid)
+        assert len(w.nofly) == len(fresh.nofly)
+        for p, q in zip(w.nofly, fresh.nofly):
+            np.testing.assert_array_equal(p, q)
+        assert w.source == {"kind": "builtin", "name": "paper", "cell_size": 2.0}
+    files[0].write_bytes(b"not an npz")     # a damaged cache is rebuilt, not an error
+    again = worldgen.paper_world()
+    np.testing.assert_array_equal(again.elevation, fresh.elevation)
+    assert worldgen.World.load(files[0]).shape == fresh.shape
+
+
+def test_paper_world_cache_can_be_switched_off(tmp_path, monkeypatch):
+    from agplan.world import worldgen
+    monkeypatch.setenv("AGPLAN_CACHE_DIR", "off")
+    assert worldgen.cache_dir() is None
+    monkeypatch.setenv("HOME", str(tmp_path))
+    worldgen.paper_world()
+    assert not list(tmp_path.rglob("*.npz"))

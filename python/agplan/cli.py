@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
+import time
 from pathlib import Path
 
 EXIT_FEASIBLE, EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
@@ -110,6 +112,18 @@ def _terrain_world(args):
     return world
 
 
+def _process_age_s() -> float:
+    """Seconds since this process started (Linux: /proc), 0.0 where that is not known:
+    the start-up phase of runtime_s, the interpreter and the imports."""
+    try:
+        with open("/proc/self/stat") as f:
+            started = int(f.read().rsplit(")", 1)[1].split()[19]) / os.sysconf("SC_CLK_TCK")
+        with open("/proc/uptime") as f:
+            return max(0.0, float(f.read().split()[0]) - started)
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 def _builtin_world():
     from .world import paper_world
     world = paper_world()
@@ -169,7 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                     help="a planner option, repeatable (e.g. velocity_clamp=0.001 for the "
                          "swarms, iterations=8000 for rrtstar)")
-    pl.add_argument("--no-plots", action="store_true", help="do not draw the figures")
+    pl.add_argument("--no-plots", "--no-figures", dest="no_plots", action="store_true",
+                    help="do not draw the figures")
     pl.add_argument("--out", type=Path, required=True,
                     help="result folder: new, empty, or (with --force) an earlier result")
     pl.add_argument("--force", action="store_true", help="replace an earlier result in --out")
@@ -386,11 +401,16 @@ def _parse_options(items) -> dict:
     return options
 
 
-def _cmd_plan(args, token, scenario=None, world=None) -> int:
+def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0) -> int:
+    # t_origin: when the process started (as perf_counter() reads), or when main() was
+    # called from Python; start-up is everything before this point (the interpreter, the
+    # imports, the parser), and runtime_s.total counts from t_origin.
+    t_origin = time.perf_counter() if t_origin is None else t_origin
+    startup_s = time.perf_counter() - t_origin
     if args.scenario is not None and scenario is None:
-        return _plan_scenario(args, token)
+        return _plan_scenario(args, token, t_origin)
     from .api import plan
-    from .report.results import check_out_dir, result_dir, write_result_files
+    from .report.results import check_out_dir, result_dir, update_runtime, write_result_files
     from .model.scenario import Scenario, Weights, experiment
     from .model.status import Status
     # Everything the run needs is checked before it starts: a bad --out found after
@@ -404,6 +424,7 @@ def _cmd_plan(args, token, scenario=None, world=None) -> int:
     kw = {}
     if args.weights is not None:
         kw["weights"] = Weights.from_sequence(args.weights)
+    t_world = time.perf_counter()   # building or loading the world (and the scenario)
     if scenario is not None:
         sc = scenario.with_(**kw)
     elif args.start is not None:
@@ -418,6 +439,9 @@ def _cmd_plan(args, token, scenario=None, world=None) -> int:
     options = _parse_options(args.option)
     if args.encoding is not None:
         options["encoding"] = args.encoding
+    if world is None:
+        world = _builtin_world()
+    world_s += time.perf_counter() - t_world
     res = plan(sc, world, planner=args.planner, seed=args.seed,
                lateral_limits=not args.no_lateral_limits,
                progress=None if not args.quiet else False, smooth=not args.no_smooth,
@@ -426,14 +450,26 @@ def _cmd_plan(args, token, scenario=None, world=None) -> int:
     interrupted = res.status is Status.interrupted or token.requested
     figures_note = ""
     token.enter("writing")
+    # The command's own phases beside the plan's: runtime_s.total is the whole command.
+    runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s, world=world_s)
+    t_write = time.perf_counter()
+    res.runtime_s = dict(runtime, write=0.0, figures=0.0, total=time.perf_counter() - t_origin)
     with result_dir(args.out, args.force, "--out") as tmp:
         write_result_files(res, tmp)
-        if args.no_plots:
-            pass
-        elif interrupted:
-            figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
-        else:
-            figures_note = _draw_figures(tmp, world)
+    runtime["write"] = time.perf_counter() - t_write
+    # Figures come once the result is safely on disk: a figure that fails or a kill while
+    # drawing costs no result.
+    t_fig = time.perf_counter()
+    if args.no_plots:
+        pass
+    elif interrupted:
+        figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
+    else:
+        figures_note = _draw_figures(Path(args.out), world)
+    runtime["figures"] = time.perf_counter() - t_fig
+    runtime["total"] = time.perf_counter() - t_origin
+    res.runtime_s = runtime
+    update_runtime(args.out, runtime)
     if figures_note:
         print(f"agplan: {figures_note}", file=sys.stderr)
     if not args.quiet:
@@ -568,12 +604,14 @@ def _phase_printer():
     return show
 
 
-def _plan_scenario(args, token) -> int:
+def _plan_scenario(args, token, t_origin) -> int:
     """`agplan plan --scenario FILE`: the file's settings, unless a flag says otherwise."""
     from .io.scenario_file import load_scenario
     if args.world is not None or args.dem is not None or args.nofly is not None:
         raise ValueError("--scenario names its world: drop --world, --dem and --nofly")
-    sc, world, solver, seed = load_scenario(args.scenario)
+    t_world = time.perf_counter()
+    sc, world, solver, seed = load_scenario(args.scenario)   # its world too
+    world_s = time.perf_counter() - t_world
     defaults = build_parser().parse_args(["plan", "--out", "-"])
     flags = {"planner": "planner", "particles": "particles", "iterations": "iterations",
              "init": "init", "encoding": "encoding", "threads": "threads",
@@ -590,7 +628,7 @@ def _plan_scenario(args, token) -> int:
     for key, value in (solver.get("options") or {}).items():
         if not any(o.partition("=")[0] == key for o in args.option):
             args.option.append(f"{key}={value}")
-    return _cmd_plan(args, token, scenario=sc, world=world)
+    return _cmd_plan(args, token, scenario=sc, world=world, t_origin=t_origin, world_s=world_s)
 
 
 def _cmd_scenario(args) -> int:
@@ -608,6 +646,9 @@ def _cmd_export(args) -> int:
 
 
 def main(argv=None) -> int:
+    # The process's age is the command's start-up (interpreter, imports) only when this is
+    # the command itself, not a call from Python with its own argv.
+    t_origin = time.perf_counter() - (_process_age_s() if argv is None else 0.0)
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # argparse: --help exits 0, a usage error 2
@@ -619,7 +660,7 @@ def main(argv=None) -> int:
             # is written, then the exit code is 130.
             token = interrupts.CancelToken(on_phase=_phase_printer() if args.verbose else None)
             with interrupts.on_signals(token, (signal.SIGINT, signal.SIGTERM)):
-                return _cmd_plan(args, token)
+                return _cmd_plan(args, token, t_origin=t_origin)
         if args.command == "verify":
             return _cmd_verify(args)
         if args.command == "plot":

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
-from scipy import ndimage
 
 from ..model.angles import wrap
 from ..model.reference import G, step
@@ -114,6 +113,7 @@ class _Track:
 
 def _curvature(P, smooth_pts=3):
     """Signed curvature (1/m) at each point of a ~uniformly sampled polyline."""
+    from scipy import ndimage  # lazily: start-up time
     d = np.diff(P, axis=0)
     ang = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
     ds = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
@@ -148,6 +148,7 @@ def _envelope(req, half):
     """A smooth function >= req (>= 0) along the path: a max filter of half-width
     `half`, three box filters of half-width `half` (a C1 piecewise-quadratic shape with
     bounded curvature), then scaled up just enough to cover the requirement again."""
+    from scipy import ndimage  # lazily: start-up time
     out = ndimage.maximum_filter1d(req, 2 * half + 1, mode="nearest")
     for _ in range(3):
         out = ndimage.uniform_filter1d(out, 2 * half + 1, mode="nearest")
@@ -300,6 +301,7 @@ def _blend_ends(Q, start_xy, goal_xy, ramp=60.0):
 
 
 def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
+    from scipy import ndimage  # lazily: start-up time
     lim, dt, N = sc.limits, float(sc.dt), int(sc.N)
     wheelbase = lim.wheelbase_m
     P, Q = _Track(road), _Track(qpath)

@@ -26,7 +26,6 @@ from typing import Callable, Optional
 
 import casadi as ca
 import numpy as np
-from scipy import ndimage
 
 from ..check.verify import _signed_nofly
 from ..model.reference import G, control_box
@@ -68,6 +67,7 @@ def bspline(name: str, world, grid: np.ndarray, pad: int = 3) -> "ca.Function":
     as a CasADi function of (x, y). The grid is padded by its edge values first, so the
     spline is defined (and flat-ish) a little beyond the map as well."""
     g = np.pad(np.asarray(grid, dtype=float), pad, mode="edge")
+    from scipy import ndimage  # lazily: start-up time
     coef = ndimage.spline_filter(g, order=3, mode="mirror")
     cs = world.cell_size
     ox, oy = world.origin

@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from .. import _core
 from ..world.roads import road_path
@@ -77,6 +76,7 @@ def _tangents(P):
 
 
 def _curvature(P, ds, smooth_pts):
+    from scipy import ndimage  # lazily: start-up time
     t = _tangents(P)
     ang = np.unwrap(np.arctan2(t[:, 1], t[:, 0]))
     k = np.gradient(ang, ds)
@@ -113,6 +113,7 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
     """The route along the UGV polyline `road_xy` (k, 2) from the scenario's UGV start to
     its goal (any planner's geometric path: the road graph's, A*'s, RRT*'s). Raises
     ValueError when the path is shorter than 2 m or the UAV cannot pass a no-fly zone."""
+    from scipy import ndimage  # lazily: start-up time
     from .guided import _blend_ends, uav_reference_path  # the corridor round the zones
     lim = scenario.limits
     road = np.asarray(road_xy, dtype=float)

@@ -18,8 +18,6 @@ from dataclasses import dataclass, fields
 from typing import Optional
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
-from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from .._core import GRAVITY as G
 from ..check.verify import verify
@@ -260,6 +258,7 @@ def _fit(raw: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """PCHIP through raw[pts] over the step index, resampled at every step; the control
     points themselves are kept exactly."""
     steps = np.arange(len(raw))
+    from scipy.interpolate import PchipInterpolator  # lazily: start-up time
     out = PchipInterpolator(pts, raw[pts], axis=0)(steps)
     out[pts] = raw[pts]
     return out
@@ -271,6 +270,7 @@ def _spread_at_least(x: np.ndarray, w: int) -> np.ndarray:
     """A smooth profile >= x everywhere (a max filter, then a moving average no wider)."""
     if w == 0:
         return x
+    from scipy.ndimage import maximum_filter1d, uniform_filter1d
     return uniform_filter1d(maximum_filter1d(x, 2 * w + 1, mode="nearest"), 2 * w + 1,
                             mode="nearest")
 
@@ -279,6 +279,7 @@ def _spread_at_most(x: np.ndarray, w: int) -> np.ndarray:
     """A smooth profile <= x everywhere."""
     if w == 0:
         return x
+    from scipy.ndimage import minimum_filter1d, uniform_filter1d
     return uniform_filter1d(minimum_filter1d(x, 2 * w + 1, mode="nearest"), 2 * w + 1,
                             mode="nearest")
 

@@ -198,6 +198,22 @@ def save_result(res, out_dir, *, force: bool = False) -> None:
         write_result_files(res, tmp)
 
 
+def update_runtime(out: Path, runtime_s: dict) -> None:
+    """Replace result.json's runtime_s in the published folder `out` (atomically: a new
+    file renamed over the old one), for the phases that come after the result is safely
+    on disk (the figures) and the command's total."""
+    path = Path(out) / RESULT_FILE
+    doc = json.loads(path.read_text())
+    doc["runtime_s"] = runtime_s
+    tmp = path.with_name(f".{RESULT_FILE}.tmp-{secrets.token_hex(4)}")
+    try:
+        tmp.write_text(json.dumps(_clean(doc), indent=2) + "\n")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
 def write_result_files(res, out: Path) -> None:
     """result.json and trajectory.csv of `res` into the existing folder `out`."""
     out = Path(out)

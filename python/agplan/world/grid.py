@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Iterable, List, Sequence, Tuple
 
 import numpy as np
-from scipy import ndimage
 
 __all__ = ["World", "circle", "points_in_polygon", "NO_ZONE_SDF", "WORLD_KEYS", "MAX_CELLS",
            "check_cells"]
@@ -205,6 +204,7 @@ class World:
         the outside of the map counting as non-drivable."""
         # One ring of non-drivable cells stands for everything outside the map.
         padded = np.pad(self.drivable, 1, mode="constant", constant_values=False)
+        from scipy import ndimage  # lazily: SciPy's import costs a command's start-up
         d = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * self.cell_size
         return _readonly(np.ascontiguousarray(d, dtype=float))
 
@@ -247,6 +247,7 @@ class World:
         if inside.all():
             return _readonly(np.full(self.shape, -NO_ZONE_SDF))
         cs = self.cell_size
+        from scipy import ndimage
         d_out = ndimage.distance_transform_edt(~inside) * cs   # outside: to nearest inside
         d_in = ndimage.distance_transform_edt(inside) * cs     # inside: to nearest outside
         return _readonly(np.where(inside, -d_in, d_out).astype(float))

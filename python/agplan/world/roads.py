@@ -11,8 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse.csgraph import dijkstra
 
 __all__ = ["road_path", "road_heading", "path_heading", "resample", "moving_average", "smooth_within"]
 
@@ -70,6 +68,7 @@ def _cell_of(world, p):
 
 
 def _graph(edt, allowed, cell_size, centre_weight):
+    from scipy import sparse  # lazily, as every SciPy module here: start-up time
     """Sparse undirected graph over the allowed cells (vectorised construction); `edt`
     is the (capped) clearance that the edge cost sees."""
     rows, cols = allowed.shape
@@ -134,6 +133,7 @@ def road_path(world, start_xy, goal_xy, clearance: float = 5.0, margin: float = 
     if s_id == g_id:
         chain = [s_id]
     else:
+        from scipy.sparse.csgraph import dijkstra
         dist, pred = dijkstra(graph, directed=False, indices=s_id, return_predecessors=True)
         if not np.isfinite(dist[g_id]):
             raise ValueError(f"road_path: no road with EDT >= {need:g} m joins start "

@@ -10,13 +10,16 @@ share waypoints share their centreline exactly (junctions come out as smooth for
 """
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import tempfile
+from pathlib import Path
 from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
-from scipy import ndimage
-from scipy.spatial import cKDTree
 
+from . import grid as grid_module
 from .grid import World, check_cells, circle
 
 __all__ = ["paper_world", "ROUTES", "ZONES", "route_centreline", "fillet_polyline",
@@ -125,9 +128,63 @@ def paper_world(cell_size: float = 2.0) -> World:
     cells; terrain within about 40 m of a road centreline stays below 8 m (the UAV flies
     beside the road), and below 5 m within a road zone's radius + 25 m (the detour round
     it stays within the 70 m link).
+
+    Generating it takes about a second, more than a whole plan's start-up should, so the
+    result is kept in a cache folder (cache_dir()) under a key of the generator's own
+    source: a changed generator never meets an old world.
     """
-    if not (math.isfinite(cell_size) and cell_size > 0):
+    if not (isinstance(cell_size, (int, float)) and math.isfinite(cell_size) and cell_size > 0):
         raise ValueError(f"cell_size must be finite and > 0, got {cell_size!r}")
+    folder = cache_dir()
+    path = None if folder is None else folder / f"paper-world-{_generator_key(float(cell_size))}.npz"
+    if path is not None and path.is_file():
+        try:
+            world = World.load(path)
+            world.source = {"kind": "builtin", "name": "paper", "cell_size": float(cell_size)}
+            return world
+        except (OSError, ValueError):
+            pass  # a damaged cache file: build anew and replace it
+    world = _generate(float(cell_size))
+    if path is not None:
+        _store(world, path)
+    return world
+
+
+def cache_dir():
+    """Where built-in worlds are kept: $AGPLAN_CACHE_DIR, else $XDG_CACHE_HOME/agplan, else
+    ~/.cache/agplan; None (no cache) when AGPLAN_CACHE_DIR is "off" or "" ."""
+    env = os.environ.get("AGPLAN_CACHE_DIR")
+    if env is not None:
+        return None if env in ("", "off") else Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "agplan"
+
+
+def _generator_key(cell_size: float) -> str:
+    h = hashlib.sha256()
+    for mod in (__file__, grid_module.__file__):   # the generator and the World it builds
+        h.update(Path(mod).read_bytes())
+    h.update(repr((cell_size, np.__version__)).encode())
+    return h.hexdigest()[:16]
+
+
+def _store(world: World, path: Path) -> None:
+    """Write the cache file atomically; a cache that cannot be written is no error."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".paper-world-", suffix=".npz")
+        os.close(fd)
+        try:
+            world.save(tmp)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    except OSError:
+        pass
+
+
+def _generate(cell_size: float) -> World:
     rng = np.random.default_rng(SEED)
     cols = int(round(MAP_SIZE[0] / cell_size))
     rows = int(round(MAP_SIZE[1] / cell_size))
@@ -142,6 +199,7 @@ def paper_world(cell_size: float = 2.0) -> World:
 
     # Road mask: cells within a route's half-width of its centreline.
     road = np.zeros(rows * cols, dtype=bool)
+    from scipy.spatial import cKDTree  # lazily: SciPy's import costs start-up time
     for name, (pts, hw, radius) in ROUTES.items():
         tree = cKDTree(route_centreline(name))
         d, _ = tree.query(cells, distance_upper_bound=hw + 1.0)
@@ -149,6 +207,7 @@ def paper_world(cell_size: float = 2.0) -> World:
     road = road.reshape(rows, cols)
     # Distance (m) of every off-road cell centre from the road edge (about half a cell
     # outside the last road centre).
+    from scipy import ndimage
     d_edge = np.maximum(ndimage.distance_transform_edt(~road) * cell_size - 0.5 * cell_size, 0.0)
 
     # Mountains: many high bumps (60-150 m, far above the UAV's 35 m ceiling).
