@@ -35,14 +35,17 @@ def validate_result_file(path) -> None:
 
 @pytest.fixture(scope="session", autouse=True)
 def results_match_the_schema():
-    """Every result a test writes in this process is validated against result.schema.json
-    as it is written (the signal tests validate their children's)."""
+    """Every result a test plans and writes in this process is validated against
+    result.schema.json as it is written (the signal tests validate their children's).
+    Stand-ins a test builds by hand to draw from (not a PlanResult) are not results."""
+    from agplan.api import PlanResult
     from agplan.report import results
     write = results.write_result_files
 
     def write_and_validate(res, out):
         write(res, out)
-        validate_result_file(os.path.join(out, results.RESULT_FILE))
+        if isinstance(res, PlanResult):
+            validate_result_file(os.path.join(out, results.RESULT_FILE))
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(results, "write_result_files", write_and_validate)
         yield
