@@ -10,6 +10,11 @@ on a shared machine the minimum is the least disturbed run). Two figures per enc
   regrouped every 32 steps; padding lanes of the last block count), what a step costs.
 
     python benchmarks/step_cost.py [--experiment 1] [--particles 600] [--iterations 1000]
+    python benchmarks/step_cost.py --kernels avx512,avx2,generic   # each ISA, side by side
+
+With --kernels every named kernel variant runs in a process of its own (AGPLAN_KERNEL),
+in rounds that alternate between them, and one table compares them per integrated step,
+also per lane width (AVX-512 holds 16 floats, AVX2 8, the generic SSE2 build 4).
 
 The defaults are the paper's settings: the share of the horizon a tracker rollout needs
 depends on how far the swarm has converged, so a short run overstates it.
@@ -43,6 +48,59 @@ def run(encoding: str, ctx, cw, csc, cm, initial, route, n: int, iters: int) -> 
             "simulated_fraction": simulated / horizon_steps, "F": out.best_cost}
 
 
+LANES = {"avx512": 16, "avx2": 8, "generic": 4}
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown CPU"
+
+
+def compare_kernels(a, kernels) -> int:
+    import os
+    import subprocess
+    import tempfile
+    best: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(a.rounds):
+            for k in kernels:
+                out = Path(tmp) / f"{k}-{r}.json"
+                cmd = [sys.executable, __file__, "--experiment", str(a.experiment), "--particles",
+                       str(a.particles), "--iterations", str(a.iterations), "--rounds", "1",
+                       "--seed", str(a.seed), "--json", str(out)]
+                proc = subprocess.run(cmd, env=dict(os.environ, AGPLAN_KERNEL=k),
+                                      capture_output=True, text=True)
+                if proc.returncode != 0:
+                    print(f"{k}: {proc.stderr.strip()[-500:]}", file=sys.stderr)
+                    return 1
+                doc = json.loads(out.read_text())
+                if doc.get("kernel") != k:
+                    print(f"{k}: the core ran {doc.get('kernel')} (this CPU lacks {k}?)", file=sys.stderr)
+                    return 1
+                t = doc["best"]["tracker"]
+                if k not in best or t["ns_per_simulated_step"] < best[k]["ns_per_simulated_step"]:
+                    best[k] = dict(t, controls=doc["best"]["controls"]["ns_per_simulated_step"])
+    print(f"Experiment {a.experiment}, {a.particles} particles x {a.iterations} iterations, 1 thread, "
+          f"on {cpu_model()}, min of {a.rounds} rounds per kernel")
+    print("| kernel | tracker ns / integrated step | x generic | ns x lanes / 8 (per AVX2 width) "
+          "| controls ns / step | tracker F |")
+    print("|---|---|---|---|---|---|")
+    g = best.get("generic", {}).get("ns_per_simulated_step", float("nan"))
+    for k in kernels:
+        b = best[k]
+        ns = b["ns_per_simulated_step"]
+        print(f"| {k} | {ns:.1f} | {g / ns:.2f} | {ns * LANES.get(k, 8) / 8:.1f} | "
+              f"{b['controls']:.1f} | {b['F']:,.1f} |")
+    if a.json:
+        a.json.write_text(json.dumps({"cpu": cpu_model(), "best": best}, indent=1))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--experiment", type=int, default=1)
@@ -51,7 +109,10 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", type=Path, help="also write the numbers here")
+    ap.add_argument("--kernels", help="compare these kernel variants, e.g. avx512,avx2,generic")
     a = ap.parse_args(argv)
+    if a.kernels:
+        return compare_kernels(a, [k.strip() for k in a.kernels.split(",") if k.strip()])
     world = paper_world()
     sc = resolve_headings(world, experiment(a.experiment))
     margins = Margins()
@@ -81,7 +142,8 @@ def main(argv=None) -> int:
     ratio_s = t["ns_per_simulated_step"] / c["ns_per_simulated_step"]
     print(f"tracker / controls: {ratio_h:.2f}x per horizon step, {ratio_s:.2f}x per integrated step")
     if a.json:
-        a.json.write_text(json.dumps({"best": best, "runs": runs, "ratio_horizon": ratio_h,
+        a.json.write_text(json.dumps({"kernel": _core.kernel_isa(), "best": best, "runs": runs,
+                                      "ratio_horizon": ratio_h,
                                       "ratio_simulated": ratio_s}, indent=1))
     return 0
 

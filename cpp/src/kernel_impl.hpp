@@ -18,8 +18,11 @@ namespace agplan::detail {
 // Trigonometry of the float kernel, inline so that the vectorised loop keeps its registers
 // (a libmvec call clobbers all of them): Cody-Waite reduction to |r| <= pi/4 and Taylor
 // polynomials, error below 1e-7 for the angles the model sees (|x| < 1e3). The double
-// instantiation, whose numbers are reported, keeps libm.
-inline void k_sincos(float x, float& s, float& c) {
+// instantiation, whose numbers are reported, keeps libm. Forced inline: GCC's heuristics
+// left them calls in one tracker variant of the AVX2 build, and a call in the loop keeps
+// the whole loop scalar (the AVX2 tracker was slower than the generic one).
+#define AGPLAN_KINLINE __attribute__((always_inline)) inline
+AGPLAN_KINLINE void k_sincos(float x, float& s, float& c) {
   const float t = x * 0.636619772f;                    // 2/pi
   const int q = static_cast<int>(t + (t >= 0.0f ? 0.5f : -0.5f));
   const float qf = static_cast<float>(q);
@@ -34,12 +37,12 @@ inline void k_sincos(float x, float& s, float& c) {
   s = (q & 2) ? -s0 : s0;
   c = ((q + 1) & 2) ? -c0 : c0;
 }
-inline float k_tan(float x) {
+AGPLAN_KINLINE float k_tan(float x) {
   float s, c;
   k_sincos(x, s, c);
   return s / c;
 }
-inline float k_atan(float x) {
+AGPLAN_KINLINE float k_atan(float x) {
   const float ax = x < 0.0f ? -x : x;
   const bool inv = ax > 1.0f;
   const float t = inv ? 1.0f / ax : ax;                // [0, 1]
@@ -52,7 +55,7 @@ inline float k_atan(float x) {
   const float a = inv ? 1.57079633f - a0 : a0;
   return x < 0.0f ? -a : a;
 }
-inline float k_sqrt(float x) { return ::sqrtf(x); }
+AGPLAN_KINLINE float k_sqrt(float x) { return ::sqrtf(x); }
 inline void k_sincos(double x, double& s, double& c) { s = ::sin(x); c = ::cos(x); }
 inline double k_tan(double x) { return ::tan(x); }
 inline double k_atan(double x) { return ::atan(x); }
