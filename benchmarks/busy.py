@@ -108,9 +108,19 @@ def main(argv=None) -> int:
     Fs = {round(x["F"], 6) for x in runs}
     print(f"\nF of every run: {sorted(Fs)} ({'identical' if len(Fs) == 1 else 'DIFFERENT'} "
           f"over threads and load)")
+    # The check: beside the most busy processes, the default may take at most 1.2x the
+    # time of one thread (the target is 1.1x; the rest is this machine's noise).
+    ok = len(Fs) == 1
+    if 0 in thread_counts and 1 in thread_counts:
+        b = max(busy_counts)
+        ratio = med(b, 0, "optimize_s") / med(b, 1, "optimize_s")
+        verdict = "holds" if ratio <= 1.2 else "FAILS"
+        print(f"check: beside {b} busy processes the default takes {ratio:.2f}x the time of "
+              f"--threads 1 (at most 1.2x): {verdict}")
+        ok = ok and ratio <= 1.2
     if a.json:
         a.json.write_text(json.dumps(runs, indent=2) + "\n")
-    return 0 if len(Fs) == 1 else 1
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":
