@@ -9,8 +9,8 @@
 #include <cmath>
 #include <ctime>
 #include <sstream>
+#include <memory>
 #include <stdexcept>
-
 #include <thread>
 
 namespace agplan {
@@ -36,6 +36,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+double since(Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); }
+
 // Non-finite costs (which clamped dynamics should never give) rank last instead of
 // poisoning the swarm's statistics.
 inline double sane(float f) { return std::isfinite(f) ? double(f) : 1e30; }
@@ -46,246 +48,64 @@ inline double thread_cpu_s() {
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
-}  // namespace
+// Per-thread phase clocks (CPU time of the thread, so that a busy machine does not
+// inflate them), a cache line apart; read once per block, not per step.
+struct alignas(64) PhaseClock { double evaluate = 0, keep_best = 0, steps = 0; };
 
-PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
-  using detail::kBlock;
-  PlanOutput out;
-  const auto t0 = Clock::now();
-  try {
-    if (!req.world) throw std::invalid_argument("request.world is null");
-    config_.validate();
-    req.scenario.validate();
-    const bool tracker = config_.encoding == Encoding::kTracker;
-    if (tracker) {
-      if (!req.route) throw std::invalid_argument("request.route is required by the tracker encoding");
-      config_.tracker.validate();
-      req.route->validate();
-    }
-    const int rows = tracker ? config_.tracker.knots : req.scenario.N;
-    for (std::size_t j = 0; j < req.initial.size(); ++j)
-      if (req.initial[j].rows() != rows || req.initial[j].cols() != kControlDim ||
-          !req.initial[j].allFinite()) {
-        std::ostringstream s;
-        s << "initial[" << j << "] must be " << (tracker ? "K x 5 = " : "N x 5 = ") << rows
-          << " x 5 and finite, got " << req.initial[j].rows() << " x " << req.initial[j].cols();
-        throw std::invalid_argument(s.str());
-      }
-  } catch (const std::exception& e) {
-    out.status = Status::kInvalidInput;
-    out.message = e.what();
-    return out;
-  }
-  const World& world = *req.world;
-  const Scenario& sc = req.scenario;
-  const PsoConfig& cfg = config_;
-  const int N = sc.N;
-  const bool tracker = cfg.encoding == Encoding::kTracker;
-  const int Kn = tracker ? cfg.tracker.knots : 0;
-  const std::size_t n = std::size_t(cfg.particles);
-  const std::size_t ld = (n + kBlock - 1) / kBlock * kBlock;
-  // A particle: N steps x 5 controls, or 5 channels x K knots (channel-major).
-  const std::size_t D = tracker ? std::size_t(Kn) * kTrackerChannels : std::size_t(N) * kControlDim;
-  const std::size_t nblocks = ld / kBlock;
-  const auto& K = detail::fast_kernels();
-  const auto m = detail::make_params<float>(world, sc, req.margins, world.elevation_f().data(),
-                                            world.edt_f().data(), world.sdf_f().data());
+using detail::kBlock;
 
-  std::vector<float> X(D * ld), V(D * ld, 0.0f), P(D * ld), G(D);
-  std::vector<float> f(ld), pf(ld), w(ld, float(cfg.w_max));
-  std::vector<std::uint32_t> rng(ld);
-  std::vector<std::uint8_t> improved(ld, 0);
+// The swarm's memory and the bookkeeping every encoding shares: positions, velocities,
+// personal and global bests block by block (detail::SwarmView), costs, inertia, one
+// random stream per particle, and the pool that shares blocks among threads.
+struct Swarm {
+  const PsoConfig& cfg;
+  const std::size_t n, ld, D, nblocks;
+  std::vector<float> X, V, P, G, f, pf, w;
+  std::vector<std::uint32_t> rng;
+  std::vector<std::uint8_t> improved;
   detail::SwarmView s;
-  s.X = X.data(); s.V = V.data(); s.P = P.data(); s.G = G.data(); s.w = w.data();
-  s.rng = rng.data(); s.c1 = float(cfg.c1); s.c2 = float(cfg.c2); s.D = D; s.ld = ld;
-  s.knots = Kn;
-  {
-    const auto box = sc.limits.control_box();
-    const auto tbox = tracker_box(cfg.tracker, sc.limits, req.margins);
+  int threads;
+  std::vector<PhaseClock> clocks;
+  detail::WorkPool pool;
+
+  Swarm(const PsoConfig& c, std::size_t dims, int knots, const double lo[], const double hi[])
+      : cfg(c), n(std::size_t(c.particles)), ld((n + kBlock - 1) / kBlock * kBlock), D(dims),
+        nblocks(ld / kBlock), X(D * ld), V(D * ld, 0.0f), P(D * ld), G(D), f(ld), pf(ld),
+        w(ld, float(c.w_max)), rng(ld), improved(ld, 0), threads(thread_count(c, nblocks)),
+        clocks(std::size_t(threads)), pool(threads) {
+    s.X = X.data(); s.V = V.data(); s.P = P.data(); s.G = G.data(); s.w = w.data();
+    s.rng = rng.data(); s.c1 = float(cfg.c1); s.c2 = float(cfg.c2); s.D = D; s.ld = ld;
+    s.knots = knots;
     for (int k = 0; k < kControlDim; ++k) {
-      const double lo = tracker ? tbox.lo[k] : -box[k], hi = tracker ? tbox.hi[k] : box[k];
-      s.lo[k] = float(lo); s.hi[k] = float(hi);
-      s.vmax[k] = float(cfg.velocity_clamp * (hi - lo));
+      s.lo[k] = float(lo[k]); s.hi[k] = float(hi[k]);
+      s.vmax[k] = float(cfg.velocity_clamp * (hi[k] - lo[k]));
     }
   }
-  detail::TrackerData<float> tdata;
-  if (tracker) tdata = detail::make_tracker<float>(*req.route, cfg.tracker, sc, m);
-  const detail::TrackerParams<float>& tp = tdata.params;
 
-  // Initialisation: the paper's uniform sampling inside the control box, with the first
-  // particles replaced by the caller's seeds. Padding lanes copy particle 0 and are ignored.
-  for (std::size_t p = 0; p < ld; ++p) {
-    rng[p] = detail::particle_stream(cfg.seed, p);
-    for (std::size_t d = 0; d < D; ++d) {
-      const int k = s.channel(d);
-      X[s.at(d, p)] = s.lo[k] + (s.hi[k] - s.lo[k]) * detail::unit_float(detail::xorshift32(rng[p]));
-    }
+  static int thread_count(const PsoConfig& c, std::size_t blocks) {
+    int t = c.threads;
+    if (t == 0) t = int(std::max(1u, std::thread::hardware_concurrency()));
+    return std::max(1, std::min<int>(t, int(blocks)));
   }
-  const std::size_t nseed = std::min(req.initial.size(), n);
-  for (std::size_t j = 0; j < nseed; ++j)
-    for (Index i = 0; i < req.initial[j].rows(); ++i)
-      for (int k = 0; k < kControlDim; ++k) {
-        const double u = std::clamp(req.initial[j](i, k), double(s.lo[k]), double(s.hi[k]));
-        const std::size_t d = tracker ? std::size_t(k) * Kn + std::size_t(i)
-                                      : std::size_t(i) * kControlDim + k;
-        X[s.at(d, j)] = float(u);
-      }
-  for (std::size_t p = n; p < ld; ++p)
-    for (std::size_t d = 0; d < D; ++d) X[s.at(d, p)] = X[s.at(d, 0)];
-  P = X;
-
-  int threads = cfg.threads;
-  if (threads == 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::max(1, std::min<int>(threads, int(nblocks)));
-  detail::WorkPool pool(threads);
-
-  // Per-thread phase clocks (CPU time of the thread, so that a busy machine does not
-  // inflate them), a cache line apart; read once per block, not per step.
-  struct alignas(64) PhaseClock { double evaluate = 0, keep_best = 0, steps = 0; };
-  std::vector<PhaseClock> clocks(static_cast<std::size_t>(threads));
-  const double setup_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  double serial_s = 0, init_s = 0;
-  const auto since = [](Clock::time_point a) {
-    return std::chrono::duration<double>(Clock::now() - a).count();
-  };
 
   // Blocks are claimed one at a time by whichever thread is running (work_pool.hpp: a
   // descheduled thread holds no pass up). Every particle's numbers depend on its own
   // stream only, so the assignment of blocks to threads does not change results.
-  auto parallel_blocks = [&](long count, auto&& body) {
+  template <class Body>
+  void parallel_blocks(long count, Body&& body) {
     pool.run(count, [&](long b, int worker) { body(b, clocks[std::size_t(worker)]); });
-  };
+  }
 
   // A particle's new cost: its personal best improves on a strictly lower one.
-  auto take_cost = [&](std::size_t p, float raw) {
+  void take_cost(std::size_t p, float raw) {
     const float fi = float(sane(raw));
     f[p] = fi;
     improved[p] = fi < pf[p];
     if (improved[p]) pf[p] = fi;
-  };
-
-  // The tracker encoding's passes (kernel_fast.hpp): every slot's rollout, regrouped after
-  // each pass among the slots whose rollout has not ended. Grouping goes by slot order, so
-  // it does not depend on the threads either.
-  std::vector<float> lane_comps, lane_terms;
-  std::vector<std::uint8_t> lane_done;
-  std::vector<std::uint32_t> natural, active, finishing;
-  detail::LaneStore store;
-  if (tracker) {
-    lane_comps.resize(std::size_t(detail::LaneStore::kComps) * ld);
-    lane_terms.resize(std::size_t(detail::kNumTerms) * ld);
-    lane_done.resize(ld);
-    natural.resize(ld);
-    for (std::size_t p = 0; p < ld; ++p) natural[p] = std::uint32_t(p);
-    active.reserve(ld);
-    finishing.reserve(ld);
-    store.lanes = lane_comps.data(); store.terms = lane_terms.data();
-    store.done = lane_done.data(); store.ld = ld;
   }
-  auto evaluate_tracker_all = [&](bool with_update) {
-    parallel_blocks(long(nblocks), [&](long b, PhaseClock& clk) {
-      const double ta = thread_cpu_s();
-      const std::size_t p0 = std::size_t(b) * kBlock;
-      if (with_update) K.move(s, p0);
-      const int steps = K.tracker_pass(m, tp, s, store, natural.data() + p0, kBlock, 0,
-                                       std::min(N, detail::kPassSteps));
-      clk.steps += double(steps) * kBlock;
-      clk.evaluate += thread_cpu_s() - ta;
-    });
-    for (int i0 = detail::kPassSteps; i0 < N; i0 += detail::kPassSteps) {
-      // Plans that need the tracker's final laws (near their goal, arriving, or lost) go
-      // after those still cruising, so that cruising blocks keep the cheaper variant.
-      active.clear();
-      finishing.clear();
-      for (std::size_t p = 0; p < n; ++p)
-        if (!lane_done[p])
-          (detail::needs_final(tp, store, p) ? finishing : active).push_back(std::uint32_t(p));
-      active.insert(active.end(), finishing.begin(), finishing.end());
-      if (active.empty()) break;
-      const int i1 = std::min(N, i0 + detail::kPassSteps);
-      parallel_blocks(long((active.size() + kBlock - 1) / kBlock), [&](long g, PhaseClock& clk) {
-        const double ta = thread_cpu_s();
-        const std::size_t a0 = std::size_t(g) * kBlock;
-        const int count = int(std::min<std::size_t>(kBlock, active.size() - a0));
-        const int steps = K.tracker_pass(m, tp, s, store, active.data() + a0, count, i0, i1);
-        clk.steps += double(steps) * kBlock;
-        clk.evaluate += thread_cpu_s() - ta;
-      });
-    }
-    const double tb = thread_cpu_s();
-    for (std::size_t p = 0; p < n; ++p) take_cost(p, lane_terms[std::size_t(detail::kF) * ld + p]);
-    if (with_update)
-      for (std::size_t p0 = 0; p0 < ld; p0 += kBlock) K.keep_best(s, p0, improved.data());
-    clocks[0].keep_best += thread_cpu_s() - tb;
-  };
-
-  auto evaluate_all = [&](bool with_update) {
-    if (tracker) return evaluate_tracker_all(with_update);
-    parallel_blocks(long(nblocks), [&](long b, PhaseClock& clk) {
-      const std::size_t p0 = std::size_t(b) * kBlock;
-      float terms[detail::kNumTerms * kBlock];
-      const double ta = thread_cpu_s();
-      if (with_update) {
-        K.iterate(m, s, p0, terms);
-      } else {
-        K.evaluate(m, X.data() + s.block(p0), kBlock, terms);
-      }
-      for (int p = 0; p < kBlock; ++p) take_cost(p0 + p, terms[detail::kF * kBlock + p]);
-      const double tb = thread_cpu_s();
-      clk.evaluate += tb - ta;
-      clk.steps += double(N) * kBlock;
-      if (with_update) {
-        K.keep_best(s, p0, improved.data());
-        clk.keep_best += thread_cpu_s() - tb;
-      }
-    });
-  };
-
-  std::size_t best = 0;
-  auto refresh_global = [&](bool first) {
-    std::size_t j = best;
-    for (std::size_t p = 0; p < n; ++p)
-      if (pf[p] < pf[j]) j = p;  // strict: ties keep the lowest index, whatever the threads
-    const bool changed = first || j != best || improved[j];
-    if (changed) {
-      best = j;
-      for (std::size_t d = 0; d < D; ++d) G[d] = P[s.at(d, best)];
-    }
-    return changed;
-  };
-
-  // Exact ranking: the float kernel cannot tell apart plans that differ by millimetres
-  // at the goal (10^7 per metre), so every new global best is re-simulated in double and
-  // the plan returned is the best of those, and of the best personal bests at the end.
-  // The history is this exact incumbent's cost.
-  auto as_plan = [&](const float* x, std::size_t stride) {
-    MatrixRM a(tracker ? Kn : N, kControlDim);
-    for (Index i = 0; i < a.rows(); ++i)
-      for (int k = 0; k < kControlDim; ++k) {
-        const std::size_t d = tracker ? std::size_t(k) * Kn + std::size_t(i)
-                                      : std::size_t(i) * kControlDim + k;
-        a(i, k) = double(x[d * stride]);
-      }
-    return a;
-  };
-  auto exact = [&](const MatrixRM& a) {
-    const Rollout r = tracker
-        ? simulate_tracker(world, sc, *req.route, cfg.tracker, a, req.margins, false)
-        : simulate(world, sc, a, req.margins, false);
-    return std::isfinite(r.terms.F) ? r.terms.F : 1e300;
-  };
-  MatrixRM incumbent;
-  double incumbent_cost = std::numeric_limits<double>::infinity();
-  auto offer = [&](MatrixRM a) {
-    const double c = exact(a);
-    if (c < incumbent_cost) {
-      incumbent_cost = c;
-      incumbent = std::move(a);
-    }
-  };
 
   // Inertia of Eq. (26): particles better than average get less momentum.
-  auto update_inertia = [&]() {
+  void update_inertia() {
     if (!cfg.adaptive_inertia) {
       std::fill(w.begin(), w.end(), float(cfg.w_fixed));
       return;
@@ -303,23 +123,254 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       if (fi <= favg) wi = span > 0 ? cfg.w_min + (cfg.w_max - cfg.w_min) * (fi - fmin) / span : cfg.w_min;
       w[p] = float(wi);
     }
-  };
-
-  std::fill(pf.begin(), pf.end(), std::numeric_limits<float>::infinity());
-  {
-    const auto ti = Clock::now();
-    evaluate_all(false);
-    init_s = since(ti);
-    for (auto& c : clocks) c = PhaseClock{};
   }
-  refresh_global(true);
-  offer(as_plan(G.data(), 1));
-  out.evaluations = long(n);
-  out.history.push_back(incumbent_cost);
-  if (req.progress) req.progress->best_cost.store(incumbent_cost);
 
+  // The best personal best; true when the global best moved (or improved in place).
+  std::size_t best = 0;
+  bool refresh_global(bool first) {
+    std::size_t j = best;
+    for (std::size_t p = 0; p < n; ++p)
+      if (pf[p] < pf[j]) j = p;  // strict: ties keep the lowest index, whatever the threads
+    const bool changed = first || j != best || improved[j];
+    if (changed) {
+      best = j;
+      for (std::size_t d = 0; d < D; ++d) G[d] = P[s.at(d, best)];
+    }
+    return changed;
+  }
+
+  PhaseClock clock_sum() const {
+    PhaseClock sum;
+    for (const auto& c : clocks) {
+      sum.evaluate += c.evaluate;
+      sum.keep_best += c.keep_best;
+      sum.steps += c.steps;
+    }
+    return sum;
+  }
+};
+
+// What a particle is, and how the swarm's rollouts of it run: the paper's N x 5 per-step
+// controls, or the tracker's 5 channels x K knots. The search itself does not ask which.
+class ParticleCode {
+ public:
+  virtual ~ParticleCode() = default;
+  virtual const char* shape() const = 0;     // for messages: "N x 5" or "K x 5"
+  virtual int rows() const = 0;              // N steps or K knots
+  virtual int knots() const = 0;             // 0 for per-step controls (SwarmView)
+  virtual std::size_t dim(Index row, int k) const = 0;  // (row, channel k) in a particle
+  virtual void box(double lo[], double hi[]) const = 0;
+  // The exact double rollout (margins: the optimiser's; none: as reported).
+  virtual Rollout rollout(const MatrixRM& a, const Margins& margins, bool judged) const = 0;
+  // Every particle's cost into the swarm (take_cost), after the swarm update when asked.
+  virtual void evaluate_all(Swarm& sw, bool with_update) = 0;
+  // The plan returned: the controls of a per-step plan, the knots (and the controls the
+  // tracker made of them) of a tracker plan.
+  virtual void keep(PlanOutput& out, const MatrixRM& a, Rollout& r) const = 0;
+
+  std::size_t dims() const { return std::size_t(rows()) * kControlDim; }
+  MatrixRM as_plan(const float* x, std::size_t stride) const {
+    MatrixRM a(rows(), kControlDim);
+    for (Index i = 0; i < a.rows(); ++i)
+      for (int k = 0; k < kControlDim; ++k) a(i, k) = double(x[dim(i, k) * stride]);
+    return a;
+  }
+};
+
+class StepControls final : public ParticleCode {
+ public:
+  StepControls(const World& world, const Scenario& sc, const detail::ModelParams<float>& m)
+      : world_(world), sc_(sc), m_(m) {}
+  const char* shape() const override { return "N x 5"; }
+  int rows() const override { return sc_.N; }
+  int knots() const override { return 0; }
+  std::size_t dim(Index row, int k) const override {
+    return std::size_t(row) * kControlDim + std::size_t(k);
+  }
+  void box(double lo[], double hi[]) const override {
+    const auto b = sc_.limits.control_box();
+    for (int k = 0; k < kControlDim; ++k) { lo[k] = -b[k]; hi[k] = b[k]; }
+  }
+  Rollout rollout(const MatrixRM& a, const Margins& margins, bool judged) const override {
+    return simulate(world_, sc_, a, margins, judged);
+  }
+  void evaluate_all(Swarm& sw, bool with_update) override {
+    const auto& K = detail::fast_kernels();
+    sw.parallel_blocks(long(sw.nblocks), [&](long b, PhaseClock& clk) {
+      const std::size_t p0 = std::size_t(b) * kBlock;
+      float terms[detail::kNumTerms * kBlock];
+      const double ta = thread_cpu_s();
+      if (with_update) {
+        K.iterate(m_, sw.s, p0, terms);
+      } else {
+        K.evaluate(m_, sw.X.data() + sw.s.block(p0), kBlock, terms);
+      }
+      for (int p = 0; p < kBlock; ++p) sw.take_cost(p0 + std::size_t(p), terms[detail::kF * kBlock + p]);
+      const double tb = thread_cpu_s();
+      clk.evaluate += tb - ta;
+      clk.steps += double(sc_.N) * kBlock;
+      if (with_update) {
+        K.keep_best(sw.s, p0, sw.improved.data());
+        clk.keep_best += thread_cpu_s() - tb;
+      }
+    });
+  }
+  void keep(PlanOutput& out, const MatrixRM& a, Rollout&) const override { out.controls = a; }
+
+ private:
+  const World& world_;
+  const Scenario& sc_;
+  const detail::ModelParams<float>& m_;
+};
+
+class TrackerKnots final : public ParticleCode {
+ public:
+  TrackerKnots(const World& world, const Scenario& sc, const Route& route,
+               const TrackerConfig& tc, const Margins& margins, const detail::ModelParams<float>& m)
+      : world_(world), sc_(sc), route_(route), tc_(tc), margins_(margins), m_(m),
+        tdata_(detail::make_tracker<float>(route, tc, sc, m)) {}
+  const char* shape() const override { return "K x 5"; }
+  int rows() const override { return tc_.knots; }
+  int knots() const override { return tc_.knots; }
+  std::size_t dim(Index row, int k) const override {
+    return std::size_t(k) * std::size_t(tc_.knots) + std::size_t(row);
+  }
+  void box(double lo[], double hi[]) const override {
+    const auto b = tracker_box(tc_, sc_.limits, margins_);
+    for (int k = 0; k < kControlDim; ++k) { lo[k] = b.lo[k]; hi[k] = b.hi[k]; }
+  }
+  Rollout rollout(const MatrixRM& a, const Margins& margins, bool judged) const override {
+    return simulate_tracker(world_, sc_, route_, tc_, a, margins, judged);
+  }
+  // Every slot's rollout in passes (kernel_fast.hpp), regrouped after each pass among the
+  // slots whose rollout has not ended. Grouping goes by slot order, so it does not depend
+  // on the threads either.
+  void evaluate_all(Swarm& sw, bool with_update) override {
+    const auto& K = detail::fast_kernels();
+    const detail::TrackerParams<float>& tp = tdata_.params;
+    const int N = sc_.N;
+    if (lanes_.empty()) allocate(sw.ld);
+    sw.parallel_blocks(long(sw.nblocks), [&](long b, PhaseClock& clk) {
+      const double ta = thread_cpu_s();
+      const std::size_t p0 = std::size_t(b) * kBlock;
+      if (with_update) K.move(sw.s, p0);
+      const int steps = K.tracker_pass(m_, tp, sw.s, store_, natural_.data() + p0, kBlock, 0,
+                                       std::min(N, detail::kPassSteps));
+      clk.steps += double(steps) * kBlock;
+      clk.evaluate += thread_cpu_s() - ta;
+    });
+    for (int i0 = detail::kPassSteps; i0 < N; i0 += detail::kPassSteps) {
+      if (!regroup(sw.n, tp)) break;
+      const int i1 = std::min(N, i0 + detail::kPassSteps);
+      sw.parallel_blocks(long((active_.size() + kBlock - 1) / kBlock), [&](long g, PhaseClock& clk) {
+        const double ta = thread_cpu_s();
+        const std::size_t a0 = std::size_t(g) * kBlock;
+        const int count = int(std::min<std::size_t>(kBlock, active_.size() - a0));
+        const int steps = K.tracker_pass(m_, tp, sw.s, store_, active_.data() + a0, count, i0, i1);
+        clk.steps += double(steps) * kBlock;
+        clk.evaluate += thread_cpu_s() - ta;
+      });
+    }
+    const double tb = thread_cpu_s();
+    for (std::size_t p = 0; p < sw.n; ++p) sw.take_cost(p, terms_[std::size_t(detail::kF) * sw.ld + p]);
+    if (with_update)
+      for (std::size_t p0 = 0; p0 < sw.ld; p0 += kBlock) K.keep_best(sw.s, p0, sw.improved.data());
+    sw.clocks[0].keep_best += thread_cpu_s() - tb;
+  }
+  void keep(PlanOutput& out, const MatrixRM& a, Rollout& r) const override {
+    out.knots = a;
+    out.controls = std::move(r.controls);
+  }
+
+ private:
+  void allocate(std::size_t ld) {
+    lanes_.resize(std::size_t(detail::LaneStore::kComps) * ld);
+    terms_.resize(std::size_t(detail::kNumTerms) * ld);
+    done_.resize(ld);
+    natural_.resize(ld);
+    for (std::size_t p = 0; p < ld; ++p) natural_[p] = std::uint32_t(p);
+    active_.reserve(ld);
+    finishing_.reserve(ld);
+    store_.lanes = lanes_.data(); store_.terms = terms_.data();
+    store_.done = done_.data(); store_.ld = ld;
+  }
+  // The slots still moving, in slot order: plans that need the tracker's final laws (near
+  // their goal, arriving, or lost) after those still cruising, so that cruising blocks keep
+  // the cheaper variant. False when every rollout has ended.
+  bool regroup(std::size_t n, const detail::TrackerParams<float>& tp) {
+    active_.clear();
+    finishing_.clear();
+    for (std::size_t p = 0; p < n; ++p)
+      if (!done_[p])
+        (detail::needs_final(tp, store_, p) ? finishing_ : active_).push_back(std::uint32_t(p));
+    active_.insert(active_.end(), finishing_.begin(), finishing_.end());
+    return !active_.empty();
+  }
+
+  const World& world_;
+  const Scenario& sc_;
+  const Route& route_;
+  const TrackerConfig& tc_;
+  const Margins& margins_;
+  const detail::ModelParams<float>& m_;
+  detail::TrackerData<float> tdata_;
+  std::vector<float> lanes_, terms_;
+  std::vector<std::uint8_t> done_;
+  std::vector<std::uint32_t> natural_, active_, finishing_;
+  detail::LaneStore store_;
+};
+
+// Initialisation: the paper's uniform sampling inside the box, with the first particles
+// replaced by the caller's seeds. Padding lanes copy particle 0 and are ignored.
+void initialise(Swarm& sw, const ParticleCode& code, const std::vector<MatrixRM>& initial,
+                std::uint64_t seed) {
+  auto& s = sw.s;
+  for (std::size_t p = 0; p < sw.ld; ++p) {
+    sw.rng[p] = detail::particle_stream(seed, p);
+    for (std::size_t d = 0; d < sw.D; ++d) {
+      const int k = s.channel(d);
+      sw.X[s.at(d, p)] = s.lo[k] + (s.hi[k] - s.lo[k]) * detail::unit_float(detail::xorshift32(sw.rng[p]));
+    }
+  }
+  const std::size_t nseed = std::min(initial.size(), sw.n);
+  for (std::size_t j = 0; j < nseed; ++j)
+    for (Index i = 0; i < initial[j].rows(); ++i)
+      for (int k = 0; k < kControlDim; ++k) {
+        const double u = std::clamp(initial[j](i, k), double(s.lo[k]), double(s.hi[k]));
+        sw.X[s.at(code.dim(i, k), j)] = float(u);
+      }
+  for (std::size_t p = sw.n; p < sw.ld; ++p)
+    for (std::size_t d = 0; d < sw.D; ++d) sw.X[s.at(d, p)] = sw.X[s.at(d, 0)];
+  sw.P = sw.X;
+}
+
+// Exact ranking: the float kernel cannot tell apart plans that differ by millimetres at
+// the goal (10^7 per metre), so every new global best is re-simulated in double and the
+// plan returned is the best of those, and of the best personal bests at the end. The
+// history is this exact incumbent's cost.
+struct Incumbent {
+  const ParticleCode& code;
+  const Margins& margins;
+  MatrixRM plan;
+  double cost = std::numeric_limits<double>::infinity();
+  void offer(MatrixRM a) {
+    const Rollout r = code.rollout(a, margins, false);
+    const double c = std::isfinite(r.terms.F) ? r.terms.F : 1e300;
+    if (c < cost) {
+      cost = c;
+      plan = std::move(a);
+    }
+  }
+};
+
+// The iterations of Eq. (24-26) until the budget, a cancel or a time limit ends them.
+void search(Swarm& sw, ParticleCode& code, Incumbent& inc, const PlanRequest& req,
+            Clock::time_point t0, PlanOutput& out, double& serial_s) {
+  out.evaluations = long(sw.n);
+  out.history.push_back(inc.cost);
+  if (req.progress) req.progress->best_cost.store(inc.cost);
   out.status = Status::kSolved;
-  for (int it = 0; it < cfg.iterations; ++it) {
+  for (int it = 0; it < sw.cfg.iterations; ++it) {
     if (req.progress && req.progress->cancel.load()) {
       out.status = Status::kInterrupted;
       break;
@@ -329,104 +380,161 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
       break;
     }
     auto ts = Clock::now();
-    update_inertia();
+    sw.update_inertia();
     serial_s += since(ts);
-    evaluate_all(true);
+    code.evaluate_all(sw, true);
     ts = Clock::now();
-    if (refresh_global(false)) offer(as_plan(G.data(), 1));
+    if (sw.refresh_global(false)) inc.offer(code.as_plan(sw.G.data(), 1));
     serial_s += since(ts);
     out.iterations = it + 1;
-    out.evaluations += long(n);
-    out.history.push_back(incumbent_cost);
+    out.evaluations += long(sw.n);
+    out.history.push_back(inc.cost);
     if (req.progress) {
       req.progress->iteration.store(it + 1);
-      req.progress->best_cost.store(incumbent_cost);
+      req.progress->best_cost.store(inc.cost);
     }
   }
+}
+
+// The plan returned: of the incumbent and the best personal bests, one that breaks no
+// constraint as the verifier measures if any does, and the one of lowest reported F (the
+// verifier's judgement, no margins) among those: one fine plan is not lost to a violation
+// between two steps (the kernel's own terms judge the states only, and with margins). The
+// history stays in the optimiser's measure (double, margins); best_cost is the reported F.
+void choose_plan(Swarm& sw, const ParticleCode& code, Incumbent& inc, PlanOutput& out) {
+  std::vector<std::size_t> order(sw.n);
+  for (std::size_t p = 0; p < sw.n; ++p) order[p] = p;
+  const std::size_t top = std::min<std::size_t>(sw.n, std::size_t(sw.cfg.exact_candidates));
+  const auto by_cost = [&](std::size_t a, std::size_t b) {
+    return sw.pf[a] < sw.pf[b] || (sw.pf[a] == sw.pf[b] && a < b);
+  };
+  std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(top), order.end(), by_cost);
+  const auto personal_best = [&](std::size_t p) { return code.as_plan(sw.P.data() + sw.s.at(0, p), kBlock); };
+  std::vector<MatrixRM> cands;
+  if (inc.plan.size()) cands.push_back(inc.plan);
+  for (std::size_t r = 0; r < top; ++r) {
+    MatrixRM a = personal_best(order[r]);
+    if (inc.plan.size() && a == inc.plan) continue;
+    inc.offer(a);
+    cands.push_back(std::move(a));
+  }
+  double best_reported = std::numeric_limits<double>::infinity();
+  bool clean = false;  // the plan chosen breaks no constraint, as the verifier measures
+  auto judge = [&](const MatrixRM& a) {
+    Rollout r = code.rollout(a, Margins::zero(), true);
+    const double f = std::isfinite(r.terms.F) ? r.terms.F : 1e300;
+    const bool ok = r.terms.punish_constraints == 0.0;
+    if ((ok && !clean) || (ok == clean && f < best_reported)) {  // clean first, then F
+      best_reported = f;
+      clean = ok;
+      code.keep(out, a, r);
+    }
+  };
+  for (const MatrixRM& a : cands) judge(a);
+  // When every one of them breaks a constraint between two steps, look further down the
+  // personal bests, in order, for the first that breaks none: a few dozen exact rollouts
+  // against returning an infeasible plan from a swarm that holds feasible ones.
+  if (!clean && top < sw.n) {
+    const std::size_t more = std::min<std::size_t>(sw.n, top + 8 * std::size_t(sw.cfg.exact_candidates));
+    std::partial_sort(order.begin() + std::ptrdiff_t(top), order.begin() + std::ptrdiff_t(more),
+                      order.end(), by_cost);
+    for (std::size_t r = top; r < more && !clean; ++r) judge(personal_best(order[r]));
+  }
+  if (!out.history.empty()) out.history.back() = inc.cost;
+  out.best_cost = best_reported;
+}
+
+// Each particle's terms at its personal best (exact, no margins): rows are independent
+// rollouts, so any thread order gives the same matrix.
+void swarm_terms(Swarm& sw, const ParticleCode& code, PlanOutput& out) {
+  out.swarm_terms.resize(Index(sw.n), Index(kTermFields.size()));
+  sw.pool.run(long(sw.n), [&](long p, int) {
+    const MatrixRM a = code.as_plan(sw.P.data() + sw.s.at(0, std::size_t(p)), kBlock);
+    const Rollout r = code.rollout(a, Margins::zero(), true);
+    for (std::size_t k = 0; k < kTermFields.size(); ++k)
+      out.swarm_terms(Index(p), Index(k)) = r.terms.*kTermFields[k].value;
+  });
+}
+
+}  // namespace
+
+// Bad input: kInvalidInput with a message naming the field, before any work.
+static bool invalid_request(const PsoConfig& cfg, const PlanRequest& req, PlanOutput& out) {
+  try {
+    if (!req.world) throw std::invalid_argument("request.world is null");
+    cfg.validate();
+    req.scenario.validate();
+    const bool tracker = cfg.encoding == Encoding::kTracker;
+    if (tracker) {
+      if (!req.route) throw std::invalid_argument("request.route is required by the tracker encoding");
+      cfg.tracker.validate();
+      req.route->validate();
+    }
+    const int rows = tracker ? cfg.tracker.knots : req.scenario.N;
+    for (std::size_t j = 0; j < req.initial.size(); ++j)
+      if (req.initial[j].rows() != rows || req.initial[j].cols() != kControlDim ||
+          !req.initial[j].allFinite()) {
+        std::ostringstream s;
+        s << "initial[" << j << "] must be " << (tracker ? "K x 5 = " : "N x 5 = ") << rows
+          << " x 5 and finite, got " << req.initial[j].rows() << " x " << req.initial[j].cols();
+        throw std::invalid_argument(s.str());
+      }
+  } catch (const std::exception& e) {
+    out.status = Status::kInvalidInput;
+    out.message = e.what();
+    return true;
+  }
+  return false;
+}
+
+PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
+  PlanOutput out;
+  const auto t0 = Clock::now();
+  if (invalid_request(config_, req, out)) return out;
+  const World& world = *req.world;
+  const Scenario& sc = req.scenario;
+  const auto m = detail::make_params<float>(world, sc, req.margins, world.elevation_f().data(),
+                                            world.edt_f().data(), world.sdf_f().data());
+  std::unique_ptr<ParticleCode> code;
+  if (config_.encoding == Encoding::kTracker)
+    code = std::make_unique<TrackerKnots>(world, sc, *req.route, config_.tracker, req.margins, m);
+  else
+    code = std::make_unique<StepControls>(world, sc, m);
+  double lo[kControlDim], hi[kControlDim];
+  code->box(lo, hi);
+  Swarm sw(config_, code->dims(), code->knots(), lo, hi);
+  initialise(sw, *code, req.initial, config_.seed);
+  const double setup_s = since(t0);
+  double serial_s = 0, init_s = 0;
+
+  std::fill(sw.pf.begin(), sw.pf.end(), std::numeric_limits<float>::infinity());
+  {
+    const auto ti = Clock::now();
+    code->evaluate_all(sw, false);
+    init_s = since(ti);
+    for (auto& c : sw.clocks) c = PhaseClock{};
+  }
+  sw.refresh_global(true);
+  Incumbent inc{*code, req.margins, {}, std::numeric_limits<double>::infinity()};
+  inc.offer(code->as_plan(sw.G.data(), 1));
+  search(sw, *code, inc, req, t0, out, serial_s);
   {
     const auto ts = Clock::now();
-    std::vector<std::size_t> order(n);
-    for (std::size_t p = 0; p < n; ++p) order[p] = p;
-    const std::size_t top = std::min<std::size_t>(n, std::size_t(cfg.exact_candidates));
-    const auto by_cost = [&](std::size_t a, std::size_t b) {
-      return pf[a] < pf[b] || (pf[a] == pf[b] && a < b);
-    };
-    std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(top), order.end(), by_cost);
-    // The kernel's own terms judge the states only and with margins; the verifier also
-    // checks between the steps. The plan returned is, of the incumbent and the best
-    // personal bests, one that breaks no constraint as the verifier measures if any does,
-    // and the one of lowest reported F (the verifier's judgement, no margins) among
-    // those: one fine plan is not lost to a violation between two steps.
-    // The history stays in the optimiser's measure (double, margins); best_cost is the
-    // reported F of the plan returned.
-    std::vector<MatrixRM> cands;
-    if (incumbent.size()) cands.push_back(incumbent);
-    for (std::size_t r = 0; r < top; ++r) {
-      MatrixRM a = as_plan(P.data() + s.at(0, order[r]), kBlock);
-      if (incumbent.size() && a == incumbent) continue;
-      offer(a);
-      cands.push_back(std::move(a));
-    }
-    double best_reported = std::numeric_limits<double>::infinity();
-    bool clean = false;  // the plan chosen breaks no constraint, as the verifier measures
-    auto judge_candidate = [&](const MatrixRM& a) {
-      Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a)
-                          : simulate(world, sc, a);
-      const double f = std::isfinite(r.terms.F) ? r.terms.F : 1e300;
-      const bool ok = r.terms.punish_constraints == 0.0;
-      if ((ok && !clean) || (ok == clean && f < best_reported)) {  // clean first, then F
-        best_reported = f;
-        clean = ok;
-        incumbent = a;
-        if (tracker) out.controls = std::move(r.controls);
-      }
-    };
-    for (const MatrixRM& a : cands) judge_candidate(a);
-    // When every one of them breaks a constraint between two steps (the swarm's margins
-    // judge the states only), look further down the personal bests, in order, for the
-    // first that breaks none: a few dozen exact rollouts against returning an infeasible
-    // plan from a swarm that holds feasible ones.
-    if (!clean && top < n) {
-      const std::size_t more = std::min<std::size_t>(n, top + 8 * std::size_t(cfg.exact_candidates));
-      std::partial_sort(order.begin() + std::ptrdiff_t(top), order.begin() + std::ptrdiff_t(more),
-                        order.end(), by_cost);
-      for (std::size_t r = top; r < more && !clean; ++r)
-        judge_candidate(as_plan(P.data() + s.at(0, order[r]), kBlock));
-    }
-    if (!out.history.empty()) out.history.back() = incumbent_cost;
+    choose_plan(sw, *code, inc, out);
     serial_s += since(ts);
-    out.best_cost = best_reported;
   }
-  if (cfg.swarm_terms) {
+  if (config_.swarm_terms) {
     const auto ts = Clock::now();
-    out.swarm_terms.resize(Index(n), Index(kTermFields.size()));
-    // Rows are independent exact rollouts: any thread order gives the same matrix.
-    pool.run(long(n), [&](long p, int) {
-      const MatrixRM a = as_plan(P.data() + s.at(0, std::size_t(p)), kBlock);
-      const Rollout r = tracker ? simulate_tracker(world, sc, *req.route, cfg.tracker, a)
-                                : simulate(world, sc, a);
-      for (std::size_t k = 0; k < kTermFields.size(); ++k)
-        out.swarm_terms(Index(p), Index(k)) = r.terms.*kTermFields[k].value;
-    });
+    swarm_terms(sw, *code, out);
     serial_s += since(ts);
   }
-  if (tracker) {
-    out.knots = incumbent;
-  } else {
-    out.controls = incumbent;
-  }
-  out.runtime_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  PhaseClock sum;
-  for (const auto& c : clocks) {
-    sum.evaluate += c.evaluate;
-    sum.keep_best += c.keep_best;
-    sum.steps += c.steps;
-  }
+  out.runtime_s = since(t0);
+  const PhaseClock sum = sw.clock_sum();
   out.profile = {{"setup", setup_s}, {"init_evaluate", init_s},
                  {"iterate", sum.evaluate}, {"keep_best", sum.keep_best},
-                 {"serial", serial_s}, {"threads", double(threads)},
+                 {"serial", serial_s}, {"threads", double(sw.threads)},
                  // passes the pool ran on the calling thread alone (helpers not paying)
-                 {"passes", double(pool.passes())}, {"solo_passes", double(pool.solo_passes())},
+                 {"passes", double(sw.pool.passes())}, {"solo_passes", double(sw.pool.solo_passes())},
                  // lane-steps the kernel integrated (padding and finished lanes included)
                  {"simulated_steps", sum.steps}};
   return out;
