@@ -54,17 +54,21 @@ def points_in_polygon(x, y, poly) -> np.ndarray:
     return inside
 
 
-# Grids larger than this are refused: with the derived grids (EDT, SDF, masks) and the
-# core's copies a world takes about 60 bytes per cell, so this is ~1.5 GB.
+# Grids larger than this are refused up front, naming the memory they would need: the
+# peak memory of a plan per cell of its world (the grids in double and float, the distance
+# transforms' work arrays, the road graph) is 77 bytes at 4000 x 4000 cells, measured by
+# benchmarks/large_world.py (docs/results.md), so this cap is about 1.9 GiB.
 MAX_CELLS = 25_000_000
+BYTES_PER_CELL = 80
 
 
 def check_cells(shape, what: str) -> None:
     cells = int(np.prod(shape, dtype=np.float64)) if len(shape) else 1
     if cells > MAX_CELLS:
         raise ValueError(f"{what} has {' x '.join(map(str, shape))} cells, more than agplan "
-                         f"handles ({MAX_CELLS:,} cells, ~60 bytes each); use a coarser cell "
-                         f"size or a smaller area")
+                         f"handles ({MAX_CELLS:,} cells); planning on it would need about "
+                         f"{cells * BYTES_PER_CELL / 2 ** 30:.1f} GiB ({BYTES_PER_CELL} bytes a "
+                         f"cell); use a coarser cell size or a smaller area")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
