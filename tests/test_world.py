@@ -201,6 +201,8 @@ def test_paper_world_cache_gives_the_generated_world_and_survives_damage(tmp_pat
         np.testing.assert_array_equal(w.drivable, fresh.drivable)
         np.testing.assert_array_equal(w.edt_grid, fresh.edt_grid)
         np.testing.assert_array_equal(w.sdf_grid, fresh.sdf_grid)
+        np.testing.assert_array_equal(w.nofly_mask, fresh.nofly_mask)
+        assert not w.edt_grid.flags.writeable
         assert len(w.nofly) == len(fresh.nofly)
         for p, q in zip(w.nofly, fresh.nofly):
             np.testing.assert_array_equal(p, q)

@@ -140,9 +140,10 @@ def paper_world(cell_size: float = 2.0) -> World:
     if path is not None and path.is_file():
         try:
             world = World.load(path)
+            _adopt_derived(world, path)
             world.source = {"kind": "builtin", "name": "paper", "cell_size": float(cell_size)}
             return world
-        except (OSError, ValueError):
+        except (OSError, ValueError, KeyError):
             pass  # a damaged cache file: build anew and replace it
     world = _generate(float(cell_size))
     if path is not None:
@@ -160,12 +161,30 @@ def cache_dir():
     return Path(base) / "agplan"
 
 
+# The derived grids the cache keeps too: computing them imports scipy.ndimage, which alone
+# costs `agplan verify DIR` most of a second.
+_DERIVED = ("edt_grid", "sdf_grid", "nofly_mask")
+
+
 def _generator_key(cell_size: float) -> str:
+    from importlib.metadata import version
     h = hashlib.sha256()
     for mod in (__file__, grid_module.__file__):   # the generator and the World it builds
         h.update(Path(mod).read_bytes())
-    h.update(repr((cell_size, np.__version__)).encode())
+    h.update(repr((cell_size, np.__version__, version("scipy"))).encode())
     return h.hexdigest()[:16]
+
+
+def _adopt_derived(world: World, path: Path) -> None:
+    """The cached derived grids become the world's own (as its cached properties would
+    compute them: the key covers grid.py and SciPy's version), read-only like those."""
+    with np.load(path, allow_pickle=False) as z:
+        derived = {k: np.ascontiguousarray(z[f"derived_{k}"]) for k in _DERIVED}
+    for k, a in derived.items():
+        if a.shape != world.shape:
+            raise ValueError(f"{path}: cached {k} has shape {a.shape}, not {world.shape}")
+        a.setflags(write=False)
+        world.__dict__[k] = a   # where functools.cached_property keeps its value
 
 
 def _store(world: World, path: Path) -> None:
@@ -176,6 +195,11 @@ def _store(world: World, path: Path) -> None:
         os.close(fd)
         try:
             world.save(tmp)
+            with np.load(tmp, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+            arrays.update({f"derived_{k}": getattr(world, k) for k in _DERIVED})
+            with open(tmp, "wb") as f:
+                np.savez(f, **arrays)
             os.replace(tmp, path)
         finally:
             if os.path.exists(tmp):
