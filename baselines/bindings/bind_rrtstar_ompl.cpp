@@ -13,7 +13,7 @@ using agplan::baselines::RrtStarOutput;
 using agplan::baselines::RrtStarPlanner;
 
 static agplan_bindings::Binder reg([](py::module_& m) {
-  py::class_<RrtStarConfig>(m, "RrtStarConfig", "Settings of the RRT* baseline (per stage).")
+  py::class_<RrtStarConfig>(m, "RrtStarConfig", "Settings of the RRT* baseline.")
       .def(py::init<>())
       .def_readwrite("iterations", &RrtStarConfig::iterations)
       .def_readwrite("max_iterations", &RrtStarConfig::max_iterations)
@@ -25,38 +25,27 @@ static agplan_bindings::Binder reg([](py::module_& m) {
       .def_readwrite("dt", &RrtStarConfig::dt)
       .def_readwrite("k_steer", &RrtStarConfig::k_steer)
       .def_readwrite("k_speed", &RrtStarConfig::k_speed)
-      .def_readwrite("k_pitch", &RrtStarConfig::k_pitch)
       .def_readwrite("ugv_speed", &RrtStarConfig::ugv_speed)
-      .def_readwrite("uav_speed", &RrtStarConfig::uav_speed)
       .def_readwrite("land_tolerance", &RrtStarConfig::land_tolerance)
       .def_readwrite("land_heading_tolerance", &RrtStarConfig::land_heading_tolerance)
-      .def_readwrite("ugv_only", &RrtStarConfig::ugv_only)
       .def_readwrite("seed", &RrtStarConfig::seed)
       .def("validate", &RrtStarConfig::validate);
 
   py::class_<RrtStarOutput>(m, "RrtStarOutput")
       .def_readonly("status", &RrtStarOutput::status)
-      .def_readonly("uav", &RrtStarOutput::uav)
-      .def_readonly("ugv", &RrtStarOutput::ugv)
-      .def_readonly("uav_path", &RrtStarOutput::uav_path)
       .def_readonly("ugv_path", &RrtStarOutput::ugv_path)
       .def_readonly("ugv_length", &RrtStarOutput::ugv_length)
-      .def_readonly("uav_length", &RrtStarOutput::uav_length)
       .def_readonly("ugv_history", &RrtStarOutput::ugv_history)
-      .def_readonly("uav_history", &RrtStarOutput::uav_history)
       .def_readonly("ugv_iterations", &RrtStarOutput::ugv_iterations)
-      .def_readonly("uav_iterations", &RrtStarOutput::uav_iterations)
       .def_readonly("ugv_nodes", &RrtStarOutput::ugv_nodes)
-      .def_readonly("uav_nodes", &RrtStarOutput::uav_nodes)
       .def_readonly("ugv_runtime_s", &RrtStarOutput::ugv_runtime_s)
-      .def_readonly("uav_runtime_s", &RrtStarOutput::uav_runtime_s)
       .def_readonly("runtime_s", &RrtStarOutput::runtime_s)
       .def_readonly("message", &RrtStarOutput::message)
       .def("__repr__", [](const RrtStarOutput& o) {
         return std::string("<RrtStarOutput ") + agplan::to_string(o.status) + ": " + o.message + ">";
       });
 
-  py::class_<RrtStarPlanner>(m, "RrtStarPlanner", "RRT* on OMPL: the UGV, then the UAV.")
+  py::class_<RrtStarPlanner>(m, "RrtStarPlanner", "RRT* on OMPL: the UGV's path on the drivable cells.")
       // The constructor validates: std::invalid_argument -> ValueError naming the field.
       .def(py::init<RrtStarConfig>(), py::arg("config"))
       .def_property_readonly("name", &RrtStarPlanner::name)

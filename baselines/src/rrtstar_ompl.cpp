@@ -9,13 +9,8 @@
 // the sample OMPL is about to copy), so only rewired edges carry a landing gap, which the
 // dense path spreads over the edge (at most land_tolerance, covered by the clearances).
 //
-// Time along the UAV tree: each UAV position is time-stamped by its projection onto the
-// UGV's resampled path, sigma in [0, 1] (t = sigma N dt). The stamp depends on the
-// position alone, so rewiring never invalidates a descendant's link check; an edge must
-// advance sigma at every step fast enough that the UAV's speed on the schedule stays below
-// its limit, and the band and the 70 m link are checked against the UGV at that sigma.
-// The plan then puts the UGV at equal arc-length steps and the UAV at the points of its
-// path whose stamps are those steps (the time-matched resampling of both paths).
+// The tree is the UGV's only: planner "rrtstar" (python/agplan/planners/rrtstar.py)
+// follows its path with the swarm's closed-loop tracker, which also flies the UAV.
 #include "agplan_baselines/rrtstar.hpp"
 
 #include <ompl/base/OptimizationObjective.h>
@@ -63,9 +58,7 @@ void RrtStarConfig::validate() const {
   if (!(dt > 0) || !std::isfinite(dt)) fail("dt", dt, "must be finite and > 0");
   if (!(k_steer > 0) || !std::isfinite(k_steer)) fail("k_steer", k_steer, "must be finite and > 0");
   if (!(k_speed > 0) || !std::isfinite(k_speed)) fail("k_speed", k_speed, "must be finite and > 0");
-  if (!(k_pitch > 0) || !std::isfinite(k_pitch)) fail("k_pitch", k_pitch, "must be finite and > 0");
   if (!(ugv_speed > 0) || !std::isfinite(ugv_speed)) fail("ugv_speed", ugv_speed, "must be finite and > 0");
-  if (!(uav_speed > 0) || !std::isfinite(uav_speed)) fail("uav_speed", uav_speed, "must be finite and > 0");
   if (!(land_tolerance > 0) || !std::isfinite(land_tolerance))
     fail("land_tolerance", land_tolerance, "must be finite and > 0");
   if (!(land_heading_tolerance > 0) || !std::isfinite(land_heading_tolerance))
@@ -223,53 +216,6 @@ class PointChecker : public ob::StateValidityChecker {
   std::function<bool(const double*)> ok_;
 };
 
-// The UGV's schedule: its resampled path, and the projection of a point onto it.
-struct Schedule {
-  std::vector<Vec2> p;        // N+1 points, equal arc length
-  std::vector<double> ground; // H under each point
-  // The stamp of a point: the UGV's path fraction, averaged over the schedule's points with
-  // Gaussian weights in their distance (scale kStamp). Unlike the nearest point, it keeps
-  // increasing as a point moves along a path with kinks (where the nearest point freezes).
-  static constexpr double kStamp = 15.0;
-  // The path is extended straight beyond both ends (pad points) so that the stamp does not
-  // saturate near the start and the goal; stamps beyond [0, 1] mean the UGV waits there.
-  std::vector<Vec2> pad;
-  int npad = 0;
-  void build() {
-    const int n = int(p.size());
-    const double step = (p[n - 1] - p[0]).norm() > 0 ? std::max(1e-3, (p[1] - p[0]).norm()) : 1.0;
-    npad = int(std::ceil(4 * kStamp / step));
-    const Vec2 t0 = (p[1] - p[0]).normalized(), t1 = (p[n - 1] - p[n - 2]).normalized();
-    pad.clear();
-    for (int k = npad; k >= 1; --k) pad.push_back(p[0] - k * step * t0);
-    pad.insert(pad.end(), p.begin(), p.end());
-    for (int k = 1; k <= npad; ++k) pad.push_back(p[n - 1] + k * step * t1);
-  }
-  double sigma_of(const Vec2& q) const {
-    const std::size_t m = pad.size();
-    double dmin = 1e300;
-    d2.resize(m);
-    for (std::size_t i = 0; i < m; ++i) d2[i] = (pad[i] - q).squaredNorm(), dmin = std::min(dmin, d2[i]);
-    double sw = 0, s = 0;
-    for (std::size_t i = 0; i < m; ++i) {
-      const double e = (d2[i] - dmin) / (2 * kStamp * kStamp);
-      if (e > 20) continue;
-      const double w = std::exp(-e);
-      sw += w, s += w * (double(i) - npad);
-    }
-    return s / (sw * double(p.size() - 1));
-  }
-  mutable std::vector<double> d2;
-  void at(double sigma, Vec2& xy, double& h) const {
-    const Index n = Index(p.size()) - 1;
-    const double f = std::clamp(sigma, 0.0, 1.0) * double(n);
-    const Index i = std::min<Index>(Index(f), n - 1);
-    const double t = f - double(i);
-    xy = p[i] + t * (p[i + 1] - p[i]);
-    h = ground[i] + t * (ground[i + 1] - ground[i]);
-  }
-};
-
 struct StageResult {
   bool found = false;
   std::vector<std::vector<double>> dense;  // controller trajectory along the solution
@@ -374,30 +320,6 @@ StageResult grow(unsigned npos, const std::vector<double>& lo, const std::vector
   return out;
 }
 
-// Arc-length positions along a polyline of rows (x, y[, z]).
-std::vector<double> arclength(const std::vector<std::vector<double>>& pts, unsigned npos) {
-  std::vector<double> s(pts.size(), 0.0);
-  for (std::size_t k = 1; k < pts.size(); ++k) {
-    double d = 0;
-    for (unsigned i = 0; i < npos; ++i) d += std::pow(pts[k][i] - pts[k - 1][i], 2);
-    s[k] = s[k - 1] + std::sqrt(d);
-  }
-  return s;
-}
-
-// Linear interpolation of rows at the monotone key `key` (non-decreasing, like arc length).
-std::vector<double> at_key(const std::vector<std::vector<double>>& pts,
-                           const std::vector<double>& key, double q, unsigned npos) {
-  if (q <= key.front()) return std::vector<double>(pts.front().begin(), pts.front().begin() + npos);
-  if (q >= key.back()) return std::vector<double>(pts.back().begin(), pts.back().begin() + npos);
-  const std::size_t k = std::size_t(std::upper_bound(key.begin(), key.end(), q) - key.begin());
-  const double span = key[k] - key[k - 1];
-  const double t = span > 0 ? (q - key[k - 1]) / span : 0.0;
-  std::vector<double> p(npos);
-  for (unsigned i = 0; i < npos; ++i) p[i] = pts[k - 1][i] + t * (pts[k][i] - pts[k - 1][i]);
-  return p;
-}
-
 }  // namespace
 
 RrtStarPlanner::RrtStarPlanner(RrtStarConfig config) : config_(config) { config_.validate(); }
@@ -423,8 +345,6 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   const Scenario& sc = req.scenario;
   const Limits& L = sc.limits;
   const Margins& M = req.margins;
-  const int N = sc.N;
-  const double T = N * sc.dt;
   const int steps = cfg.steps_per_edge;
   const double h = cfg.dt, Te = steps * h;
   const double x0 = W.origin().x(), y0 = W.origin().y();
@@ -435,7 +355,6 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   auto remaining = [&] { return std::max(0.0, req.time_limit_s - elapsed()); };
   auto cancelled = [&] { return req.progress && req.progress->cancel.load(); };
   const std::uint32_t seed_ugv = std::uint32_t(cfg.seed * 2654435761u + 1u);
-  const std::uint32_t seed_uav = std::uint32_t(cfg.seed * 2246822519u + 7u);
 
   // ---- Stage 1: the UGV on drivable cells with EDT >= clearance ----------------------
   const double kappa_ugv = std::min(std::tan(L.ugv_steer_max) / L.wheelbase_m,
@@ -518,176 +437,10 @@ RrtStarOutput RrtStarPlanner::plan(const PlanRequest& req) const {
   out.ugv_path.resize(Index(s1.dense.size()), 2);
   for (std::size_t k = 0; k < s1.dense.size(); ++k)
     out.ugv_path(Index(k), 0) = s1.dense[k][0], out.ugv_path(Index(k), 1) = s1.dense[k][1];
-  if (cfg.ugv_only) {
-    out.status = cancelled() ? Status::kInterrupted
-                             : (s1.iterations < cfg.iterations ? Status::kTimeout : Status::kSolved);
-    std::ostringstream m;
-    m << "UGV tree " << s1.nodes << " nodes / " << s1.iterations << " samples, path " << s1.length << " m";
-    out.message = m.str();
-    out.runtime_s = elapsed();
-    return out;
-  }
-
-  // Resample the UGV to N+1 equal arc-length points: constant speed, arriving at N dt.
-  Schedule sched;
-  {
-    const std::vector<double> s = arclength(s1.dense, 2);
-    for (int i = 0; i <= N; ++i) {
-      auto p = at_key(s1.dense, s, s.back() * double(i) / N, 2);
-      sched.p.emplace_back(p[0], p[1]);
-      sched.ground.push_back(W.height(p[0], p[1]));
-    }
-    sched.build();
-  }
-
-  // ---- Stage 2: the UAV, time-stamped by its projection onto the UGV's schedule ---------
-  const double v_uav_cap = L.uav_v_max * 0.95;
-  const double yaw_rate_cap = std::min(
-      L.uav_yaw_rate_max, std::isfinite(L.uav_bank_max)
-                              ? kGravity * std::tan(L.uav_bank_max) / cfg.uav_speed
-                              : L.uav_yaw_rate_max);
-  auto uav_point_ok = [&](double x, double y, double z, double sigma) {
-    if (!W.contains(x, y)) return false;
-    if (z - W.height(x, y) < L.uav_clearance_m + M.clearance + slack) return false;
-    if (W.nofly_distance(x, y) < M.nofly + slack) return false;
-    Vec2 g;
-    double hg;
-    sched.at(sigma, g, hg);
-    const double band = z - hg;
-    if (band < L.h_min_m + M.band + slack || band > L.h_max_m - M.band - slack) return false;
-    const double link = std::sqrt((x - g.x()) * (x - g.x()) + (y - g.y()) * (y - g.y()) + band * band);
-    return link <= L.link_max_m - M.link - slack;
-  };
-  EdgeMotionFn uav_motion = [&](const double* a, const double* tgt) {
-    EdgeMotion r;
-    r.pose.reserve(steps + 1);
-    double x = a[0], y = a[1], z = a[2], psi = a[3], th = 0.0;
-    double v = std::min(cfg.uav_speed, L.uav_v_max);
-    double sig = sched.sigma_of(Vec2(x, y));
-    r.pose.push_back({x, y, z, psi});
-    for (int k = 0; k < steps; ++k) {
-      const double dx = tgt[0] - x, dy = tgt[1] - y, dz = tgt[2] - z;
-      const double dh = std::hypot(dx, dy), d = std::sqrt(dh * dh + dz * dz);
-      const double v_cmd = std::min(d / (Te - k * h), std::min(cfg.uav_speed, L.uav_v_max));
-      const double acc = std::clamp(cfg.k_speed * (v_cmd - v), -L.uav_a_max, L.uav_a_max);
-      const double alpha = dh > 1e-9 ? wrap(std::atan2(dy, dx) - psi) : 0.0;
-      // Pure pursuit again: the yaw rate of the arc through the target, proportional to
-      // the sine of the bearing error.
-      const double r_cmd = dh > 1e-9 ? v * 2.0 * std::sin(alpha) / dh : 0.0;
-      const double rate = std::clamp(r_cmd, -yaw_rate_cap, yaw_rate_cap);
-      const double th_cmd = std::clamp(std::atan2(dz, std::max(dh, 1e-9)), -L.uav_pitch_max, L.uav_pitch_max);
-      const double q = std::clamp(cfg.k_pitch * (th_cmd - th), -L.uav_pitch_rate_max, L.uav_pitch_rate_max);
-      const double xn = x + v * std::cos(th) * std::cos(psi) * h;
-      const double yn = y + v * std::cos(th) * std::sin(psi) * h;
-      const double zn = z + v * std::sin(th) * h;
-      psi = wrap(psi + rate * h);
-      th = std::clamp(th + q * h, -L.uav_pitch_max, L.uav_pitch_max);
-      v = std::clamp(v + acc * h, 0.0, L.uav_v_max);
-      // Time only runs forward, and fast enough for the UAV's speed limit on the schedule.
-      const double sn = sched.sigma_of(Vec2(xn, yn));
-      const double step = std::sqrt((xn - x) * (xn - x) + (yn - y) * (yn - y) + (zn - z) * (zn - z));
-      if (sn < sig || (sn - sig) * T * v_uav_cap < step) return r;
-      const int sub = std::max(1, int(std::ceil(step)));
-      for (int j = 1; j <= sub; ++j) {
-        const double f = double(j) / sub;
-        if (!uav_point_ok(x + f * (xn - x), y + f * (yn - y), z + f * (zn - z), sig + f * (sn - sig)))
-          return r;
-      }
-      x = xn, y = yn, z = zn, sig = sn;
-      r.pose.push_back({x, y, z, psi});
-    }
-    r.ok = true;
-    return r;
-  };
-  // Samples where the link can hold: a random point of the UGV's schedule, a random offset
-  // within the link's reach, a height in the band over the ground under it.
-  SeededSampler::Draw uav_draw = [&](ompl::RNG& rng, double* v) {
-    const std::size_t i = std::size_t(rng.uniformInt(0, N));
-    const double rad = L.link_max_m * std::sqrt(rng.uniform01()), ang = rng.uniformReal(-M_PI, M_PI);
-    v[0] = std::clamp(sched.p[i].x() + rad * std::cos(ang), x0, x1);
-    v[1] = std::clamp(sched.p[i].y() + rad * std::sin(ang), y0, y1);
-    v[2] = sched.ground[i] + rng.uniformReal(L.h_min_m, L.h_max_m);
-  };
-  const std::vector<double> uav_start{sc.start_uav.x(), sc.start_uav.y(), sc.start_uav.z(),
-                                      wrap(sc.heading_uav)};
-  const std::vector<double> uav_goal{sc.goal_uav.x(), sc.goal_uav.y(), sc.goal_uav.z()};
-  double zlo = 1e300, zhi = -1e300;
-  for (double g : sched.ground) zlo = std::min(zlo, g + L.h_min_m), zhi = std::max(zhi, g + L.h_max_m);
-  StageResult s2;
-  if (!cancelled())
-    s2 = grow(3, {x0, y0, zlo}, {x1, y1, zhi}, uav_start, uav_goal, uav_draw, uav_motion,
-              [&](const double* v) {
-                return uav_point_ok(v[0], v[1], v[2], sched.sigma_of(Vec2(v[0], v[1])));
-              },
-              cfg, seed_uav, std::min(cfg.time_limit_s, remaining()), req.progress);
-  out.uav_iterations = s2.iterations, out.uav_nodes = s2.nodes, out.uav_runtime_s = s2.runtime_s;
-  if (!s2.found) return stage_failed("stage 2 (UAV)", s2);
-  out.uav_length = s2.length;
-  out.uav_history = s2.history;
-  out.uav_path.resize(Index(s2.dense.size()), 3);
-  for (std::size_t k = 0; k < s2.dense.size(); ++k)
-    for (int i = 0; i < 3; ++i) out.uav_path(Index(k), i) = s2.dense[k][std::size_t(i)];
-
-  // ---- States of the plan ------------------------------------------------------------
-  const double dt = sc.dt;
-  out.ugv.resize(N + 1, kUgvStateDim);
-  {
-    double len = 0;
-    for (int i = 0; i < N; ++i) len += (sched.p[i + 1] - sched.p[i]).norm();
-    const double speed = len / T;
-    for (int i = 0; i <= N; ++i) {
-      const int j = std::min(i, N - 1);
-      const Vec2 d = sched.p[j + 1] - sched.p[j];
-      out.ugv(i, 0) = sched.p[i].x(), out.ugv(i, 1) = sched.p[i].y();
-      out.ugv(i, 2) = speed;
-      out.ugv(i, 3) = std::atan2(d.y(), d.x());
-    }
-    for (int i = 0; i < N; ++i) {
-      const int j = std::min(i + 1, N - 1);
-      const double dth = wrap(out.ugv(j, 3) - out.ugv(i, 3));
-      // Steering that turns the heading of segment i into that of segment i+1.
-      out.ugv(i, 4) = speed > 0 && j != i ? std::atan(L.wheelbase_m * dth / (speed * dt)) : 0.0;
-    }
-    out.ugv(N, 4) = out.ugv(N - 1, 4);
-    for (int i = 1; i <= N; ++i)  // unwrap the heading so finite differences are rates
-      out.ugv(i, 3) = out.ugv(i - 1, 3) + wrap(out.ugv(i, 3) - out.ugv(i - 1, 3));
-  }
-  out.uav.resize(N + 1, kUavStateDim);
-  {
-    std::vector<double> key(s2.dense.size());
-    for (std::size_t k = 0; k < s2.dense.size(); ++k) {
-      key[k] = sched.sigma_of(Vec2(s2.dense[k][0], s2.dense[k][1]));
-      if (k) key[k] = std::max(key[k], key[k - 1]);  // the spread landing gaps may dip
-    }
-    std::vector<std::vector<double>> P;
-    for (int i = 0; i <= N; ++i) P.push_back(at_key(s2.dense, key, double(i) / N, 3));
-    P.back() = uav_goal;  // the last point is within goal_tolerance of it
-    double yaw_prev = wrap(sc.heading_uav), roll_prev = 0.0;
-    for (int i = 0; i <= N; ++i) {
-      const int j = std::min(i, N - 1);
-      const double dx = P[j + 1][0] - P[j][0], dy = P[j + 1][1] - P[j][1], dz = P[j + 1][2] - P[j][2];
-      const double dh = std::hypot(dx, dy), d = std::sqrt(dh * dh + dz * dz);
-      out.uav(i, 0) = P[i][0], out.uav(i, 1) = P[i][1], out.uav(i, 2) = P[i][2];
-      out.uav(i, 3) = i < N ? d / dt : out.uav(N - 1, 3);
-      out.uav(i, 5) = i < N ? (d > 1e-9 ? std::atan2(dz, dh) : 0.0) : out.uav(N - 1, 5);
-      const double yaw = i < N ? (dh > 1e-6 ? std::atan2(dy, dx) : yaw_prev) : yaw_prev;
-      out.uav(i, 6) = i ? out.uav(i - 1, 6) + wrap(yaw - yaw_prev) : yaw;
-      yaw_prev = yaw;
-    }
-    for (int i = 0; i <= N; ++i) {  // coordinated turn over segment i (docs/discretisation.md)
-      if (i < N) {
-        const double r = (out.uav(i + 1, 6) - out.uav(i, 6)) / dt;
-        roll_prev = std::atan(out.uav(i, 3) * r * std::cos(out.uav(i, 5)) / kGravity);
-      }
-      out.uav(i, 4) = roll_prev;
-    }
-  }
-  const bool cut = s1.iterations < cfg.iterations || s2.iterations < cfg.iterations;
-  out.status = cancelled() ? Status::kInterrupted : (cut ? Status::kTimeout : Status::kSolved);
+  out.status = cancelled() ? Status::kInterrupted
+                           : (s1.iterations < cfg.iterations ? Status::kTimeout : Status::kSolved);
   std::ostringstream m;
-  m << "UGV tree " << s1.nodes << " nodes / " << s1.iterations << " samples, path " << s1.length
-    << " m; UAV tree " << s2.nodes << " nodes / " << s2.iterations << " samples, path "
-    << s2.length << " m";
+  m << "UGV tree " << s1.nodes << " nodes / " << s1.iterations << " samples, path " << s1.length << " m";
   out.message = m.str();
   out.runtime_s = elapsed();
   return out;

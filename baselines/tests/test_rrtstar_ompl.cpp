@@ -34,43 +34,42 @@ baselines::RrtStarOutput run(const World& w, std::uint64_t seed, long iterations
   cfg.iterations = iterations;
   cfg.time_limit_s = 60;
   cfg.seed = seed;
-  cfg.goal_tolerance = 10.0;  // the UAV tree rarely lands closer (see the report); the last edge is bent onto the goal
+  cfg.goal_tolerance = 10.0;  // the last edge is bent onto the goal
   PlanRequest req;
   req.world = &w;
   req.scenario = wall_scenario();
   return baselines::RrtStarPlanner(cfg).plan(req);
 }
 
-TEST(RrtStar, GoesAroundTheWallAndEveryStepHoldsTheConstraints) {
+TEST(RrtStar, GoesAroundTheWallAndEveryPointHoldsTheClearance) {
   const World w = wall_world(false);
   const auto out = run(w, 1, 8000);
   ASSERT_TRUE(has_plan(out.status)) << out.message;
-  ASSERT_EQ(out.ugv.rows(), 101);
-  EXPECT_NEAR((out.ugv.row(100).head<2>().transpose() - Vec2(160, 40)).norm(), 0.0, 1e-9);
+  ASSERT_GE(out.ugv_path.rows(), 2);
+  const Index last = out.ugv_path.rows() - 1;
+  EXPECT_NEAR((out.ugv_path.row(last).transpose() - Vec2(160, 40)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((out.ugv_path.row(0).transpose() - Vec2(40, 40)).norm(), 0.0, 1e-9);
   double top = 0;
   const Limits L;
   for (Index k = 0; k < out.ugv_path.rows(); ++k) {
     const double x = out.ugv_path(k, 0), y = out.ugv_path(k, 1);
     EXPECT_GE(w.clearance(x, y), L.ugv_clearance_m) << "UGV path point " << k;
     top = std::max(top, y);
-    if (k) EXPECT_LE((out.ugv_path.row(k) - out.ugv_path.row(k - 1)).norm(), 10.0 * 0.2 + 1.0);
+    if (k) {
+      EXPECT_LE((out.ugv_path.row(k) - out.ugv_path.row(k - 1)).norm(), 10.0 * 0.2 + 1.0);
+    }
   }
   EXPECT_GT(top, 140.0);  // through the gap, over the wall's end
-  for (Index k = 0; k < out.uav_path.rows(); ++k)
-    EXPECT_GE(out.uav_path(k, 2) - w.height(out.uav_path(k, 0), out.uav_path(k, 1)),
-              L.uav_clearance_m) << "UAV path point " << k;
-  for (Index i = 0; i <= 100; ++i) {
-    const double h = out.uav(i, 2) - w.height(out.ugv(i, 0), out.ugv(i, 1));
-    const Vec3 d(out.uav(i, 0) - out.ugv(i, 0), out.uav(i, 1) - out.ugv(i, 1), h);
-    EXPECT_LE(d.norm(), L.link_max_m + 1.0) << "step " << i;
-  }
+  EXPECT_GT(out.ugv_length, 2 * 70.0);  // round the wall: far longer than the 120 m line
+  ASSERT_FALSE(out.ugv_history.empty());
+  EXPECT_NEAR(out.ugv_history.back(), out.ugv_length, 1e-9);
 }
 
 TEST(RrtStar, UnreachableGoalIsNoSolution) {
   const World w = wall_world(true);
   const auto out = run(w, 1, 1500);
   EXPECT_EQ(out.status, Status::kNoSolution);
-  EXPECT_EQ(out.ugv.rows(), 0);
+  EXPECT_EQ(out.ugv_path.rows(), 0);
   EXPECT_NE(out.message.find("stage 1"), std::string::npos) << out.message;
 }
 
@@ -79,7 +78,6 @@ TEST(RrtStar, GrowsPastTheBudgetOnlyUntilTheFirstPathReachesTheGoal) {
   baselines::RrtStarConfig cfg;
   cfg.iterations = 100;  // too few to get round the wall
   cfg.time_limit_s = 60;
-  cfg.ugv_only = true;
   PlanRequest req;
   req.world = &w;
   req.scenario = wall_scenario();
@@ -105,9 +103,9 @@ TEST(RrtStar, SameSeedSamePath) {
   const World w = wall_world(false);
   const auto a = run(w, 7, 1500), b = run(w, 7, 1500);
   ASSERT_EQ(a.status, b.status);
-  ASSERT_EQ(a.ugv.rows(), b.ugv.rows());
-  EXPECT_TRUE(a.ugv == b.ugv);
-  EXPECT_TRUE(a.uav == b.uav);
+  ASSERT_GE(a.ugv_path.rows(), 2);
+  EXPECT_TRUE(a.ugv_path == b.ugv_path);
+  EXPECT_EQ(a.ugv_history, b.ugv_history);
 }
 
 TEST(RrtStar, ConfigValidateNamesTheField) {

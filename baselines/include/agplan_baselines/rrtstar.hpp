@@ -1,5 +1,6 @@
-// RRT* baseline of the paper (Sec. 5.5, docs/model.md §7) on OMPL 1.5: two stages, the
-// UGV first, then the UAV given the UGV's plan. Every tree edge is 10 steps (2 s) of a
+// RRT* baseline of the paper (Sec. 5.5, docs/model.md §7) on OMPL 1.5: the UGV's tree on
+// the drivable cells; its path is the result (planner "rrtstar" tracks it with the
+// swarm's tracker, which flies the UAV too). Every tree edge is 10 steps (2 s) of a
 // proportional controller toward the sampled state, checked at every step.
 #pragma once
 
@@ -11,7 +12,7 @@
 namespace agplan::baselines {
 
 struct RrtStarConfig {
-  // Budget per stage: the tree grows until `iterations` samples or `time_limit_s` (whichever
+  // Budget: the tree grows until `iterations` samples or `time_limit_s` (whichever
   // comes first). Only an iteration-bound run is reproducible: the time limit cuts at a
   // machine-dependent point.
   long iterations = 200000;
@@ -30,32 +31,26 @@ struct RrtStarConfig {
   double goal_tolerance = 6.0;
   int steps_per_edge = 10;
   double dt = 0.2;                  // s, the controller's step (not the plan's Δt)
-  // Proportional gains (1/s): UGV steering toward the pure-pursuit arc through the target
-  // (the UAV's yaw rate is that arc's directly), speed toward the speed that covers the
-  // remaining distance in the edge, UAV pitch toward the climb angle to the target.
-  double k_steer = 4.0, k_speed = 1.5, k_pitch = 1.5;
-  // Speeds (m/s) the curvature limits are evaluated at (the plan's final speeds come from
-  // the resampling and are checked again by the verifier).
-  double ugv_speed = 10.0, uav_speed = 12.0;
+  // Proportional gains (1/s): steering toward the pure-pursuit arc through the target,
+  // speed toward the speed that covers the remaining distance in the edge.
+  double k_steer = 4.0, k_speed = 1.5;
+  // Speed (m/s) the curvature limits are evaluated at.
+  double ugv_speed = 10.0;
   // A rewired edge must land this close to the child it connects to (position m, heading
   // rad); a new node is the controller's landing state itself.
   double land_tolerance = 0.5, land_heading_tolerance = 0.1;
-  // Stop after the UGV's tree: its path (ugv_path) is the result, no states. Planners
-  // that follow the path with their own controller need nothing from the UAV's tree.
-  bool ugv_only = false;
   std::uint64_t seed = 1;
   void validate() const;  // throws std::invalid_argument naming the field
 };
 
 struct RrtStarOutput {
   Status status = Status::kNoSolution;
-  MatrixRM uav, ugv;            // (N+1) x 7 and (N+1) x 5 states, empty without a plan
-  MatrixRM ugv_path, uav_path;  // the controller trajectories the trees found (rows: x, y[, z])
-  double ugv_length = 0, uav_length = 0;   // m, the trees' path costs
-  // Each tree's best path length (m) after every improvement, as RRT* found them.
-  std::vector<double> ugv_history, uav_history;
-  long ugv_iterations = 0, uav_iterations = 0, ugv_nodes = 0, uav_nodes = 0;
-  double ugv_runtime_s = 0, uav_runtime_s = 0, runtime_s = 0;
+  MatrixRM ugv_path;             // the controller trajectory the tree found (rows: x, y)
+  double ugv_length = 0;         // m, the tree's path cost
+  // The tree's best path length (m) after every improvement, as RRT* found them.
+  std::vector<double> ugv_history;
+  long ugv_iterations = 0, ugv_nodes = 0;
+  double ugv_runtime_s = 0, runtime_s = 0;
   std::string message;
 };
 

@@ -49,7 +49,6 @@ def config(ctx: planners.PlanContext) -> "_core.RrtStarConfig":
     cfg.iterations = DEFAULT_SAMPLES
     cfg.max_iterations = MAX_SAMPLES
     cfg.time_limit_s = math.inf if ctx.time_limit_s is None else max(1e-3, float(ctx.time_limit_s))
-    cfg.ugv_only = True
     opts = {k: v for k, v in ctx.options.items() if k not in FOLLOW_OPTIONS}
     return planners.apply_options("rrtstar", opts, cfg, OPTIONS)
 
