@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from agplan import _core
+from agplan.check.verify import excess
 from agplan.model import reference
 from agplan.model.core import core_margins, core_scenario, core_world
 from agplan.scenario import Margins, experiment
@@ -23,7 +24,7 @@ def test_exact_path_matches_reference(world, rng, exp, margins):
     U = _random_controls(rng, sc, 12, scale=0.4)
     U[0] *= 5.0  # commands outside the box are clipped by both
     ref = reference.objective(world, sc, U, margins=margins)
-    judged = reference.objective(world, sc, U, margins=margins, penalty="verifier")
+    judged = reference.objective(world, sc, U, margins=margins, penalty=excess)
     rollout = reference.simulate(world, sc, U)
     for j in range(U.shape[0]):
         out = _core.simulate(core_world(world), core_scenario(sc), U[j], core_margins(margins))
@@ -44,7 +45,7 @@ def test_lateral_limits_off_matches_reference(world, rng):
     sc = sc.with_(limits=dataclasses.replace(sc.limits, ugv_lat_acc_max=math.inf, uav_bank_max=math.inf))
     U = _random_controls(rng, sc, 4)
     ref = reference.objective(world, sc, U, lateral_limits=False)
-    judged = reference.objective(world, sc, U, lateral_limits=False, penalty="verifier")
+    judged = reference.objective(world, sc, U, lateral_limits=False, penalty=excess)
     for j in range(4):
         out = _core.simulate(core_world(world), core_scenario(sc), U[j])
         assert out["optimiser_terms"]["punish_constraints"] == pytest.approx(
@@ -82,7 +83,7 @@ def test_nonzero_initial_state_matches_reference(world, rng):
     U = _random_controls(rng, sc, 3, scale=0.5)
     rollout = reference.simulate(world, sc, U)
     ref = reference.objective(world, sc, U, margins=Margins())
-    judged = reference.objective(world, sc, U, margins=Margins(), penalty="verifier")
+    judged = reference.objective(world, sc, U, margins=Margins(), penalty=excess)
     assert np.all(rollout.uav[:, 0, 3] == 12.5) and np.all(rollout.ugv[:, 0, 4] == 0.3)
     for j in range(U.shape[0]):
         out = _core.simulate(core_world(world), core_scenario(sc), U[j], core_margins(Margins()))

@@ -158,7 +158,8 @@ def test_evaluate_states_matches_the_oracle(world, exp, margins):
     for _ in range(4):
         uav, ugv = perturbed_states(rng, sc, world)
         out = judged(sc, uav, ugv, world, margins)
-        controls, want = reference.objective_from_states(world, sc, uav, ugv, margins=margins)
+        controls, want = reference.objective_from_states(world, sc, uav, ugv, margins=margins,
+                                                             penalty=excess)
         np.testing.assert_allclose(out["controls"], controls, rtol=1e-12, atol=1e-12)
         for k, v in want.items():
             assert out["terms"][k] == pytest.approx(v, rel=1e-9, abs=1e-9), k

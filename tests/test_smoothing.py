@@ -10,7 +10,8 @@ from agplan.model import reference
 from agplan.planners.guided import guided_plan, resolve_headings
 from agplan.scenario import Margins, experiment
 from agplan.planners.smoothing import SmoothParams, smooth, states_from_positions
-from agplan.check.verify import EnergyModel, metrics, uav_energy_j, uav_power_w, ugv_energy_j, verify
+from agplan.check.verify import (EnergyModel, excess, metrics, uav_energy_j, uav_power_w,
+                                 ugv_energy_j, verify)
 
 CHEAP = dict(particles=20, iterations=5, seed=1)
 
@@ -36,7 +37,7 @@ def test_default_plan_is_feasible_and_smoothing_says_what_it_returned(world):
     if res.smoothing["returned"] == "raw":
         assert res.smoothing["outcome"] == "fallback_raw" and res.smoothing["reason"]
         np.testing.assert_array_equal(res.uav, res.raw["uav"])
-    _, obj = reference.objective_from_states(world, res.scenario, res.uav, res.ugv)
+    _, obj = reference.objective_from_states(world, res.scenario, res.uav, res.ugv, penalty=excess)
     assert obj["F"] == pytest.approx(res.objective["F"], rel=1e-9)
 
 
@@ -50,7 +51,8 @@ def test_guided_plan_is_smoothed_and_feasible(cheap_plan):
     for k in ("heading_change_ugv_rad", "heading_change_uav_rad"):
         assert res.metrics[k] <= 1.05 * res.raw["metrics"][k]
     # The objective is that of the returned states.
-    _, obj = reference.objective_from_states(agplan.paper_world(), res.scenario, res.uav, res.ugv)
+    _, obj = reference.objective_from_states(agplan.paper_world(), res.scenario, res.uav, res.ugv,
+                                             penalty=excess)
     assert obj["F"] == pytest.approx(res.objective["F"], rel=1e-12)
 
 
@@ -82,7 +84,8 @@ def test_smoothing_removes_optimiser_jitter(world, exp1):
         assert after[k] <= 0.5 * before[k], (k, before[k], after[k])
     # Controls reconstructed and clipped to the box; the energy term falls with the jitter.
     assert np.all(np.abs(s.controls) <= reference.control_box(exp1.limits) + 1e-12)
-    _, raw_obj = reference.objective_from_states(world, exp1, uav, ugv, lateral_limits=False)
+    _, raw_obj = reference.objective_from_states(world, exp1, uav, ugv, lateral_limits=False,
+                                                 penalty=excess)
     assert s.objective["F_UAV_E"] < raw_obj["F_UAV_E"]
 
 
@@ -117,13 +120,13 @@ def test_objective_from_states_matches_the_rollout(world, exp1, rng):
     u = rng.uniform(-1.0, 1.0, size=(exp1.N, 5)) * box * 0.3
     u[:, 0] += 0.4 * box[0]   # move, so that every term is exercised
     r = reference.simulate(world, exp1, u)
-    expected = reference.objective(world, exp1, u, penalty="verifier")
-    controls, got = reference.objective_from_states(world, exp1, r.uav, r.ugv)
+    expected = reference.objective(world, exp1, u, penalty=excess)
+    controls, got = reference.objective_from_states(world, exp1, r.uav, r.ugv, penalty=excess)
     np.testing.assert_allclose(controls, r.controls, rtol=0, atol=1e-9)
     for k, v in expected.items():
         assert got[k] == pytest.approx(v, rel=1e-9, abs=1e-6), k
     with pytest.raises(ValueError, match="N"):
-        reference.objective_from_states(world, exp1, r.uav[:-1], r.ugv[:-1])
+        reference.objective_from_states(world, exp1, r.uav[:-1], r.ugv[:-1], penalty=excess)
 
 
 def test_smoothed_states_are_an_exact_euler_integration(exp1):

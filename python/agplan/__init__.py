@@ -7,21 +7,30 @@ Layout by area: agplan.model (the problem and its bridge to the core), agplan.wo
 (grids, roads, the built-in world), agplan.planners (registry, runner, swarm planners,
 baselines, smoothing), agplan.check (verifier, metrics), agplan.report (result files,
 figures); agplan.api holds plan(), agplan.cli the command line.
+
+The names below load their module on first use (PEP 562), so that `import agplan.check`
+loads neither the planners nor the C++ core.
 """
 import sys as _sys
 
-from ._core import kernel_isa
-from .api import PlanResult, plan
-from .check import Violation, metrics, verify
-from .model import EXPERIMENTS, WEIGHT_GROUPS, Limits, Margins, Scenario, Weights, experiment
+from ._lazy import lazy_attributes as _lazy_attributes
 from .model import scenario
-from .model.status import Status
-from .planners.smoothing import SmoothParams, SmoothResult, smooth
-from .world import World, paper_world
 
 # `from agplan.scenario import ...` is public (the scenario types predate the layout by
 # area); it names the same module, so the classes are the same objects.
 _sys.modules[__name__ + ".scenario"] = scenario
+
+__getattr__ = _lazy_attributes(__name__, {
+    "._core": ("kernel_isa",),
+    ".api": ("PlanResult", "plan"),
+    ".check": ("Violation", "metrics", "verify"),
+    ".model": ("EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "Scenario", "Weights",
+               "experiment"),
+    ".model.status": ("Status",),
+    ".planners.smoothing": ("SmoothParams", "SmoothResult", "smooth"),
+    ".world": ("World", "paper_world"),
+}, submodules=("_core", "api", "check", "cli", "io", "model", "planners", "report", "reproduce",
+               "world"))
 
 __all__ = [
     "EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "PlanResult", "Scenario", "SmoothParams",
@@ -29,3 +38,7 @@ __all__ = [
     "plan", "smooth", "verify",
 ]
 __version__ = "0.1.0"
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

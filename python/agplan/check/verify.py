@@ -8,8 +8,9 @@ and on every segment between states, and no-fly zones are checked against the ex
 polygons, not the optimiser's signed-distance grid.
 
 The reported objective's constraint penalty (agplan._core.evaluate_states) measures the
-same checks with the same tolerances, which this module takes from the core; excess()
-sums them here, as the tests' oracle of that penalty.
+same checks with the same tolerances (agplan.model.constants, held equal to the core's);
+excess() sums them here, as the tests' oracle of that penalty. This module does not load
+the core.
 """
 from __future__ import annotations
 
@@ -19,17 +20,17 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from .. import _core
 from ..model.angles import wrap
+from ..model.constants import GRAVITY, TOLERANCES
 from ..model.scenario import Margins, Scenario
 
 __all__ = ["Violation", "verify", "excess", "metrics", "CONSTRAINTS", "G", "EnergyModel",
            "uav_power_w", "uav_energy_j", "ugv_energy_j"]
 
-G = _core.GRAVITY  # m/s^2, the g of the coordinated turn
-# The tolerances are the core's (agplan._core.Tolerances), whose reported penalty applies
-# the same ones: a plan verify() accepts is charged no penalty, one it rejects always is.
-_TOL = _core.Tolerances()
+G = GRAVITY  # m/s^2, the g of the coordinated turn
+# The tolerances are the core's (agplan::Tolerances), whose reported penalty applies the
+# same ones: a plan verify() accepts is charged no penalty, one it rejects always is.
+_TOL = TOLERANCES
 MAX_PER_CODE = 3          # violations listed per constraint code; the rest are counted
 _MAX_SAMPLES = _TOL.max_samples  # samples along a whole trajectory, at most
 _CHUNK = 2_000_000        # elements of a (points x edges) matrix computed at once

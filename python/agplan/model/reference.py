@@ -3,8 +3,9 @@
 Written independently of the C++ core so that the two can be compared number for number;
 it favours being obviously the doc over being fast, but is vectorised over particles
 (a leading axis) so that whole swarms can be checked. The reported constraint penalty is
-the verifier's own measurement (agplan.check.verify.excess), so that the core's is held to what
-the verifier checks, not to a second copy of it.
+the verifier's own measurement, handed in by the caller (penalty=agplan.check.verify.excess),
+so that the core's is held to what the verifier checks, not to a second copy of it; the two
+judges import neither each other nor the core.
 """
 from __future__ import annotations
 
@@ -12,19 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _core
 from .angles import wrap
+from .constants import GRAVITY, TERM_KEYS
 from .scenario import Limits, Margins, Scenario
-from ..check.verify import excess as verifier_excess
 
 __all__ = ["G", "Rollout", "control_box", "step", "simulate", "objective",
-           "objective_from_states", "controls_from_states", "TERM_KEYS", "PENALTIES"]
+           "objective_from_states", "controls_from_states", "TERM_KEYS"]
 
-G = _core.GRAVITY  # m/s^2, the g of the coordinated turn
-
-# The terms' names are the core's (one list, cpp/include/agplan/problem.hpp); their
-# values here are computed independently.
-TERM_KEYS = tuple(_core.TERM_KEYS)
+G = GRAVITY  # m/s^2, the g of the coordinated turn
+# TERM_KEYS: the terms' names are the core's (agplan.model.constants); their values here
+# are computed independently.
 
 
 def control_box(limits: Limits) -> np.ndarray:
@@ -164,21 +162,20 @@ def _lookup(fn, x, y):
     return out.reshape(x.shape)
 
 
-PENALTIES = ("optimiser", "verifier")
-
-
-def _verifier_penalty(world, scenario: Scenario, r: Rollout, margins: Margins,
-                      lateral_limits: bool) -> np.ndarray:
-    # The reported penalty: every bound as the verifier checks it, summed per particle.
-    return np.array([sum(verifier_excess(world, scenario, u, g, margins=margins,
-                                         lateral_limits=lateral_limits).values())
+def _measured_penalty(world, scenario: Scenario, r: Rollout, margins: Margins,
+                      lateral_limits: bool, measure) -> np.ndarray:
+    # The reported penalty: every bound as `measure` (the verifier's excess) finds it,
+    # summed per particle.
+    return np.array([sum(measure(world, scenario, u, g, margins=margins,
+                                 lateral_limits=lateral_limits).values())
                      for u, g in zip(r.uav, r.ugv)])
 
 
 def _terms(world, scenario: Scenario, r: Rollout, margins: Margins, lateral_limits: bool,
-           penalty: str):
-    if penalty not in PENALTIES:
-        raise ValueError(f"penalty must be one of {', '.join(PENALTIES)}, got {penalty!r}")
+           penalty):
+    if penalty != "optimiser" and not callable(penalty):
+        raise ValueError(f"penalty must be 'optimiser' or the verifier's measure "
+                         f"(agplan.check.verify.excess), got {penalty!r}")
     lim, w = scenario.limits, scenario.weights
     s, g = r.uav[:, 1:], r.ugv[:, 1:]          # states i = 1..N
     goal_uav = np.asarray(scenario.goal_uav, dtype=float)[:3]
@@ -197,9 +194,9 @@ def _terms(world, scenario: Scenario, r: Rollout, margins: Margins, lateral_limi
     t["punish_uav"] = tw * np.linalg.norm(r.uav[:, -1, :3] - goal_uav, axis=-1)
     t["punish_ugv"] = tw * np.linalg.norm(r.ugv[:, -1, :2] - goal_ugv, axis=-1)
 
-    if penalty == "verifier":
-        t["punish_constraints"] = scenario.penalty_weight * _verifier_penalty(
-            world, scenario, r, margins, lateral_limits)
+    if callable(penalty):
+        t["punish_constraints"] = scenario.penalty_weight * _measured_penalty(
+            world, scenario, r, margins, lateral_limits, penalty)
         return _total(scenario, t)
     # The optimiser's penalty: metres (or m/s^2, rad) of violation at the states 1..N,
     # no-fly zones through the SDF grid.
@@ -235,14 +232,15 @@ def _total(scenario: Scenario, t: dict) -> dict:
 
 
 def objective(world, scenario: Scenario, controls, margins: Margins = Margins.zero(),
-              lateral_limits: bool = True, penalty: str = "optimiser") -> dict:
+              lateral_limits: bool = True, penalty="optimiser") -> dict:
     """F and its terms (docs/discretisation.md) of controls (N, 5) or (n, N, 5).
 
     Returns a dict keyed by TERM_KEYS of (n,) float arrays, or of floats for 2-D input.
     `lateral_limits=False` drops the lateral-acceleration and bank penalties (the paper's
     exact setting). `penalty="optimiser"` is the penalty the optimiser's kernel computes
-    (the core's optimiser_terms), `"verifier"` the reported one (the core's terms), which
-    measures every bound as agplan.verify() checks it (world must then be an agplan World).
+    (the core's optimiser_terms); `penalty=agplan.check.verify.excess` the reported one
+    (the core's terms), every bound as agplan.verify() checks it (world must then be an
+    agplan World). Any function of excess()'s signature returning per-code sums will do.
     """
     c, single = _as_batch(scenario, controls)
     r = _simulate_batch(scenario, c)
@@ -268,12 +266,13 @@ def controls_from_states(scenario: Scenario, uav, ugv):
 
 
 def objective_from_states(world, scenario: Scenario, uav, ugv,
-                          margins: Margins = Margins.zero(), lateral_limits: bool = True,
-                          penalty: str = "verifier"):
+                          margins: Margins = Margins.zero(), lateral_limits: bool = True, *,
+                          penalty):
     """(controls (N, 5), objective dict keyed by TERM_KEYS) of finished states uav
     (N+1, 7), ugv (N+1, 5): Eq. 3 with the controls recovered by controls_from_states,
-    the oracle of the core's evaluate_states (hence the reported penalty by default). On
-    the states of simulate() it gives objective() of their controls, same penalty."""
+    the oracle of the core's evaluate_states when `penalty` is agplan.check.verify.excess
+    (the reported penalty; "optimiser" as in objective()). On the states of simulate() it
+    gives objective() of their controls, same penalty."""
     s = np.asarray(uav, dtype=float)
     g = np.asarray(ugv, dtype=float)
     if s.ndim != 2 or s.shape[1] != 7 or g.shape != (len(s), 5) or len(s) != scenario.N + 1:

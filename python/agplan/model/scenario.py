@@ -1,15 +1,15 @@
 """Scenario, limits and weights: the plain data every planner takes.
 
 Field names follow docs/discretisation.md; defaults are Table 1 of the paper plus the
-limits it leaves out (docs/model.md §4), defined once, in the core.
+limits it leaves out (docs/model.md §4), the core's (agplan.model.constants writes them
+as plain data, so that this module loads without the core).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence
 
-from .. import _core
-from .core import to_core
+from .constants import LIMITS, MARGINS, SCENARIO, WEIGHTS
 
 __all__ = [
     "Limits", "Weights", "Margins", "Scenario", "EXPERIMENTS", "WEIGHT_GROUPS",
@@ -17,46 +17,51 @@ __all__ = [
 ]
 
 
-# The defaults are the core's: one definition of each (cpp/include/agplan/problem.hpp).
-_LIMITS, _WEIGHTS, _MARGINS, _SCENARIO = _core.Limits(), _core.Weights(), _core.Margins(), _core.Scenario()
+
+
+def _to_core(obj, prefix: str = ""):
+    # The bounds are the core's to check: validate() hands the values over at call time
+    # (the import is here so that the scenario types, and the judges, load without it).
+    from .core import to_core
+    return to_core(obj, prefix)
 
 
 @dataclass(frozen=True)
 class Limits:
     """Bounds of Table 1 of the paper and the ones docs/model.md adds where the paper is
     silent. Defaults are the core's (cpp/include/agplan/problem.hpp)."""
-    uav_v_max: float = _LIMITS.uav_v_max                    # m/s
-    ugv_v_max: float = _LIMITS.ugv_v_max                    # m/s
-    uav_a_max: float = _LIMITS.uav_a_max                    # m/s^2, symmetric
-    ugv_a_max: float = _LIMITS.ugv_a_max                    # m/s^2, symmetric
-    h_min_m: float = _LIMITS.h_min_m                        # UAV band over the ground under the UGV
-    h_max_m: float = _LIMITS.h_max_m
-    uav_clearance_m: float = _LIMITS.uav_clearance_m        # vertical, z - H(x, y)
-    ugv_clearance_m: float = _LIMITS.ugv_clearance_m        # EDT to the nearest non-drivable cell
-    link_max_m: float = _LIMITS.link_max_m                  # 3-D UAV-UGV distance
-    uav_pitch_rate_max: float = _LIMITS.uav_pitch_rate_max  # rad/s (paper silent)
-    uav_yaw_rate_max: float = _LIMITS.uav_yaw_rate_max      # rad/s (paper silent)
-    uav_pitch_max: float = _LIMITS.uav_pitch_max            # rad (paper silent)
-    ugv_steer_max: float = _LIMITS.ugv_steer_max            # rad (paper silent)
-    ugv_steer_rate_max: float = _LIMITS.ugv_steer_rate_max  # rad/s (paper silent)
-    wheelbase_m: float = _LIMITS.wheelbase_m                # L_W (paper silent)
-    ugv_lat_acc_max: float = _LIMITS.ugv_lat_acc_max        # m/s^2, agplan addition; inf switches it off
-    uav_bank_max: float = _LIMITS.uav_bank_max              # rad, agplan addition; inf switches it off
+    uav_v_max: float = LIMITS["uav_v_max"]                    # m/s
+    ugv_v_max: float = LIMITS["ugv_v_max"]                    # m/s
+    uav_a_max: float = LIMITS["uav_a_max"]                    # m/s^2, symmetric
+    ugv_a_max: float = LIMITS["ugv_a_max"]                    # m/s^2, symmetric
+    h_min_m: float = LIMITS["h_min_m"]                        # UAV band over the ground under the UGV
+    h_max_m: float = LIMITS["h_max_m"]
+    uav_clearance_m: float = LIMITS["uav_clearance_m"]        # vertical, z - H(x, y)
+    ugv_clearance_m: float = LIMITS["ugv_clearance_m"]        # EDT to the nearest non-drivable cell
+    link_max_m: float = LIMITS["link_max_m"]                  # 3-D UAV-UGV distance
+    uav_pitch_rate_max: float = LIMITS["uav_pitch_rate_max"]  # rad/s (paper silent)
+    uav_yaw_rate_max: float = LIMITS["uav_yaw_rate_max"]      # rad/s (paper silent)
+    uav_pitch_max: float = LIMITS["uav_pitch_max"]            # rad (paper silent)
+    ugv_steer_max: float = LIMITS["ugv_steer_max"]            # rad (paper silent)
+    ugv_steer_rate_max: float = LIMITS["ugv_steer_rate_max"]  # rad/s (paper silent)
+    wheelbase_m: float = LIMITS["wheelbase_m"]                # L_W (paper silent)
+    ugv_lat_acc_max: float = LIMITS["ugv_lat_acc_max"]        # m/s^2, agplan addition; inf switches it off
+    uav_bank_max: float = LIMITS["uav_bank_max"]              # rad, agplan addition; inf switches it off
 
     def validate(self) -> None:
         """ValueError naming the field (limits.<name>) when a bound is out of range."""
-        to_core(self, "limits.").validate()
+        _to_core(self, "limits.").validate()
 
 
 @dataclass(frozen=True)
 class Weights:
     """beta_1..beta_5 of Eq. (4), (10): UAV height, UAV energy, UAV distance, UGV energy,
     UGV distance. They must be >= 0 and sum to 1 (Eq. 18). Default: the paper's Group 4."""
-    b1: float = _WEIGHTS.b1
-    b2: float = _WEIGHTS.b2
-    b3: float = _WEIGHTS.b3
-    b4: float = _WEIGHTS.b4
-    b5: float = _WEIGHTS.b5
+    b1: float = WEIGHTS["b1"]
+    b2: float = WEIGHTS["b2"]
+    b3: float = WEIGHTS["b3"]
+    b4: float = WEIGHTS["b4"]
+    b5: float = WEIGHTS["b5"]
 
     def as_tuple(self) -> tuple:
         return (self.b1, self.b2, self.b3, self.b4, self.b5)
@@ -70,26 +75,26 @@ class Weights:
 
     def validate(self) -> None:
         """ValueError naming the weight when one is negative or they do not sum to 1."""
-        to_core(self, "weights.").validate()
+        _to_core(self, "weights.").validate()
 
 
 @dataclass(frozen=True)
 class Margins:
     """How much the optimiser tightens each bound so that its (float) plan passes the
     exact verifier. Reported objectives use zero margins."""
-    band: float = _MARGINS.band
-    clearance: float = _MARGINS.clearance
-    nofly: float = _MARGINS.nofly
-    link: float = _MARGINS.link
-    lat: float = _MARGINS.lat
-    bank: float = _MARGINS.bank
+    band: float = MARGINS["band"]
+    clearance: float = MARGINS["clearance"]
+    nofly: float = MARGINS["nofly"]
+    link: float = MARGINS["link"]
+    lat: float = MARGINS["lat"]
+    bank: float = MARGINS["bank"]
 
     @classmethod
     def zero(cls) -> "Margins":
         return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def validate(self) -> None:
-        to_core(self, "margins.").validate()
+        _to_core(self, "margins.").validate()
 
 
 @dataclass(frozen=True)
@@ -105,8 +110,8 @@ class Scenario:
     goal_uav: tuple
     start_ugv: tuple
     goal_ugv: tuple
-    N: int = _SCENARIO.N
-    dt: float = _SCENARIO.dt
+    N: int = SCENARIO["N"]
+    dt: float = SCENARIO["dt"]
     heading_uav: Optional[float] = None
     heading_ugv: Optional[float] = None
     speed_uav: float = 0.0
@@ -115,8 +120,8 @@ class Scenario:
     steer_ugv: float = 0.0
     limits: Limits = field(default_factory=Limits)
     weights: Weights = field(default_factory=Weights)
-    penalty_weight: float = _SCENARIO.penalty_weight
-    terminal_weight: float = _SCENARIO.terminal_weight
+    penalty_weight: float = SCENARIO["penalty_weight"]
+    terminal_weight: float = SCENARIO["terminal_weight"]
     name: str = ""
 
     @classmethod
@@ -132,7 +137,7 @@ class Scenario:
     def validate(self) -> None:
         """ValueError naming the field when a value is out of its bounds (the world is
         not consulted; model.checks.validate_problem does that too)."""
-        to_core(self).validate()
+        _to_core(self).validate()
 
 
 # Start and goal (x, y, z) shared by both vehicles (Sec. 5.2 and Table 5; docs/model.md §9).
