@@ -14,7 +14,7 @@ ca = pytest.importorskip("casadi")
 
 import agplan  # noqa: E402
 from agplan import _core, planners  # noqa: E402
-from agplan.check.verify import _signed_nofly  # noqa: E402
+from agplan.world.polygons import signed_distance  # noqa: E402
 from agplan.model.scenario import Limits, Margins, Scenario  # noqa: E402
 from agplan.planners import guided, ipopt, nlp  # noqa: E402
 from agplan.world import World, circle  # noqa: E402
@@ -135,7 +135,7 @@ def test_nofly_constraints_are_conservative():
     nofly_rows = slice(4, None)            # after height, clearances and link
     ok = np.all(vals[nofly_rows] >= lb[nofly_rows, None], axis=0)
     assert ok.sum() > 1000 and (~ok).sum() > 100
-    exact = _signed_nofly(pts, world.nofly, world.in_nofly(pts[:, 0], pts[:, 1]))
+    exact = signed_distance(pts, world.nofly, world.in_nofly(pts[:, 0], pts[:, 1]))
     assert exact[ok].min() >= nlp.NLP_MARGINS.nofly - 1e-9
 
 

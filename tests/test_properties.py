@@ -14,7 +14,7 @@ from hypothesis import event, given, settings, strategies as st
 import agplan
 from agplan import _core, planners
 from agplan.planners.guided import guided_plan
-from agplan.check.verify import _TOL
+from agplan.model.constants import TOLERANCES as _TOL
 from agplan.world import World, circle, points_in_polygon
 
 from conftest import examples

@@ -14,6 +14,7 @@ loads neither the planners nor the C++ core.
 import sys as _sys
 
 from ._lazy import lazy_attributes as _lazy_attributes
+from ._version import __version__
 from .model import scenario
 
 # `from agplan.scenario import ...` is public (the scenario types predate the layout by
@@ -37,7 +38,6 @@ __all__ = [
     "SmoothResult", "Status", "Violation", "Weights", "World", "experiment", "kernel_isa", "metrics", "paper_world",
     "plan", "smooth", "verify",
 ]
-__version__ = "0.1.0"
 
 
 def __dir__():

@@ -64,7 +64,7 @@ class PlanResult:
     def save(self, out_dir, *, force: bool = False) -> None:
         """Write out_dir/result.json and trajectory.csv atomically; an earlier result
         there is replaced only with `force` (ValueError otherwise)."""
-        from .report.results import save_result
+        from .io.results import save_result
         save_result(self, out_dir, force=force)
 
 

@@ -27,7 +27,7 @@ class Run:
     """One saved run: result.json, the states, and the world it was planned on."""
 
     def __init__(self, out_dir):
-        from ..report.results import load_result, load_world_for
+        from .results import load_result, load_world_for
         self.dir = Path(out_dir)
         if not (self.dir / "result.json").exists():
             raise ValueError(f"{self.dir} holds no result.json (write one with agplan plan --out)")
@@ -251,7 +251,7 @@ def _ompl_log(root: Path) -> List[Path]:
         return repr(float(v)) if isinstance(v, float) else str(int(v))
 
     name = re.sub(r"\s+", "_", docs[0].get("scenario", {}).get("name") or "agplan") or "agplan"
-    from .. import __version__
+    from .._version import __version__
     lines = [f"agplan version {__version__}", f"Experiment {name}",
              f"Running on {socket.gethostname() or 'localhost'}",
              f"Starting at {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M:%S')}",

@@ -180,7 +180,8 @@ def scenario_document(n: int, *, planner: str = "aiwpso", particles: Optional[in
     """The paper's Experiment n as a scenario file's contents (the built-in world)."""
     if n not in EXPERIMENTS:
         raise ValueError(f"experiment must be one of 1..4, got {n!r}")
-    from ..planners.swarm import PSO_DEFAULTS
+    from .. import _core
+    swarm = _core.PsoConfig()  # the swarm planners' defaults (planners.PSO_DEFAULTS)
     start, goal = EXPERIMENTS[n]
     sc = Scenario.from_points(start, goal)
     return {
@@ -191,8 +192,8 @@ def scenario_document(n: int, *, planner: str = "aiwpso", particles: Optional[in
         "limits": {f.name: getattr(sc.limits, f.name) for f in fields(Limits)},
         "weights": list(sc.weights.as_tuple()),
         "solver": {"planner": planner,
-                   "particles": particles or PSO_DEFAULTS.particles,
-                   "iterations": iterations or PSO_DEFAULTS.iterations,
+                   "particles": particles or swarm.particles,
+                   "iterations": iterations or swarm.iterations,
                    "init": "guided"},
         "seed": seed,
     }

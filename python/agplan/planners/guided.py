@@ -28,7 +28,7 @@ from ..world.roads import path_heading, road_path
 from . import interrupts
 
 __all__ = ["guided_controls", "guided_plan", "resolve_headings", "GuidedPlan",
-           "uav_reference_path"]
+           "uav_reference_path", "path_curvature", "brake_profile", "blend_ends"]
 
 
 @dataclass(frozen=True)
@@ -112,7 +112,7 @@ class _Track:
         return (float(np.interp(s, self.s, self.P[:, 0])), float(np.interp(s, self.s, self.P[:, 1])))
 
 
-def _curvature(P, smooth_pts=3):
+def path_curvature(P, smooth_pts=3):
     """Signed curvature (1/m) at each point of a ~uniformly sampled polyline."""
     d = np.diff(P, axis=0)
     ang = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
@@ -198,7 +198,7 @@ def uav_reference_path(world, road, z_mid: float, margin: float = _ZONE_MARGIN,
                 off = _envelope(req, half)
                 Q = P + side * off[:, None] * n
                 on = off > 1e-6
-                kap = np.abs(_curvature(Q))[on].max() if on.any() else 0.0
+                kap = np.abs(path_curvature(Q))[on].max() if on.any() else 0.0
                 hmax = world.height(Q[on, 0], Q[on, 1]).max() if on.any() else 0.0
                 # Prefer a side whose offset path can be flown (curvature, terrain), then
                 # the smaller detour; 1/m of curvature weighs like 1000 m of offset.
@@ -222,7 +222,7 @@ def uav_reference_path(world, road, z_mid: float, margin: float = _ZONE_MARGIN,
 
 
 # ----------------------------------------------------------------------------- profiles
-def _brake_profile(s, v, brake):
+def brake_profile(s, v, brake):
     """Backward pass: v[k] <= sqrt(v[k+1]^2 + 2 brake (s[k+1] - s[k])), so that every
     slow stretch is braked for in time. The stop at the goal is not in it: _stop_speed
     does that exactly (a linear interpolation of this profile would not)."""
@@ -264,7 +264,7 @@ def guided_plan(world, scenario: Scenario, speed_scale: float = 1.0,
                          f"{tuple(sc.goal_ugv[:2])} are less than 2 m apart along the road")
     z_mid = 0.5 * (lim.h_min_m + lim.h_max_m)
     qpath = uav_reference_path(world, road, z_mid)[0] if uav_path is None else uav_path
-    qpath = _blend_ends(qpath, sc.start_uav[:2], sc.goal_uav[:2], ramp=blend_m)
+    qpath = blend_ends(qpath, sc.start_uav[:2], sc.goal_uav[:2], ramp=blend_m)
     c = cruise * speed_scale
     top = max(max_cruise, c)
     while True:
@@ -286,7 +286,7 @@ def guided_controls(world, scenario: Scenario, speed_scale: float = 1.0) -> np.n
     return guided_plan(world, scenario, speed_scale).controls
 
 
-def _blend_ends(Q, start_xy, goal_xy, ramp=60.0):
+def blend_ends(Q, start_xy, goal_xy, ramp=60.0):
     """Move the ends of the UAV's path onto its own start and goal (which may differ from
     the UGV's), fading the shift out over `ramp` m."""
     Q = np.array(Q, dtype=float)
@@ -308,13 +308,13 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
     z_mid = 0.5 * (lim.h_min_m + lim.h_max_m)
 
     # UAV path speed limit from its curvature (bank and yaw-rate bounds) and braking.
-    kq = np.abs(_curvature(Q.P))
+    kq = np.abs(path_curvature(Q.P))
     kq = ndimage.maximum_filter1d(kq, 21, mode="nearest")
     a_bank = _UAV_BANK_PLAN * G * math.tan(min(lim.uav_bank_max, math.radians(35.0)))
     vq = np.minimum(np.sqrt(a_bank / np.maximum(kq, 1e-9)),
                     0.8 * lim.uav_yaw_rate_max / np.maximum(kq, 1e-9))
     vq = np.minimum(vq, 0.95 * lim.uav_v_max)
-    vq = _brake_profile(Q.s, vq, _UAV_PROFILE_BRAKE)
+    vq = brake_profile(Q.s, vq, _UAV_PROFILE_BRAKE)
     # Progress ratio: metres of UAV path per metre of road at the same index.
     ratio = Q.seg / P.seg
     ratio = np.concatenate([ratio, ratio[-1:]])
@@ -322,13 +322,13 @@ def _track(world, sc: Scenario, road, qpath, cruise) -> GuidedPlan:
     # UGV speed profile: cruise, lateral acceleration on the road's curvature (its max
     # over +-15 m, for the pursuit's anticipation), the UAV's path speed at the same
     # index, and braking ahead of every slow stretch.
-    kp = np.abs(_curvature(P.P))
+    kp = np.abs(path_curvature(P.P))
     kp = ndimage.maximum_filter1d(kp, 31, mode="nearest")
     a_lat = min(_UGV_LAT_PLAN, 0.7 * lim.ugv_lat_acc_max)
     vp = np.minimum(cruise, np.sqrt(a_lat / np.maximum(kp, 1e-9)))
     vp = np.minimum(vp, 0.95 * lim.ugv_v_max)
     vp = np.minimum(vp, vq / np.maximum(ratio, 1e-6))
-    vp = _brake_profile(P.s, vp, _UGV_PROFILE_BRAKE)
+    vp = brake_profile(P.s, vp, _UGV_PROFILE_BRAKE)
 
     # UAV altitude: the band's middle over the ground under the UGV, from the start's z
     # and to the goal's z over the first and last stretches.

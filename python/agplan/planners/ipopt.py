@@ -189,7 +189,7 @@ def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
     start for the NLP (multiple shooting accepts defects), which otherwise has to move
     the whole timing of a slow plan a little per iteration."""
     from ..model.reference import G, controls_from_states
-    from .guided import _brake_profile, _curvature
+    from .guided import brake_profile, path_curvature
     from .smoothing import states_from_positions
     L, dt, N = sc.limits, float(sc.dt), int(sc.N)
     uav, ugv = np.asarray(uav, float), np.asarray(ugv, float)
@@ -202,8 +202,8 @@ def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
     ds = np.diff(s)
     ratio = np.linalg.norm(np.diff(P[moved], axis=0), axis=1) / np.maximum(ds, 1e-9)
     ratio = np.maximum(np.append(ratio, ratio[-1]), 0.2)   # UAV metres per UGV metre
-    kq = np.abs(_curvature(Q[moved]))
-    kp = np.abs(_curvature(P[moved, :2]))
+    kq = np.abs(path_curvature(Q[moved]))
+    kp = np.abs(path_curvature(P[moved, :2]))
     lat = L.ugv_lat_acc_max if math.isfinite(L.ugv_lat_acc_max) else 2.0 * G
     bank = G * math.tan(L.uav_bank_max) if math.isfinite(L.uav_bank_max) else 2.0 * G
     v = fraction * np.minimum.reduce([
@@ -213,7 +213,7 @@ def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
     acc = 0.5 * fraction * L.ugv_a_max
     for k in range(1, len(v)):
         v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * acc * ds[k - 1]))
-    v = _brake_profile(s, v, acc)
+    v = brake_profile(s, v, acc)
     t = np.concatenate([[0.0], np.cumsum(2.0 * ds / np.maximum(v[1:] + v[:-1], 1e-6))])
     if t[-1] > N * dt:   # slower than the plan itself: keep the plan
         return uav, ugv, controls_from_states(sc, uav, ugv)[0]

@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 from scipy import ndimage
 
-from ..check.verify import _signed_nofly
+from ..world.polygons import signed_distance
 from ..model.reference import G, control_box
 from ..model.scenario import Margins, Scenario
 from ..world.grid import points_in_polygon
@@ -109,7 +109,7 @@ def polygon_sdf_grid(world, polys) -> np.ndarray:
     inside = np.zeros(len(P), dtype=bool)
     for p in polys:
         inside |= points_in_polygon(P[:, 0], P[:, 1], p)
-    return _signed_nofly(P, polys, inside).reshape(world.shape)
+    return signed_distance(P, polys, inside).reshape(world.shape)
 
 
 # --------------------------------------------------------------------------- conversions

@@ -18,7 +18,7 @@ from scipy import ndimage
 from .. import _core
 from ..world.roads import road_path
 
-__all__ = ["Route", "build_route", "build_route_from_path", "core_route", "brake_profile"]
+__all__ = ["Route", "build_route", "build_route_from_path", "core_route"]
 
 G = 9.81
 
@@ -59,16 +59,6 @@ class Route:
     @property
     def uav_xy(self) -> np.ndarray:
         return np.column_stack([self.uav_x, self.uav_y])
-
-
-def brake_profile(s, v, brake: float) -> np.ndarray:
-    """Backward pass v[k] <= sqrt(v[k+1]^2 + 2 brake (s[k+1] - s[k])): every slow stretch
-    is braked for in time (the stop at the end is the tracker's own)."""
-    v = np.array(v, dtype=float)
-    ds = np.diff(s)
-    for k in range(len(v) - 2, -1, -1):
-        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * brake * ds[k]))
-    return v
 
 
 def _tangents(P):
@@ -113,7 +103,7 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
     """The route along the UGV polyline `road_xy` (k, 2) from the scenario's UGV start to
     its goal (any planner's geometric path: the road graph's, A*'s, RRT*'s). Raises
     ValueError when the path is shorter than 2 m or the UAV cannot pass a no-fly zone."""
-    from .guided import _blend_ends, uav_reference_path  # the corridor round the zones
+    from .guided import blend_ends, brake_profile, uav_reference_path  # the corridor
     lim = scenario.limits
     road = np.asarray(road_xy, dtype=float)
     if road.ndim != 2 or road.shape[1] != 2 or not np.all(np.isfinite(road)):
@@ -123,7 +113,7 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
                          f"{tuple(scenario.goal_ugv[:2])} are less than 2 m apart along the road")
     z_mid = 0.5 * (lim.h_min_m + lim.h_max_m)
     Q = uav_reference_path(world, road, z_mid)[0]
-    Q = _blend_ends(Q, scenario.start_uav[:2], scenario.goal_uav[:2])
+    Q = blend_ends(Q, scenario.start_uav[:2], scenario.goal_uav[:2])
     # Resample both at the road's arc length: sample k of either is the same moment.
     s_road = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(road, axis=0).T))])
     length = float(s_road[-1])

@@ -56,7 +56,7 @@ class _Run:
     """A saved run: its document, time axis, states, world and derived series."""
 
     def __init__(self, run_dir, world=None):
-        from .results import load_result, load_world_for, scenario_from_dict
+        from ..io.results import load_result, load_world_for, scenario_from_dict
         from ..world import World
         self.dir = Path(run_dir)
         self.doc, self.uav, self.ugv = load_result(self.dir)

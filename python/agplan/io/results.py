@@ -1,0 +1,296 @@
+"""Files other tools read: DIR/result.json and DIR/trajectory.csv (names are a contract)."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import secrets
+import shutil
+import warnings
+from contextlib import contextmanager
+from dataclasses import asdict, fields
+from pathlib import Path
+
+import numpy as np
+
+from ..model.scenario import Limits, Scenario, Weights
+
+__all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
+           "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
+           "write_result_files"]
+
+STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
+                 "ugv_x", "ugv_y", "ugv_v", "ugv_heading", "ugv_steer"]
+# The control applied from this row to the next (0 on the last row).
+CONTROL_COLUMNS = ["uav_a", "uav_pitch_rate", "uav_yaw_rate", "ugv_a", "ugv_steer_rate"]
+TRAJECTORY_COLUMNS = STATE_COLUMNS + CONTROL_COLUMNS
+
+
+def _num(x):
+    """JSON has no inf/NaN: a switched-off limit (inf) is written as null."""
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_clean(v) for v in obj.tolist()]
+    return _num(obj)
+
+
+def scenario_to_dict(sc: Scenario) -> dict:
+    return {
+        "name": sc.name,
+        "start_uav": [float(v) for v in sc.start_uav],
+        "goal_uav": [float(v) for v in sc.goal_uav],
+        "start_ugv": [float(v) for v in sc.start_ugv],
+        "goal_ugv": [float(v) for v in sc.goal_ugv],
+        "heading_uav": sc.heading_uav, "heading_ugv": sc.heading_ugv,
+        "speed_uav": sc.speed_uav, "pitch_uav": sc.pitch_uav,
+        "speed_ugv": sc.speed_ugv, "steer_ugv": sc.steer_ugv,
+        "N": sc.N, "dt": sc.dt,
+        "limits": asdict(sc.limits),
+        "weights": list(sc.weights.as_tuple()),
+        "penalty_weight": sc.penalty_weight, "terminal_weight": sc.terminal_weight,
+    }
+
+
+def scenario_from_dict(d: dict) -> Scenario:
+    """The Scenario a result.json records; ValueError naming what is missing or malformed
+    (a damaged or hand-edited file), never another exception."""
+    try:
+        return _scenario_from_dict(d)
+    except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as e:
+        what = f"missing key {e}" if isinstance(e, KeyError) else f"{type(e).__name__}: {e}"
+        raise ValueError(f"result.json: the scenario cannot be read ({what})") from None
+
+
+def _scenario_from_dict(d: dict) -> Scenario:
+    if not isinstance(d, dict) or not isinstance(d.get("limits"), dict):
+        raise ValueError("scenario and scenario.limits must be objects")
+    lim = {f.name: (math.inf if d["limits"].get(f.name, 0) is None else float(d["limits"][f.name]))
+           for f in fields(Limits) if f.name in d["limits"]}
+    for key in ("start_uav", "goal_uav", "start_ugv", "goal_ugv", "weights"):
+        if not isinstance(d[key], list) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in d[key]):
+            raise ValueError(f"scenario.{key} must be a list of numbers, got {d[key]!r}")
+    for key in ("heading_uav", "heading_ugv"):
+        v = d.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+            raise ValueError(f"scenario.{key} must be a number or null, got {v!r}")
+    if isinstance(d["N"], bool) or not isinstance(d["N"], int) or d["N"] < 1:
+        raise ValueError(f"scenario.N must be a positive integer, got {d['N']!r}")
+    return Scenario(start_uav=tuple(d["start_uav"]), goal_uav=tuple(d["goal_uav"]),
+                    start_ugv=tuple(d["start_ugv"]), goal_ugv=tuple(d["goal_ugv"]),
+                    N=int(d["N"]), dt=float(d["dt"]), heading_uav=d.get("heading_uav"),
+                    heading_ugv=d.get("heading_ugv"), limits=Limits(**lim),
+                    **{k: float(d.get(k, 0.0)) for k in ("speed_uav", "pitch_uav", "speed_ugv", "steer_ugv")},
+                    weights=Weights.from_sequence(d["weights"]),
+                    penalty_weight=float(d.get("penalty_weight", 1e6)),
+                    terminal_weight=float(d.get("terminal_weight", 1e7)), name=d.get("name", ""))
+
+
+def _violation_dicts(violations) -> list:
+    return [{"constraint": v.constraint, "step": v.step, "value": v.value,
+             "limit": v.limit, "message": v.message} for v in violations]
+
+
+def _raw_summary(raw: dict) -> dict:
+    """The plan before smoothing, without its arrays (trajectory.csv holds the returned one)."""
+    if not raw:
+        return {}
+    return {"feasible": bool(raw["feasible"]), "violations": _violation_dicts(raw["violations"]),
+            "objective": raw["objective"], "metrics": raw["metrics"]}
+
+
+RESULT_FILE = "result.json"
+
+
+def check_out_dir(out_dir, force: bool = False, name: str = "out_dir") -> Path:
+    """Raise ValueError, naming `name` (the caller's word for the folder, e.g. "--out"),
+    unless a result can be written to `out_dir`: it does not exist yet (its nearest
+    existing parent being a writable folder), or it is an empty folder, or it holds an
+    earlier agplan result (a result.json) and `force` is set. Returns the folder, resolved."""
+    out = Path(out_dir).expanduser().resolve()
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise ValueError(f"{name} {out_dir}: exists and is not a folder")
+        entries = sorted(e.name for e in out.iterdir())
+        if entries:
+            if RESULT_FILE not in entries:
+                raise ValueError(f"{name} {out_dir}: the folder is not empty and holds no agplan "
+                                 f"result ({len(entries)} entries, e.g. {entries[0]!r}); "
+                                 f"choose an empty or new folder")
+            if not force:
+                flag = "--force" if name.startswith("--") else "force=True"
+                raise ValueError(f"{name} {out_dir}: holds an earlier result; pass {flag} to "
+                                 f"replace it")
+        parent = out.parent
+    else:
+        parent = out.parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            raise ValueError(f"{name} {out_dir}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {out_dir}: cannot write in {parent}")
+    return out
+
+
+@contextmanager
+def result_dir(out_dir, force: bool = False, name: str = "out_dir"):
+    """Write a result atomically: the block writes into a new folder beside `out_dir`,
+    which is renamed to `out_dir` when the block ends without an exception (replacing an
+    earlier result only with `force`); on an exception the folder is removed. A crash or a
+    kill therefore leaves either the earlier state or the whole new result (and at worst a
+    hidden `.NAME.tmp-*` folder beside it), never a half-written result."""
+    out = check_out_dir(out_dir, force, name)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.tmp-{secrets.token_hex(4)}"
+    tmp.mkdir()
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    try:
+        _publish(tmp, out, force, name, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _publish(tmp: Path, out: Path, force: bool, name: str, shown) -> None:
+    check_out_dir(out, force, name)   # again: the folder may have changed meanwhile
+    if out.is_dir() and any(out.iterdir()):
+        old = out.parent / f".{out.name}.old-{secrets.token_hex(4)}"
+        os.rename(out, old)
+        os.rename(tmp, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, out)   # onto nothing, or onto an empty folder
+    _fsync_dir(out.parent)
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def save_result(res, out_dir, *, force: bool = False) -> None:
+    """Write DIR/result.json and DIR/trajectory.csv atomically (see result_dir)."""
+    with result_dir(out_dir, force) as tmp:
+        write_result_files(res, tmp)
+
+
+def write_result_files(res, out: Path) -> None:
+    """result.json and trajectory.csv of `res` into the existing folder `out`."""
+    out = Path(out)
+    doc = {
+        "planner": res.planner,
+        "seed": res.seed,
+        "status": res.status,
+        "feasible": bool(res.feasible),
+        "violations": _violation_dicts(res.violations),
+        "settings": res.settings,
+        "scenario": scenario_to_dict(res.scenario),
+        "objective": res.objective,
+        "metrics": res.metrics,
+        "runtime_s": res.runtime_s,
+        "world": res.world_source,
+        "message": res.message,
+        "history": res.history,
+        "raw": _raw_summary(getattr(res, "raw", None) or {}),
+        "smoothing": getattr(res, "smoothing", None) or {},
+    }
+    for key, value in getattr(res, "extra", {}).items():
+        doc[key] = value
+    (out / RESULT_FILE).write_text(json.dumps(_clean(doc), indent=2) + "\n")
+    n = res.uav.shape[0]
+    ctl = np.zeros((n, 5))
+    ctl[:-1] = res.controls
+    table = np.column_stack([np.arange(n) * res.scenario.dt, res.uav, res.ugv, ctl])
+    # %.17g round-trips doubles, so `agplan verify DIR` sees exactly the planned states.
+    np.savetxt(out / "trajectory.csv", table, delimiter=",", fmt="%.17g",
+               header=",".join(TRAJECTORY_COLUMNS), comments="")
+
+
+def load_result(out_dir):
+    """(result.json as a dict, UAV states (N+1, 7), UGV states (N+1, 5)). A folder that is
+    not a readable result raises ValueError saying which file and what is wrong with it."""
+    out = Path(out_dir)
+    if not out.is_dir():
+        raise ValueError(f"{out_dir}: no such folder" if not out.exists()
+                         else f"{out_dir}: not a folder")
+    for name in (RESULT_FILE, "trajectory.csv"):
+        if not (out / name).is_file():
+            raise ValueError(f"{out_dir}: no {name}; not an agplan result folder")
+    try:
+        doc = json.loads((out / RESULT_FILE).read_text())
+    except (UnicodeDecodeError, ValueError, RecursionError) as e:
+        raise ValueError(f"{out / RESULT_FILE}: not valid JSON ({type(e).__name__})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{out / RESULT_FILE}: must hold a JSON object, got {type(doc).__name__}")
+    path = out / "trajectory.csv"
+    try:
+        with open(path) as fh:
+            header = fh.readline().strip().split(",")
+        with warnings.catch_warnings():   # no rows is reported below, as an error
+            warnings.simplefilter("ignore", UserWarning)
+            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (UnicodeDecodeError, ValueError) as e:
+        raise ValueError(f"{path}: not a table of numbers ({type(e).__name__}: "
+                         f"{str(e)[:120]})") from None
+    col = {name: i for i, name in enumerate(header)}
+    missing = [c for c in STATE_COLUMNS if c not in col]
+    if missing:
+        raise ValueError(f"{path} lacks the columns {missing}")
+    if table.size == 0 or table.shape[1] != len(header):
+        raise ValueError(f"{path}: {table.shape[0]} rows of {table.shape[1] if table.ndim == 2 else 0} "
+                         f"values under a header of {len(header)} columns")
+    uav = table[:, [col[c] for c in STATE_COLUMNS[1:8]]]
+    ugv = table[:, [col[c] for c in STATE_COLUMNS[8:]]]
+    return doc, uav, ugv
+
+
+def load_world_for(doc: dict):
+    """The world a saved result was planned on."""
+    from ..world import World
+    from ..world import paper_world
+    src = doc.get("world") or {}
+    if not isinstance(src, dict):
+        raise ValueError(f"result.json: world must be an object, got {src!r}")
+    kind = src.get("kind", "builtin")
+    if kind == "npz" and isinstance(src.get("path"), str):
+        try:
+            return World.load(src["path"])
+        except FileNotFoundError:
+            raise ValueError(f"the result was planned on the world file {src['path']}, which "
+                             f"is no longer there; pass the world with --world FILE.npz "
+                             f"(Python: world=)") from None
+    if kind == "dem":
+        from .terrain import load_source
+        return load_source(src)
+    if kind == "builtin" and src.get("name", "paper") == "paper":
+        cell = src.get("cell_size", 2.0)
+        if isinstance(cell, bool) or not isinstance(cell, (int, float)):
+            raise ValueError(f"result.json: world.cell_size must be a number, got {cell!r}")
+        return paper_world(cell_size=float(cell))
+    raise ValueError(f"the result was planned on a world it does not record (world = {src!r}); "
+                     f"save that world (World.save) and pass it with --world FILE.npz "
+                     f"(Python: world=)")
