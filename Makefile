@@ -9,7 +9,7 @@ APT_PACKAGES := g++ cmake ninja-build libeigen3-dev libompl-dev libgtest-dev \
 SOURCES := $(shell find cpp baselines python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' -o -name '*.pyi' \) 2>/dev/null) CMakeLists.txt pyproject.toml
 JOBS ?= 2
 
-.PHONY: all deps venv demo test ctest pytest test-sanitize bench clean
+.PHONY: all deps venv demo test test-fast lint ctest pytest test-sanitize bench clean
 
 all: venv
 
@@ -39,7 +39,16 @@ ctest: deps
 pytest: venv
 	$(PY) -m pytest tests
 
-test: ctest pytest
+# The import layers and the judges' independence (pyproject.toml [tool.importlinter]),
+# checked on the sources in python/.
+lint: venv
+	PYTHONPATH=python $(VENV)/bin/lint-imports
+
+test: lint ctest pytest
+
+# The edit-test loop: everything but the tests marked slow (full paper-budget runs).
+test-fast: venv lint
+	$(PY) -m pytest tests -m 'not slow'
 
 # The core, the baselines and the module built with AddressSanitizer and
 # UndefinedBehaviorSanitizer; ctest and pytest run under them (python loads the ASan
