@@ -9,7 +9,7 @@ APT_PACKAGES := g++ cmake ninja-build libeigen3-dev libompl-dev libgtest-dev \
 SOURCES := $(shell find cpp baselines python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' -o -name '*.pyi' \) 2>/dev/null) CMakeLists.txt pyproject.toml
 JOBS ?= 2
 
-.PHONY: all deps venv demo test test-fast lint ctest pytest test-sanitize bench clean
+.PHONY: all deps venv demo test test-fast lint stubs ctest pytest test-sanitize bench clean
 
 all: venv
 
@@ -43,6 +43,11 @@ pytest: venv
 # checked on the sources in python/.
 lint: venv
 	PYTHONPATH=python $(VENV)/bin/lint-imports
+
+# The core's type stub, regenerated from the built module (tests/test_stubs.py fails while
+# the committed one differs).
+stubs: venv
+	$(PY) tools/stubgen.py
 
 test: lint ctest pytest
 

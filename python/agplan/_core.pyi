@@ -1,135 +1,1035 @@
-"""Type stubs of the private C++ extension (cpp/bindings)."""
-from typing import Optional, Sequence
-
-import numpy as np
-import numpy.typing as npt
-
-class Status:
-    solved: "Status"
-    timeout: "Status"
-    interrupted: "Status"
-    invalid_input: "Status"
-    no_solution: "Status"
-    name: str
-    value: int
-
-TERM_KEYS: tuple[str, ...]
-GRAVITY: float
-
-def status_name(status: Status) -> str: ...
-def has_plan(status: Status) -> bool: ...
-def kernel_isa() -> str: ...
-
+# Generated from the built agplan._core by pybind11-stubgen (make stubs); do not edit.
+# make test fails while it differs from a fresh generation (tools/stubgen.py --check).
+"""
+agplan planner core (C++17, Eigen)
+"""
+from __future__ import annotations
+import collections.abc
+import numpy
+import numpy.typing
+import typing
+__all__: list[str] = ['AstarResult', 'Encoding', 'GRAVITY', 'Limits', 'Margins', 'PlanOutput', 'Progress', 'PsoConfig', 'Route', 'RrtStarConfig', 'RrtStarOutput', 'RrtStarPlanner', 'Scenario', 'Status', 'SwarmPlanner', 'TERM_KEYS', 'Tolerances', 'TrackerConfig', 'Weights', 'World', 'astar_ugv', 'evaluate_fast', 'evaluate_states', 'evaluate_tracker_fast', 'has_plan', 'kernel_isa', 'simulate', 'simulate_tracker', 'status_name', 'tracker_box']
 class World:
-    def __init__(self, elevation: npt.NDArray[np.float64], drivable: npt.NDArray[np.bool_],
-                 cell_size: float, origin: tuple[float, float],
-                 nofly: Sequence[npt.NDArray[np.float64]]) -> None: ...
-    rows: int
-    cols: int
-    cell_size: float
-    edt: npt.NDArray[np.float64]
-    sdf: npt.NDArray[np.float64]
-    def height(self, x: float, y: float) -> float: ...
-    def clearance(self, x: float, y: float) -> float: ...
-    def nofly_distance(self, x: float, y: float) -> float: ...
-
-class Limits:
-    uav_v_max: float; ugv_v_max: float; uav_a_max: float; ugv_a_max: float
-    h_min_m: float; h_max_m: float; uav_clearance_m: float; ugv_clearance_m: float; link_max_m: float
-    uav_pitch_rate_max: float; uav_yaw_rate_max: float; uav_pitch_max: float
-    ugv_steer_max: float; ugv_steer_rate_max: float; wheelbase_m: float
-    ugv_lat_acc_max: float; uav_bank_max: float
-    def validate(self) -> None: ...
-    def control_box(self) -> list[float]: ...
-
-class Weights:
-    b1: float; b2: float; b3: float; b4: float; b5: float
-    def validate(self) -> None: ...
-
-class Margins:
-    band: float; clearance: float; nofly: float; link: float; lat: float; bank: float
-    @staticmethod
-    def zero() -> "Margins": ...
-    def validate(self) -> None: ...
-
-class Scenario:
-    start_uav: npt.NDArray[np.float64]; goal_uav: npt.NDArray[np.float64]
-    start_ugv: npt.NDArray[np.float64]; goal_ugv: npt.NDArray[np.float64]
-    heading_uav: float; heading_ugv: float; N: int; dt: float
-    speed_uav: float; pitch_uav: float; speed_ugv: float; steer_ugv: float
-    limits: Limits; weights: Weights; penalty_weight: float; terminal_weight: float
-    def validate(self) -> None: ...
-
-class Tolerances:
-    bound: float; substep: float; consistency: float; angle_consistency: float
-    start: float; start_state: float; goal: float; parked_speed: float; max_samples: int
-
-def simulate(world: World, scenario: Scenario, controls: npt.NDArray[np.float64],
-             margins: Margins = ...) -> dict: ...
-def evaluate_states(world: World, scenario: Scenario, uav: npt.NDArray[np.float64],
-                    ugv: npt.NDArray[np.float64], margins: Margins = ...) -> dict: ...
-def evaluate_fast(world: World, scenario: Scenario, controls: npt.NDArray[np.float64],
-                  margins: Margins) -> list[float]: ...
-
-class Progress:
-    def __init__(self) -> None: ...
-    def cancel(self) -> None: ...
-    cancelled: bool
-    iteration: int
-    best_cost: float
-
-class PsoConfig:
-    particles: int; iterations: int; c1: float; c2: float; w_max: float; w_min: float
-    adaptive_inertia: bool; w_fixed: float; velocity_clamp: float; threads: int; seed: int
-    exact_candidates: int
-    swarm_terms: bool  # also return each particle's personal-best terms
-    def validate(self) -> None: ...
-
-class PlanOutput:
-    status: Status
-    controls: npt.NDArray[np.float64]
-    best_cost: float
-    history: list[float]
-    # (n, len(TERM_KEYS)) reported terms of each particle's personal best, with
-    # PsoConfig.swarm_terms; (0, 0) otherwise.
-    swarm_terms: npt.NDArray[np.float64]
-    iterations: int
-    evaluations: int
-    runtime_s: float
-    message: str
-    profile: dict[str, float]
-
-class SwarmPlanner:
-    def __init__(self, config: PsoConfig) -> None: ...
-    name: str
-    def plan(self, world: World, scenario: Scenario, margins: Margins,
-             initial: Sequence[npt.NDArray[np.float64]] = ..., time_limit_s: float = ...,
-             progress: Optional[Progress] = ...) -> PlanOutput: ...
-
-class Route:
-    def __init__(self) -> None: ...
-    ds: float
-    x: list[float]; y: list[float]; tx: list[float]; ty: list[float]; v_limit: list[float]
-    width_left: list[float]; width_right: list[float]; ground: list[float]
-    uav_x: list[float]; uav_y: list[float]; uav_tx: list[float]; uav_ty: list[float]
-    uav_ratio: list[float]; uav_width_left: list[float]; uav_width_right: list[float]
+    """
+    Elevation grid, drivable mask and no-fly polygons with their distance fields (docs/discretisation.md).
+    """
+    def __init__(self, elevation: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], drivable: typing.Annotated[numpy.typing.ArrayLike, numpy.bool, "[m, n]"], cell_size: typing.SupportsFloat | typing.SupportsIndex, origin: tuple[typing.SupportsFloat | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex], nofly: collections.abc.Sequence[typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"]]) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def clearance(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        ...
+    def height(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        ...
+    def nofly_distance(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        ...
     @property
-    def length(self) -> float: ...
-    def __len__(self) -> int: ...
-    def validate(self) -> None: ...
-
+    def cell_size(self) -> float:
+        ...
+    @property
+    def cols(self) -> int:
+        ...
+    @property
+    def edt(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        distance (m) to the nearest non-drivable cell
+        """
+    @property
+    def rows(self) -> int:
+        ...
+    @property
+    def sdf(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        signed distance (m) to the no-fly zones
+        """
+class Limits:
+    def __init__(self) -> None:
+        ...
+    def control_box(self) -> typing.Annotated[list[float], "FixedSize(5)"]:
+        """
+        Half-widths of the search box of (a_uav, pitch_rate, yaw_rate, a_ugv, steer_rate).
+        """
+    def validate(self) -> None:
+        ...
+    @property
+    def h_max_m(self) -> float:
+        ...
+    @h_max_m.setter
+    def h_max_m(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def h_min_m(self) -> float:
+        ...
+    @h_min_m.setter
+    def h_min_m(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def link_max_m(self) -> float:
+        ...
+    @link_max_m.setter
+    def link_max_m(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_a_max(self) -> float:
+        ...
+    @uav_a_max.setter
+    def uav_a_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_bank_max(self) -> float:
+        ...
+    @uav_bank_max.setter
+    def uav_bank_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_clearance_m(self) -> float:
+        ...
+    @uav_clearance_m.setter
+    def uav_clearance_m(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_pitch_max(self) -> float:
+        ...
+    @uav_pitch_max.setter
+    def uav_pitch_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_pitch_rate_max(self) -> float:
+        ...
+    @uav_pitch_rate_max.setter
+    def uav_pitch_rate_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_v_max(self) -> float:
+        ...
+    @uav_v_max.setter
+    def uav_v_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_yaw_rate_max(self) -> float:
+        ...
+    @uav_yaw_rate_max.setter
+    def uav_yaw_rate_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ugv_a_max(self) -> float:
+        ...
+    @ugv_a_max.setter
+    def ugv_a_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ugv_clearance_m(self) -> float:
+        ...
+    @ugv_clearance_m.setter
+    def ugv_clearance_m(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ugv_lat_acc_max(self) -> float:
+        ...
+    @ugv_lat_acc_max.setter
+    def ugv_lat_acc_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ugv_steer_max(self) -> float:
+        ...
+    @ugv_steer_max.setter
+    def ugv_steer_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ugv_steer_rate_max(self) -> float:
+        ...
+    @ugv_steer_rate_max.setter
+    def ugv_steer_rate_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ugv_v_max(self) -> float:
+        ...
+    @ugv_v_max.setter
+    def ugv_v_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wheelbase_m(self) -> float:
+        ...
+    @wheelbase_m.setter
+    def wheelbase_m(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class Weights:
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def b1(self) -> float:
+        ...
+    @b1.setter
+    def b1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def b2(self) -> float:
+        ...
+    @b2.setter
+    def b2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def b3(self) -> float:
+        ...
+    @b3.setter
+    def b3(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def b4(self) -> float:
+        ...
+    @b4.setter
+    def b4(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def b5(self) -> float:
+        ...
+    @b5.setter
+    def b5(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class Margins:
+    @staticmethod
+    def zero() -> Margins:
+        ...
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def band(self) -> float:
+        ...
+    @band.setter
+    def band(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def bank(self) -> float:
+        ...
+    @bank.setter
+    def bank(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def clearance(self) -> float:
+        ...
+    @clearance.setter
+    def clearance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lat(self) -> float:
+        ...
+    @lat.setter
+    def lat(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def link(self) -> float:
+        ...
+    @link.setter
+    def link(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def nofly(self) -> float:
+        ...
+    @nofly.setter
+    def nofly(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class Scenario:
+    limits: Limits
+    weights: Weights
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def N(self) -> int:
+        ...
+    @N.setter
+    def N(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def dt(self) -> float:
+        ...
+    @dt.setter
+    def dt(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def goal_uav(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        ...
+    @goal_uav.setter
+    def goal_uav(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
+    @property
+    def goal_ugv(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        ...
+    @goal_ugv.setter
+    def goal_ugv(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]) -> None:
+        ...
+    @property
+    def heading_uav(self) -> float:
+        ...
+    @heading_uav.setter
+    def heading_uav(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def heading_ugv(self) -> float:
+        ...
+    @heading_ugv.setter
+    def heading_ugv(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def penalty_weight(self) -> float:
+        ...
+    @penalty_weight.setter
+    def penalty_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def pitch_uav(self) -> float:
+        ...
+    @pitch_uav.setter
+    def pitch_uav(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def speed_uav(self) -> float:
+        ...
+    @speed_uav.setter
+    def speed_uav(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def speed_ugv(self) -> float:
+        ...
+    @speed_ugv.setter
+    def speed_ugv(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def start_uav(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        ...
+    @start_uav.setter
+    def start_uav(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
+    @property
+    def start_ugv(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        ...
+    @start_ugv.setter
+    def start_ugv(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]) -> None:
+        ...
+    @property
+    def steer_ugv(self) -> float:
+        ...
+    @steer_ugv.setter
+    def steer_ugv(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def terminal_weight(self) -> float:
+        ...
+    @terminal_weight.setter
+    def terminal_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class Tolerances:
+    def __init__(self) -> None:
+        ...
+    @property
+    def angle_consistency(self) -> float:
+        ...
+    @property
+    def bound(self) -> float:
+        ...
+    @property
+    def consistency(self) -> float:
+        ...
+    @property
+    def goal(self) -> float:
+        ...
+    @property
+    def max_samples(self) -> int:
+        ...
+    @property
+    def parked_speed(self) -> float:
+        ...
+    @property
+    def start(self) -> float:
+        ...
+    @property
+    def start_state(self) -> float:
+        ...
+    @property
+    def substep(self) -> float:
+        ...
+class Route:
+    """
+    A scenario's route, sampled every ds metres (docs/tracker.md).
+    """
+    def __init__(self) -> None:
+        ...
+    def __len__(self) -> int:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def ds(self) -> float:
+        ...
+    @ds.setter
+    def ds(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ground(self) -> list[float]:
+        ...
+    @ground.setter
+    def ground(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def length(self) -> float:
+        ...
+    @property
+    def tx(self) -> list[float]:
+        ...
+    @tx.setter
+    def tx(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def ty(self) -> list[float]:
+        ...
+    @ty.setter
+    def ty(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def uav_ratio(self) -> list[float]:
+        ...
+    @uav_ratio.setter
+    def uav_ratio(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def uav_tx(self) -> list[float]:
+        ...
+    @uav_tx.setter
+    def uav_tx(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def uav_ty(self) -> list[float]:
+        ...
+    @uav_ty.setter
+    def uav_ty(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def uav_width_left(self) -> list[float]:
+        ...
+    @uav_width_left.setter
+    def uav_width_left(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def uav_width_right(self) -> list[float]:
+        ...
+    @uav_width_right.setter
+    def uav_width_right(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def uav_x(self) -> list[float]:
+        ...
+    @uav_x.setter
+    def uav_x(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def uav_y(self) -> list[float]:
+        ...
+    @uav_y.setter
+    def uav_y(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def v_limit(self) -> list[float]:
+        ...
+    @v_limit.setter
+    def v_limit(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def width_left(self) -> list[float]:
+        ...
+    @width_left.setter
+    def width_left(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def width_right(self) -> list[float]:
+        ...
+    @width_right.setter
+    def width_right(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def x(self) -> list[float]:
+        ...
+    @x.setter
+    def x(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def y(self) -> list[float]:
+        ...
+    @y.setter
+    def y(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
 class TrackerConfig:
-    def __init__(self) -> None: ...
-    knots: int; lead_max: float; offset_max: float; speed_min: float; speed_max: float
-    accel_fraction: float; stop_brake: float; uav_stop_brake: float; lat_fraction: float
-    bank_fraction: float; speed_gain: float; uav_gain: float; yaw_gain: float
-    climb_gain: float; lost_clearance: float
-    def validate(self) -> None: ...
-
-def tracker_box(config: TrackerConfig, limits: Limits,
-                margins: Margins) -> tuple[list[float], list[float]]: ...
-def simulate_tracker(world: World, scenario: Scenario, route: Route, config: TrackerConfig,
-                     knots: npt.NDArray[np.float64], margins: Margins = ...) -> dict: ...
-def evaluate_tracker_fast(world: World, scenario: Scenario, route: Route,
-                          config: TrackerConfig, knots: npt.NDArray[np.float64],
-                          margins: Margins, stop_early: bool = ...) -> list[float]: ...
+    """
+    Knots and gains of the tracker encoding.
+    """
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def accel_fraction(self) -> float:
+        ...
+    @accel_fraction.setter
+    def accel_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def bank_fraction(self) -> float:
+        ...
+    @bank_fraction.setter
+    def bank_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def climb_gain(self) -> float:
+        ...
+    @climb_gain.setter
+    def climb_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def knots(self) -> int:
+        ...
+    @knots.setter
+    def knots(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lat_fraction(self) -> float:
+        ...
+    @lat_fraction.setter
+    def lat_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lead_max(self) -> float:
+        ...
+    @lead_max.setter
+    def lead_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lost_clearance(self) -> float:
+        ...
+    @lost_clearance.setter
+    def lost_clearance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def offset_max(self) -> float:
+        ...
+    @offset_max.setter
+    def offset_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def speed_gain(self) -> float:
+        ...
+    @speed_gain.setter
+    def speed_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def speed_max(self) -> float:
+        ...
+    @speed_max.setter
+    def speed_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def speed_min(self) -> float:
+        ...
+    @speed_min.setter
+    def speed_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stop_brake(self) -> float:
+        ...
+    @stop_brake.setter
+    def stop_brake(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_gain(self) -> float:
+        ...
+    @uav_gain.setter
+    def uav_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_stop_brake(self) -> float:
+        ...
+    @uav_stop_brake.setter
+    def uav_stop_brake(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def yaw_gain(self) -> float:
+        ...
+    @yaw_gain.setter
+    def yaw_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class Status:
+    """
+    How a planner run ended (feasibility is the verifier's).
+    
+    Members:
+    
+      solved
+    
+      timeout
+    
+      interrupted
+    
+      invalid_input
+    
+      no_solution
+    """
+    __members__: typing.ClassVar[dict[str, Status]]
+    interrupted: typing.ClassVar[Status]
+    invalid_input: typing.ClassVar[Status]
+    no_solution: typing.ClassVar[Status]
+    solved: typing.ClassVar[Status]
+    timeout: typing.ClassVar[Status]
+    @typing.overload
+    def __eq__(self, other: Status) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Status) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Progress:
+    """
+    Cancel flag and progress counters shared with a run.
+    """
+    def __init__(self) -> None:
+        ...
+    def cancel(self) -> None:
+        ...
+    @property
+    def best_cost(self) -> float:
+        ...
+    @property
+    def cancelled(self) -> bool:
+        ...
+    @property
+    def iteration(self) -> int:
+        ...
+class Encoding:
+    """
+    What a swarm particle is: per-step controls or tracker knots.
+    
+    Members:
+    
+      controls
+    
+      tracker
+    """
+    __members__: typing.ClassVar[dict[str, Encoding]]
+    controls: typing.ClassVar[Encoding]
+    tracker: typing.ClassVar[Encoding]
+    @typing.overload
+    def __eq__(self, other: Encoding) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Encoding) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class PsoConfig:
+    adaptive_inertia: bool
+    encoding: Encoding
+    swarm_terms: bool
+    tracker: TrackerConfig
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def c1(self) -> float:
+        ...
+    @c1.setter
+    def c1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def c2(self) -> float:
+        ...
+    @c2.setter
+    def c2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def exact_candidates(self) -> int:
+        ...
+    @exact_candidates.setter
+    def exact_candidates(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def iterations(self) -> int:
+        ...
+    @iterations.setter
+    def iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def particles(self) -> int:
+        ...
+    @particles.setter
+    def particles(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def seed(self) -> int:
+        ...
+    @seed.setter
+    def seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def threads(self) -> int:
+        ...
+    @threads.setter
+    def threads(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_clamp(self) -> float:
+        ...
+    @velocity_clamp.setter
+    def velocity_clamp(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def w_fixed(self) -> float:
+        ...
+    @w_fixed.setter
+    def w_fixed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def w_max(self) -> float:
+        ...
+    @w_max.setter
+    def w_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def w_min(self) -> float:
+        ...
+    @w_min.setter
+    def w_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class PlanOutput:
+    def __repr__(self) -> str:
+        ...
+    @property
+    def best_cost(self) -> float:
+        ...
+    @property
+    def controls(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+    @property
+    def evaluations(self) -> int:
+        ...
+    @property
+    def history(self) -> list[float]:
+        ...
+    @property
+    def iterations(self) -> int:
+        ...
+    @property
+    def knots(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def profile(self) -> dict:
+        ...
+    @property
+    def runtime_s(self) -> float:
+        ...
+    @property
+    def status(self) -> Status:
+        ...
+    @property
+    def swarm_terms(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+class SwarmPlanner:
+    """
+    AIWPSO, or standard PSO with adaptive_inertia=False.
+    """
+    def __init__(self, config: PsoConfig) -> None:
+        ...
+    def plan(self, world: World, scenario: Scenario, margins: Margins, initial: collections.abc.Sequence[typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"]] = [], time_limit_s: typing.SupportsFloat | typing.SupportsIndex = ..., progress: Progress = None, route: Route = None) -> PlanOutput:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+class AstarResult:
+    """
+    A cell path of the UGV's A* (metres).
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def expanded(self) -> int:
+        ...
+    @property
+    def length_m(self) -> float:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def path(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (k, 2) cell centres, start to goal
+        """
+    @property
+    def status(self) -> Status:
+        ...
+class RrtStarConfig:
+    """
+    Settings of the RRT* baseline (per stage).
+    """
+    ugv_only: bool
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def dt(self) -> float:
+        ...
+    @dt.setter
+    def dt(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def goal_bias(self) -> float:
+        ...
+    @goal_bias.setter
+    def goal_bias(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def goal_tolerance(self) -> float:
+        ...
+    @goal_tolerance.setter
+    def goal_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def iterations(self) -> int:
+        ...
+    @iterations.setter
+    def iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def k_pitch(self) -> float:
+        ...
+    @k_pitch.setter
+    def k_pitch(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def k_speed(self) -> float:
+        ...
+    @k_speed.setter
+    def k_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def k_steer(self) -> float:
+        ...
+    @k_steer.setter
+    def k_steer(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def land_heading_tolerance(self) -> float:
+        ...
+    @land_heading_tolerance.setter
+    def land_heading_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def land_tolerance(self) -> float:
+        ...
+    @land_tolerance.setter
+    def land_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        ...
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def range(self) -> float:
+        ...
+    @range.setter
+    def range(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def seed(self) -> int:
+        ...
+    @seed.setter
+    def seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def steps_per_edge(self) -> int:
+        ...
+    @steps_per_edge.setter
+    def steps_per_edge(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def time_limit_s(self) -> float:
+        ...
+    @time_limit_s.setter
+    def time_limit_s(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def uav_speed(self) -> float:
+        ...
+    @uav_speed.setter
+    def uav_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ugv_speed(self) -> float:
+        ...
+    @ugv_speed.setter
+    def ugv_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class RrtStarOutput:
+    def __repr__(self) -> str:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def runtime_s(self) -> float:
+        ...
+    @property
+    def status(self) -> Status:
+        ...
+    @property
+    def uav(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+    @property
+    def uav_history(self) -> list[float]:
+        ...
+    @property
+    def uav_iterations(self) -> int:
+        ...
+    @property
+    def uav_length(self) -> float:
+        ...
+    @property
+    def uav_nodes(self) -> int:
+        ...
+    @property
+    def uav_path(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+    @property
+    def uav_runtime_s(self) -> float:
+        ...
+    @property
+    def ugv(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+    @property
+    def ugv_history(self) -> list[float]:
+        ...
+    @property
+    def ugv_iterations(self) -> int:
+        ...
+    @property
+    def ugv_length(self) -> float:
+        ...
+    @property
+    def ugv_nodes(self) -> int:
+        ...
+    @property
+    def ugv_path(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+    @property
+    def ugv_runtime_s(self) -> float:
+        ...
+class RrtStarPlanner:
+    """
+    RRT* on OMPL: the UGV, then the UAV.
+    """
+    def __init__(self, config: RrtStarConfig) -> None:
+        ...
+    def plan(self, world: World, scenario: Scenario, margins: Margins, time_limit_s: typing.SupportsFloat | typing.SupportsIndex = ..., progress: Progress = None) -> RrtStarOutput:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+def astar_ugv(world: World, start: tuple[typing.SupportsFloat | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex], goal: tuple[typing.SupportsFloat | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex], clearance: typing.SupportsFloat | typing.SupportsIndex) -> AstarResult:
+    """
+    8-connected A* for the UGV over drivable cells with EDT >= clearance (m); octile heuristic. status no_solution when the goal is cut off, invalid_input (with a message) for a start or goal off the map or off such a cell.
+    """
+def evaluate_fast(world: World, scenario: Scenario, controls: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], margins: Margins) -> list[float]:
+    """
+    F of n sequences stacked as (n*N) x 5, by the optimiser's float kernel.
+    """
+def evaluate_states(world: World, scenario: Scenario, uav: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], ugv: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], margins: Margins = ...) -> dict:
+    """
+    The reported objective of finished states (N+1 x 7, N+1 x 5): controls by finite differences, terms, and the excess per verifier check.
+    """
+def evaluate_tracker_fast(world: World, scenario: Scenario, route: Route, config: TrackerConfig, knots: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], margins: Margins, stop_early: bool = True) -> list[float]:
+    """
+    F of n knot sets stacked as (n*K) x 5, by the swarm's float tracker rollout (stop_early=False: every step of the horizon integrated).
+    """
+def has_plan(arg0: Status) -> bool:
+    ...
+def kernel_isa() -> str:
+    """
+    The vectorised kernel variant chosen for this CPU.
+    """
+def simulate(world: World, scenario: Scenario, controls: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], margins: Margins = ...) -> dict:
+    """
+    Exact (double) rollout of N x 5 controls: states, effective controls, the reported terms (penalty as the verifier measures it), the optimiser's terms and the excess per check.
+    """
+def simulate_tracker(world: World, scenario: Scenario, route: Route, config: TrackerConfig, knots: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], margins: Margins = ...) -> dict:
+    """
+    Exact (double) rollout of K x 5 knots through the tracker: states, controls, terms.
+    """
+def status_name(arg0: Status) -> str:
+    ...
+def tracker_box(config: TrackerConfig, limits: Limits, margins: Margins) -> tuple[typing.Annotated[list[float], "FixedSize(5)"], typing.Annotated[list[float], "FixedSize(5)"]]:
+    """
+    (lo, hi) of each tracker channel: UGV speed, UGV offset, UAV lead, UAV offset, UAV height.
+    """
+GRAVITY: float = 9.81
+TERM_KEYS: tuple = ('F', 'F_plain_sum', 'F_UAV_H', 'F_UAV_E', 'F_UAV_D', 'F_UGV_E', 'F_UGV_D', 'punish_uav', 'punish_ugv', 'punish_constraints')
