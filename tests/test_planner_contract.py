@@ -1,7 +1,8 @@
 """The contract every registered planner keeps (cf. OMPL's PlannerTest): repeatable with a
 seed, prompt on a tiny budget, honest on a world where the goal is cut off, and a best-cost
-history that never increases. New planners join by registering themselves; CONTRACT lets a
-planner registered elsewhere run the same checks."""
+history that never increases and ends at the returned plan's cost. New planners join by
+registering themselves; CONTRACT (and HISTORY_END) let a planner registered elsewhere run
+the same checks."""
 import time
 
 import numpy as np
@@ -51,11 +52,28 @@ def check_same_seed_same_result(name, world):
     np.testing.assert_array_equal(a.ugv, b.ugv)
 
 
-def check_best_cost_never_increases(name, world):
+def _exact_f(res, world) -> float:
+    return res.raw["objective"]["F"]
+
+
+# What a planner's history ends at, when it is not the returned (raw) plan's exact F: the
+# planner's own measure of the plan it returns. A planner registered elsewhere adds its own.
+HISTORY_END = {
+    "apso": lambda res, world: sum(s["best_cost"] for s in res.extra["apso"]["segments"]),
+    "rrtstar": lambda res, world: res.extra["ugv_path_length_m"],
+}
+
+
+def check_history_ends_at_the_returned_plans_cost(name, world):
+    """The best-cost history is finite, never increases, and its last entry is the cost of
+    the plan returned (not of some other plan the search saw, nor a stale value)."""
     res = agplan.plan(experiment(1), world, planner=name, seed=3, **tiny(name))
-    h = np.asarray(res.history)
-    assert h.size >= 1
+    assert res.status != "no_solution", "a plan whose cost to compare"
+    h = np.asarray(res.history, dtype=float)
+    assert h.size >= 1 and np.all(np.isfinite(h)), h
     assert np.all(np.diff(h) <= 0), h
+    want = HISTORY_END.get(name, _exact_f)(res, world)
+    assert h[-1] == pytest.approx(want, rel=1e-9), (h[-1], want)
     assert_penalty_is_the_verifiers_verdict(res)
 
 
@@ -94,7 +112,8 @@ def check_controls_reproduce_states(name, world):
 
 
 # (check, the fixture that gives its world)
-CONTRACT = [(check_same_seed_same_result, "world"), (check_best_cost_never_increases, "world"),
+CONTRACT = [(check_same_seed_same_result, "world"),
+            (check_history_ends_at_the_returned_plans_cost, "world"),
             (check_tiny_time_budget_returns_promptly_with_a_status, "world"),
             (check_controls_reproduce_states, "world"),
             (check_goal_cut_off_is_never_claimed_feasible, "cut_world")]

@@ -154,51 +154,79 @@ def _compare(world, sc, uav, ugv):
 
 # --------------------------------------------------------------------------- properties
 
-@settings(max_examples=examples(60))
-@given(case=worlds(), data=st.data())
-def test_verifier_agrees_with_brute_force(case, data):
-    world, sc = case
-    from agplan.planners.guided import resolve_headings
-    sc = resolve_headings(world, sc)
-    try:
-        gp = guided_plan(world, sc)
-    except ValueError:
-        event("no guided plan")
-        return
-    uav, ugv = gp.uav.copy(), gp.ugv.copy()
-    found, _ = _compare(world, sc, uav, ugv)          # the tracked plan as it is
-    event(f"tracked plan feasible: {not found}")
-    # Then damaged: states pushed, speeds and angles changed, at a few steps.
-    for _ in range(data.draw(st.integers(1, 4))):
-        i = data.draw(st.integers(1, sc.N))
-        what = data.draw(st.sampled_from(["uav_xy", "uav_z", "ugv_xy", "uav_v", "ugv_v",
-                                          "yaw", "heading", "pitch", "steer"]))
-        d = data.draw(st.floats(-30.0, 30.0))
-        col = {"uav_xy": (uav, [0, 1]), "uav_z": (uav, [2]), "ugv_xy": (ugv, [0, 1]),
-               "uav_v": (uav, [3]), "ugv_v": (ugv, [2]), "yaw": (uav, [6]),
-               "heading": (ugv, [3]), "pitch": (uav, [5]), "steer": (ugv, [4])}[what]
-        scale = 0.05 if what in ("yaw", "heading", "pitch", "steer") else 1.0
-        col[0][i, col[1]] += d * scale
-    found, brute = _compare(world, sc, uav, ugv)
-    event(f"damaged plan: {len(found)} codes from the verifier, {len(brute)} by brute force")
+# The share of drawn cases a property must actually exercise (a guided plan to judge, a
+# feasible result to check everywhere): a property that returns early on every case
+# would pass having checked nothing.
+MIN_PLANNED_SHARE = 0.8     # 55 of 61 today
+MIN_FEASIBLE_SHARE = 0.5    # 6 of 6 today
 
 
-@settings(max_examples=examples(6))
-@given(case=worlds(), seed=st.integers(0, 2**32))
-def test_feasible_results_hold_everywhere_and_replay(case, seed):
-    world, sc = case
-    runs = [agplan.plan(sc, world, particles=16, iterations=4, seed=seed, threads=t,
-                        progress=False) for t in (1, 2)]
-    a, b = runs
-    # The same seed: the same bits whatever the number of threads.
-    assert np.array_equal(a.uav, b.uav) and np.array_equal(a.ugv, b.ugv)
-    assert np.array_equal(a.controls, b.controls) and a.objective == b.objective
-    # The controls, integrated from the scenario's start, give the states.
-    rollout = _core.simulate(planners.core_world(world), planners.core_scenario(a.scenario),
-                             np.ascontiguousarray(a.controls), _core.Margins.zero())
-    assert np.abs(np.asarray(rollout["uav"])[:, :3] - a.uav[:, :3]).max() < 1e-6
-    assert np.abs(np.asarray(rollout["ugv"])[:, :2] - a.ugv[:, :2]).max() < 1e-6
-    event(f"feasible: {a.feasible}")
-    if a.feasible:
-        brute = brute_force(world, a.scenario, a.uav, a.ugv)
-        assert not {c: e for c, e in brute.items() if e > CHECKED[c] + 1e-6}, brute
+def _tally():
+    """A counter of the cases a property exercised, and how many it ran in all."""
+    return {"ran": 0, "exercised": 0}
+
+
+def test_verifier_agrees_with_brute_force():
+    tally = _tally()
+
+    @settings(max_examples=examples(60))
+    @given(case=worlds(), data=st.data())
+    def check(case, data):
+        tally["ran"] += 1
+        world, sc = case
+        from agplan.planners.guided import resolve_headings
+        sc = resolve_headings(world, sc)
+        try:
+            gp = guided_plan(world, sc)
+        except ValueError:
+            event("no guided plan")
+            return
+        tally["exercised"] += 1
+        uav, ugv = gp.uav.copy(), gp.ugv.copy()
+        found, _ = _compare(world, sc, uav, ugv)          # the tracked plan as it is
+        event(f"tracked plan feasible: {not found}")
+        # Then damaged: states pushed, speeds and angles changed, at a few steps.
+        for _ in range(data.draw(st.integers(1, 4))):
+            i = data.draw(st.integers(1, sc.N))
+            what = data.draw(st.sampled_from(["uav_xy", "uav_z", "ugv_xy", "uav_v", "ugv_v",
+                                              "yaw", "heading", "pitch", "steer"]))
+            d = data.draw(st.floats(-30.0, 30.0))
+            col = {"uav_xy": (uav, [0, 1]), "uav_z": (uav, [2]), "ugv_xy": (ugv, [0, 1]),
+                   "uav_v": (uav, [3]), "ugv_v": (ugv, [2]), "yaw": (uav, [6]),
+                   "heading": (ugv, [3]), "pitch": (uav, [5]), "steer": (ugv, [4])}[what]
+            scale = 0.05 if what in ("yaw", "heading", "pitch", "steer") else 1.0
+            col[0][i, col[1]] += d * scale
+        found, brute = _compare(world, sc, uav, ugv)
+        event(f"damaged plan: {len(found)} codes from the verifier, {len(brute)} by brute force")
+
+    check()
+    assert tally["exercised"] >= MIN_PLANNED_SHARE * tally["ran"] > 0, tally
+
+
+def test_feasible_results_hold_everywhere_and_replay():
+    tally = _tally()
+
+    @settings(max_examples=examples(6))
+    @given(case=worlds(), seed=st.integers(0, 2**32))
+    def check(case, seed):
+        tally["ran"] += 1
+        world, sc = case
+        runs = [agplan.plan(sc, world, particles=16, iterations=4, seed=seed, threads=t,
+                            progress=False) for t in (1, 2)]
+        a, b = runs
+        # The same seed: the same bits whatever the number of threads.
+        assert np.array_equal(a.uav, b.uav) and np.array_equal(a.ugv, b.ugv)
+        assert np.array_equal(a.controls, b.controls) and a.objective == b.objective
+        # The controls, integrated from the scenario's start, give the states.
+        rollout = _core.simulate(planners.core_world(world), planners.core_scenario(a.scenario),
+                                 np.ascontiguousarray(a.controls), _core.Margins.zero())
+        assert np.abs(np.asarray(rollout["uav"])[:, :3] - a.uav[:, :3]).max() < 1e-6
+        assert np.abs(np.asarray(rollout["ugv"])[:, :2] - a.ugv[:, :2]).max() < 1e-6
+        event(f"feasible: {a.feasible}")
+        if a.feasible:
+            tally["exercised"] += 1
+            brute = brute_force(world, a.scenario, a.uav, a.ugv)
+            assert not {c: e for c, e in brute.items() if e > CHECKED[c] + 1e-6}, brute
+
+    check()
+    assert tally["exercised"] >= MIN_FEASIBLE_SHARE * tally["ran"] > 0, tally

@@ -12,7 +12,7 @@ import agplan
 from agplan import _core, planners
 from agplan.model import core_margins, core_scenario, core_world
 from agplan.model.reference import control_box
-from test_planner_contract import CONTRACT
+from test_planner_contract import CONTRACT, HISTORY_END
 
 NAME = "random_search"
 
@@ -53,8 +53,18 @@ def random_search(ctx: planners.PlanContext) -> planners.RawPlan:
 @pytest.fixture(scope="module", autouse=True)
 def registered():
     planners.register(NAME, random_search)
+    HISTORY_END[NAME] = float_cost
     yield
     planners.unregister(NAME)
+    del HISTORY_END[NAME]
+
+
+def float_cost(res, world) -> float:
+    """What this planner's history measures: the core's float F, with the run's margins, of
+    the controls it returns."""
+    margins = core_margins(agplan.Margins(**res.settings["margins"]))
+    return float(_core.evaluate_fast(core_world(world), core_scenario(res.scenario),
+                                     np.asarray(res.raw["controls"]), margins)[0])
 
 
 def test_it_is_listed_and_plans(world):
