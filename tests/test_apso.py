@@ -9,6 +9,7 @@ from agplan import planners
 pytestmark = pytest.mark.skipif("apso" not in planners.names(), reason="built without A*")
 
 
+@pytest.mark.slow
 def test_tracker_segments_give_a_feasible_plan_on_experiment_1(world):
     res = agplan.plan(agplan.experiment(1), world, planner="apso", seed=1, particles=30,
                       iterations=30, progress=False)
@@ -25,6 +26,7 @@ def test_tracker_segments_give_a_feasible_plan_on_experiment_1(world):
     assert np.all(np.diff(res.history) <= 0)
 
 
+@pytest.mark.slow
 def test_per_step_encoding_is_an_option(world):
     res = agplan.plan(agplan.experiment(1), world, planner="apso", seed=1, particles=12,
                       iterations=3, progress=False, options={"encoding": "controls"})

@@ -26,6 +26,7 @@ def planned(tmp_path_factory):
     return code, out
 
 
+@pytest.mark.slow
 def test_plan_writes_the_contract_files(planned):
     code, out = planned
     assert code == 0
@@ -45,6 +46,7 @@ def test_plan_writes_the_contract_files(planned):
     assert table.shape[0] == 501 and table[0, 0] == 0.0
 
 
+@pytest.mark.slow
 def test_verify_accepts_and_rejects(planned, tmp_path, capsys):
     _, out = planned
     assert main(["verify", str(out)]) == 0
@@ -71,6 +73,7 @@ def test_world_save_has_the_npz_keys(tmp_path):
         assert z["drivable"].dtype == bool and z["elevation"].shape == z["drivable"].shape
 
 
+@pytest.mark.slow
 def test_plan_on_a_saved_world(tmp_path):
     path = tmp_path / "w.npz"
     main(["world", "--save", str(path)])

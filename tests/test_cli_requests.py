@@ -55,6 +55,7 @@ def test_out_with_foreign_files_is_refused(tmp_path, capsys, no_planning):
     assert sorted(p.name for p in d.iterdir()) == ["a.jpg"]
 
 
+@pytest.mark.slow
 def test_earlier_result_is_replaced_only_with_force(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["plan", "--out", str(out)] + TINY) == 0
@@ -76,6 +77,7 @@ def test_empty_existing_folder_is_used(tmp_path):
     assert {"result.json", "trajectory.csv"} <= {p.name for p in out.iterdir()}
 
 
+@pytest.mark.slow
 def test_a_failed_write_leaves_no_half_result(tmp_path, monkeypatch):
     import agplan.report.results as results
     out = tmp_path / "run"
@@ -116,6 +118,7 @@ def test_start_equal_to_goal_stands_still(world):
         assert res.metrics["heading_change_ugv_rad"] == 0 == res.metrics["heading_change_uav_rad"]
 
 
+@pytest.mark.slow
 def test_start_equal_to_goal_on_the_command_line(tmp_path):
     out = tmp_path / "still"
     assert main(["plan", "--start", "515,75,15", "--goal", "515,75,15", "--out", str(out),
@@ -146,6 +149,7 @@ def test_band_error_gives_the_z_range(world):
         validate_problem(world, Scenario.from_points((x, y, 3.0), EXPERIMENTS[1][1]))
 
 
+@pytest.mark.slow
 def test_world_info_and_nearest(capsys):
     assert main(["world", "--info"]) == 0
     out = capsys.readouterr().out
@@ -179,6 +183,7 @@ def test_world_flag_errors_name_the_flag(tmp_path, capsys, no_planning):
     assert "--world" in err and "no such file" in err and "Errno" not in err
 
 
+@pytest.mark.slow
 def test_plot_with_world_flag(tmp_path, world, capsys):
     from agplan.report.plots import plot_run
     w = agplan.World(world.elevation, world.drivable, world.cell_size, world.origin, world.nofly)

@@ -151,6 +151,7 @@ def _readers(d, world):
         pass
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(150))
 @given(data=st.data())
 def test_fuzz_result_json(data, tmp_path_factory):
@@ -187,6 +188,7 @@ class _Planned(Exception):
     """plan() was reached: the arguments were accepted."""
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(300))
 @given(data=st.data())
 def test_fuzz_cli_arguments(data, tmp_path_factory, monkeypatch, capsys):

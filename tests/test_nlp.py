@@ -179,6 +179,7 @@ def test_ipopt_plans_a_verified_plan_cheaper_than_its_start(valley):
     assert res.settings["hessian"] == "limited-memory"
 
 
+@pytest.mark.slow
 def test_polish_keeps_only_a_verified_cheaper_plan(valley):
     sc = _valley_scenario()
     base = agplan.plan(sc, valley, particles=10, iterations=3, seed=1, progress=False, smooth=False)

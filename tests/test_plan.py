@@ -11,6 +11,7 @@ from agplan.scenario import Limits, Scenario, Weights, experiment
 SMALL = dict(particles=40, iterations=15)
 
 
+@pytest.mark.slow
 def test_guided_plan_is_feasible_and_reaches_the_goal(world):
     res = agplan.plan(experiment(1), world, seed=3, **SMALL)
     assert res.status == "solved"
@@ -27,6 +28,7 @@ def test_guided_plan_is_feasible_and_reaches_the_goal(world):
         res.objective[k] for k in ("F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")))
 
 
+@pytest.mark.slow
 def test_same_seed_same_result_on_one_and_two_threads(world):
     a = agplan.plan(experiment(2), world, seed=11, threads=1, **SMALL)
     b = agplan.plan(experiment(2), world, seed=11, threads=2, **SMALL)
@@ -34,6 +36,7 @@ def test_same_seed_same_result_on_one_and_two_threads(world):
     np.testing.assert_array_equal(a.history, b.history)
 
 
+@pytest.mark.slow
 def test_unseeded_run_records_its_seed(world):
     res = agplan.plan(experiment(1), world, particles=8, iterations=2)
     again = agplan.plan(experiment(1), world, particles=8, iterations=2, seed=res.seed)
@@ -58,6 +61,7 @@ def test_papers_random_initialisation_is_reported_infeasible(world):
     assert "ugv_goal" in codes or "uav_goal" in codes
 
 
+@pytest.mark.slow
 def test_other_road_points(world):
     # Two road points that are not an experiment's: from Experiment 2's start to
     # Experiment 4's goal.

@@ -119,8 +119,20 @@ CONTRACT = [(check_same_seed_same_result, "world"),
             (check_goal_cut_off_is_never_claimed_feasible, "cut_world")]
 
 
-@pytest.mark.parametrize("check,world_fixture", CONTRACT, ids=[c.__name__[6:] for c, _ in CONTRACT])
-@pytest.mark.parametrize("name", planners.names())
+# Marked slow (left out of make test-fast): the planners whose tiny budget still takes
+# seconds, and the check that plans twice.
+SLOW_PLANNERS = ("rrtstar", "ipopt")
+SLOW_CHECKS = (check_same_seed_same_result,)
+
+
+def _slow_if(slow: bool):
+    return (pytest.mark.slow,) if slow else ()
+
+
+@pytest.mark.parametrize("check,world_fixture", [
+    pytest.param(c, w, id=c.__name__[6:], marks=_slow_if(c in SLOW_CHECKS)) for c, w in CONTRACT])
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=_slow_if(n in SLOW_PLANNERS)) for n in planners.names()])
 def test_contract(request, name, check, world_fixture):
     check(name, request.getfixturevalue(world_fixture))
 

@@ -89,6 +89,7 @@ def plotted(tmp_path_factory):
     return run_dir, plot_run(run_dir, formats=("png", "svg"))
 
 
+@pytest.mark.slow
 def test_plot_run_writes_every_figure_as_a_valid_png(plotted):
     run_dir, paths = plotted
     pngs = [p for p in paths if p.suffix == ".png"]
@@ -100,6 +101,7 @@ def test_plot_run_writes_every_figure_as_a_valid_png(plotted):
         assert 500 <= w <= 4000 and 300 <= h <= 4000, (p.name, w, h)
 
 
+@pytest.mark.slow
 def test_pngs_are_not_blank(plotted):
     import matplotlib.image as mimg
     for p in plotted[1]:
@@ -125,6 +127,7 @@ def test_other_formats_and_html(plotted):
         assert "cdn.plot.ly" not in text.split("<body>")[0]   # the library is inlined
 
 
+@pytest.mark.slow
 def test_degenerate_history_and_infeasible_run(tmp_path):
     """An empty history and an infeasible run still draw; so does a flat history."""
     import matplotlib.pyplot as plt

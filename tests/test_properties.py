@@ -9,6 +9,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import event, given, settings, strategies as st
 
 import agplan
@@ -166,6 +167,7 @@ def _tally():
     return {"ran": 0, "exercised": 0}
 
 
+@pytest.mark.slow
 def test_verifier_agrees_with_brute_force():
     tally = _tally()
 
@@ -203,6 +205,7 @@ def test_verifier_agrees_with_brute_force():
     assert tally["exercised"] >= MIN_PLANNED_SHARE * tally["ran"] > 0, tally
 
 
+@pytest.mark.slow
 def test_feasible_results_hold_everywhere_and_replay():
     tally = _tally()
 

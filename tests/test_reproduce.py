@@ -65,6 +65,7 @@ def test_pareto_mask_matches_brute_force(rng):
                 assert mask[i] == (not dominated), (p, i)
 
 
+@pytest.mark.slow
 def test_swarm_terms_are_every_particles_terms_and_change_nothing(world):
     sc = agplan.experiment(1)
     kw = dict(particles=10, iterations=3, seed=4, progress=False, smooth=False)
@@ -98,6 +99,7 @@ def _fingerprint(runs: Path, jobs):
     return out
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_local_executors_numbers(tmp_path):
     distributed = pytest.importorskip("distributed")
     jobs = [Job(1, "aiwpso", s, enc, "guided", 4, TINY.particles, TINY.iterations,
@@ -137,6 +139,7 @@ def test_bad_out_is_refused(tmp_path, capsys):
     assert "--out" in capsys.readouterr().err and (d / "notes.txt").read_text() == "mine"
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_promptly_and_a_rerun_resumes(tmp_path):
     out = tmp_path / "r"
     cmd = [sys.executable, "-m", "agplan.cli", "reproduce", "--out", str(out), "--quick",
@@ -166,6 +169,7 @@ def test_ctrl_c_stops_promptly_and_a_rerun_resumes(tmp_path):
     assert m and int(m.group(1)) >= len(done) and int(m.group(1)) + int(m.group(2)) == 4, r.stderr
 
 
+@pytest.mark.slow
 def test_quick_report_has_every_table_and_figure(tmp_path):
     out = tmp_path / "rep"
     t0 = time.perf_counter()
@@ -319,6 +323,7 @@ def test_an_incomplete_or_unreadable_job_folder_is_pending_and_replaced(tmp_path
     assert (runs / f".y.tmp-{os.getppid()}").is_dir()
 
 
+@pytest.mark.slow
 def test_a_failing_job_is_reported_and_the_others_go_on(tmp_path, monkeypatch, capsys):
     import agplan.planners
     import agplan.reproduce as rp

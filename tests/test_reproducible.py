@@ -28,6 +28,7 @@ def plan_in_a_new_process(out, planner, extra):
     return (out / "trajectory.csv").read_bytes()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("planner", sorted(CASES))
 def test_same_seed_same_trajectory_in_two_processes(tmp_path, planner):
     if planner == "rrtstar" and not hasattr(agplan._core, "RrtStarPlanner"):

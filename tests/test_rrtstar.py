@@ -17,6 +17,7 @@ def test_rrtstar_registered():
     assert "rrtstar" in planners.names()
 
 
+@pytest.mark.slow
 def test_default_budget_gives_a_feasible_plan_of_bounded_controls():
     """Default options: a sample budget, so the run ends `solved`; the tracker lands on
     both goals and its controls are the plan."""
@@ -40,6 +41,7 @@ def test_time_limit_cuts_the_tree_and_says_so():
     assert not res.feasible or res.status == "timeout"
 
 
+@pytest.mark.slow
 def test_same_seed_same_path():
     sc = agplan.experiment(1)
     a = agplan.plan(sc, planner="rrtstar", seed=3, options=FAST)

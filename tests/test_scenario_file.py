@@ -18,6 +18,7 @@ def _table(out):
     return np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
 
 
+@pytest.mark.slow
 def test_experiment_file_plans_like_the_flag(tmp_path):
     f = tmp_path / "exp1.yaml"
     assert main(["scenario", "--experiment", "1", "--save", str(f)]) == 0

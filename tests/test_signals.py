@@ -134,6 +134,7 @@ CASES = [(phase, sig, terminal) for phase in PHASES
          for sig in (signal.SIGINT, signal.SIGTERM) for terminal in (False, True)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("phase, sig, terminal", CASES, ids=[
     f"{p}-{signal.Signals(s).name}-{'tty' if t else 'pipe'}" for p, s, t in CASES])
 def test_signal_stops_every_phase(phase, sig, terminal, tmp_path, world_file):
@@ -169,6 +170,7 @@ def test_signal_stops_every_phase(phase, sig, terminal, tmp_path, world_file):
         assert not any(v["constraint"] == "no_plan" for v in doc["violations"])
 
 
+@pytest.mark.slow
 def test_cancel_in_a_python_phase_of_any_planner_returns_a_result(world):
     """A cancel request raised inside a planner's Python preparation (the tracker's route,
     APSO's key points, the NLP's warm start) ends the run with status interrupted, not an

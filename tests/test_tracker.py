@@ -137,6 +137,7 @@ def test_fast_tracker_rollout_agrees_with_the_exact_one(world, rng):
         _core.evaluate_tracker_fast(cw, csc, cr, cfg, np.zeros((cfg.knots + 1, 5)), cm)
 
 
+@pytest.mark.slow
 def test_default_plan_returns_a_feasible_candidate_when_the_best_break_a_constraint(world):
     """Experiment 4, seed 2: every one of the swarm's 17 best candidates dips under the
     UGV's clearance between two steps (the swarm's margins judge the states); the planner
