@@ -25,7 +25,7 @@ import numpy as np
 
 import agplan
 from agplan import _core
-from agplan.model.core import exact_rollout
+from agplan.model.bridge import exact_rollout
 from agplan.planners.guided import guided_controls, resolve_headings
 from agplan.reproduce.stats import describe, parse_seeds as span, rank_test, untested
 

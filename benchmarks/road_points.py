@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 import agplan
-from agplan.model.checks import nearest_road_point
-from agplan.model.core import exact_rollout
+from agplan.model.validation import nearest_road_point
+from agplan.model.bridge import exact_rollout
 from agplan.planners.guided import guided_controls, resolve_headings
 from agplan.world.roads import road_path
 

@@ -12,7 +12,7 @@ import pytest
 import agplan
 from agplan import _core
 from agplan.cli import main
-from agplan.model.checks import validate_problem
+from agplan.model.validation import validate_problem
 from agplan.world import World
 from agplan.world.grid import MAX_CELLS
 

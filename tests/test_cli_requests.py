@@ -11,7 +11,7 @@ import pytest
 
 import agplan
 from agplan import _core, planners
-from agplan.model.checks import nearest_road_point, validate_problem
+from agplan.model.validation import nearest_road_point, validate_problem
 from agplan.cli import main
 from agplan.scenario import EXPERIMENTS, Limits, Scenario
 

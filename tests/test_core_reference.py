@@ -5,7 +5,7 @@ import pytest
 from agplan import _core
 from agplan.check.verify import excess
 from agplan.model import reference
-from agplan.model.core import core_margins, core_scenario, core_world
+from agplan.model.bridge import core_margins, core_scenario, core_world
 from agplan.scenario import Margins, experiment
 
 TERMS = ["F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D", "punish_uav", "punish_ugv",

@@ -9,7 +9,7 @@ import pytest
 from agplan import _core
 from agplan.check.verify import excess, verify
 from agplan.model import reference
-from agplan.model.core import core_margins, core_scenario, core_world
+from agplan.model.bridge import core_margins, core_scenario, core_world
 from agplan.scenario import Margins, Scenario, experiment
 from agplan.world import World
 

@@ -19,7 +19,7 @@ import agplan
 from agplan.cli import main
 from agplan.reproduce import SELECTIONS, Budget, Job, jobs_for, parse_seeds
 from agplan.reproduce.execute import pending, run_dask, run_local
-from agplan.reproduce.report import load_rows
+from agplan.reproduce.summary import load_rows
 from agplan.reproduce.stats import describe, pareto_mask
 
 TINY = Budget(particles=12, iterations=4, ipopt_max_iter=3, rrt_samples=500)
@@ -209,7 +209,7 @@ def test_quick_report_has_every_table_and_figure(tmp_path):
 
 def _row(planner="aiwpso", variant=("tracker", "guided"), seed=1, group=4, smooth=True,
          experiment=1, **values):
-    from agplan.reproduce.report import METRICS, TERMS
+    from agplan.reproduce.summary import METRICS, TERMS
     row = {"job": f"{planner}-{variant}-{group}-{seed}-{smooth}", "dir": "", "experiment": experiment,
            "planner": planner, "encoding": variant[0] if variant else "-",
            "init": variant[1] if variant else "-", "group": group, "seed": seed, "smooth": smooth,
@@ -224,7 +224,7 @@ def _row(planner="aiwpso", variant=("tracker", "guided"), seed=1, group=4, smoot
 
 
 def _verdicts(tmp_path, rows, selection, seeds=(1, 2, 3)):
-    from agplan.reproduce.report import build_report
+    from agplan.reproduce.summary import build_report
     build_report(rows, tmp_path, seeds=list(seeds), budget=TINY, selection=selection,
                  quick=False, figures=False)
     with open(tmp_path / "summary.csv") as fh:

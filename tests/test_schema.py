@@ -10,7 +10,7 @@ import pytest
 import agplan
 from agplan import _core
 from agplan.model import reference
-from agplan.model.core import PYTHON_ONLY, to_core
+from agplan.model.bridge import PYTHON_ONLY, to_core
 from agplan.scenario import Limits, Margins, Scenario, Weights, experiment
 
 

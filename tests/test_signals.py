@@ -176,7 +176,7 @@ def test_cancel_in_a_python_phase_of_any_planner_returns_a_result(world):
     APSO's key points, the NLP's warm start) ends the run with status interrupted, not an
     exception out of plan()."""
     import agplan
-    from agplan.planners import interrupts
+    from agplan import interrupts
     for name in planners.names():
         token = interrupts.CancelToken()
         token.on_phase = lambda phase, token=token: token.request() if phase != "world" else None

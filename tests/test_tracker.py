@@ -5,7 +5,7 @@ import pytest
 
 import agplan
 from agplan import _core
-from agplan.model.core import core_margins, core_scenario, core_world
+from agplan.model.bridge import core_margins, core_scenario, core_world
 from agplan.planners.guided import resolve_headings
 from agplan.planners.route import build_route, core_route
 from agplan.scenario import Margins, Scenario, experiment

@@ -30,8 +30,8 @@ __getattr__ = _lazy_attributes(__name__, {
     ".model.status": ("Status",),
     ".planners.smoothing": ("SmoothParams", "SmoothResult", "smooth"),
     ".world": ("World", "paper_world"),
-}, submodules=("_core", "api", "check", "cli", "io", "model", "planners", "report", "reproduce",
-               "world"))
+}, submodules=("_core", "api", "check", "cli", "interrupts", "io", "model", "planners", "report",
+               "reproduce", "world"))
 
 __all__ = [
     "EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "PlanResult", "Scenario", "SmoothParams",

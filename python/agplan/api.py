@@ -11,11 +11,11 @@ from typing import Optional
 import numpy as np
 
 from . import planners
-from .model import core
-from .model.checks import validate_problem, validate_settings
+from .model import bridge
+from .model.validation import validate_problem, validate_settings
 from .model.scenario import Margins, Scenario
 from .model.status import Status
-from .planners import interrupts
+from . import interrupts
 from .planners.smoothing import SmoothParams, smooth as smooth_plan
 from .planners.swarm import PSO_DEFAULTS
 from .check.verify import Violation, metrics as compute_metrics, verify
@@ -23,7 +23,7 @@ from .check.verify import Violation, metrics as compute_metrics, verify
 __all__ = ["PlanResult", "plan", "finish", "INITS", "SmoothParams"]
 
 INITS = ("guided", "random")
-OBJECTIVE_KEYS = core.OBJECTIVE_KEYS
+OBJECTIVE_KEYS = bridge.OBJECTIVE_KEYS
 
 
 @dataclass
@@ -136,7 +136,7 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
         raise ValueError(f"margins must be an agplan.Margins, got {margins!r}")
     margins.validate()
     if not lateral_limits:
-        scenario = scenario.with_(limits=core.without_lateral(scenario.limits))
+        scenario = scenario.with_(limits=bridge.without_lateral(scenario.limits))
     validate_problem(world, scenario)
     from .planners.guided import resolve_headings
     scenario = resolve_headings(world, scenario)
@@ -194,14 +194,14 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     status = Status.of(raw.status)
     has_plan = raw.controls is not None or raw.uav is not None
     if raw.controls is not None:
-        uav, ugv, controls, objective = core.exact_rollout(world, sc, raw.controls)
+        uav, ugv, controls, objective = bridge.exact_rollout(world, sc, raw.controls)
     elif raw.uav is not None:
         uav, ugv = np.asarray(raw.uav, dtype=float), np.asarray(raw.ugv, dtype=float)
-        controls, objective = core.evaluate_states(world, sc, uav, ugv,
+        controls, objective = bridge.evaluate_states(world, sc, uav, ugv,
                                                        lateral_limits=lateral_limits)
     else:
         # No plan at all: the start held for the whole horizon stands in, reported infeasible.
-        uav, ugv, controls, objective = core.exact_rollout(world, sc, np.zeros((N, 5)))
+        uav, ugv, controls, objective = bridge.exact_rollout(world, sc, np.zeros((N, 5)))
     # The same checks as `agplan verify DIR`, whatever the planner: finished states must be
     # an Euler integration of the model too (a path that is not is not drivable as given).
     violations = verify(world, sc, uav, ugv, lateral_limits=lateral_limits)

@@ -511,7 +511,7 @@ def _cmd_world(args) -> int:
 
 
 def _print_nearest(w, xy) -> int:
-    from .model.checks import nearest_road_point, uav_z_range
+    from .model.validation import nearest_road_point, uav_z_range
     from .model.scenario import Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
@@ -535,7 +535,7 @@ def _print_nearest(w, xy) -> int:
 
 
 def _print_info(w, builtin: bool) -> None:
-    from .model.checks import uav_z_range
+    from .model.validation import uav_z_range
     from .model.scenario import EXPERIMENTS, Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
@@ -614,7 +614,7 @@ def main(argv=None) -> int:
         return int(e.code or 0)
     try:
         if args.command == "plan":
-            from .planners import interrupts
+            from . import interrupts
             # Ctrl-C and SIGTERM cancel the run instead of killing it: the best plan so far
             # is written, then the exit code is 130.
             token = interrupts.CancelToken(on_phase=_phase_printer() if args.verbose else None)

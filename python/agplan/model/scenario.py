@@ -22,7 +22,7 @@ __all__ = [
 def _to_core(obj, prefix: str = ""):
     # The bounds are the core's to check: validate() hands the values over at call time
     # (the import is here so that the scenario types, and the judges, load without it).
-    from .core import to_core
+    from .bridge import to_core
     return to_core(obj, prefix)
 
 
@@ -136,7 +136,7 @@ class Scenario:
 
     def validate(self) -> None:
         """ValueError naming the field when a value is out of its bounds (the world is
-        not consulted; model.checks.validate_problem does that too)."""
+        not consulted; model.validation.validate_problem does that too)."""
         _to_core(self).validate()
 
 

@@ -9,7 +9,7 @@ the extra `nlp`."""
 import importlib.util
 
 from .. import _core
-from ..model.core import core_margins, core_scenario, core_world
+from ..model.bridge import core_margins, core_scenario, core_world
 from .registry import (RUN_SETTINGS, PlanContext, RawPlan, apply_options, get, names,
                        register, settings_of, unavailable, unregister)
 from .runner import run_interruptible

@@ -45,7 +45,7 @@ from .. import _core, planners
 from ..model.scenario import Scenario
 from ..model.status import Status
 from ..world.roads import resample, smooth_within
-from . import interrupts
+from .. import interrupts
 from .guided import guided_plan, uav_reference_path
 from .route import build_route_from_path, core_route
 from .swarm import (SWARM_OPTIONS, TRACKER_OPTIONS, centreline_knots, swarm_options,

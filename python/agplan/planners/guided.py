@@ -25,7 +25,7 @@ from ..model.reference import G, step
 from ..model.scenario import Scenario
 from ..world.grid import points_in_polygon
 from ..world.roads import path_heading, road_path
-from . import interrupts
+from .. import interrupts
 
 __all__ = ["guided_controls", "guided_plan", "resolve_headings", "GuidedPlan",
            "uav_reference_path", "path_curvature", "brake_profile", "blend_ends"]

@@ -18,9 +18,9 @@ import numpy as np
 
 from .. import planners
 from ..check.verify import verify
-from ..model import core
+from ..model import bridge
 from ..model.scenario import Margins, Scenario
-from . import interrupts
+from .. import interrupts
 from .nlp import NLP_MARGINS, Transcription, controls_of, states_from_core
 
 __all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "run", "polish",
@@ -105,19 +105,19 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
     t0 = time.perf_counter()
     cancel = cancel or threading.Event()
     fallback = np.asarray(controls if fallback is None else fallback, float)
-    f_warm = core.exact_rollout(world, sc, fallback)[3]["F"]
+    f_warm = bridge.exact_rollout(world, sc, fallback)[3]["F"]
     nlp = Transcription(world, sc, margins)
     w0 = nlp.pack(states_from_core(uav, ugv), controls)
     best = {"F": f_warm, "controls": None, "k": -1}
 
     def simulate(U):
-        return core.exact_rollout(world, sc, U)[:3]
+        return bridge.exact_rollout(world, sc, U)[:3]
 
     def candidate(w):
         # The iterate's controls, brought onto the goals and re-simulated: what plan()
         # would report for it.
         U = nlp.reach_goals(controls_of(w, sc.N), simulate)
-        return U, core.exact_rollout(world, sc, U)[3]["F"]
+        return U, bridge.exact_rollout(world, sc, U)[3]["F"]
     history = [f_warm]
 
     bar = None
@@ -243,7 +243,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     except ValueError as e:
         return planners.RawPlan(status="no_solution", settings=settings,
                                 message=f"ipopt needs a warm start; the guided plan failed: {e}")
-    uav, ugv, guided_controls, _ = core.exact_rollout(ctx.world, sc, g.controls)
+    uav, ugv, guided_controls, _ = bridge.exact_rollout(ctx.world, sc, g.controls)
     controls = guided_controls
     if opts.retime:
         uav, ugv, controls = retimed(sc, uav, ugv)
@@ -262,7 +262,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
 
 
 def _judge(world, sc, controls, lateral_limits):
-    uav, ugv, eff, objective = core.exact_rollout(world, sc, controls)
+    uav, ugv, eff, objective = bridge.exact_rollout(world, sc, controls)
     return (uav, ugv, eff), objective, not verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
 
 
@@ -281,7 +281,7 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
         (uav, ugv, controls), before, feasible0 = _judge(world, sc, raw.controls, lateral_limits)
     else:
         uav, ugv = np.asarray(raw.uav, float), np.asarray(raw.ugv, float)
-        controls, before = core.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)
+        controls, before = bridge.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)
         feasible0 = not verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
     margins = NLP_MARGINS
     opts = _options({})

@@ -13,7 +13,7 @@ from typing import Callable, Dict, Optional
 
 import numpy as np
 
-from ..model.core import core_value
+from ..model.bridge import core_value
 from ..model.scenario import Margins, Scenario
 from ..model.status import Status
 

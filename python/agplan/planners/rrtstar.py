@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import _core, planners
 from ..model.status import Status
-from . import interrupts
+from .. import interrupts
 from ..world.roads import resample, smooth_within
 from .route import build_route_from_path, core_route
 from .swarm import centreline_knots

@@ -8,7 +8,7 @@ import sys
 import threading
 from typing import Optional
 
-from . import interrupts
+from .. import interrupts
 
 __all__ = ["run_interruptible"]
 

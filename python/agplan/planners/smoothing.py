@@ -23,9 +23,9 @@ from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from .._core import GRAVITY as G
 from ..check.verify import verify
-from ..model import core
+from ..model import bridge
 from ..model.scenario import Margins, Scenario
-from . import interrupts
+from .. import interrupts
 
 __all__ = ["SmoothParams", "SmoothResult", "smooth", "states_from_positions",
            "leave_along_start", "OUTCOMES"]
@@ -76,7 +76,7 @@ class SmoothParams:
 @dataclass(frozen=True)
 class SmoothResult:
     """uav (N+1, 7), ugv (N+1, 5), controls (N, 5) reconstructed and clipped, objective
-    (model.core.OBJECTIVE_KEYS) of the returned states; outcome one of OUTCOMES; tries = fits
+    (model.bridge.OBJECTIVE_KEYS) of the returned states; outcome one of OUTCOMES; tries = fits
     made; control_points of the returned fit (0 when raw); reason in words."""
     uav: np.ndarray
     ugv: np.ndarray
@@ -373,7 +373,7 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
                               max_listed=n + 1)
 
     def done(su, sg, outcome, tries, count, reason):
-        controls, objective = core.evaluate_states(world, scenario, su, sg,
+        controls, objective = bridge.evaluate_states(world, scenario, su, sg,
                                                    lateral_limits=lateral_limits)
         return SmoothResult(su, sg, controls, objective, outcome, tries, count, reason)
 

@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 
 from .. import _core
-from ..model.core import core_limits, core_margins, core_scenario, core_value, core_world
+from ..model.bridge import core_limits, core_margins, core_scenario, core_value, core_world
 from ..model.status import Status
-from . import interrupts
+from .. import interrupts
 from .registry import PlanContext, RawPlan, apply_options, register
 from .runner import run_interruptible
 

@@ -17,7 +17,7 @@ from typing import Callable, Optional, Sequence
 
 from .execute import Interrupted, pending, run_dask, run_local
 from .jobs import SELECTIONS, Budget, Job, clean_stale, jobs_for, run_job
-from .report import build_report, load_rows
+from .summary import build_report, load_rows
 from .stats import parse_seeds
 
 __all__ = ["reproduce", "check_out", "Budget", "Job", "SELECTIONS", "Interrupted", "JobsFailed",

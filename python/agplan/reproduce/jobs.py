@@ -193,7 +193,7 @@ def run_job(job: Job, threads: int = 0, stop_event=None) -> JobOutput:
     event returns no files: it is not done and a rerun plans it again."""
     import time
     from ..api import plan
-    from ..planners import interrupts
+    from .. import interrupts
     stop = stop_event if stop_event is not None else _STOP
     token = interrupts.CancelToken()
     done = threading.Event()

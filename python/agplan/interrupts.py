@@ -73,7 +73,7 @@ class CancelToken:
 
     def progress(self):
         """A new `_core.Progress` for one core call, cancelled with this token."""
-        from .. import _core
+        from . import _core
         p = _core.Progress()
         with self._lock:
             self._progress.append(p)
