@@ -17,7 +17,7 @@ from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
-           "write_result_files"]
+           "write_result_files", "update_runtime"]
 
 STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
                  "ugv_x", "ugv_y", "ugv_v", "ugv_heading", "ugv_steer"]
@@ -196,6 +196,22 @@ def save_result(res, out_dir, *, force: bool = False) -> None:
     """Write DIR/result.json and DIR/trajectory.csv atomically (see result_dir)."""
     with result_dir(out_dir, force) as tmp:
         write_result_files(res, tmp)
+
+
+def update_runtime(out: Path, runtime_s: dict) -> None:
+    """Replace result.json's runtime_s in the published folder `out` (atomically: a new
+    file renamed over the old one), for the phases that come after the result is safely
+    on disk (the figures) and the command's total."""
+    path = Path(out) / RESULT_FILE
+    doc = json.loads(path.read_text())
+    doc["runtime_s"] = runtime_s
+    tmp = path.with_name(f".{RESULT_FILE}.tmp-{secrets.token_hex(4)}")
+    try:
+        tmp.write_text(json.dumps(_clean(doc), indent=2) + "\n")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def write_result_files(res, out: Path) -> None:
