@@ -60,7 +60,7 @@ def test_dem_scenario_with_relative_paths(tmp_path):
     ("start: [515, 75, 15]\n", "goal: missing"),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nlimits: {link: 70}\n", "limits.link: unknown key"),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nlimits: {link_max_m: fast}\n", "limits.link_max_m must be a number"),
-    ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nsolver: {particles: many}\n", "solver.particles must be of type int"),
+    ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nsolver: {particles: many}\n", "solver.particles must be an integer, got .many."),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nworld: {builtin: paper, dem: a.asc}\n", "exactly one of builtin, npz, dem"),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nworld: {builtin: paper, max_slope_deg: 9}\n", "world.max_slope_deg: only for world.dem"),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nworld: {dem: none.asc}\n", "does not exist"),

@@ -11,6 +11,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Optional
 
+from ..model.fields import checked, unknown_keys
 from ..model.scenario import EXPERIMENTS, Limits, Scenario, Weights
 
 __all__ = ["load_scenario", "scenario_document", "save_scenario", "SOLVER_KEYS"]
@@ -18,10 +19,13 @@ __all__ = ["load_scenario", "scenario_document", "save_scenario", "SOLVER_KEYS"]
 TOP_KEYS = ("name", "world", "start", "goal", "N", "dt", "limits", "weights", "solver", "seed")
 WORLD_KEYS = ("builtin", "npz", "dem", "max_slope_deg", "nodata", "road_mask", "road_width_m",
               "utm_cell", "nofly")
-# solver key -> the type its value must have (None allowed where the flag allows it).
-SOLVER_KEYS = {"planner": str, "particles": int, "iterations": int, "init": str,
-               "encoding": str, "threads": int, "time_limit_s": float, "options": dict,
-               "lateral_limits": bool, "smooth": bool}
+# solver key -> the kind its value must be (model.fields.KINDS; None allowed where the
+# flag allows it).
+SOLVER_KEYS = {"planner": "text", "particles": "integer", "iterations": "integer",
+               "init": "text", "encoding": "text", "threads": "integer",
+               "time_limit_s": "number", "options": "mapping", "lateral_limits": "bool",
+               "smooth": "bool"}
+_SOLVER_OPTIONAL = ("time_limit_s", "encoding")
 
 
 def _yaml():
@@ -32,18 +36,8 @@ def _yaml():
     return yaml
 
 
-def _unknown(d: dict, allowed, where: str) -> None:
-    for k in d:
-        if k not in allowed:
-            raise ValueError(f"{where}{k}: unknown key (allowed: {', '.join(allowed)})")
-
-
 def _number(v, key: str, integer: bool = False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
-        raise ValueError(f"{key} must be {'an integer' if integer else 'a number'}, got {v!r}")
-    if not math.isfinite(v):
-        raise ValueError(f"{key} must be finite, got {v!r}")
-    return v
+    return checked(key, v, "integer" if integer else "number", finite=True)
 
 
 def _point(v, key: str):
@@ -58,7 +52,7 @@ def _world(d, base: Path):
         return None
     if not isinstance(d, dict):
         raise ValueError(f"world must be a mapping, got {d!r}")
-    _unknown(d, WORLD_KEYS, "world.")
+    unknown_keys(d, WORLD_KEYS, "world.")
     kinds = [k for k in ("builtin", "npz", "dem") if k in d]
     if len(kinds) != 1:
         raise ValueError(f"world needs exactly one of builtin, npz, dem, got {kinds or 'none'}")
@@ -117,7 +111,7 @@ def load_scenario(path):
         raise ValueError(f"{path}: not YAML ({e})") from None
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: a scenario file is a mapping of {', '.join(TOP_KEYS)}")
-    _unknown(doc, TOP_KEYS, "")
+    unknown_keys(doc, TOP_KEYS, "")
     for k in ("start", "goal"):
         if k not in doc:
             raise ValueError(f"{k}: missing ([x, y, Z], Z over the ground under the UGV)")
@@ -139,14 +133,14 @@ def load_scenario(path):
     if not isinstance(lim, dict):
         raise ValueError(f"limits must be a mapping, got {lim!r}")
     names = [f.name for f in fields(Limits)]
-    _unknown(lim, names, "limits.")
+    unknown_keys(lim, names, "limits.")
     # An infinite limit switches it off (YAML writes it .inf).
     kw["limits"] = Limits(**{k: math.inf if v == math.inf else float(_number(v, f"limits.{k}"))
                              for k, v in lim.items()})
     if "weights" in doc:
         w = doc["weights"]
         if isinstance(w, dict):
-            _unknown(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
+            unknown_keys(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
             kw["weights"] = Weights(**{k: float(_number(v, f"weights.{k}")) for k, v in w.items()})
         elif isinstance(w, list):
             kw["weights"] = Weights.from_sequence([_number(v, f"weights[{i}]") for i, v in enumerate(w)])
@@ -159,16 +153,9 @@ def load_scenario(path):
     solver = doc.get("solver") or {}
     if not isinstance(solver, dict):
         raise ValueError(f"solver must be a mapping, got {solver!r}")
-    _unknown(solver, tuple(SOLVER_KEYS), "solver.")
+    unknown_keys(solver, tuple(SOLVER_KEYS), "solver.")
     for k, v in solver.items():
-        t = SOLVER_KEYS[k]
-        if v is None and k in ("time_limit_s", "encoding"):
-            continue
-        ok = (isinstance(v, bool) if t is bool else
-              isinstance(v, (int, float)) and not isinstance(v, bool) if t is float else
-              isinstance(v, int) and not isinstance(v, bool) if t is int else isinstance(v, t))
-        if not ok:
-            raise ValueError(f"solver.{k} must be of type {t.__name__}, got {v!r}")
+        checked(f"solver.{k}", v, SOLVER_KEYS[k], optional=k in _SOLVER_OPTIONAL)
     seed = doc.get("seed")
     if seed is not None:
         _number(seed, "seed", integer=True)

@@ -10,12 +10,12 @@ fields as they are written here.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import fields, is_dataclass, replace
 
 import numpy as np
 
 from .. import _core
+from .fields import checked
 
 __all__ = ["core_world", "core_scenario", "core_limits", "core_margins", "to_core",
            "core_value", "PYTHON_ONLY", "exact_rollout", "evaluate_states", "without_lateral",
@@ -81,16 +81,9 @@ def core_value(name: str, value, proto):
             raise ValueError(f"{name} must have {dim} coordinates, got {arr.size}: {value!r}")
         return arr
     if isinstance(proto, bool):
-        if not isinstance(value, (bool, np.bool_)):
-            raise ValueError(f"{name} must be true or false, got {value!r}")
-        return bool(value)
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    if isinstance(proto, int):
-        if not isinstance(value, numbers.Integral):
-            raise ValueError(f"{name} must be an integer, got {value!r}")
-        return int(value)
-    return float(value)
+        return checked(name, value, "bool")
+    number = checked(name, value, "number")
+    return checked(name, value, "integer") if isinstance(proto, int) else number
 
 
 def core_scenario(sc) -> "_core.Scenario":

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from .fields import checked
 from .scenario import Scenario
 
 __all__ = ["validate_problem", "validate_settings", "nearest_road_point", "uav_z_range",
@@ -121,15 +122,9 @@ def _drivable_at(world, p) -> bool:
 
 
 def validate_settings(particles, iterations, seed, threads, time_limit_s) -> None:
-    if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) or particles < 2:
-        raise ValueError(f"particles must be an integer >= 2, got {particles!r}")
-    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
-        raise ValueError(f"iterations must be an integer >= 1, got {iterations!r}")
-    if seed is not None and (not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64):
-        raise ValueError(f"seed must be an integer in [0, 2^64), got {seed!r}")
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
-        raise ValueError(f"threads must be an integer >= 0 (0 = all cores), got {threads!r}")
-    if time_limit_s is not None and (isinstance(time_limit_s, bool)
-                                     or not isinstance(time_limit_s, (int, float, np.number))
-                                     or not time_limit_s >= 0):
-        raise ValueError(f"time_limit_s must be >= 0, got {time_limit_s!r}")
+    """The run's settings, by the one scheme for what users type (model.fields)."""
+    checked("particles", particles, "integer", minimum=2)
+    checked("iterations", iterations, "integer", minimum=1)
+    checked("seed", seed, "integer", minimum=0, below=2**64, optional=True)
+    checked("threads", threads, "integer", minimum=0, note="(0 = all cores)")
+    checked("time_limit_s", time_limit_s, "number", minimum=0, optional=True)

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
+from ..model.fields import checked
 from .execute import Interrupted, pending, run_dask, run_local
 from .jobs import SELECTIONS, Budget, Job, clean_stale, jobs_for, run_job
 from .summary import build_report, load_rows
@@ -72,10 +73,11 @@ def reproduce(out, *, seeds: Sequence[int] = (1, 2, 3, 4, 5), quick: bool = Fals
     `workers` local processes. Raises Interrupted when `stop_requested()` turns true, and
     JobsFailed (after writing the report of the rest) when some jobs raised."""
     seeds = list(seeds)
-    if not seeds or any(not isinstance(s, int) or isinstance(s, bool) or s < 0 for s in seeds):
-        raise ValueError(f"--seeds must be non-negative integers, got {seeds!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
+    if not seeds:
+        raise ValueError("--seeds must name at least one seed, got none")
+    for s in seeds:
+        checked("--seeds", s, "integer", minimum=0)
+    checked("--workers", workers, "integer", minimum=1)
     selection = list(only) if only else list(SELECTIONS)
     budget = Budget.quick() if quick else Budget()
     jobs = jobs_for(selection, seeds, budget)
