@@ -18,9 +18,9 @@ import numpy as np
 
 from .. import planners
 from ..check.verify import verify
-from ..model import core
+from ..model import bridge
 from ..model.scenario import Margins, Scenario
-from . import interrupts
+from .. import interrupts
 from .nlp import NLP_MARGINS, Transcription, controls_of, states_from_core
 
 __all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "run", "polish",
@@ -105,19 +105,19 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
     t0 = time.perf_counter()
     cancel = cancel or threading.Event()
     fallback = np.asarray(controls if fallback is None else fallback, float)
-    f_warm = core.exact_rollout(world, sc, fallback)[3]["F"]
+    f_warm = bridge.exact_rollout(world, sc, fallback)[3]["F"]
     nlp = Transcription(world, sc, margins)
     w0 = nlp.pack(states_from_core(uav, ugv), controls)
     best = {"F": f_warm, "controls": None, "k": -1}
 
     def simulate(U):
-        return core.exact_rollout(world, sc, U)[:3]
+        return bridge.exact_rollout(world, sc, U)[:3]
 
     def candidate(w):
         # The iterate's controls, brought onto the goals and re-simulated: what plan()
         # would report for it.
         U = nlp.reach_goals(controls_of(w, sc.N), simulate)
-        return U, core.exact_rollout(world, sc, U)[3]["F"]
+        return U, bridge.exact_rollout(world, sc, U)[3]["F"]
     history = [f_warm]
 
     bar = None
@@ -189,7 +189,7 @@ def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
     start for the NLP (multiple shooting accepts defects), which otherwise has to move
     the whole timing of a slow plan a little per iteration."""
     from ..model.reference import G, controls_from_states
-    from .guided import _brake_profile, _curvature
+    from .guided import brake_profile, path_curvature
     from .smoothing import states_from_positions
     L, dt, N = sc.limits, float(sc.dt), int(sc.N)
     uav, ugv = np.asarray(uav, float), np.asarray(ugv, float)
@@ -202,8 +202,8 @@ def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
     ds = np.diff(s)
     ratio = np.linalg.norm(np.diff(P[moved], axis=0), axis=1) / np.maximum(ds, 1e-9)
     ratio = np.maximum(np.append(ratio, ratio[-1]), 0.2)   # UAV metres per UGV metre
-    kq = np.abs(_curvature(Q[moved]))
-    kp = np.abs(_curvature(P[moved, :2]))
+    kq = np.abs(path_curvature(Q[moved]))
+    kp = np.abs(path_curvature(P[moved, :2]))
     lat = L.ugv_lat_acc_max if math.isfinite(L.ugv_lat_acc_max) else 2.0 * G
     bank = G * math.tan(L.uav_bank_max) if math.isfinite(L.uav_bank_max) else 2.0 * G
     v = fraction * np.minimum.reduce([
@@ -213,7 +213,7 @@ def retimed(sc: Scenario, uav, ugv, fraction: float = 0.9):
     acc = 0.5 * fraction * L.ugv_a_max
     for k in range(1, len(v)):
         v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * acc * ds[k - 1]))
-    v = _brake_profile(s, v, acc)
+    v = brake_profile(s, v, acc)
     t = np.concatenate([[0.0], np.cumsum(2.0 * ds / np.maximum(v[1:] + v[:-1], 1e-6))])
     if t[-1] > N * dt:   # slower than the plan itself: keep the plan
         return uav, ugv, controls_from_states(sc, uav, ugv)[0]
@@ -243,7 +243,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     except ValueError as e:
         return planners.RawPlan(status="no_solution", settings=settings,
                                 message=f"ipopt needs a warm start; the guided plan failed: {e}")
-    uav, ugv, guided_controls, _ = core.exact_rollout(ctx.world, sc, g.controls)
+    uav, ugv, guided_controls, _ = bridge.exact_rollout(ctx.world, sc, g.controls)
     controls = guided_controls
     if opts.retime:
         uav, ugv, controls = retimed(sc, uav, ugv)
@@ -262,7 +262,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
 
 
 def _judge(world, sc, controls, lateral_limits):
-    uav, ugv, eff, objective = core.exact_rollout(world, sc, controls)
+    uav, ugv, eff, objective = bridge.exact_rollout(world, sc, controls)
     return (uav, ugv, eff), objective, not verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
 
 
@@ -281,7 +281,7 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
         (uav, ugv, controls), before, feasible0 = _judge(world, sc, raw.controls, lateral_limits)
     else:
         uav, ugv = np.asarray(raw.uav, float), np.asarray(raw.ugv, float)
-        controls, before = core.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)
+        controls, before = bridge.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)
         feasible0 = not verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
     margins = NLP_MARGINS
     opts = _options({})
