@@ -827,9 +827,8 @@ class AstarResult:
         ...
 class RrtStarConfig:
     """
-    Settings of the RRT* baseline (per stage).
+    Settings of the RRT* baseline.
     """
-    ugv_only: bool
     def __init__(self) -> None:
         ...
     def validate(self) -> None:
@@ -857,12 +856,6 @@ class RrtStarConfig:
         ...
     @iterations.setter
     def iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def k_pitch(self) -> float:
-        ...
-    @k_pitch.setter
-    def k_pitch(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def k_speed(self) -> float:
@@ -919,12 +912,6 @@ class RrtStarConfig:
     def time_limit_s(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
-    def uav_speed(self) -> float:
-        ...
-    @uav_speed.setter
-    def uav_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
     def ugv_speed(self) -> float:
         ...
     @ugv_speed.setter
@@ -941,30 +928,6 @@ class RrtStarOutput:
         ...
     @property
     def status(self) -> Status:
-        ...
-    @property
-    def uav(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        ...
-    @property
-    def uav_history(self) -> list[float]:
-        ...
-    @property
-    def uav_iterations(self) -> int:
-        ...
-    @property
-    def uav_length(self) -> float:
-        ...
-    @property
-    def uav_nodes(self) -> int:
-        ...
-    @property
-    def uav_path(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        ...
-    @property
-    def uav_runtime_s(self) -> float:
-        ...
-    @property
-    def ugv(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         ...
     @property
     def ugv_history(self) -> list[float]:
@@ -986,7 +949,7 @@ class RrtStarOutput:
         ...
 class RrtStarPlanner:
     """
-    RRT* on OMPL: the UGV, then the UAV.
+    RRT* on OMPL: the UGV's path on the drivable cells.
     """
     def __init__(self, config: RrtStarConfig) -> None:
         ...
