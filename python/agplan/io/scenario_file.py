@@ -104,17 +104,22 @@ def _world(d, base: Path):
     return w
 
 
-def load_scenario(path):
-    """(Scenario with absolute z, World or None for the built-in one, solver settings dict,
-    seed or None) from a scenario file."""
-    path = Path(path)
+def read_document(path: Path):
+    """The YAML document of a scenario file, ValueError if it is missing or not YAML."""
     if not path.exists():
         raise ValueError(f"scenario file {str(path)!r} does not exist")
     yaml = _yaml()
     try:
-        doc = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except yaml.YAMLError as e:
         raise ValueError(f"{path}: not YAML ({e})") from None
+
+
+def load_scenario(path):
+    """(Scenario with absolute z, World or None for the built-in one, solver settings dict,
+    seed or None) from a scenario file."""
+    path = Path(path)
+    doc = read_document(path)
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: a scenario file is a mapping of {', '.join(TOP_KEYS)}")
     _unknown(doc, TOP_KEYS, "")
@@ -144,18 +149,27 @@ def load_scenario(path):
     kw["limits"] = Limits(**{k: math.inf if v == math.inf else float(_number(v, f"limits.{k}"))
                              for k, v in lim.items()})
     if "weights" in doc:
-        w = doc["weights"]
-        if isinstance(w, dict):
-            _unknown(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
-            kw["weights"] = Weights(**{k: float(_number(v, f"weights.{k}")) for k, v in w.items()})
-        elif isinstance(w, list):
-            kw["weights"] = Weights.from_sequence([_number(v, f"weights[{i}]") for i, v in enumerate(w)])
-        else:
-            raise ValueError(f"weights must be [b1, ..., b5] or a mapping, got {w!r}")
+        kw["weights"] = weights_of(doc["weights"])
     name = doc.get("name", path.stem)
     sc = Scenario.from_points(start, goal, name=str(name), **kw)
     sc.validate()
 
+    solver, seed = load_solver(doc)
+    return sc, world, solver, seed
+
+
+def weights_of(w) -> Weights:
+    """`weights:` as [b1, ..., b5] or a mapping of b1..b5."""
+    if isinstance(w, dict):
+        _unknown(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
+        return Weights(**{k: float(_number(v, f"weights.{k}")) for k, v in w.items()})
+    if isinstance(w, list):
+        return Weights.from_sequence([_number(v, f"weights[{i}]") for i, v in enumerate(w)])
+    raise ValueError(f"weights must be [b1, ..., b5] or a mapping, got {w!r}")
+
+
+def load_solver(doc: dict):
+    """(solver settings dict, seed or None) of a scenario file's `solver:` and `seed:`."""
     solver = doc.get("solver") or {}
     if not isinstance(solver, dict):
         raise ValueError(f"solver must be a mapping, got {solver!r}")
@@ -172,7 +186,7 @@ def load_scenario(path):
     seed = doc.get("seed")
     if seed is not None:
         _number(seed, "seed", integer=True)
-    return sc, world, dict(solver), seed
+    return dict(solver), seed
 
 
 def scenario_document(n: int, *, planner: str = "aiwpso", particles: Optional[int] = None,
