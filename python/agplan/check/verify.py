@@ -30,6 +30,7 @@ G = _core.GRAVITY  # m/s^2, the g of the coordinated turn
 # The tolerances are the core's (agplan._core.Tolerances), whose reported penalty applies
 # the same ones: a plan verify() accepts is charged no penalty, one it rejects always is.
 _TOL = _core.Tolerances()
+TOLERANCES = _TOL         # public, for the fleet verifier
 MAX_PER_CODE = 3          # violations listed per constraint code; the rest are counted
 _MAX_SAMPLES = _TOL.max_samples  # samples along a whole trajectory, at most
 _CHUNK = 2_000_000        # elements of a (points x edges) matrix computed at once
