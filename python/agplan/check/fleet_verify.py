@@ -19,7 +19,7 @@ import numpy as np
 from ..model.fleet import Fleet
 from .verify import MAX_PER_CODE, TOLERANCES as _TOL, Violation, metrics, verify
 
-__all__ = ["FleetViolation", "verify_fleet", "closest_approach", "fleet_metrics",
+__all__ = ["FleetViolation", "verify_fleet", "verify_between", "closest_approach", "fleet_metrics",
            "vehicle_positions", "FLEET_CONSTRAINTS", "UAV_KEYS", "UGV_KEYS"]
 
 # Codes the fleet adds to verify.CONSTRAINTS.
@@ -154,21 +154,33 @@ def verify_fleet(world, fleet: Fleet, states: Dict[str, np.ndarray], *,
     if not all(a.shape == (fleet.N + 1, cols[fleet.vehicle(n).kind]) and np.isfinite(a).all()
                for n, a in arrays.items()):
         return out          # the pair verifier has named what is wrong
-    pos = {n: vehicle_positions(world, fleet.vehicle(n).kind, a) for n, a in arrays.items()}
+    out.extend(verify_between(world, fleet, arrays, tol=tol, substep_m=substep_m,
+                              max_listed=max_listed))
+    return out
+
+
+def verify_between(world, fleet: Fleet, states: Dict[str, np.ndarray], *,
+                   tol: float = _TOL.bound, substep_m: float = _TOL.substep,
+                   max_listed: int = MAX_PER_CODE) -> List[FleetViolation]:
+    """Only the checks between vehicles (separation, extra links), among the vehicles
+    `states` holds (the others are left out); their states must be of the right shape."""
+    out: List[FleetViolation] = []
+    pos = {n: vehicle_positions(world, fleet.vehicle(n).kind, a) for n, a in states.items()}
     for kind in ("uav", "ugv"):
         sep = fleet.separation.of(kind)
-        vs = [v.name for v in fleet.of_kind(kind)]
+        vs = [v.name for v in fleet.of_kind(kind) if v.name in pos]
         d = 3 if kind == "uav" else 2
         for i, a in enumerate(vs):
             for b in vs[i + 1:]:
                 dist, frac = closest_approach(pos[a][:, :d], pos[b][:, :d])
                 _report(out, f"{kind}_separation", (a, b),
-                        f"{'3-D' if d == 3 else '2-D'} distance", np.arange(fleet.N), frac,
+                        f"{'3-D' if d == 3 else '2-D'} distance", np.arange(len(dist)), frac,
                         dist, lo=sep, tol=tol, listed=max_listed)
     for a, b in fleet.links:
-        seg, frac, dist = _link_distances(world, fleet, pos, a, b, substep_m)
-        _report(out, "fleet_link", (a, b), "3-D distance", seg, frac, dist,
-                hi=fleet.link_limit(a, b), tol=tol, listed=max_listed)
+        if a in pos and b in pos:
+            seg, frac, dist = _link_distances(world, fleet, pos, a, b, substep_m)
+            _report(out, "fleet_link", (a, b), "3-D distance", seg, frac, dist,
+                    hi=fleet.link_limit(a, b), tol=tol, listed=max_listed)
     return out
 
 

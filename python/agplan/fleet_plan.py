@@ -1,0 +1,293 @@
+"""`agplan.plan_fleet`: a fleet planned pair by pair with today's planner, then coordinated.
+
+What is joint and what is not yet (docs/fleet.md): each UAV and the UGV it escorts are
+planned together by `agplan.plan` (the default planner), in file order. A UGV escorted by
+more UAVs keeps the plan of its first pair (planned unsmoothed, so that it is the
+tracker's own rollout); each further UAV is a "sibling": the first pair's knots with the
+UAV's channels (height, lead, lateral offset) moved and rolled out by the tracker for
+that UAV, which leaves the UGV's states untouched, the candidate that keeps every
+constraint with the least F kept. Coordination is prioritised: a pair that comes closer
+than the separation to a vehicle planned before it (or breaks an extra link) waits at its
+start, the whole plan shifted in time, by the least delay that clears the conflicts
+within the horizon's slack (a vehicle that stands still at its goal can start later).
+Whatever conflict remains is the fleet verifier's to report: `feasible` is its verdict.
+"""
+from __future__ import annotations
+
+import secrets
+import time
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from .api import PlanResult, plan
+from .check.fleet_verify import fleet_metrics, verify_between, verify_fleet
+from .model import core
+from .model.fleet import Fleet
+from .model.status import Status
+from .planners import interrupts
+
+__all__ = ["FleetResult", "plan_fleet", "DELAYS_S", "VEHICLE_TERMS"]
+
+# Delays (s) a conflicting pair may wait at its start, tried in this order.
+DELAYS_S = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60)
+# The objective's terms that belong to each kind of vehicle (Eq. 4, 10).
+VEHICLE_TERMS = {"uav": ("F_UAV_H", "F_UAV_E", "F_UAV_D", "punish_uav"),
+                 "ugv": ("F_UGV_E", "F_UGV_D", "punish_ugv")}
+# A sibling UAV's height channel is moved by these (m), its lead by these (m).
+_SIBLING_HEIGHT = (12.0, -12.0, 15.0, -15.0, 18.0, -18.0)
+_SIBLING_LEAD = (0.0, 15.0, -15.0)
+
+
+@dataclass
+class FleetResult:
+    """A planned fleet. `states[name]`: a UAV's (N+1, 7) or a UGV's (N+1, 5) states;
+    `controls[name]`: the controls applied from each step, a UAV's (N, 3) a, pitch rate,
+    yaw rate, a UGV's (N, 2) a, steering rate. `feasible` is the fleet verifier's verdict;
+    `pairs` holds each pair's own PlanResult as planned (before any delay)."""
+    fleet: Fleet
+    planner: str
+    seed: int
+    status: Status
+    feasible: bool
+    violations: list
+    states: Dict[str, np.ndarray]
+    controls: Dict[str, np.ndarray]
+    objective: dict
+    metrics: Dict[str, dict]
+    fleet_metrics: dict
+    runtime_s: dict
+    coordination: List[dict]
+    pairs: List[PlanResult]
+    world_source: dict = field(default_factory=dict)
+    message: str = ""
+
+    def __repr__(self) -> str:
+        return (f"<FleetResult {len(self.fleet.vehicles)} vehicles {self.planner} "
+                f"status={self.status} feasible={self.feasible} F={self.objective['F']:.6g} "
+                f"violations={len(self.violations)}>")
+
+    def save(self, out_dir, *, force: bool = False) -> None:
+        """DIR/result.json and DIR/vehicles/NAME.csv, atomically (report.fleet_results)."""
+        from .report.fleet_results import save_fleet_result
+        save_fleet_result(self, out_dir, force=force)
+
+
+def _delayed(states: np.ndarray, k: int) -> Optional[np.ndarray]:
+    """The states shifted k steps later (the start held for k steps), or None when the
+    vehicle does not stand still over its last k steps (the shift would cut its motion)."""
+    if k == 0:
+        return states
+    tail = states[-(k + 1):]
+    if not np.array_equal(tail, np.broadcast_to(tail[-1], tail.shape)):
+        return None
+    return np.concatenate([np.repeat(states[:1], k, axis=0), states[:-k]])
+
+
+def _pair_objective(world, sc, uav, ugv, lateral_limits: bool) -> dict:
+    return core.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)[1]
+
+
+def _conflicts(world, fleet: Fleet, fixed: dict, new: dict) -> int:
+    """Steps at which the `new` vehicles break a separation or a link with each other or
+    with the `fixed` ones (the pairs' own constraints are not looked at)."""
+    both = dict(fixed, **new)
+    names = set(new)
+    return sum(v.count for v in verify_between(world, fleet, both, max_listed=1)
+               if names & set(v.vehicles))
+
+
+def _sibling(world, fleet, pair, first: PlanResult, fixed: dict, k: int, lateral_limits: bool):
+    """A further UAV of an already planned UGV (delayed k steps, as that UGV is):
+    (uav states, note), or (None, why not)."""
+    from . import _core
+    from .check.verify import verify
+    from .model.scenario import Margins
+    from .planners.guided import resolve_headings
+    from .planners.swarm import TRACKER_OPTIONS, route_for
+    knots = first.extra.get("knots")
+    if knots is None:
+        return None, "the first pair has no tracker knots (not the tracker encoding)"
+    sc = resolve_headings(world, pair.scenario)
+    cfg = _core.TrackerConfig()
+    for key in TRACKER_OPTIONS:
+        if key in first.settings:
+            setattr(cfg, key, first.settings[key])
+    route = route_for(world, sc)[1]
+    lo, hi = (np.asarray(b, dtype=float) for b in _core.tracker_box(
+        cfg, core.core_scenario(sc).limits, core.core_margins(Margins())))
+    base = np.asarray(knots, dtype=float)
+    best, tried = None, 0
+    for dh in _SIBLING_HEIGHT:
+        for dl in _SIBLING_LEAD:
+            kn = base.copy()
+            kn[:, 4] = np.clip(kn[:, 4] + dh, lo[4], hi[4])
+            kn[:, 2] = np.clip(kn[:, 2] + dl, lo[2], hi[2])
+            out = _core.simulate_tracker(core.core_world(world), core.core_scenario(sc), route,
+                                         cfg, np.ascontiguousarray(kn), _core.Margins.zero())
+            tried += 1
+            uav, ugv = np.asarray(out["uav"]), np.asarray(out["ugv"])
+            if not np.array_equal(ugv, first.ugv):
+                return None, "the tracker's UGV differs on this UAV's route"
+            uav_k = _delayed(uav, k)
+            if (uav_k is None or verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
+                    or _conflicts(world, fleet, fixed, {pair.uav: uav_k})):
+                continue
+            F = _pair_objective(world, sc, uav, ugv, lateral_limits)["F"]
+            if best is None or F < best[2]:
+                best = (uav_k, f"sibling: the knots of its UGV's first pair, height "
+                               f"{dh:+g} m, lead {dl:+g} m", F)
+    if best is None:
+        return None, f"none of {tried} sibling candidates keeps every constraint"
+    return best[0], best[1]
+
+
+def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optional[int] = None,
+               lateral_limits: bool = True, smooth: bool = True,
+               cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
+    """Plan every vehicle of `fleet` on `world` (default: the built-in world): each escort
+    pair by `agplan.plan(pair_scenario, world, planner, seed=seed + k, ...)` in file order
+    (the k-th UGV's first pair gets seed + k), siblings and delays as the module says, then
+    the fleet verifier's verdict. Raises ValueError on bad input (naming the vehicle)."""
+    t0 = time.perf_counter()
+    token = cancel if cancel is not None else interrupts.CancelToken()
+    if world is None:
+        from .world import paper_world
+        world = paper_world()
+        world_source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
+    else:
+        world_source = getattr(world, "source", None) or {"kind": "user"}
+    fleet.validate(world)
+    if seed is None:
+        seed = secrets.randbits(62)
+    seed = int(seed)
+    N = fleet.N
+    states: Dict[str, np.ndarray] = {}
+    objectives: Dict[str, dict] = {}
+    coordination: List[dict] = []
+    results: List[PlanResult] = []
+    first_of: Dict[str, PlanResult] = {}
+    delay_of: Dict[str, float] = {}
+    own: Dict[str, np.ndarray] = {}      # a pair planned and not delayed: its own controls
+    statuses = []
+    for pair in fleet.pairs():
+        entry = {"uav": pair.uav, "ugv": pair.ugv, "delay_s": 0.0}
+        if pair.ugv in first_of:
+            first = first_of[pair.ugv]
+            k = int(round(delay_of[pair.ugv] / fleet.dt))
+            uav, note = _sibling(world, fleet, pair, first, states, k, lateral_limits)
+            if uav is None:     # stands in, and the verifier says what it breaks
+                uav = _delayed(first.uav, k)
+                note = f"sibling failed ({note}): the first UAV's track stands in"
+            states[pair.uav] = uav
+            objectives[pair.uav + "/" + pair.ugv] = _pair_objective(
+                world, pair.scenario, uav, states[pair.ugv], lateral_limits)
+            entry.update(delay_s=delay_of[pair.ugv], how=note,
+                         conflict_steps=_conflicts(world, fleet, _without(states, pair.uav),
+                                                   {pair.uav: uav}))
+            coordination.append(entry)
+            continue
+        shares = len(fleet.escorts_of(pair.ugv)) > 1
+        k_pair = len(first_of)
+        res = plan(pair.scenario, world, planner, seed=seed + k_pair,
+                   lateral_limits=lateral_limits, smooth=smooth and not shares,
+                   cancel=token, **plan_kw)
+        results.append(res)
+        statuses.append(Status.of(res.status))
+        first_of[pair.ugv] = res
+        new = {pair.uav: res.uav, pair.ugv: res.ugv}
+        best = (_conflicts(world, fleet, states, new), 0)
+        if best[0]:
+            for d in DELAYS_S:
+                k = int(round(d / fleet.dt))
+                if k >= N:
+                    break
+                moved = {n: _delayed(s, k) for n, s in new.items()}
+                if any(s is None for s in moved.values()):
+                    break           # the plan has no slack for this delay (nor a longer one)
+                c = _conflicts(world, fleet, states, moved)
+                if c < best[0]:
+                    best = (c, k)
+                if c == 0:
+                    break
+        k = best[1]
+        for n, s in new.items():
+            states[n] = _delayed(s, k)
+        delay_of[pair.ugv] = k * fleet.dt
+        if k == 0:
+            own[pair.uav] = own[pair.ugv] = np.asarray(res.controls, dtype=float)
+        entry.update(delay_s=k * fleet.dt, conflict_steps=best[0],
+                     how="planned" + (f", waits {k * fleet.dt:g} s at its start" if k else "")
+                     + (" (unsmoothed: its UGV is shared)" if shares else ""))
+        objectives[pair.uav + "/" + pair.ugv] = (
+            res.objective if k == 0 else
+            _pair_objective(world, res.scenario, states[pair.uav], states[pair.ugv], lateral_limits))
+        coordination.append(entry)
+
+    states = {n: states[n] for n in fleet.names}
+    controls = _controls(world, fleet, states, lateral_limits, own)
+    violations = verify_fleet(world, fleet, states, lateral_limits=lateral_limits)
+    per, whole = fleet_metrics(world, fleet, states)
+    for name, m in per.items():
+        if fleet.vehicle(name).kind == "ugv":
+            m["delay_s"] = delay_of[name]
+    objective = _fleet_objective(fleet, objectives)
+    status = _worst(statuses)
+    if token.requested and status is not Status.interrupted:
+        status = Status.interrupted
+    return FleetResult(fleet=fleet, planner=planner, seed=seed, status=status,
+                       feasible=not violations, violations=violations, states=states,
+                       controls=controls, objective=objective, metrics=per,
+                       fleet_metrics=whole,
+                       runtime_s={"total": time.perf_counter() - t0,
+                                  "pairs": [float(r.runtime_s["total"]) for r in results]},
+                       coordination=coordination, pairs=results, world_source=world_source)
+
+
+def _without(d: dict, key: str) -> dict:
+    return {k: v for k, v in d.items() if k != key}
+
+
+def _controls(world, fleet, states, lateral_limits, own):
+    """Each vehicle's controls: a pair's own where it was planned and not moved, else by
+    finite differences of the states (the core's, as for any finished plan); a shared
+    UGV's from its first pair."""
+    out = {}
+    for pair in fleet.pairs():
+        c = own.get(pair.uav)
+        if c is None:
+            c = core.evaluate_states(world, pair.scenario, states[pair.uav], states[pair.ugv],
+                                     lateral_limits=lateral_limits)[0]
+        c = np.asarray(c, dtype=float)
+        out[pair.uav] = c[:, :3].copy()            # a, pitch rate, yaw rate
+        out.setdefault(pair.ugv, c[:, 3:].copy())  # a, steering rate
+    return {n: out[n] for n in fleet.names}
+
+
+def _fleet_objective(fleet: Fleet, objectives: Dict[str, dict]) -> dict:
+    """F of the fleet: each vehicle's terms once (a UGV's from its first pair), weighted as
+    Eq. 4 and 10, plus every pair's constraint penalty. A 1 + 1 fleet's F is its pair's."""
+    w = fleet.weights
+    beta = {"F_UAV_H": w.b1, "F_UAV_E": w.b2, "F_UAV_D": w.b3, "F_UGV_E": w.b4, "F_UGV_D": w.b5,
+            "punish_uav": 1.0, "punish_ugv": 1.0}
+    per_vehicle: Dict[str, dict] = {}
+    penalty = 0.0
+    for key, obj in objectives.items():
+        uav, ugv = key.split("/")
+        per_vehicle[uav] = {t: obj[t] for t in VEHICLE_TERMS["uav"]}
+        per_vehicle.setdefault(ugv, {t: obj[t] for t in VEHICLE_TERMS["ugv"]})
+        penalty += obj["punish_constraints"]
+    F = penalty + sum(beta[t] * v for terms in per_vehicle.values() for t, v in terms.items())
+    if len(objectives) == 1:
+        F = next(iter(objectives.values()))["F"]   # the pair's own sum, to the last bit
+    return {"F": F, "punish_constraints": penalty,
+            "vehicles": {n: per_vehicle[n] for n in fleet.names},
+            "pairs": objectives}
+
+
+def _worst(statuses) -> Status:
+    for s in (Status.interrupted, Status.no_solution, Status.timeout):
+        if s in statuses:
+            return s
+    return Status.solved

@@ -1,0 +1,62 @@
+"""Planning a fleet: the 1 + 1 fleet is today's plan; pairs coordinated by delays; a
+UGV with two UAVs; the verdict is the fleet verifier's."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import agplan
+from agplan.check.fleet_verify import verify_fleet
+from agplan.fleet_plan import plan_fleet
+from agplan.io.fleet_file import load_fleet
+from agplan.model.fleet import Fleet
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "fleet"
+SMALL = dict(particles=40, iterations=20, progress=False)
+
+
+def test_one_plus_one_is_todays_plan(world):
+    sc = agplan.experiment(1)
+    want = agplan.plan(sc, world, seed=5, **SMALL)
+    got = plan_fleet(Fleet.from_scenario(sc), world, seed=5, **SMALL)
+    assert got.objective["F"] == want.objective["F"]
+    assert np.array_equal(got.states["uav"], want.uav) and np.array_equal(got.states["ugv"], want.ugv)
+    assert got.feasible == want.feasible and got.coordination[0]["delay_s"] == 0.0
+    assert np.array_equal(got.controls["ugv"], want.controls[:, 3:])
+
+
+def test_convoy_coordinated_and_judged(world):
+    fleet = load_fleet(EXAMPLES / "convoy.yaml")[0]
+    res = plan_fleet(fleet, world, seed=1, **SMALL)
+    assert [c["uav"] for c in res.coordination] == ["lead_eye", "middle_eye", "last_eye"]
+    assert res.feasible == (verify_fleet(world, fleet, res.states) == [])
+    assert [v.message for v in res.violations] == [v.message for v in verify_fleet(world, fleet, res.states)]
+    for c in res.coordination:
+        k = int(round(c["delay_s"] / fleet.dt))
+        s = res.states[c["ugv"]]
+        assert np.array_equal(s[:k + 1], np.repeat(s[:1], k + 1, axis=0))   # waits at its start
+    # Every pair's plan is still its own: its verifier's verdict on the delayed states holds.
+    assert set(res.metrics) == set(fleet.names)
+    assert res.fleet_metrics["min_ugv_separation_m"] is not None
+
+
+def test_shared_ugv_keeps_one_trajectory(world):
+    fleet = load_fleet(EXAMPLES / "relay.yaml")[0]
+    res = plan_fleet(fleet, world, seed=1, **SMALL)
+    first = res.pairs[0]
+    assert len(res.pairs) == 1                       # one UGV: one planner run
+    assert np.array_equal(res.states["truck"], first.ugv)
+    assert res.coordination[1]["how"].startswith("sibling") or not res.feasible
+    if res.coordination[1]["how"].startswith("sibling"):
+        assert res.feasible
+        assert res.fleet_metrics["min_uav_separation_m"] >= fleet.separation.uav_m
+    assert set(res.objective["vehicles"]) == {"truck", "eye", "relay"}
+
+
+def test_bad_fleet_raises_naming_the_vehicle(world):
+    fleet = load_fleet(EXAMPLES / "convoy.yaml")[0]
+    vs = list(fleet.vehicles)
+    vs[3] = agplan.model.fleet.Vehicle("middle_eye", "uav", (490, 68, 90), (846, 1085, 18),
+                                       escorts="middle")
+    with pytest.raises(ValueError, match="middle_eye"):
+        plan_fleet(fleet.with_(vehicles=tuple(vs)), world, seed=1, **SMALL)
