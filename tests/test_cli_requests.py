@@ -80,7 +80,10 @@ def test_a_failed_write_leaves_no_half_result(tmp_path, monkeypatch):
     import agplan.report.results as results
     out = tmp_path / "run"
     assert main(["plan", "--out", str(out)] + TINY) == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    def files():   # result.json, trajectory.csv, vehicles/*.csv, figures
+        return {str(p.relative_to(out)): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    before = files()
+    assert "vehicles/ugv.csv" in before
 
     def crash(res, folder):
         (folder / "result.json").write_text("{")   # half written, then the crash
@@ -88,7 +91,7 @@ def test_a_failed_write_leaves_no_half_result(tmp_path, monkeypatch):
     monkeypatch.setattr(results, "write_result_files", crash)
     with pytest.raises(OSError, match="disk full"):
         main(["plan", "--out", str(out), "--force"] + TINY)
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert files() == before
     with pytest.raises(OSError):
         main(["plan", "--out", str(tmp_path / "new")] + TINY)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]

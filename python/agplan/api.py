@@ -51,6 +51,8 @@ class PlanResult:
     raw: dict = field(default_factory=dict)
     # What smoothing did: enabled, returned ("smoothed" | "raw"), outcome, reason, ...
     smoothing: dict = field(default_factory=dict)
+    # The world planned on (not saved; the ground under the UGV in vehicles/ugv.csv).
+    world: object = field(default=None, repr=False, compare=False)
 
     @property
     def t(self) -> np.ndarray:
@@ -276,5 +278,5 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
                       controls=controls, objective=objective, metrics=mets, runtime_s=runtime,
                       history=np.asarray(raw.history), message=raw.message,
                       world_source=world_source, extra=dict(raw.extra), raw=raw_doc,
-                      smoothing=smoothing)
+                      smoothing=smoothing, world=world)
 

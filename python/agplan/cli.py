@@ -390,9 +390,8 @@ def _cmd_plan(args, token, scenario=None, world=None) -> int:
     if args.scenario is not None and scenario is None:
         return _plan_scenario(args, token)
     from .api import plan
-    from .report.results import check_out_dir, result_dir, write_result_files
+    from .report.results import check_out_dir, write_result_files
     from .model.scenario import Scenario, Weights, experiment
-    from .model.status import Status
     # Everything the run needs is checked before it starts: a bad --out found after
     # minutes of planning would lose them.
     check_out_dir(args.out, args.force, "--out")
@@ -423,35 +422,44 @@ def _cmd_plan(args, token, scenario=None, world=None) -> int:
                progress=None if not args.quiet else False, smooth=not args.no_smooth,
                options=options, polish=args.polish, polish_time_limit_s=args.polish_time_limit,
                cancel=token, **run)
+    return _write_run(args, token, res, write_result_files, world, _print_summary)
+
+
+def _write_run(args, token, res, write, world, summary, fleet: bool = False) -> int:
+    """Write a planned run into --out atomically (write(res, folder)), draw its figures,
+    print its summary; the exit code of its verdict."""
+    from .model.status import Status
+    from .report.results import result_dir
     interrupted = res.status is Status.interrupted or token.requested
     figures_note = ""
     token.enter("writing")
     with result_dir(args.out, args.force, "--out") as tmp:
-        write_result_files(res, tmp)
+        write(res, tmp)
         if args.no_plots:
             pass
         elif interrupted:
             figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
         else:
-            figures_note = _draw_figures(tmp, world)
+            figures_note = _draw_figures(tmp, world, fleet=fleet)
     if figures_note:
         print(f"agplan: {figures_note}", file=sys.stderr)
     if not args.quiet:
         print(f"agplan plan -> {args.out}")
-        _print_summary(res)
+        summary(res)
     if interrupted:
         return EXIT_INTERRUPTED
     return EXIT_FEASIBLE if res.feasible else EXIT_INFEASIBLE
 
 
-def _draw_figures(run_dir, world) -> str:
-    """Draw the figures into run_dir; a figure that fails must not cost the result."""
+def _draw_figures(run_dir, world, fleet: bool = False) -> str:
+    """Draw the figures into run_dir (a fleet's with `fleet`); a figure that fails must not
+    cost the result."""
     try:
-        from .report.plots import plot_run
+        from .report.plots import plot_fleet, plot_run
     except ImportError as e:
         return f"figures not drawn ({e})"
     try:
-        plot_run(run_dir, world=world)
+        (plot_fleet if fleet else plot_run)(run_dir, world=world)
     except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
         return f"warning: figures not drawn ({type(e).__name__}: {e}); `agplan plot DIR` retries"
     return ""
@@ -460,6 +468,9 @@ def _draw_figures(run_dir, world) -> str:
 def _cmd_verify(args) -> int:
     from .report.results import load_result, load_world_for, scenario_from_dict
     from .check.verify import verify
+    if _is_fleet_dir(args.dir):
+        from .fleet_cli import verify_fleet_dir
+        return verify_fleet_dir(args.dir, _load_world(args.world) if args.world else None)
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc.get("scenario"))
@@ -480,10 +491,19 @@ def _cmd_verify(args) -> int:
     return EXIT_FEASIBLE
 
 
+def _is_fleet_dir(path) -> bool:
+    """A result folder of a fleet (its result.json names the fleet; no trajectory.csv)."""
+    from .report.fleet_results import is_fleet_result
+    try:
+        return is_fleet_result(json.loads((Path(path) / "result.json").read_text()))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return False
+
+
 def _cmd_plot(args) -> int:
-    from .report.plots import plot_run
+    from .report.plots import plot_fleet, plot_run
     world = _load_world(args.world) if args.world else None
-    for path in plot_run(args.dir, world=world):
+    for path in (plot_fleet if _is_fleet_dir(args.dir) else plot_run)(args.dir, world=world):
         print(path)
     return 0
 
@@ -570,10 +590,15 @@ def _phase_printer():
 
 def _plan_scenario(args, token) -> int:
     """`agplan plan --scenario FILE`: the file's settings, unless a flag says otherwise."""
+    from .io.fleet_file import is_fleet_file, load_fleet
     from .io.scenario_file import load_scenario
     if args.world is not None or args.dem is not None or args.nofly is not None:
         raise ValueError("--scenario names its world: drop --world, --dem and --nofly")
-    sc, world, solver, seed = load_scenario(args.scenario)
+    fleet = None
+    if is_fleet_file(args.scenario):
+        fleet, world, solver, seed = load_fleet(args.scenario)
+    else:
+        sc, world, solver, seed = load_scenario(args.scenario)
     defaults = build_parser().parse_args(["plan", "--out", "-"])
     flags = {"planner": "planner", "particles": "particles", "iterations": "iterations",
              "init": "init", "encoding": "encoding", "threads": "threads",
@@ -590,6 +615,9 @@ def _plan_scenario(args, token) -> int:
     for key, value in (solver.get("options") or {}).items():
         if not any(o.partition("=")[0] == key for o in args.option):
             args.option.append(f"{key}={value}")
+    if fleet is not None:
+        from .fleet_cli import plan_fleet_command
+        return plan_fleet_command(args, token, fleet, world)
     return _cmd_plan(args, token, scenario=sc, world=world)
 
 

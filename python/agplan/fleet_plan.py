@@ -60,8 +60,10 @@ class FleetResult:
     runtime_s: dict
     coordination: List[dict]
     pairs: List[PlanResult]
+    settings: dict = field(default_factory=dict)
     world_source: dict = field(default_factory=dict)
     message: str = ""
+    world: object = None         # the world planned on (not saved; the CSVs' UGV z)
 
     def __repr__(self) -> str:
         return (f"<FleetResult {len(self.fleet.vehicles)} vehicles {self.planner} "
@@ -242,7 +244,11 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
                        fleet_metrics=whole,
                        runtime_s={"total": time.perf_counter() - t0,
                                   "pairs": [float(r.runtime_s["total"]) for r in results]},
-                       coordination=coordination, pairs=results, world_source=world_source)
+                       coordination=coordination, pairs=results, world_source=world_source,
+                       settings=dict(results[0].settings if results else {},
+                                     lateral_limits=lateral_limits, smooth=smooth,
+                                     seeds=[seed + k for k in range(len(results))]),
+                       world=world)
 
 
 def _without(d: dict, key: str) -> dict:

@@ -20,7 +20,7 @@ from ..model.fleet import Fleet
 from .verify import MAX_PER_CODE, TOLERANCES as _TOL, Violation, metrics, verify
 
 __all__ = ["FleetViolation", "verify_fleet", "verify_between", "closest_approach", "fleet_metrics",
-           "vehicle_positions", "FLEET_CONSTRAINTS", "UAV_KEYS", "UGV_KEYS"]
+           "vehicle_positions", "strip_kind", "FLEET_CONSTRAINTS", "UAV_KEYS", "UGV_KEYS"]
 
 # Codes the fleet adds to verify.CONSTRAINTS.
 FLEET_CONSTRAINTS = ("missing", "uav_separation", "ugv_separation", "fleet_link")
@@ -201,8 +201,8 @@ def fleet_metrics(world, fleet: Fleet, states: Dict[str, np.ndarray]) -> Tuple[d
     per: Dict[str, dict] = {}
     for pair in fleet.pairs():
         m = metrics(world, pair.scenario, states[pair.uav], states[pair.ugv])
-        per[pair.uav] = {_strip(k): m[k] for k in UAV_KEYS}
-        per.setdefault(pair.ugv, {_strip(k): m[k] for k in UGV_KEYS})
+        per[pair.uav] = {strip_kind(k): m[k] for k in UAV_KEYS}
+        per.setdefault(pair.ugv, {strip_kind(k): m[k] for k in UGV_KEYS})
     pos = {n: vehicle_positions(world, fleet.vehicle(n).kind, states[n]) for n in fleet.names}
     out = {}
     for kind in ("uav", "ugv"):
@@ -217,7 +217,8 @@ def fleet_metrics(world, fleet: Fleet, states: Dict[str, np.ndarray]) -> Tuple[d
     return {n: per[n] for n in fleet.names}, out
 
 
-def _strip(key: str) -> str:
+def strip_kind(key: str) -> str:
+    """A pair metric's name for one vehicle: goal_deviation_uav_m -> goal_deviation_m."""
     for part in ("_uav", "_ugv", "uav_", "ugv_"):
         key = key.replace(part, "", 1) if part in key else key
     return key

@@ -696,3 +696,76 @@ def _same_world(doc0: dict, run_dir) -> bool:
     except (OSError, ValueError):
         return False
     return (doc.get("world") or {}) == (doc0.get("world") or {})
+
+
+# --------------------------------------------------------------------------- fleets
+FLEET_FIGURES = ("topview", "speed", "separation")
+
+
+def plot_fleet(run_dir, formats: Sequence[str] = ("png",), world=None) -> List[Path]:
+    """The figures of a saved fleet run (result.json with `fleet`, vehicles/*.csv): the top
+    view with one colour per vehicle and the legend by name (a UGV thick, a UAV thin), each
+    vehicle's speed, and the separation of each pair of one kind over time."""
+    from ..check.fleet_verify import closest_approach, vehicle_positions
+    from .fleet_results import load_fleet_result
+    from .results import load_world_for
+    from ..world import World
+    if isinstance(formats, str):
+        formats = (formats,)
+    run_dir = Path(run_dir)
+    doc, fleet, states = load_fleet_result(run_dir)
+    if world is None:
+        world = load_world_for(doc)
+    elif not isinstance(world, World):
+        world = World.load(world)
+    colour = {v.name: _COMPARE_COLORS[i % len(_COMPARE_COLORS)] for i, v in enumerate(fleet.vehicles)}
+    t = np.arange(fleet.N + 1) * fleet.dt
+    written: List[Path] = []
+    with plt.rc_context(_RC):
+        fig, ax = plt.subplots(figsize=(9.4, 8.2))
+        _draw_topview_background(ax, world)
+        for v in fleet.vehicles:
+            s = states[v.name]
+            ugv = v.kind == "ugv"
+            ax.plot(s[:, 0], s[:, 1], color=colour[v.name], lw=3.2 if ugv else 1.6,
+                    ls="-" if ugv else "--", zorder=4 if ugv else 5,
+                    label=f"{v.name} ({v.kind}{', escorts ' + v.escorts if v.escorts else ''})")
+            ax.plot(*v.start[:2], "o", ms=9, mfc="white", mec=colour[v.name], mew=2.0, zorder=7)
+            ax.plot(*v.goal[:2], "*", ms=15, mfc=colour[v.name], mec="black", mew=0.8, zorder=8)
+        ax.set_title(f"Top view: {fleet.name or 'fleet'} ({'feasible' if doc.get('feasible') else 'INFEASIBLE'})")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0, framealpha=0.95)
+        fig.tight_layout()
+        written += _save(fig, run_dir / "topview", formats, tight=True)
+
+        fig, ax = plt.subplots(figsize=(9.0, 4.2))
+        for v in fleet.vehicles:
+            s = states[v.name]
+            ax.plot(t, s[:, 3] if v.kind == "uav" else s[:, 2], color=colour[v.name],
+                    ls="--" if v.kind == "uav" else "-", label=v.name)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("speed (m/s)")
+        ax.legend(loc="upper right", framealpha=0.95)
+        ax.set_title("Speed of each vehicle")
+        fig.tight_layout()
+        written += _save(fig, run_dir / "speed", formats, tight=True)
+
+        fig, ax = plt.subplots(figsize=(9.0, 4.2))
+        pos = {v.name: vehicle_positions(world, v.kind, states[v.name]) for v in fleet.vehicles}
+        for kind, d in (("uav", 3), ("ugv", 2)):
+            vs = [v.name for v in fleet.of_kind(kind)]
+            for i, a in enumerate(vs):
+                for b in vs[i + 1:]:
+                    dist = closest_approach(pos[a][:, :d], pos[b][:, :d])[0]
+                    ax.plot(t[:-1], dist, ls="--" if kind == "uav" else "-", label=f"{a}-{b}")
+            if len(vs) > 1:
+                ax.axhline(fleet.separation.of(kind), color="black", lw=1.0,
+                           ls="--" if kind == "uav" else "-", label=f"separation {kind}")
+        ax.set_yscale("log")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("least distance within the step (m)")
+        ax.set_title("Separation: UAV-UAV 3-D (dashed), UGV-UGV 2-D (solid)")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0, fontsize=8)
+        fig.tight_layout()
+        written += _save(fig, run_dir / "separation", formats, tight=True)
+    return written

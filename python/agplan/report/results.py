@@ -220,6 +220,11 @@ def write_result_files(res, out: Path) -> None:
     }
     for key, value in getattr(res, "extra", {}).items():
         doc[key] = value
+    # The same run as a 1 + 1 fleet: vehicles/uav.csv, vehicles/ugv.csv and their entries.
+    from .fleet_results import pair_vehicle_entries
+    world = getattr(res, "world", None)
+    doc["vehicles"] = pair_vehicle_entries(res, out, world if world is not None
+                                           else load_world_for({"world": res.world_source}))
     (out / RESULT_FILE).write_text(json.dumps(_clean(doc), indent=2) + "\n")
     n = res.uav.shape[0]
     ctl = np.zeros((n, 5))
