@@ -60,3 +60,17 @@ def test_bad_fleet_raises_naming_the_vehicle(world):
                                        escorts="middle")
     with pytest.raises(ValueError, match="middle_eye"):
         plan_fleet(fleet.with_(vehicles=tuple(vs)), world, seed=1, **SMALL)
+
+
+def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
+    """Head-on on a road 20 m wide for the UGVs' centres: 25 m of separation cannot hold
+    when they pass, whatever the delay or the seed; the verifier says so by name."""
+    from agplan.model.fleet import Separation
+    fleet = load_fleet(EXAMPLES / "head_on.yaml")[0].with_(separation=Separation(ugv_m=25.0))
+    res = plan_fleet(fleet, world, seed=1, replans=1, **SMALL)
+    assert res.runtime_s["plans"] == 3 and res.coordination[1]["plans"] == 2
+    assert not res.feasible
+    sep = [v for v in res.violations if v.constraint == "ugv_separation"]
+    assert sep and sep[0].vehicles == ("north", "south")
+    assert sep[0].message.startswith("north/south: ugv_separation")
+    assert res.coordination[1]["conflict_steps"] > 0

@@ -13,8 +13,11 @@ import sys as _sys
 from ._core import kernel_isa
 from .api import PlanResult, plan
 from .check import Violation, metrics, verify
+from .check.fleet_verify import FleetViolation, verify_fleet
+from .fleet_plan import FleetResult, plan_fleet
 from .model import EXPERIMENTS, WEIGHT_GROUPS, Limits, Margins, Scenario, Weights, experiment
 from .model import scenario
+from .model.fleet import Fleet, Separation, Vehicle
 from .model.status import Status
 from .planners.smoothing import SmoothParams, SmoothResult, smooth
 from .world import World, paper_world
@@ -27,5 +30,6 @@ __all__ = [
     "EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "PlanResult", "Scenario", "SmoothParams",
     "SmoothResult", "Status", "Violation", "Weights", "World", "experiment", "kernel_isa", "metrics", "paper_world",
     "plan", "smooth", "verify",
+    "Fleet", "FleetResult", "FleetViolation", "Separation", "Vehicle", "plan_fleet", "verify_fleet",
 ]
 __version__ = "0.1.0"

@@ -30,6 +30,9 @@ from .planners import interrupts
 
 __all__ = ["FleetResult", "plan_fleet", "DELAYS_S", "VEHICLE_TERMS"]
 
+# A pair that no delay clears is planned again (at most `replans` times) from its seed +
+# this times the attempt.
+REPLAN_SEED = 1000
 # Delays (s) a conflicting pair may wait at its start, tried in this order.
 DELAYS_S = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60)
 # The objective's terms that belong to each kind of vehicle (Eq. 4, 10).
@@ -145,13 +148,31 @@ def _sibling(world, fleet, pair, first: PlanResult, fixed: dict, k: int, lateral
     return best[0], best[1]
 
 
+def _least_delay(world, fleet: Fleet, fixed: dict, new: dict):
+    """(conflict steps, delay steps) of the least delay in DELAYS_S that clears the `new`
+    vehicles' conflicts with the `fixed` ones, or of the delay that leaves the fewest."""
+    best = (_conflicts(world, fleet, fixed, new), 0)
+    for d in DELAYS_S:
+        if best[0] == 0:
+            break
+        k = int(round(d / fleet.dt))
+        moved = {n: _delayed(s, k) for n, s in new.items()} if k < fleet.N else {}
+        if not moved or any(s is None for s in moved.values()):
+            break           # the plan has no slack for this delay (nor a longer one)
+        c = _conflicts(world, fleet, fixed, moved)
+        if c < best[0]:
+            best = (c, k)
+    return best
+
+
 def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optional[int] = None,
-               lateral_limits: bool = True, smooth: bool = True,
+               lateral_limits: bool = True, smooth: bool = True, replans: int = 2,
                cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
     """Plan every vehicle of `fleet` on `world` (default: the built-in world): each escort
     pair by `agplan.plan(pair_scenario, world, planner, seed=seed + k, ...)` in file order
-    (the k-th UGV's first pair gets seed + k), siblings and delays as the module says, then
-    the fleet verifier's verdict. Raises ValueError on bad input (naming the vehicle)."""
+    (the k-th UGV's first pair gets seed + k), siblings and delays as the module says; a
+    pair that no delay clears is planned again from another seed, at most `replans` times,
+    and its plan with the fewest conflicting steps kept; then the fleet verifier's verdict. Raises ValueError on bad input (naming the vehicle)."""
     t0 = time.perf_counter()
     token = cancel if cancel is not None else interrupts.CancelToken()
     if world is None:
@@ -169,6 +190,7 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
     objectives: Dict[str, dict] = {}
     coordination: List[dict] = []
     results: List[PlanResult] = []
+    results_tried: List[PlanResult] = []
     first_of: Dict[str, PlanResult] = {}
     delay_of: Dict[str, float] = {}
     own: Dict[str, np.ndarray] = {}      # a pair planned and not delayed: its own controls
@@ -192,35 +214,37 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
             continue
         shares = len(fleet.escorts_of(pair.ugv)) > 1
         k_pair = len(first_of)
-        res = plan(pair.scenario, world, planner, seed=seed + k_pair,
-                   lateral_limits=lateral_limits, smooth=smooth and not shares,
-                   cancel=token, **plan_kw)
+        best = None               # (conflict steps, delay steps, plan, attempt)
+        n_plans = 0
+        for attempt in range(replans + 1):
+            if best is not None and (best[0] == 0 or token.requested):
+                break
+            # A plan that no delay clears is planned again from another seed: its lateral
+            # offsets and speeds differ, and two pairs that must pass each other may then.
+            res = plan(pair.scenario, world, planner, seed=seed + k_pair + REPLAN_SEED * attempt,
+                       lateral_limits=lateral_limits, smooth=smooth and not shares,
+                       cancel=token, **plan_kw)
+            results_tried.append(res)
+            n_plans += 1
+            c, k = _least_delay(world, fleet, states, {pair.uav: res.uav, pair.ugv: res.ugv})
+            if best is None or c < best[0]:
+                best = (c, k, res, attempt)
+        res = best[2]
         results.append(res)
         statuses.append(Status.of(res.status))
         first_of[pair.ugv] = res
         new = {pair.uav: res.uav, pair.ugv: res.ugv}
-        best = (_conflicts(world, fleet, states, new), 0)
-        if best[0]:
-            for d in DELAYS_S:
-                k = int(round(d / fleet.dt))
-                if k >= N:
-                    break
-                moved = {n: _delayed(s, k) for n, s in new.items()}
-                if any(s is None for s in moved.values()):
-                    break           # the plan has no slack for this delay (nor a longer one)
-                c = _conflicts(world, fleet, states, moved)
-                if c < best[0]:
-                    best = (c, k)
-                if c == 0:
-                    break
+        if best[3]:
+            entry["replanned_seed"] = seed + k_pair + REPLAN_SEED * best[3]
         k = best[1]
         for n, s in new.items():
             states[n] = _delayed(s, k)
         delay_of[pair.ugv] = k * fleet.dt
         if k == 0:
             own[pair.uav] = own[pair.ugv] = np.asarray(res.controls, dtype=float)
-        entry.update(delay_s=k * fleet.dt, conflict_steps=best[0],
-                     how="planned" + (f", waits {k * fleet.dt:g} s at its start" if k else "")
+        entry.update(delay_s=k * fleet.dt, conflict_steps=best[0], plans=n_plans,
+                     how="planned" + (f" (seed +{REPLAN_SEED * best[3]})" if best[3] else "")
+                     + (f", waits {k * fleet.dt:g} s at its start" if k else "")
                      + (" (unsmoothed: its UGV is shared)" if shares else ""))
         objectives[pair.uav + "/" + pair.ugv] = (
             res.objective if k == 0 else
@@ -243,7 +267,8 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
                        controls=controls, objective=objective, metrics=per,
                        fleet_metrics=whole,
                        runtime_s={"total": time.perf_counter() - t0,
-                                  "pairs": [float(r.runtime_s["total"]) for r in results]},
+                                  "pairs": [float(r.runtime_s["total"]) for r in results],
+                                  "plans": len(results_tried)},
                        coordination=coordination, pairs=results, world_source=world_source,
                        settings=dict(results[0].settings if results else {},
                                      lateral_limits=lateral_limits, smooth=smooth,
