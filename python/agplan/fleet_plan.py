@@ -24,7 +24,7 @@ import numpy as np
 from .api import PlanResult, plan
 from .check.fleet_verify import fleet_metrics, verify_between, verify_fleet
 from .model import core
-from .model.fleet import Fleet
+from .model.fleet import Fleet, Separation
 from .model.status import Status
 from .planners import interrupts
 
@@ -33,6 +33,9 @@ __all__ = ["FleetResult", "plan_fleet", "DELAYS_S", "VEHICLE_TERMS"]
 # A pair that no delay clears is planned again (at most `replans` times) from its seed +
 # this times the attempt.
 REPLAN_SEED = 1000
+# Coordination keeps this much more than the separation, so that a plan does not pass the
+# verifier by its tolerance alone (m).
+SEPARATION_MARGIN_M = 0.5
 # Delays (s) a conflicting pair may wait at its start, tried in this order.
 DELAYS_S = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60)
 # The objective's terms that belong to each kind of vehicle (Eq. 4, 10).
@@ -95,8 +98,12 @@ def _pair_objective(world, sc, uav, ugv, lateral_limits: bool) -> dict:
 
 
 def _conflicts(world, fleet: Fleet, fixed: dict, new: dict) -> int:
-    """Steps at which the `new` vehicles break a separation or a link with each other or
-    with the `fixed` ones (the pairs' own constraints are not looked at)."""
+    """Steps at which the `new` vehicles break a separation (widened by
+    SEPARATION_MARGIN_M) or a link with each other or with the `fixed` ones (the pairs'
+    own constraints are not looked at)."""
+    sep = fleet.separation
+    fleet = fleet.with_(separation=Separation(sep.uav_m + SEPARATION_MARGIN_M,
+                                              sep.ugv_m + SEPARATION_MARGIN_M))
     both = dict(fixed, **new)
     names = set(new)
     return sum(v.count for v in verify_between(world, fleet, both, max_listed=1)
