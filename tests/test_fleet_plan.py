@@ -68,7 +68,8 @@ def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
     from agplan.model.fleet import Separation
     fleet = load_fleet(EXAMPLES / "head_on.yaml")[0].with_(separation=Separation(ugv_m=25.0))
     res = plan_fleet(fleet, world, seed=1, replans=1, **SMALL)
-    assert res.runtime_s["plans"] == 3 and res.coordination[1]["plans"] == 2
+    # Both pairs are in the conflict: each is planned again once.
+    assert res.runtime_s["plans"] == 4 and [c["plans"] for c in res.coordination] == [2, 2]
     assert not res.feasible
     sep = [v for v in res.violations if v.constraint == "ugv_separation"]
     assert sep and sep[0].vehicles == ("north", "south")

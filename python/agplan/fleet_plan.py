@@ -41,6 +41,9 @@ DELAYS_S = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60)
 # The objective's terms that belong to each kind of vehicle (Eq. 4, 10).
 VEHICLE_TERMS = {"uav": ("F_UAV_H", "F_UAV_E", "F_UAV_D", "punish_uav"),
                  "ugv": ("F_UGV_E", "F_UGV_D", "punish_ugv")}
+# A UGV's first UAV flies this much below (above) the ceiling (floor) of its band when its
+# further UAVs all start and end above (below) it (m).
+SIBLING_LAYER_M = 12.0
 # A sibling UAV's height channel is moved by these (m), its lead by these (m).
 _SIBLING_HEIGHT = (12.0, -12.0, 15.0, -15.0, 18.0, -18.0)
 _SIBLING_LEAD = (0.0, 15.0, -15.0)
@@ -172,6 +175,61 @@ def _least_delay(world, fleet: Fleet, fixed: dict, new: dict):
     return best
 
 
+def _placed(groups, planned, delays, skip=None) -> dict:
+    """The states of every group's pair at its delay (but `skip`'s), by vehicle name."""
+    out = {}
+    for g in groups:
+        if g.ugv != skip:
+            res, k = planned[g.ugv], delays[g.ugv]
+            out[g.uav], out[g.ugv] = _delayed(res.uav, k), _delayed(res.ugv, k)
+    return out
+
+
+def _coordinate(world, fleet, groups, planned, delays, sweeps: int = 4) -> dict:
+    """Delays by coordinate descent: each group in turn takes the least delay that leaves
+    it the fewest conflicts with the others at theirs, until none changes (or `sweeps`).
+    Updates `delays`; returns each group's conflicting steps."""
+    for _ in range(sweeps):
+        changed = False
+        for g in groups:
+            others = _placed(groups, planned, delays, skip=g.ugv)
+            res = planned[g.ugv]
+            _, k = _least_delay(world, fleet, others, {g.uav: res.uav, g.ugv: res.ugv})
+            if k != delays[g.ugv]:
+                delays[g.ugv], changed = k, True
+        if not changed:
+            break
+    return {g.ugv: _conflicts(world, fleet, _placed(groups, planned, delays, skip=g.ugv),
+                              {g.uav: _delayed(planned[g.ugv].uav, delays[g.ugv]),
+                               g.ugv: _delayed(planned[g.ugv].ugv, delays[g.ugv])})
+            for g in groups}
+
+
+def _layered(world, fleet: Fleet, pair):
+    """The first pair of a UGV that more UAVs escort, planned in a height layer that leaves
+    its siblings SIBLING_LAYER_M above (or below) it inside the band, when all their
+    heights at start and goal lie above (below) its own: (scenario, note)."""
+    from dataclasses import replace as _replace
+    sc, L = pair.scenario, pair.scenario.limits
+    g = fleet.vehicle(pair.ugv)
+    ground = (float(world.height(*g.start)), float(world.height(*g.goal)))
+
+    def heights(v):
+        return (v.start[2] - ground[0], v.goal[2] - ground[1])
+
+    mine = heights(fleet.vehicle(pair.uav))
+    others = [h for v in fleet.escorts_of(pair.ugv)[1:] for h in heights(v)]
+    lo, hi = L.h_min_m, L.h_max_m
+    if min(others) > max(mine):
+        hi = L.h_max_m - SIBLING_LAYER_M
+    elif max(others) < min(mine):
+        lo = L.h_min_m + SIBLING_LAYER_M
+    if (lo, hi) == (L.h_min_m, L.h_max_m) or not (lo + 5.0 <= hi and lo <= min(mine)
+                                                  and max(mine) <= hi):
+        return sc, "no height layer"
+    return sc.with_(limits=_replace(L, h_min_m=lo, h_max_m=hi)), f"in the layer {lo:g}-{hi:g} m"
+
+
 def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optional[int] = None,
                lateral_limits: bool = True, smooth: bool = True, replans: int = 2,
                cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
@@ -192,71 +250,81 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
     if seed is None:
         seed = secrets.randbits(62)
     seed = int(seed)
-    N = fleet.N
-    states: Dict[str, np.ndarray] = {}
     objectives: Dict[str, dict] = {}
     coordination: List[dict] = []
-    results: List[PlanResult] = []
     results_tried: List[PlanResult] = []
-    first_of: Dict[str, PlanResult] = {}
-    delay_of: Dict[str, float] = {}
     own: Dict[str, np.ndarray] = {}      # a pair planned and not delayed: its own controls
-    statuses = []
+    groups = [p for p in fleet.pairs() if fleet.escorts_of(p.ugv)[0].name == p.uav]
+    index = {g.ugv: i for i, g in enumerate(groups)}
+    planned: Dict[str, PlanResult] = {}      # the plan of each UGV's first pair, by UGV
+    chosen: Dict[str, int] = {}              # which attempt it is
+    n_plans: Dict[str, int] = {}
+    layer: Dict[str, str] = {}
+
+    def plan_group(g, attempt):
+        shares = len(fleet.escorts_of(g.ugv)) > 1
+        sc, layer[g.ugv] = _layered(world, fleet, g) if shares else (g.scenario, "")
+        n_plans[g.ugv] = n_plans.get(g.ugv, 0) + 1
+        res = plan(sc, world, planner, seed=seed + index[g.ugv] + REPLAN_SEED * attempt,
+                   lateral_limits=lateral_limits, smooth=smooth and not shares,
+                   cancel=token, **plan_kw)
+        results_tried.append(res)
+        return res
+
+    for g in groups:
+        planned[g.ugv], chosen[g.ugv] = plan_group(g, 0), 0
+    delays = {g.ugv: 0 for g in groups}
+    conflicts = _coordinate(world, fleet, groups, planned, delays)
+    for attempt in range(1, replans + 1):
+        # A plan that no delay clears is planned again from another seed: its lateral
+        # offsets and speeds differ, and two pairs that must pass each other may then.
+        bad = [g for g in groups if conflicts[g.ugv] > 0]
+        if not bad or token.requested:
+            break
+        for g in bad:
+            res = plan_group(g, attempt)
+            others = _placed(groups, planned, delays, skip=g.ugv)
+            c, k = _least_delay(world, fleet, others, {g.uav: res.uav, g.ugv: res.ugv})
+            if c < conflicts[g.ugv]:
+                planned[g.ugv], chosen[g.ugv], delays[g.ugv] = res, attempt, k
+        conflicts = _coordinate(world, fleet, groups, planned, delays)
+    states = _placed(groups, planned, delays)
+    results = [planned[g.ugv] for g in groups]
+    statuses = [Status.of(r.status) for r in results]
+    delay_of = {u: k * fleet.dt for u, k in delays.items()}
     for pair in fleet.pairs():
-        entry = {"uav": pair.uav, "ugv": pair.ugv, "delay_s": 0.0}
-        if pair.ugv in first_of:
-            first = first_of[pair.ugv]
-            k = int(round(delay_of[pair.ugv] / fleet.dt))
-            uav, note = _sibling(world, fleet, pair, first, states, k, lateral_limits)
+        res, k = planned[pair.ugv], delays[pair.ugv]
+        entry = {"uav": pair.uav, "ugv": pair.ugv, "delay_s": k * fleet.dt}
+        key = pair.uav + "/" + pair.ugv
+        if pair.uav != fleet.escorts_of(pair.ugv)[0].name:
+            uav, note = _sibling(world, fleet, pair, res, _without(states, pair.uav), k,
+                                 lateral_limits)
             if uav is None:     # stands in, and the verifier says what it breaks
-                uav = _delayed(first.uav, k)
+                uav = _delayed(res.uav, k)
                 note = f"sibling failed ({note}): the first UAV's track stands in"
             states[pair.uav] = uav
-            objectives[pair.uav + "/" + pair.ugv] = _pair_objective(
-                world, pair.scenario, uav, states[pair.ugv], lateral_limits)
-            entry.update(delay_s=delay_of[pair.ugv], how=note,
-                         conflict_steps=_conflicts(world, fleet, _without(states, pair.uav),
-                                                   {pair.uav: uav}))
-            coordination.append(entry)
-            continue
-        shares = len(fleet.escorts_of(pair.ugv)) > 1
-        k_pair = len(first_of)
-        best = None               # (conflict steps, delay steps, plan, attempt)
-        n_plans = 0
-        for attempt in range(replans + 1):
-            if best is not None and (best[0] == 0 or token.requested):
-                break
-            # A plan that no delay clears is planned again from another seed: its lateral
-            # offsets and speeds differ, and two pairs that must pass each other may then.
-            res = plan(pair.scenario, world, planner, seed=seed + k_pair + REPLAN_SEED * attempt,
-                       lateral_limits=lateral_limits, smooth=smooth and not shares,
-                       cancel=token, **plan_kw)
-            results_tried.append(res)
-            n_plans += 1
-            c, k = _least_delay(world, fleet, states, {pair.uav: res.uav, pair.ugv: res.ugv})
-            if best is None or c < best[0]:
-                best = (c, k, res, attempt)
-        res = best[2]
-        results.append(res)
-        statuses.append(Status.of(res.status))
-        first_of[pair.ugv] = res
-        new = {pair.uav: res.uav, pair.ugv: res.ugv}
-        if best[3]:
-            entry["replanned_seed"] = seed + k_pair + REPLAN_SEED * best[3]
-        k = best[1]
-        for n, s in new.items():
-            states[n] = _delayed(s, k)
-        delay_of[pair.ugv] = k * fleet.dt
-        if k == 0:
-            own[pair.uav] = own[pair.ugv] = np.asarray(res.controls, dtype=float)
-        entry.update(delay_s=k * fleet.dt, conflict_steps=best[0], plans=n_plans,
-                     how="planned" + (f" (seed +{REPLAN_SEED * best[3]})" if best[3] else "")
-                     + (f", waits {k * fleet.dt:g} s at its start" if k else "")
-                     + (" (unsmoothed: its UGV is shared)" if shares else ""))
-        objectives[pair.uav + "/" + pair.ugv] = (
-            res.objective if k == 0 else
-            _pair_objective(world, res.scenario, states[pair.uav], states[pair.ugv], lateral_limits))
+            objectives[key] = _pair_objective(world, pair.scenario, uav, states[pair.ugv],
+                                              lateral_limits)
+            entry["how"] = note
+        else:
+            if k == 0:
+                own[pair.uav] = own[pair.ugv] = np.asarray(res.controls, dtype=float)
+            objectives[key] = (res.objective if k == 0 else _pair_objective(
+                world, pair.scenario, states[pair.uav], states[pair.ugv], lateral_limits))
+            a = chosen[pair.ugv]
+            entry.update(plans=n_plans[pair.ugv], how="planned"
+                         + (f" (seed +{REPLAN_SEED * a})" if a else "")
+                         + (f", waits {k * fleet.dt:g} s at its start" if k else "")
+                         + (f" ({layer[pair.ugv]}; unsmoothed: its UGV is shared)"
+                            if len(fleet.escorts_of(pair.ugv)) > 1 else ""))
+            if a:
+                entry["replanned_seed"] = seed + index[pair.ugv] + REPLAN_SEED * a
         coordination.append(entry)
+    for entry in coordination:
+        mine = {entry["uav"], entry["ugv"]}
+        entry["conflict_steps"] = sum(
+            v.count for v in verify_between(world, fleet, states, max_listed=1)
+            if mine & set(v.vehicles))
 
     states = {n: states[n] for n in fleet.names}
     controls = _controls(world, fleet, states, lateral_limits, own)
