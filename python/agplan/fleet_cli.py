@@ -7,8 +7,11 @@ import sys
 __all__ = ["plan_fleet_command", "verify_fleet_dir", "print_fleet_summary"]
 
 
-def plan_fleet_command(args, token, fleet, world) -> int:
-    """Plan `fleet` with the run settings of `args` (already merged with the file's)."""
+def plan_fleet_command(args, token, fleet, world, *, t_origin, world_s=0.0) -> int:
+    """Plan `fleet` with the run settings of `args` (already merged with the file's).
+    t_origin: when the command started (perf_counter()); world_s: loading the file."""
+    import time
+    startup_s = time.perf_counter() - t_origin
     from .cli import _check_planner_flags, _parse_options, _write_run
     from .fleet_plan import plan_fleet
     from .report.fleet_results import write_fleet_files
@@ -27,7 +30,7 @@ def plan_fleet_command(args, token, fleet, world) -> int:
                      polish=args.polish, polish_time_limit_s=args.polish_time_limit,
                      cancel=token, **run)
     return _write_run(args, token, res, write_fleet_files, res.world, print_fleet_summary,
-                      fleet=True)
+                      t_origin=t_origin, startup_s=startup_s, world_s=world_s, fleet=True)
 
 
 def print_fleet_summary(res, limit: int = 10) -> None:
