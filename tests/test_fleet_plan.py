@@ -35,7 +35,10 @@ def test_convoy_coordinated_and_judged(world):
         k = int(round(c["delay_s"] / fleet.dt))
         s = res.states[c["ugv"]]
         assert np.array_equal(s[:k + 1], np.repeat(s[:1], k + 1, axis=0))   # waits at its start
-    # Every pair's plan is still its own: its verifier's verdict on the delayed states holds.
+    # A delayed pair is charged no penalty when the fleet is feasible (its headings are
+    # judged as plan() judges them).
+    if res.feasible:
+        assert all(o["punish_constraints"] == 0.0 for o in res.objective["pairs"].values())
     assert set(res.metrics) == set(fleet.names)
     assert res.fleet_metrics["min_ugv_separation_m"] is not None
 

@@ -14,6 +14,7 @@ Whatever conflict remains is the fleet verifier's to report: `feasible` is its v
 """
 from __future__ import annotations
 
+import itertools
 import secrets
 import time
 from dataclasses import dataclass, field
@@ -36,6 +37,9 @@ REPLAN_SEED = 1000
 # Coordination keeps this much more than the separation, so that a plan does not pass the
 # verifier by its tolerance alone (m).
 SEPARATION_MARGIN_M = 0.5
+# Up to this many UGVs, every priority order is tried (4! = 24); beyond, the file order
+# and its reverse.
+MAX_ORDERS_GROUPS = 4
 # Delays (s) a conflicting pair may wait at its start, tried in this order.
 DELAYS_S = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60)
 # The objective's terms that belong to each kind of vehicle (Eq. 4, 10).
@@ -107,10 +111,8 @@ def _conflicts(world, fleet: Fleet, fixed: dict, new: dict) -> int:
     sep = fleet.separation
     fleet = fleet.with_(separation=Separation(sep.uav_m + SEPARATION_MARGIN_M,
                                               sep.ugv_m + SEPARATION_MARGIN_M))
-    both = dict(fixed, **new)
-    names = set(new)
-    return sum(v.count for v in verify_between(world, fleet, both, max_listed=1)
-               if names & set(v.vehicles))
+    return sum(v.count for v in verify_between(world, fleet, dict(fixed, **new), max_listed=1,
+                                               involving=new))
 
 
 def _sibling(world, fleet, pair, first: PlanResult, fixed: dict, k: int, lateral_limits: bool):
@@ -185,20 +187,35 @@ def _placed(groups, planned, delays, skip=None) -> dict:
     return out
 
 
-def _coordinate(world, fleet, groups, planned, delays, sweeps: int = 4) -> dict:
-    """Delays by coordinate descent: each group in turn takes the least delay that leaves
-    it the fewest conflicts with the others at theirs, until none changes (or `sweeps`).
-    Updates `delays`; returns each group's conflicting steps."""
-    for _ in range(sweeps):
-        changed = False
-        for g in groups:
-            others = _placed(groups, planned, delays, skip=g.ugv)
-            res = planned[g.ugv]
-            _, k = _least_delay(world, fleet, others, {g.uav: res.uav, g.ugv: res.ugv})
-            if k != delays[g.ugv]:
-                delays[g.ugv], changed = k, True
-        if not changed:
+def _in_order(world, fleet, order, planned):
+    """Prioritised delays: each group, in `order`, takes the least delay that clears its
+    conflicts with the groups before it. (total conflicting steps, delays)."""
+    placed, delays, total = {}, {}, 0
+    for g in order:
+        res = planned[g.ugv]
+        c, k = _least_delay(world, fleet, placed, {g.uav: res.uav, g.ugv: res.ugv})
+        delays[g.ugv], total = k, total + c
+        placed[g.uav], placed[g.ugv] = _delayed(res.uav, k), _delayed(res.ugv, k)
+    return total, delays
+
+
+def _coordinate(world, fleet, groups, planned, delays) -> dict:
+    """Delays by priority: the file order first, then (up to MAX_ORDERS_GROUPS groups)
+    every other order, until one leaves no conflict (a convoy whose file order puts the
+    last vehicle first needs the front one to go first); the order with the fewest
+    conflicting steps, then the least waiting, is kept. Updates `delays`; returns each
+    group's conflicting steps with the others."""
+    orders = (itertools.permutations(groups) if len(groups) <= MAX_ORDERS_GROUPS
+              else (groups, groups[::-1]))
+    best = None
+    for order in orders:
+        total, d = _in_order(world, fleet, order, planned)
+        key = (total, sum(d.values()))
+        if best is None or key < best[0]:
+            best = (key, d)
+        if total == 0:
             break
+    delays.update(best[1])
     return {g.ugv: _conflicts(world, fleet, _placed(groups, planned, delays, skip=g.ugv),
                               {g.uav: _delayed(planned[g.ugv].uav, delays[g.ugv]),
                                g.ugv: _delayed(planned[g.ugv].ugv, delays[g.ugv])})
@@ -254,6 +271,9 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
     coordination: List[dict] = []
     results_tried: List[PlanResult] = []
     own: Dict[str, np.ndarray] = {}      # a pair planned and not delayed: its own controls
+    from .planners.guided import resolve_headings
+    # Each pair's scenario with its headings resolved, as plan() judges it.
+    judged = {p.uav: resolve_headings(world, p.scenario) for p in fleet.pairs()}
     groups = [p for p in fleet.pairs() if fleet.escorts_of(p.ugv)[0].name == p.uav]
     index = {g.ugv: i for i, g in enumerate(groups)}
     planned: Dict[str, PlanResult] = {}      # the plan of each UGV's first pair, by UGV
@@ -303,14 +323,14 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
                 uav = _delayed(res.uav, k)
                 note = f"sibling failed ({note}): the first UAV's track stands in"
             states[pair.uav] = uav
-            objectives[key] = _pair_objective(world, pair.scenario, uav, states[pair.ugv],
+            objectives[key] = _pair_objective(world, judged[pair.uav], uav, states[pair.ugv],
                                               lateral_limits)
             entry["how"] = note
         else:
             if k == 0:
                 own[pair.uav] = own[pair.ugv] = np.asarray(res.controls, dtype=float)
             objectives[key] = (res.objective if k == 0 else _pair_objective(
-                world, pair.scenario, states[pair.uav], states[pair.ugv], lateral_limits))
+                world, judged[pair.uav], states[pair.uav], states[pair.ugv], lateral_limits))
             a = chosen[pair.ugv]
             entry.update(plans=n_plans[pair.ugv], how="planned"
                          + (f" (seed +{REPLAN_SEED * a})" if a else "")
@@ -327,7 +347,7 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
             if mine & set(v.vehicles))
 
     states = {n: states[n] for n in fleet.names}
-    controls = _controls(world, fleet, states, lateral_limits, own)
+    controls = _controls(world, fleet, states, lateral_limits, own, judged)
     violations = verify_fleet(world, fleet, states, lateral_limits=lateral_limits)
     per, whole = fleet_metrics(world, fleet, states)
     for name, m in per.items():
@@ -355,7 +375,7 @@ def _without(d: dict, key: str) -> dict:
     return {k: v for k, v in d.items() if k != key}
 
 
-def _controls(world, fleet, states, lateral_limits, own):
+def _controls(world, fleet, states, lateral_limits, own, judged):
     """Each vehicle's controls: a pair's own where it was planned and not moved, else by
     finite differences of the states (the core's, as for any finished plan); a shared
     UGV's from its first pair."""
@@ -363,7 +383,7 @@ def _controls(world, fleet, states, lateral_limits, own):
     for pair in fleet.pairs():
         c = own.get(pair.uav)
         if c is None:
-            c = core.evaluate_states(world, pair.scenario, states[pair.uav], states[pair.ugv],
+            c = core.evaluate_states(world, judged[pair.uav], states[pair.uav], states[pair.ugv],
                                      lateral_limits=lateral_limits)[0]
         c = np.asarray(c, dtype=float)
         out[pair.uav] = c[:, :3].copy()            # a, pitch rate, yaw rate

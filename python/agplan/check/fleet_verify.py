@@ -161,10 +161,17 @@ def verify_fleet(world, fleet: Fleet, states: Dict[str, np.ndarray], *,
 
 def verify_between(world, fleet: Fleet, states: Dict[str, np.ndarray], *,
                    tol: float = _TOL.bound, substep_m: float = _TOL.substep,
-                   max_listed: int = MAX_PER_CODE) -> List[FleetViolation]:
+                   max_listed: int = MAX_PER_CODE, involving=None) -> List[FleetViolation]:
     """Only the checks between vehicles (separation, extra links), among the vehicles
-    `states` holds (the others are left out); their states must be of the right shape."""
+    `states` holds (the others are left out); their states must be of the right shape.
+    `involving` (names): only the pairs with at least one of them."""
     out: List[FleetViolation] = []
+    if involving is not None:
+        involving = set(involving)
+
+    def wanted(a, b):
+        return involving is None or a in involving or b in involving
+
     pos = {n: vehicle_positions(world, fleet.vehicle(n).kind, a) for n, a in states.items()}
     for kind in ("uav", "ugv"):
         sep = fleet.separation.of(kind)
@@ -172,12 +179,14 @@ def verify_between(world, fleet: Fleet, states: Dict[str, np.ndarray], *,
         d = 3 if kind == "uav" else 2
         for i, a in enumerate(vs):
             for b in vs[i + 1:]:
+                if not wanted(a, b):
+                    continue
                 dist, frac = closest_approach(pos[a][:, :d], pos[b][:, :d])
                 _report(out, f"{kind}_separation", (a, b),
                         f"{'3-D' if d == 3 else '2-D'} distance", np.arange(len(dist)), frac,
                         dist, lo=sep, tol=tol, listed=max_listed)
     for a, b in fleet.links:
-        if a in pos and b in pos:
+        if a in pos and b in pos and wanted(a, b):
             seg, frac, dist = _link_distances(world, fleet, pos, a, b, substep_m)
             _report(out, "fleet_link", (a, b), "3-D distance", seg, frac, dist,
                     hi=fleet.link_limit(a, b), tol=tol, listed=max_listed)
