@@ -1,15 +1,16 @@
 """`agplan.plan_fleet`: a fleet planned pair by pair with today's planner, then coordinated.
 
 What is joint and what is not yet (docs/fleet.md): each UAV and the UGV it escorts are
-planned together by `agplan.plan` (the default planner), in file order. A UGV escorted by
+planned together by `agplan.plan` (the default planner). A UGV escorted by
 more UAVs keeps the plan of its first pair (planned unsmoothed, so that it is the
 tracker's own rollout); each further UAV is a "sibling": the first pair's knots with the
-UAV's channels (height, lead, lateral offset) moved and rolled out by the tracker for
+UAV's channels (height, lead) moved and rolled out by the tracker for
 that UAV, which leaves the UGV's states untouched, the candidate that keeps every
-constraint with the least F kept. Coordination is prioritised: a pair that comes closer
-than the separation to a vehicle planned before it (or breaks an extra link) waits at its
-start, the whole plan shifted in time, by the least delay that clears the conflicts
-within the horizon's slack (a vehicle that stands still at its goal can start later).
+constraint with the least F kept. Coordination is prioritised: in a priority order (the
+file's first, then others), a pair that comes closer than the separation to a pair
+placed before it (or breaks an extra link) waits at its start, the whole plan shifted in
+time, by the least delay that clears the conflicts within the horizon's slack (a vehicle
+that stands still at its goal can start later).
 Whatever conflict remains is the fleet verifier's to report: `feasible` is its verdict.
 """
 from __future__ import annotations
@@ -250,11 +251,13 @@ def _layered(world, fleet: Fleet, pair):
 def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optional[int] = None,
                lateral_limits: bool = True, smooth: bool = True, replans: int = 2,
                cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
-    """Plan every vehicle of `fleet` on `world` (default: the built-in world): each escort
-    pair by `agplan.plan(pair_scenario, world, planner, seed=seed + k, ...)` in file order
-    (the k-th UGV's first pair gets seed + k), siblings and delays as the module says; a
-    pair that no delay clears is planned again from another seed, at most `replans` times,
-    and its plan with the fewest conflicting steps kept; then the fleet verifier's verdict. Raises ValueError on bad input (naming the vehicle)."""
+    """Plan every vehicle of `fleet` on `world` (default: the built-in world): the first
+    pair of the k-th UGV by `agplan.plan(pair_scenario, world, planner, seed=seed + k,
+    ...)`, then delays by priority, siblings, as the module says; a pair that no delay
+    clears is planned again from another seed, at most `replans` times, and its plan with
+    the fewest conflicting steps kept; then the fleet verifier's verdict. `plan_kw` go to
+    every plan() (particles, iterations, options, polish, ...). Raises ValueError on bad
+    input (naming the vehicle)."""
     t0 = time.perf_counter()
     token = cancel if cancel is not None else interrupts.CancelToken()
     if world is None:
