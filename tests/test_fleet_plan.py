@@ -78,3 +78,42 @@ def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
     assert sep and sep[0].vehicles == ("north", "south")
     assert sep[0].message.startswith("north/south: ugv_separation")
     assert res.coordination[1]["conflict_steps"] > 0
+
+
+def test_priority_order_lets_the_front_pair_go_first(world):
+    """Two pairs on the south road's straight, the faster one behind and first in the
+    file: only the order front-first clears the conflict, by delaying the one behind."""
+    from types import SimpleNamespace
+
+    from agplan.fleet_plan import _coordinate, _in_order
+    from agplan.model import core
+    from agplan.model.fleet import Vehicle
+    from agplan.model.scenario import Scenario
+
+    def straight(x0, acc, steps, N=150):
+        sc = Scenario.from_points((x0, 68.0, 18.0), (x0, 68.0, 18.0), N=N, heading_uav=0.0,
+                                  heading_ugv=0.0)
+        u = np.zeros((N, 5))
+        u[:steps, 0] = u[:steps, 3] = acc
+        u[steps:2 * steps, 0] = u[steps:2 * steps, 3] = -acc
+        uav, ugv, _, _ = core.exact_rollout(world, sc, u)
+        return SimpleNamespace(uav=uav, ugv=ugv)
+
+    # behind: 48 m in 8 s; front: 100 m in 20 s, caught up with after about 5 s.
+    behind, front = straight(450.0, 3.0, 20), straight(480.0, 1.0, 50)
+    vs = (Vehicle("gb", "ugv", tuple(behind.ugv[0, :2]), tuple(behind.ugv[-1, :2]), heading=0.0),
+          Vehicle("ab", "uav", tuple(behind.uav[0, :3]), tuple(behind.uav[-1, :3]), escorts="gb",
+                  heading=0.0),
+          Vehicle("gf", "ugv", tuple(front.ugv[0, :2]), tuple(front.ugv[-1, :2]), heading=0.0),
+          Vehicle("af", "uav", tuple(front.uav[0, :3]), tuple(front.uav[-1, :3]), escorts="gf",
+                  heading=0.0))
+    fleet = Fleet(vehicles=vs, N=150)
+    groups = fleet.pairs()
+    planned = {"gb": behind, "gf": front}
+    assert verify_fleet(world, fleet, {"gb": behind.ugv, "ab": behind.uav, "gf": front.ugv,
+                                       "af": front.uav})     # they do conflict undelayed
+    assert _in_order(world, fleet, groups, planned)[0] > 0     # the file's order: no delay clears it
+    delays = {"gb": 0, "gf": 0}
+    conflicts = _coordinate(world, fleet, groups, planned, delays)
+    assert conflicts == {"gb": 0, "gf": 0}
+    assert delays["gf"] == 0 and delays["gb"] > 0
