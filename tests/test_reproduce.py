@@ -173,6 +173,8 @@ def test_quick_report_has_every_table_and_figure(tmp_path):
                "--only", "exp5,pareto", "--workers", "2"])
     assert rc == 0
     first = time.perf_counter() - t0
+    # Every job folder is a whole result folder, its vehicles/ included.
+    assert all((d / "vehicles" / "ugv.csv").is_file() for d in (out / "runs").iterdir())
     report = (out / "report.md").read_text()
     for table in ("summary", "planners", "table6", "exp5", "pareto"):
         assert (out / f"{table}.csv").is_file(), table

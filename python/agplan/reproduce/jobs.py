@@ -220,7 +220,9 @@ def run_job(job: Job, threads: int = 0, stop_event=None) -> JobOutput:
     with tempfile.TemporaryDirectory(prefix="agplan-job-") as tmp:
         d = Path(tmp) / "run"
         res.save(d)
-        files = {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.is_file()}
+        # By relative path: vehicles/uav.csv and vehicles/ugv.csv are a result's files too.
+        files = {p.relative_to(d).as_posix(): p.read_bytes() for p in sorted(d.rglob("*"))
+                 if p.is_file()}
     summary = (f"{res.status} feasible={res.feasible} F={res.objective['F']:,.1f} "
                f"({seconds:.1f} s)")
     return JobOutput(job.name, files=files, seconds=seconds, summary=summary)
@@ -277,6 +279,7 @@ def write_job(out: Path, output: JobOutput) -> Optional[Path]:
             shutil.rmtree(p)
     tmp.mkdir(parents=True)
     for name, data in output.files.items():
+        (tmp / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp / name).write_bytes(data)
     # os.replace cannot put a folder onto a non-empty one: move the old one aside first.
     if final.exists():
