@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from agplan.cli import main
-from agplan.report.fleet_results import VEHICLE_COLUMNS, read_vehicle_csv
+from agplan.io.fleet_results import VEHICLE_COLUMNS, read_vehicle_csv
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "fleet"
 FAST = ["--particles", "30", "--iterations", "10", "--quiet"]

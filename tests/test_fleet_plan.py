@@ -86,7 +86,7 @@ def test_priority_order_lets_the_front_pair_go_first(world):
     from types import SimpleNamespace
 
     from agplan.fleet_plan import _coordinate, _in_order
-    from agplan.model import core
+    from agplan.model import bridge
     from agplan.model.fleet import Vehicle
     from agplan.model.scenario import Scenario
 
@@ -96,7 +96,7 @@ def test_priority_order_lets_the_front_pair_go_first(world):
         u = np.zeros((N, 5))
         u[:steps, 0] = u[:steps, 3] = acc
         u[steps:2 * steps, 0] = u[steps:2 * steps, 3] = -acc
-        uav, ugv, _, _ = core.exact_rollout(world, sc, u)
+        uav, ugv, _, _ = bridge.exact_rollout(world, sc, u)
         return SimpleNamespace(uav=uav, ugv=ugv)
 
     # behind: 48 m in 8 s; front: 100 m in 20 s, caught up with after about 5 s.

@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 
 from agplan.check.fleet_verify import closest_approach, fleet_metrics, verify_fleet
 from agplan.check.verify import TOLERANCES
-from agplan.model import core
+from agplan.model import bridge
 from agplan.model.fleet import Fleet, Separation, Vehicle
 from agplan.model.scenario import Limits, Scenario
 
@@ -122,7 +122,7 @@ def straight_pair(world, x0, speed_steps=20, N=40, name_uav="a", name_ugv="g"):
     u = np.zeros((N, 5))
     u[:speed_steps // 2, 0] = u[:speed_steps // 2, 3] = 2.0
     u[speed_steps // 2:speed_steps, 0] = u[speed_steps // 2:speed_steps, 3] = -2.0
-    uav, ugv, _, _ = core.exact_rollout(world, sc, u)
+    uav, ugv, _, _ = bridge.exact_rollout(world, sc, u)
     return uav, ugv
 
 

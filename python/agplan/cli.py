@@ -508,8 +508,7 @@ def _cmd_verify(args) -> int:
     from .report.results import load_result, load_world_for, scenario_from_dict
     from .check.verify import verify
     if _is_fleet_dir(args.dir):
-        from .fleet_cli import verify_fleet_dir
-        return verify_fleet_dir(args.dir, _load_world(args.world) if args.world else None)
+        return _verify_fleet_dir(args.dir, _load_world(args.world) if args.world else None)
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc.get("scenario"))
@@ -532,11 +531,82 @@ def _cmd_verify(args) -> int:
 
 def _is_fleet_dir(path) -> bool:
     """A result folder of a fleet (its result.json names the fleet; no trajectory.csv)."""
-    from .report.fleet_results import is_fleet_result
+    from .io.fleet_results import is_fleet_result
     try:
         return is_fleet_result(json.loads((Path(path) / "result.json").read_text()))
     except (OSError, UnicodeDecodeError, ValueError, RecursionError):
         return False
+
+
+# --------------------------------------------------------------------------- fleets
+def _plan_fleet_command(args, token, fleet, world, *, t_origin, world_s=0.0) -> int:
+    """`agplan plan --scenario FLEET.yaml`: plan `fleet` with the run settings of `args`
+    (already merged with the file's). t_origin: when the command started (perf_counter());
+    world_s: loading the file."""
+    startup_s = time.perf_counter() - t_origin
+    from .fleet_plan import plan_fleet
+    from .io.fleet_results import write_fleet_files
+    from .io.results import check_out_dir
+    check_out_dir(args.out, args.force, "--out")
+    run = _check_planner_flags(args)
+    options = _parse_options(args.option)
+    if args.encoding is not None:
+        options["encoding"] = args.encoding
+    if args.weights is not None:
+        from .model.scenario import Weights
+        fleet = fleet.with_(weights=Weights.from_sequence(args.weights))
+    res = plan_fleet(fleet, world, planner=args.planner, seed=args.seed,
+                     lateral_limits=not args.no_lateral_limits, smooth=not args.no_smooth,
+                     progress=None if not args.quiet else False, options=options,
+                     polish=args.polish, polish_time_limit_s=args.polish_time_limit,
+                     cancel=token, **run)
+    return _write_run(args, token, res, write_fleet_files, res.world, _print_fleet_summary,
+                      t_origin=t_origin, startup_s=startup_s, world_s=world_s, fleet=True)
+
+
+def _print_fleet_summary(res, limit: int = 10) -> None:
+    print(f"  planner / seed      {res.planner} / {res.seed}")
+    print(f"  status / feasible   {res.status} / {res.feasible}")
+    print(f"  F (fleet)           {res.objective['F']:.1f}")
+    fm = res.fleet_metrics
+    for key in ("min_uav_separation_m", "min_ugv_separation_m", "max_fleet_link_m"):
+        if fm.get(key) is not None:
+            print(f"  {key:<19} {fm[key]:.2f} m")
+    for c in res.coordination:
+        m = res.metrics[c["uav"]]
+        arr = m.get("arrival_time_s")
+        print(f"  {c['uav']}/{c['ugv']}: {c['how']}; UAV arrives "
+              f"{'never' if arr is None else f'at {arr:.1f} s'}")
+    print(f"  runtime total       {res.runtime_s['total']:.2f} s")
+    for v in res.violations[:limit]:
+        print(f"  violation: {v.message}")
+    if len(res.violations) > limit:
+        print(f"  ... and {len(res.violations) - limit} more violation(s); `agplan verify DIR` "
+              f"lists them all")
+
+
+def _verify_fleet_dir(run_dir, world=None) -> int:
+    """`agplan verify DIR` on a fleet folder: every vehicle from vehicles/*.csv."""
+    from .check.fleet_verify import verify_fleet
+    from .io.fleet_results import load_fleet_result
+    from .io.results import load_world_for
+    doc, fleet, states = load_fleet_result(run_dir)
+    if world is None:
+        world = load_world_for(doc)
+    settings = doc.get("settings") or {}
+    lateral = settings.get("lateral_limits", True) if isinstance(settings, dict) else True
+    if not isinstance(lateral, bool):
+        raise ValueError(f"{run_dir}/result.json: settings.lateral_limits must be true or "
+                         f"false, got {lateral!r}")
+    violations = verify_fleet(world, fleet, states, lateral_limits=lateral)
+    if violations:
+        print(f"{run_dir}: INFEASIBLE, {len(violations)} violation(s)")
+        for v in violations:
+            print(f"  {v.message}")
+        return EXIT_INFEASIBLE
+    print(f"{run_dir}: feasible ({len(fleet.vehicles)} vehicles, {fleet.N} steps checked, "
+          f"with the segments between them)")
+    return EXIT_FEASIBLE
 
 
 def _cmd_plot(args) -> int:
@@ -570,7 +640,7 @@ def _cmd_world(args) -> int:
 
 
 def _print_nearest(w, xy) -> int:
-    from .model.checks import nearest_road_point, uav_z_range
+    from .model.validation import nearest_road_point, uav_z_range
     from .model.scenario import Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
@@ -594,7 +664,7 @@ def _print_nearest(w, xy) -> int:
 
 
 def _print_info(w, builtin: bool) -> None:
-    from .model.checks import uav_z_range
+    from .model.validation import uav_z_range
     from .model.scenario import EXPERIMENTS, Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
@@ -657,8 +727,7 @@ def _plan_scenario(args, token, t_origin) -> int:
         if not any(o.partition("=")[0] == key for o in args.option):
             args.option.append(f"{key}={value}")
     if fleet is not None:
-        from .fleet_cli import plan_fleet_command
-        return plan_fleet_command(args, token, fleet, world, t_origin=t_origin, world_s=world_s)
+        return _plan_fleet_command(args, token, fleet, world, t_origin=t_origin, world_s=world_s)
     return _cmd_plan(args, token, scenario=sc, world=world, t_origin=t_origin, world_s=world_s)
 
 
@@ -686,7 +755,7 @@ def main(argv=None) -> int:
         return int(e.code or 0)
     try:
         if args.command == "plan":
-            from .planners import interrupts
+            from . import interrupts
             # Ctrl-C and SIGTERM cancel the run instead of killing it: the best plan so far
             # is written, then the exit code is 130.
             token = interrupts.CancelToken(on_phase=_phase_printer() if args.verbose else None)

@@ -25,10 +25,10 @@ import numpy as np
 
 from .api import PlanResult, plan
 from .check.fleet_verify import fleet_metrics, verify_between, verify_fleet
-from .model import core
+from . import interrupts
+from .model import bridge
 from .model.fleet import Fleet, Separation
 from .model.status import Status
-from .planners import interrupts
 
 __all__ = ["FleetResult", "plan_fleet", "DELAYS_S", "VEHICLE_TERMS"]
 
@@ -85,8 +85,8 @@ class FleetResult:
                 f"violations={len(self.violations)}>")
 
     def save(self, out_dir, *, force: bool = False) -> None:
-        """DIR/result.json and DIR/vehicles/NAME.csv, atomically (report.fleet_results)."""
-        from .report.fleet_results import save_fleet_result
+        """DIR/result.json and DIR/vehicles/NAME.csv, atomically (io.fleet_results)."""
+        from .io.fleet_results import save_fleet_result
         save_fleet_result(self, out_dir, force=force)
 
 
@@ -102,7 +102,7 @@ def _delayed(states: np.ndarray, k: int) -> Optional[np.ndarray]:
 
 
 def _pair_objective(world, sc, uav, ugv, lateral_limits: bool) -> dict:
-    return core.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)[1]
+    return bridge.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)[1]
 
 
 def _conflicts(world, fleet: Fleet, fixed: dict, new: dict) -> int:
@@ -119,22 +119,16 @@ def _conflicts(world, fleet: Fleet, fixed: dict, new: dict) -> int:
 def _sibling(world, fleet, pair, first: PlanResult, fixed: dict, k: int, lateral_limits: bool):
     """A further UAV of an already planned UGV (delayed k steps, as that UGV is):
     (uav states, note), or (None, why not)."""
-    from . import _core
     from .check.verify import verify
     from .model.scenario import Margins
     from .planners.guided import resolve_headings
-    from .planners.swarm import TRACKER_OPTIONS, route_for
+    from .planners.swarm import rollout_knots, tracker_bounds, tracker_config
     knots = first.extra.get("knots")
     if knots is None:
         return None, "the first pair has no tracker knots (not the tracker encoding)"
     sc = resolve_headings(world, pair.scenario)
-    cfg = _core.TrackerConfig()
-    for key in TRACKER_OPTIONS:
-        if key in first.settings:
-            setattr(cfg, key, first.settings[key])
-    route = route_for(world, sc)[1]
-    lo, hi = (np.asarray(b, dtype=float) for b in _core.tracker_box(
-        cfg, core.core_scenario(sc).limits, core.core_margins(Margins())))
+    cfg = tracker_config(first.settings)
+    lo, hi = tracker_bounds(cfg, sc, Margins())
     base = np.asarray(knots, dtype=float)
     best, tried = None, 0
     for dh in _SIBLING_HEIGHT:
@@ -142,10 +136,8 @@ def _sibling(world, fleet, pair, first: PlanResult, fixed: dict, k: int, lateral
             kn = base.copy()
             kn[:, 4] = np.clip(kn[:, 4] + dh, lo[4], hi[4])
             kn[:, 2] = np.clip(kn[:, 2] + dl, lo[2], hi[2])
-            out = _core.simulate_tracker(core.core_world(world), core.core_scenario(sc), route,
-                                         cfg, np.ascontiguousarray(kn), _core.Margins.zero())
+            uav, ugv = rollout_knots(world, sc, cfg, kn)
             tried += 1
-            uav, ugv = np.asarray(out["uav"]), np.asarray(out["ugv"])
             if not np.array_equal(ugv, first.ugv):
                 return None, "the tracker's UGV differs on this UAV's route"
             uav_k = _delayed(uav, k)
@@ -386,7 +378,7 @@ def _controls(world, fleet, states, lateral_limits, own, judged):
     for pair in fleet.pairs():
         c = own.get(pair.uav)
         if c is None:
-            c = core.evaluate_states(world, judged[pair.uav], states[pair.uav], states[pair.ugv],
+            c = bridge.evaluate_states(world, judged[pair.uav], states[pair.uav], states[pair.ugv],
                                      lateral_limits=lateral_limits)[0]
         c = np.asarray(c, dtype=float)
         out[pair.uav] = c[:, :3].copy()            # a, pitch rate, yaw rate

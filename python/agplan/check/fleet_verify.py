@@ -16,11 +16,14 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from ..model.fleet import Fleet
-from .verify import MAX_PER_CODE, TOLERANCES as _TOL, Violation, metrics, verify
+from ..model.constants import TOLERANCES as _TOL
+from ..model.fleet import (UAV_KEYS, UGV_KEYS, Fleet, closest_approach, strip_kind,
+                           vehicle_positions)
+from .verify import MAX_PER_CODE, Violation, metrics, verify
 
+# closest_approach and vehicle_positions are the fleet model's (model.fleet), named here too.
 __all__ = ["FleetViolation", "verify_fleet", "verify_between", "closest_approach", "fleet_metrics",
-           "vehicle_positions", "strip_kind", "FLEET_CONSTRAINTS", "UAV_KEYS", "UGV_KEYS"]
+           "vehicle_positions", "FLEET_CONSTRAINTS"]
 
 # Codes the fleet adds to verify.CONSTRAINTS.
 FLEET_CONSTRAINTS = ("missing", "uav_separation", "ugv_separation", "fleet_link")
@@ -39,30 +42,6 @@ def _owner(code: str, uav: str, ugv: str) -> Tuple[str, ...]:
     if code.startswith("uav_"):
         return (uav,)
     return (uav, ugv)
-
-
-def vehicle_positions(world, kind: str, states) -> np.ndarray:
-    """(N+1, 3) positions; a UGV's z is the ground under it."""
-    s = np.asarray(states, dtype=float)
-    if kind == "uav":
-        return s[:, :3].copy()
-    z = np.asarray(world.height(s[:, 0], s[:, 1]), dtype=float).reshape(-1)
-    return np.column_stack([s[:, 0], s[:, 1], z])
-
-
-def closest_approach(A, B):
-    """Least distance within each step of two points moving linearly from A[k] to A[k+1]
-    and from B[k] to B[k+1] (arrays (N+1, d)): (distance (N,), fraction in [0, 1] where
-    it is reached). Exact: the relative position r(s) = r0 + s dr is closest at
-    s = -r0.dr / dr.dr, clipped to the step."""
-    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
-    r0 = A[:-1] - B[:-1]
-    dr = (A[1:] - B[1:]) - r0
-    dd = np.einsum("ij,ij->i", dr, dr)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(dd > 0, -np.einsum("ij,ij->i", r0, dr) / np.where(dd > 0, dd, 1.0), 0.0)
-    s = np.clip(s, 0.0, 1.0)
-    return np.linalg.norm(r0 + s[:, None] * dr, axis=1), s
 
 
 def _segment_samples(P, Q, substep_m: float):
@@ -193,17 +172,6 @@ def verify_between(world, fleet: Fleet, states: Dict[str, np.ndarray], *,
     return out
 
 
-# Metric keys of the pair's metrics() that belong to each kind (the rest are the pair's
-# and go with its UAV: link, band).
-UGV_KEYS = ("goal_deviation_ugv_m", "min_ugv_clearance_m", "heading_change_ugv_rad",
-            "max_speed_ugv", "max_abs_acc_ugv", "min_speed_ugv", "max_acc_ugv", "min_acc_ugv",
-            "arrival_time_ugv_s", "ugv_energy_J")
-UAV_KEYS = ("goal_deviation_uav_m", "max_link_m", "min_uav_clearance_m", "min_uav_height_m",
-            "max_uav_height_m", "min_nofly_distance_m", "heading_change_uav_rad",
-            "max_speed_uav", "max_abs_acc_uav", "min_speed_uav", "max_acc_uav", "min_acc_uav",
-            "arrival_time_uav_s", "uav_energy_J")
-
-
 def fleet_metrics(world, fleet: Fleet, states: Dict[str, np.ndarray]) -> Tuple[dict, dict]:
     """(metrics per vehicle name, fleet-wide metrics: least separation per kind, largest
     extra-link distance). A vehicle's keys drop the _uav/_ugv of the pair's metrics."""
@@ -224,10 +192,3 @@ def fleet_metrics(world, fleet: Fleet, states: Dict[str, np.ndarray]) -> Tuple[d
              for a, b in fleet.links]
     out["max_fleet_link_m"] = max(links) if links else None
     return {n: per[n] for n in fleet.names}, out
-
-
-def strip_kind(key: str) -> str:
-    """A pair metric's name for one vehicle: goal_deviation_uav_m -> goal_deviation_m."""
-    for part in ("_uav", "_ugv", "uav_", "ugv_"):
-        key = key.replace(part, "", 1) if part in key else key
-    return key

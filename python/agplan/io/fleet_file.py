@@ -14,13 +14,11 @@ vehicle, a vehicle's own `limits` on top of them. Everything else as in scenario
 """
 from __future__ import annotations
 
-import math
-from dataclasses import fields
 from pathlib import Path
 
 from ..model.fleet import Fleet, Separation, Vehicle
-from ..model.scenario import Limits
-from .scenario_file import _number, _unknown, _world, load_solver, read_document, weights_of
+from ..model.fields import checked, unknown_keys
+from .scenario_file import limits_of, load_solver, read_document, weights_of, world_of
 
 __all__ = ["is_fleet_file", "load_fleet", "FLEET_KEYS", "VEHICLE_KEYS"]
 
@@ -39,23 +37,11 @@ def is_fleet_file(path) -> bool:
     return isinstance(doc, dict) and "vehicles" in doc
 
 
-def _limits(d, where: str, base: dict) -> Limits:
-    if d is None:
-        d = {}
-    if not isinstance(d, dict):
-        raise ValueError(f"{where} must be a mapping, got {d!r}")
-    _unknown(d, [f.name for f in fields(Limits)], where + ".")
-    kw = dict(base)
-    kw.update({k: math.inf if v == math.inf else float(_number(v, f"{where}.{k}"))
-               for k, v in d.items()})
-    return Limits(**kw)
-
-
 def _point(v, key: str, dim: int):
     shape = "[x, y, Z]" if dim == 3 else "[x, y]"
     if not isinstance(v, (list, tuple)) or len(v) != dim:
         raise ValueError(f"{key} must be {shape}, got {v!r}")
-    return tuple(float(_number(c, f"{key}[{i}]")) for i, c in enumerate(v))
+    return tuple(float(checked(f"{key}[{i}]", c, "number", finite=True)) for i, c in enumerate(v))
 
 
 def _vehicles(items, shared: dict):
@@ -70,9 +56,7 @@ def _vehicles(items, shared: dict):
         if not isinstance(name, str) or not name:
             raise ValueError(f"vehicles[{i}].name must be a non-empty string, got {name!r}")
         where = f"vehicle {name!r}"
-        for k in d:
-            if k not in VEHICLE_KEYS:
-                raise ValueError(f"{where}: {k}: unknown key (allowed: {', '.join(VEHICLE_KEYS)})")
+        unknown_keys(d, VEHICLE_KEYS, f"{where}: ")
         kind = d.get("kind")
         if kind not in ("uav", "ugv"):
             raise ValueError(f"{where}: kind must be uav or ugv, got {kind!r}")
@@ -82,13 +66,13 @@ def _vehicles(items, shared: dict):
                 raise ValueError(f"{where}: {k}: missing")
         heading = d.get("heading")
         if heading is not None:
-            heading = float(_number(heading, f"{where}: heading"))
+            heading = float(checked(f"{where}: heading", heading, "number", finite=True))
         escorts = d.get("escorts")
         if escorts is not None and not isinstance(escorts, str):
             raise ValueError(f"{where}: escorts must name a UGV, got {escorts!r}")
         out.append(Vehicle(name, kind, _point(d["start"], f"{where}: start", dim),
                            _point(d["goal"], f"{where}: goal", dim),
-                           _limits(d.get("limits"), f"{where}: limits", shared),
+                           limits_of(d.get("limits"), f"{where}: limits", shared),
                            escorts=escorts, heading=heading))
     return out
 
@@ -118,10 +102,10 @@ def load_fleet(path):
     doc = read_document(path)
     if not isinstance(doc, dict) or "vehicles" not in doc:
         raise ValueError(f"{path}: a fleet scenario file is a mapping with a vehicles: list")
-    _unknown(doc, FLEET_KEYS, "")
-    shared = vars(_limits(doc.get("limits"), "limits", {}))
+    unknown_keys(doc, FLEET_KEYS, "")
+    shared = vars(limits_of(doc.get("limits")))
     vehicles = _vehicles(doc["vehicles"], shared)
-    world = _world(doc.get("world"), path.parent)
+    world = world_of(doc.get("world"), path.parent)
     ground = world
     if ground is None:
         from ..world import paper_world
@@ -130,9 +114,9 @@ def load_fleet(path):
 
     kw = {}
     if "N" in doc:
-        kw["N"] = _number(doc["N"], "N", integer=True)
+        kw["N"] = checked("N", doc["N"], "integer", finite=True)
     if "dt" in doc:
-        kw["dt"] = float(_number(doc["dt"], "dt"))
+        kw["dt"] = float(checked("dt", doc["dt"], "number", finite=True))
     if "weights" in doc:
         kw["weights"] = weights_of(doc["weights"])
     links = doc.get("links") or []
@@ -144,8 +128,9 @@ def load_fleet(path):
     sep = doc.get("separation") or {}
     if not isinstance(sep, dict):
         raise ValueError(f"separation must be a mapping of uav_m, ugv_m, got {sep!r}")
-    _unknown(sep, ("uav_m", "ugv_m"), "separation.")
-    separation = Separation(**{k: float(_number(v, f"separation.{k}")) for k, v in sep.items()})
+    unknown_keys(sep, ("uav_m", "ugv_m"), "separation.")
+    separation = Separation(**{k: float(checked(f"separation.{k}", v, "number", finite=True))
+                               for k, v in sep.items()})
     fleet = Fleet(vehicles=vehicles, links=tuple(tuple(link) for link in links),
                   separation=separation, name=str(doc.get("name", path.stem)), **kw)
     fleet.validate(ground)

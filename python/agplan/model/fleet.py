@@ -12,10 +12,14 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Dict, List, Optional, Sequence, Tuple
 
-from .scenario import Limits, Scenario, Weights, _SCENARIO
+import numpy as np
+
+from .constants import SCENARIO
+from .scenario import Limits, Scenario, Weights
 
 __all__ = ["Vehicle", "Fleet", "Separation", "EscortPair", "KINDS", "UAV_LIMIT_FIELDS",
-           "UGV_LIMIT_FIELDS"]
+           "UGV_LIMIT_FIELDS", "UAV_KEYS", "UGV_KEYS", "strip_kind", "vehicle_positions",
+           "closest_approach"]
 
 KINDS = ("uav", "ugv")
 
@@ -123,11 +127,11 @@ class Fleet:
     vehicles: Tuple[Vehicle, ...]
     links: Tuple[Tuple[str, str], ...] = ()
     separation: Separation = field(default_factory=Separation)
-    N: int = _SCENARIO.N
-    dt: float = _SCENARIO.dt
+    N: int = SCENARIO["N"]
+    dt: float = SCENARIO["dt"]
     weights: Weights = field(default_factory=Weights)
-    penalty_weight: float = _SCENARIO.penalty_weight
-    terminal_weight: float = _SCENARIO.terminal_weight
+    penalty_weight: float = SCENARIO["penalty_weight"]
+    terminal_weight: float = SCENARIO["terminal_weight"]
     name: str = ""
 
     # ----------------------------------------------------------------- look-ups
@@ -156,7 +160,7 @@ class Fleet:
         """ValueError naming the vehicle and the field: each vehicle's own fields, unique
         names, every UAV escorting a UGV of the fleet and every UGV escorted, the links,
         the separation, starts closer than the separation. With `world`, each escort
-        pair's points against the world too (model.checks.validate_problem)."""
+        pair's points against the world too (model.validation.validate_problem)."""
         if not isinstance(self.vehicles, (tuple, list)) or not self.vehicles:
             raise ValueError(f"vehicles must be a non-empty list, got {self.vehicles!r}")
         seen: Dict[str, Vehicle] = {}
@@ -200,7 +204,7 @@ class Fleet:
                 raise ValueError(str(e)) from None
         self._check_start_separation()
         if world is not None:
-            from .checks import validate_problem
+            from .validation import validate_problem
             for p in self.pairs():
                 try:
                     validate_problem(world, p.scenario)
@@ -264,3 +268,45 @@ class Fleet:
     def with_(self, **kw) -> "Fleet":
         return replace(self, **kw)
 
+
+# ------------------------------------------------------------------- geometry, metric names
+def vehicle_positions(world, kind: str, states) -> np.ndarray:
+    """(N+1, 3) positions; a UGV's z is the ground under it."""
+    s = np.asarray(states, dtype=float)
+    if kind == "uav":
+        return s[:, :3].copy()
+    z = np.asarray(world.height(s[:, 0], s[:, 1]), dtype=float).reshape(-1)
+    return np.column_stack([s[:, 0], s[:, 1], z])
+
+
+def closest_approach(A, B):
+    """Least distance within each step of two points moving linearly from A[k] to A[k+1]
+    and from B[k] to B[k+1] (arrays (N+1, d)): (distance (N,), fraction in [0, 1] where
+    it is reached). Exact: the relative position r(s) = r0 + s dr is closest at
+    s = -r0.dr / dr.dr, clipped to the step."""
+    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+    r0 = A[:-1] - B[:-1]
+    dr = (A[1:] - B[1:]) - r0
+    dd = np.einsum("ij,ij->i", dr, dr)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(dd > 0, -np.einsum("ij,ij->i", r0, dr) / np.where(dd > 0, dd, 1.0), 0.0)
+    s = np.clip(s, 0.0, 1.0)
+    return np.linalg.norm(r0 + s[:, None] * dr, axis=1), s
+
+
+# Metric keys of the pair's metrics() that belong to each kind (the rest are the pair's
+# and go with its UAV: link, band).
+UGV_KEYS = ("goal_deviation_ugv_m", "min_ugv_clearance_m", "heading_change_ugv_rad",
+            "max_speed_ugv", "max_abs_acc_ugv", "min_speed_ugv", "max_acc_ugv", "min_acc_ugv",
+            "arrival_time_ugv_s", "ugv_energy_J")
+UAV_KEYS = ("goal_deviation_uav_m", "max_link_m", "min_uav_clearance_m", "min_uav_height_m",
+            "max_uav_height_m", "min_nofly_distance_m", "heading_change_uav_rad",
+            "max_speed_uav", "max_abs_acc_uav", "min_speed_uav", "max_acc_uav", "min_acc_uav",
+            "arrival_time_uav_s", "uav_energy_J")
+
+
+def strip_kind(key: str) -> str:
+    """A pair metric's name for one vehicle: goal_deviation_uav_m -> goal_deviation_m."""
+    for part in ("_uav", "_ugv", "uav_", "ugv_"):
+        key = key.replace(part, "", 1) if part in key else key
+    return key

@@ -56,7 +56,7 @@ class _Run:
     """A saved run: its document, time axis, states, world and derived series."""
 
     def __init__(self, run_dir, world=None):
-        from .results import load_result, load_world_for, scenario_from_dict
+        from ..io.results import load_result, load_world_for, scenario_from_dict
         from ..world import World
         self.dir = Path(run_dir)
         self.doc, self.uav, self.ugv = load_result(self.dir)
@@ -706,9 +706,9 @@ def plot_fleet(run_dir, formats: Sequence[str] = ("png",), world=None) -> List[P
     """The figures of a saved fleet run (result.json with `fleet`, vehicles/*.csv): the top
     view with one colour per vehicle and the legend by name (a UGV thick, a UAV thin), each
     vehicle's speed, and the separation of each pair of one kind over time."""
-    from ..check.fleet_verify import closest_approach, vehicle_positions
-    from .fleet_results import load_fleet_result
-    from .results import load_world_for
+    from ..io.fleet_results import load_fleet_result
+    from ..io.results import load_world_for
+    from ..model.fleet import closest_approach, vehicle_positions
     from ..world import World
     if isinstance(formats, str):
         formats = (formats,)
