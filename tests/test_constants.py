@@ -49,7 +49,8 @@ def test_the_dataclasses_take_these_defaults():
     assert {k: getattr(sc, k) for k in constants.SCENARIO} == constants.SCENARIO
 
 
-@pytest.mark.parametrize("module", ["agplan.check", "agplan.model.reference", "agplan.scenario"])
+@pytest.mark.parametrize("module", ["agplan.check", "agplan.check.fleet_verify",
+                                    "agplan.model.reference", "agplan.scenario"])
 def test_a_judge_loads_neither_the_core_nor_the_planners(module):
     code = (f"import sys, {module}\n"
             "print(' '.join(m for m in sys.modules if m.startswith('agplan')))")

@@ -1,0 +1,414 @@
+"""`agplan.plan_fleet`: a fleet planned pair by pair with today's planner, then coordinated.
+
+What is joint and what is not yet (docs/fleet.md): each UAV and the UGV it escorts are
+planned together by `agplan.plan` (the default planner). A UGV escorted by
+more UAVs keeps the plan of its first pair (planned unsmoothed, so that it is the
+tracker's own rollout); each further UAV is a "sibling": the first pair's knots with the
+UAV's channels (height, lead) moved and rolled out by the tracker for
+that UAV, which leaves the UGV's states untouched, the candidate that keeps every
+constraint with the least F kept. Coordination is prioritised: in a priority order (the
+file's first, then others), a pair that comes closer than the separation to a pair
+placed before it (or breaks an extra link) waits at its start, the whole plan shifted in
+time, by the least delay that clears the conflicts within the horizon's slack (a vehicle
+that stands still at its goal can start later).
+Whatever conflict remains is the fleet verifier's to report: `feasible` is its verdict.
+"""
+from __future__ import annotations
+
+import itertools
+import secrets
+import time
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from .api import PlanResult, plan
+from .check.fleet_verify import fleet_metrics, verify_between, verify_fleet
+from . import interrupts
+from .model import bridge
+from .model.fleet import Fleet, Separation
+from .model.status import Status
+
+__all__ = ["FleetResult", "plan_fleet", "DELAYS_S", "VEHICLE_TERMS"]
+
+# A pair that no delay clears is planned again (at most `replans` times) from its seed +
+# this times the attempt.
+REPLAN_SEED = 1000
+# Coordination keeps this much more than the separation, so that a plan does not pass the
+# verifier by its tolerance alone (m).
+SEPARATION_MARGIN_M = 0.5
+# Up to this many UGVs, every priority order is tried (4! = 24); beyond, the file order
+# and its reverse.
+MAX_ORDERS_GROUPS = 4
+# Delays (s) a conflicting pair may wait at its start, tried in this order.
+DELAYS_S = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60)
+# The objective's terms that belong to each kind of vehicle (Eq. 4, 10).
+VEHICLE_TERMS = {"uav": ("F_UAV_H", "F_UAV_E", "F_UAV_D", "punish_uav"),
+                 "ugv": ("F_UGV_E", "F_UGV_D", "punish_ugv")}
+# A UGV's first UAV flies this much below (above) the ceiling (floor) of its band when its
+# further UAVs all start and end above (below) it (m).
+SIBLING_LAYER_M = 12.0
+# A sibling UAV's height channel is moved by these (m), its lead by these (m).
+_SIBLING_HEIGHT = (12.0, -12.0, 15.0, -15.0, 18.0, -18.0)
+_SIBLING_LEAD = (0.0, 15.0, -15.0)
+
+
+@dataclass
+class FleetResult:
+    """A planned fleet. `states[name]`: a UAV's (N+1, 7) or a UGV's (N+1, 5) states;
+    `controls[name]`: the controls applied from each step, a UAV's (N, 3) a, pitch rate,
+    yaw rate, a UGV's (N, 2) a, steering rate. `feasible` is the fleet verifier's verdict;
+    `pairs` holds each pair's own PlanResult as planned (before any delay)."""
+    fleet: Fleet
+    planner: str
+    seed: int
+    status: Status
+    feasible: bool
+    violations: list
+    states: Dict[str, np.ndarray]
+    controls: Dict[str, np.ndarray]
+    objective: dict
+    metrics: Dict[str, dict]
+    fleet_metrics: dict
+    runtime_s: dict
+    coordination: List[dict]
+    pairs: List[PlanResult]
+    settings: dict = field(default_factory=dict)
+    world_source: dict = field(default_factory=dict)
+    message: str = ""
+    world: object = None         # the world planned on (not saved; the CSVs' UGV z)
+
+    def __repr__(self) -> str:
+        return (f"<FleetResult {len(self.fleet.vehicles)} vehicles {self.planner} "
+                f"status={self.status} feasible={self.feasible} F={self.objective['F']:.6g} "
+                f"violations={len(self.violations)}>")
+
+    def save(self, out_dir, *, force: bool = False) -> None:
+        """DIR/result.json and DIR/vehicles/NAME.csv, atomically (io.fleet_results)."""
+        from .io.fleet_results import save_fleet_result
+        save_fleet_result(self, out_dir, force=force)
+
+
+def _delayed(states: np.ndarray, k: int) -> Optional[np.ndarray]:
+    """The states shifted k steps later (the start held for k steps), or None when the
+    vehicle does not stand still over its last k steps (the shift would cut its motion)."""
+    if k == 0:
+        return states
+    tail = states[-(k + 1):]
+    if not np.array_equal(tail, np.broadcast_to(tail[-1], tail.shape)):
+        return None
+    return np.concatenate([np.repeat(states[:1], k, axis=0), states[:-k]])
+
+
+def _pair_objective(world, sc, uav, ugv, lateral_limits: bool) -> dict:
+    return bridge.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)[1]
+
+
+def _conflicts(world, fleet: Fleet, fixed: dict, new: dict) -> int:
+    """Steps at which the `new` vehicles break a separation (widened by
+    SEPARATION_MARGIN_M) or a link with each other or with the `fixed` ones (the pairs'
+    own constraints are not looked at)."""
+    sep = fleet.separation
+    fleet = fleet.with_(separation=Separation(sep.uav_m + SEPARATION_MARGIN_M,
+                                              sep.ugv_m + SEPARATION_MARGIN_M))
+    return sum(v.count for v in verify_between(world, fleet, dict(fixed, **new), max_listed=1,
+                                               involving=new))
+
+
+def _sibling(world, fleet, pair, first: PlanResult, fixed: dict, k: int, lateral_limits: bool):
+    """A further UAV of an already planned UGV (delayed k steps, as that UGV is):
+    (uav states, note), or (None, why not)."""
+    from .check.verify import verify
+    from .model.scenario import Margins
+    from .planners.guided import resolve_headings
+    from .planners.swarm import rollout_knots, tracker_bounds, tracker_config
+    knots = first.extra.get("knots")
+    if knots is None:
+        return None, "the first pair has no tracker knots (not the tracker encoding)"
+    sc = resolve_headings(world, pair.scenario)
+    cfg = tracker_config(first.settings)
+    lo, hi = tracker_bounds(cfg, sc, Margins())
+    base = np.asarray(knots, dtype=float)
+    best, tried = None, 0
+    for dh in _SIBLING_HEIGHT:
+        for dl in _SIBLING_LEAD:
+            kn = base.copy()
+            kn[:, 4] = np.clip(kn[:, 4] + dh, lo[4], hi[4])
+            kn[:, 2] = np.clip(kn[:, 2] + dl, lo[2], hi[2])
+            uav, ugv = rollout_knots(world, sc, cfg, kn)
+            tried += 1
+            if not np.array_equal(ugv, first.ugv):
+                return None, "the tracker's UGV differs on this UAV's route"
+            uav_k = _delayed(uav, k)
+            if (uav_k is None or verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
+                    or _conflicts(world, fleet, fixed, {pair.uav: uav_k})):
+                continue
+            F = _pair_objective(world, sc, uav, ugv, lateral_limits)["F"]
+            if best is None or F < best[2]:
+                best = (uav_k, f"sibling: the knots of its UGV's first pair, height "
+                               f"{dh:+g} m, lead {dl:+g} m", F)
+    if best is None:
+        return None, f"none of {tried} sibling candidates keeps every constraint"
+    return best[0], best[1]
+
+
+def _least_delay(world, fleet: Fleet, fixed: dict, new: dict):
+    """(conflict steps, delay steps) of the least delay in DELAYS_S that clears the `new`
+    vehicles' conflicts with the `fixed` ones, or of the delay that leaves the fewest."""
+    best = (_conflicts(world, fleet, fixed, new), 0)
+    for d in DELAYS_S:
+        if best[0] == 0:
+            break
+        k = int(round(d / fleet.dt))
+        moved = {n: _delayed(s, k) for n, s in new.items()} if k < fleet.N else {}
+        if not moved or any(s is None for s in moved.values()):
+            break           # the plan has no slack for this delay (nor a longer one)
+        c = _conflicts(world, fleet, fixed, moved)
+        if c < best[0]:
+            best = (c, k)
+    return best
+
+
+def _placed(groups, planned, delays, skip=None) -> dict:
+    """The states of every group's pair at its delay (but `skip`'s), by vehicle name."""
+    out = {}
+    for g in groups:
+        if g.ugv != skip:
+            res, k = planned[g.ugv], delays[g.ugv]
+            out[g.uav], out[g.ugv] = _delayed(res.uav, k), _delayed(res.ugv, k)
+    return out
+
+
+def _in_order(world, fleet, order, planned):
+    """Prioritised delays: each group, in `order`, takes the least delay that clears its
+    conflicts with the groups before it. (total conflicting steps, delays)."""
+    placed, delays, total = {}, {}, 0
+    for g in order:
+        res = planned[g.ugv]
+        c, k = _least_delay(world, fleet, placed, {g.uav: res.uav, g.ugv: res.ugv})
+        delays[g.ugv], total = k, total + c
+        placed[g.uav], placed[g.ugv] = _delayed(res.uav, k), _delayed(res.ugv, k)
+    return total, delays
+
+
+def _coordinate(world, fleet, groups, planned, delays) -> dict:
+    """Delays by priority: the file order first, then (up to MAX_ORDERS_GROUPS groups)
+    every other order, until one leaves no conflict (a convoy whose file order puts the
+    last vehicle first needs the front one to go first); the order with the fewest
+    conflicting steps, then the least waiting, is kept. Updates `delays`; returns each
+    group's conflicting steps with the others."""
+    orders = (itertools.permutations(groups) if len(groups) <= MAX_ORDERS_GROUPS
+              else (groups, groups[::-1]))
+    best = None
+    for order in orders:
+        total, d = _in_order(world, fleet, order, planned)
+        key = (total, sum(d.values()))
+        if best is None or key < best[0]:
+            best = (key, d)
+        if total == 0:
+            break
+    delays.update(best[1])
+    return {g.ugv: _conflicts(world, fleet, _placed(groups, planned, delays, skip=g.ugv),
+                              {g.uav: _delayed(planned[g.ugv].uav, delays[g.ugv]),
+                               g.ugv: _delayed(planned[g.ugv].ugv, delays[g.ugv])})
+            for g in groups}
+
+
+def _layered(world, fleet: Fleet, pair):
+    """The first pair of a UGV that more UAVs escort, planned in a height layer that leaves
+    its siblings SIBLING_LAYER_M above (or below) it inside the band, when all their
+    heights at start and goal lie above (below) its own: (scenario, note)."""
+    from dataclasses import replace as _replace
+    sc, L = pair.scenario, pair.scenario.limits
+    g = fleet.vehicle(pair.ugv)
+    ground = (float(world.height(*g.start)), float(world.height(*g.goal)))
+
+    def heights(v):
+        return (v.start[2] - ground[0], v.goal[2] - ground[1])
+
+    mine = heights(fleet.vehicle(pair.uav))
+    others = [h for v in fleet.escorts_of(pair.ugv)[1:] for h in heights(v)]
+    lo, hi = L.h_min_m, L.h_max_m
+    if min(others) > max(mine):
+        hi = L.h_max_m - SIBLING_LAYER_M
+    elif max(others) < min(mine):
+        lo = L.h_min_m + SIBLING_LAYER_M
+    if (lo, hi) == (L.h_min_m, L.h_max_m) or not (lo + 5.0 <= hi and lo <= min(mine)
+                                                  and max(mine) <= hi):
+        return sc, "no height layer"
+    return sc.with_(limits=_replace(L, h_min_m=lo, h_max_m=hi)), f"in the layer {lo:g}-{hi:g} m"
+
+
+def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optional[int] = None,
+               lateral_limits: bool = True, smooth: bool = True, replans: int = 2,
+               cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
+    """Plan every vehicle of `fleet` on `world` (default: the built-in world): the first
+    pair of the k-th UGV by `agplan.plan(pair_scenario, world, planner, seed=seed + k,
+    ...)`, then delays by priority, siblings, as the module says; a pair that no delay
+    clears is planned again from another seed, at most `replans` times, and its plan with
+    the fewest conflicting steps kept; then the fleet verifier's verdict. `plan_kw` go to
+    every plan() (particles, iterations, options, polish, ...). Raises ValueError on bad
+    input (naming the vehicle)."""
+    t0 = time.perf_counter()
+    token = cancel if cancel is not None else interrupts.CancelToken()
+    if world is None:
+        from .world import paper_world
+        world = paper_world()
+        world_source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
+    else:
+        world_source = getattr(world, "source", None) or {"kind": "user"}
+    fleet.validate(world)
+    if seed is None:
+        seed = secrets.randbits(62)
+    seed = int(seed)
+    objectives: Dict[str, dict] = {}
+    coordination: List[dict] = []
+    results_tried: List[PlanResult] = []
+    own: Dict[str, np.ndarray] = {}      # a pair planned and not delayed: its own controls
+    from .planners.guided import resolve_headings
+    # Each pair's scenario with its headings resolved, as plan() judges it.
+    judged = {p.uav: resolve_headings(world, p.scenario) for p in fleet.pairs()}
+    groups = [p for p in fleet.pairs() if fleet.escorts_of(p.ugv)[0].name == p.uav]
+    index = {g.ugv: i for i, g in enumerate(groups)}
+    planned: Dict[str, PlanResult] = {}      # the plan of each UGV's first pair, by UGV
+    chosen: Dict[str, int] = {}              # which attempt it is
+    n_plans: Dict[str, int] = {}
+    layer: Dict[str, str] = {}
+
+    def plan_group(g, attempt):
+        shares = len(fleet.escorts_of(g.ugv)) > 1
+        sc, layer[g.ugv] = _layered(world, fleet, g) if shares else (g.scenario, "")
+        n_plans[g.ugv] = n_plans.get(g.ugv, 0) + 1
+        res = plan(sc, world, planner, seed=seed + index[g.ugv] + REPLAN_SEED * attempt,
+                   lateral_limits=lateral_limits, smooth=smooth and not shares,
+                   cancel=token, **plan_kw)
+        results_tried.append(res)
+        return res
+
+    for g in groups:
+        planned[g.ugv], chosen[g.ugv] = plan_group(g, 0), 0
+    delays = {g.ugv: 0 for g in groups}
+    conflicts = _coordinate(world, fleet, groups, planned, delays)
+    for attempt in range(1, replans + 1):
+        # A plan that no delay clears is planned again from another seed: its lateral
+        # offsets and speeds differ, and two pairs that must pass each other may then.
+        bad = [g for g in groups if conflicts[g.ugv] > 0]
+        if not bad or token.requested:
+            break
+        for g in bad:
+            res = plan_group(g, attempt)
+            others = _placed(groups, planned, delays, skip=g.ugv)
+            c, k = _least_delay(world, fleet, others, {g.uav: res.uav, g.ugv: res.ugv})
+            if c < conflicts[g.ugv]:
+                planned[g.ugv], chosen[g.ugv], delays[g.ugv] = res, attempt, k
+        conflicts = _coordinate(world, fleet, groups, planned, delays)
+    states = _placed(groups, planned, delays)
+    results = [planned[g.ugv] for g in groups]
+    statuses = [Status.of(r.status) for r in results]
+    delay_of = {u: k * fleet.dt for u, k in delays.items()}
+    for pair in fleet.pairs():
+        res, k = planned[pair.ugv], delays[pair.ugv]
+        entry = {"uav": pair.uav, "ugv": pair.ugv, "delay_s": k * fleet.dt}
+        key = pair.uav + "/" + pair.ugv
+        if pair.uav != fleet.escorts_of(pair.ugv)[0].name:
+            uav, note = _sibling(world, fleet, pair, res, _without(states, pair.uav), k,
+                                 lateral_limits)
+            if uav is None:     # stands in, and the verifier says what it breaks
+                uav = _delayed(res.uav, k)
+                note = f"sibling failed ({note}): the first UAV's track stands in"
+            states[pair.uav] = uav
+            objectives[key] = _pair_objective(world, judged[pair.uav], uav, states[pair.ugv],
+                                              lateral_limits)
+            entry["how"] = note
+        else:
+            if k == 0:
+                own[pair.uav] = own[pair.ugv] = np.asarray(res.controls, dtype=float)
+            objectives[key] = (res.objective if k == 0 else _pair_objective(
+                world, judged[pair.uav], states[pair.uav], states[pair.ugv], lateral_limits))
+            a = chosen[pair.ugv]
+            entry.update(plans=n_plans[pair.ugv], how="planned"
+                         + (f" (seed +{REPLAN_SEED * a})" if a else "")
+                         + (f", waits {k * fleet.dt:g} s at its start" if k else "")
+                         + (f" ({layer[pair.ugv]}; unsmoothed: its UGV is shared)"
+                            if len(fleet.escorts_of(pair.ugv)) > 1 else ""))
+            if a:
+                entry["replanned_seed"] = seed + index[pair.ugv] + REPLAN_SEED * a
+        coordination.append(entry)
+    for entry in coordination:
+        mine = {entry["uav"], entry["ugv"]}
+        entry["conflict_steps"] = sum(
+            v.count for v in verify_between(world, fleet, states, max_listed=1)
+            if mine & set(v.vehicles))
+
+    states = {n: states[n] for n in fleet.names}
+    controls = _controls(world, fleet, states, lateral_limits, own, judged)
+    violations = verify_fleet(world, fleet, states, lateral_limits=lateral_limits)
+    per, whole = fleet_metrics(world, fleet, states)
+    for name, m in per.items():
+        if fleet.vehicle(name).kind == "ugv":
+            m["delay_s"] = delay_of[name]
+    objective = _fleet_objective(fleet, objectives)
+    status = _worst(statuses)
+    if token.requested and status is not Status.interrupted:
+        status = Status.interrupted
+    return FleetResult(fleet=fleet, planner=planner, seed=seed, status=status,
+                       feasible=not violations, violations=violations, states=states,
+                       controls=controls, objective=objective, metrics=per,
+                       fleet_metrics=whole,
+                       runtime_s={"total": time.perf_counter() - t0,
+                                  "pairs": [float(r.runtime_s["total"]) for r in results],
+                                  "plans": len(results_tried)},
+                       coordination=coordination, pairs=results, world_source=world_source,
+                       settings=dict(results[0].settings if results else {},
+                                     lateral_limits=lateral_limits, smooth=smooth,
+                                     seeds=[seed + k for k in range(len(results))]),
+                       world=world)
+
+
+def _without(d: dict, key: str) -> dict:
+    return {k: v for k, v in d.items() if k != key}
+
+
+def _controls(world, fleet, states, lateral_limits, own, judged):
+    """Each vehicle's controls: a pair's own where it was planned and not moved, else by
+    finite differences of the states (the core's, as for any finished plan); a shared
+    UGV's from its first pair."""
+    out = {}
+    for pair in fleet.pairs():
+        c = own.get(pair.uav)
+        if c is None:
+            c = bridge.evaluate_states(world, judged[pair.uav], states[pair.uav], states[pair.ugv],
+                                     lateral_limits=lateral_limits)[0]
+        c = np.asarray(c, dtype=float)
+        out[pair.uav] = c[:, :3].copy()            # a, pitch rate, yaw rate
+        out.setdefault(pair.ugv, c[:, 3:].copy())  # a, steering rate
+    return {n: out[n] for n in fleet.names}
+
+
+def _fleet_objective(fleet: Fleet, objectives: Dict[str, dict]) -> dict:
+    """F of the fleet: each vehicle's terms once (a UGV's from its first pair), weighted as
+    Eq. 4 and 10, plus every pair's constraint penalty. A 1 + 1 fleet's F is its pair's."""
+    w = fleet.weights
+    beta = {"F_UAV_H": w.b1, "F_UAV_E": w.b2, "F_UAV_D": w.b3, "F_UGV_E": w.b4, "F_UGV_D": w.b5,
+            "punish_uav": 1.0, "punish_ugv": 1.0}
+    per_vehicle: Dict[str, dict] = {}
+    penalty = 0.0
+    for key, obj in objectives.items():
+        uav, ugv = key.split("/")
+        per_vehicle[uav] = {t: obj[t] for t in VEHICLE_TERMS["uav"]}
+        per_vehicle.setdefault(ugv, {t: obj[t] for t in VEHICLE_TERMS["ugv"]})
+        penalty += obj["punish_constraints"]
+    F = penalty + sum(beta[t] * v for terms in per_vehicle.values() for t, v in terms.items())
+    if len(objectives) == 1:
+        F = next(iter(objectives.values()))["F"]   # the pair's own sum, to the last bit
+    return {"F": F, "punish_constraints": penalty,
+            "vehicles": {n: per_vehicle[n] for n in fleet.names},
+            "pairs": objectives}
+
+
+def _worst(statuses) -> Status:
+    for s in (Status.interrupted, Status.no_solution, Status.timeout):
+        if s in statuses:
+            return s
+    return Status.solved

@@ -1,0 +1,119 @@
+"""Planning a fleet: the 1 + 1 fleet is today's plan; pairs coordinated by delays; a
+UGV with two UAVs; the verdict is the fleet verifier's."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import agplan
+from agplan.check.fleet_verify import verify_fleet
+from agplan.fleet_plan import plan_fleet
+from agplan.io.fleet_file import load_fleet
+from agplan.model.fleet import Fleet
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "fleet"
+SMALL = dict(particles=40, iterations=20, progress=False)
+
+
+def test_one_plus_one_is_todays_plan(world):
+    sc = agplan.experiment(1)
+    want = agplan.plan(sc, world, seed=5, **SMALL)
+    got = plan_fleet(Fleet.from_scenario(sc), world, seed=5, **SMALL)
+    assert got.objective["F"] == want.objective["F"]
+    assert np.array_equal(got.states["uav"], want.uav) and np.array_equal(got.states["ugv"], want.ugv)
+    assert got.feasible == want.feasible and got.coordination[0]["delay_s"] == 0.0
+    assert np.array_equal(got.controls["ugv"], want.controls[:, 3:])
+
+
+def test_convoy_coordinated_and_judged(world):
+    fleet = load_fleet(EXAMPLES / "convoy.yaml")[0]
+    res = plan_fleet(fleet, world, seed=1, **SMALL)
+    assert [c["uav"] for c in res.coordination] == ["lead_eye", "middle_eye", "last_eye"]
+    assert res.feasible == (verify_fleet(world, fleet, res.states) == [])
+    assert [v.message for v in res.violations] == [v.message for v in verify_fleet(world, fleet, res.states)]
+    for c in res.coordination:
+        k = int(round(c["delay_s"] / fleet.dt))
+        s = res.states[c["ugv"]]
+        assert np.array_equal(s[:k + 1], np.repeat(s[:1], k + 1, axis=0))   # waits at its start
+    # A delayed pair is charged no penalty when the fleet is feasible (its headings are
+    # judged as plan() judges them).
+    if res.feasible:
+        assert all(o["punish_constraints"] == 0.0 for o in res.objective["pairs"].values())
+    assert set(res.metrics) == set(fleet.names)
+    assert res.fleet_metrics["min_ugv_separation_m"] is not None
+
+
+def test_shared_ugv_keeps_one_trajectory(world):
+    fleet = load_fleet(EXAMPLES / "relay.yaml")[0]
+    res = plan_fleet(fleet, world, seed=1, **SMALL)
+    first = res.pairs[0]
+    assert len(res.pairs) == 1                       # one UGV: one planner run
+    assert np.array_equal(res.states["truck"], first.ugv)
+    assert res.coordination[1]["how"].startswith("sibling") or not res.feasible
+    if res.coordination[1]["how"].startswith("sibling"):
+        assert res.feasible
+        assert res.fleet_metrics["min_uav_separation_m"] >= fleet.separation.uav_m
+    assert set(res.objective["vehicles"]) == {"truck", "eye", "relay"}
+
+
+def test_bad_fleet_raises_naming_the_vehicle(world):
+    fleet = load_fleet(EXAMPLES / "convoy.yaml")[0]
+    vs = list(fleet.vehicles)
+    vs[3] = agplan.model.fleet.Vehicle("middle_eye", "uav", (490, 68, 90), (846, 1085, 18),
+                                       escorts="middle")
+    with pytest.raises(ValueError, match="middle_eye"):
+        plan_fleet(fleet.with_(vehicles=tuple(vs)), world, seed=1, **SMALL)
+
+
+def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
+    """Head-on on a road 20 m wide for the UGVs' centres: 25 m of separation cannot hold
+    when they pass, whatever the delay or the seed; the verifier says so by name."""
+    from agplan.model.fleet import Separation
+    fleet = load_fleet(EXAMPLES / "head_on.yaml")[0].with_(separation=Separation(ugv_m=25.0))
+    res = plan_fleet(fleet, world, seed=1, replans=1, **SMALL)
+    # Both pairs are in the conflict: each is planned again once.
+    assert res.runtime_s["plans"] == 4 and [c["plans"] for c in res.coordination] == [2, 2]
+    assert not res.feasible
+    sep = [v for v in res.violations if v.constraint == "ugv_separation"]
+    assert sep and sep[0].vehicles == ("north", "south")
+    assert sep[0].message.startswith("north/south: ugv_separation")
+    assert res.coordination[1]["conflict_steps"] > 0
+
+
+def test_priority_order_lets_the_front_pair_go_first(world):
+    """Two pairs on the south road's straight, the faster one behind and first in the
+    file: only the order front-first clears the conflict, by delaying the one behind."""
+    from types import SimpleNamespace
+
+    from agplan.fleet_plan import _coordinate, _in_order
+    from agplan.model import bridge
+    from agplan.model.fleet import Vehicle
+    from agplan.model.scenario import Scenario
+
+    def straight(x0, acc, steps, N=150):
+        sc = Scenario.from_points((x0, 68.0, 18.0), (x0, 68.0, 18.0), N=N, heading_uav=0.0,
+                                  heading_ugv=0.0)
+        u = np.zeros((N, 5))
+        u[:steps, 0] = u[:steps, 3] = acc
+        u[steps:2 * steps, 0] = u[steps:2 * steps, 3] = -acc
+        uav, ugv, _, _ = bridge.exact_rollout(world, sc, u)
+        return SimpleNamespace(uav=uav, ugv=ugv)
+
+    # behind: 48 m in 8 s; front: 100 m in 20 s, caught up with after about 5 s.
+    behind, front = straight(450.0, 3.0, 20), straight(480.0, 1.0, 50)
+    vs = (Vehicle("gb", "ugv", tuple(behind.ugv[0, :2]), tuple(behind.ugv[-1, :2]), heading=0.0),
+          Vehicle("ab", "uav", tuple(behind.uav[0, :3]), tuple(behind.uav[-1, :3]), escorts="gb",
+                  heading=0.0),
+          Vehicle("gf", "ugv", tuple(front.ugv[0, :2]), tuple(front.ugv[-1, :2]), heading=0.0),
+          Vehicle("af", "uav", tuple(front.uav[0, :3]), tuple(front.uav[-1, :3]), escorts="gf",
+                  heading=0.0))
+    fleet = Fleet(vehicles=vs, N=150)
+    groups = fleet.pairs()
+    planned = {"gb": behind, "gf": front}
+    assert verify_fleet(world, fleet, {"gb": behind.ugv, "ab": behind.uav, "gf": front.ugv,
+                                       "af": front.uav})     # they do conflict undelayed
+    assert _in_order(world, fleet, groups, planned)[0] > 0     # the file's order: no delay clears it
+    delays = {"gb": 0, "gf": 0}
+    conflicts = _coordinate(world, fleet, groups, planned, delays)
+    assert conflicts == {"gb": 0, "gf": 0}
+    assert delays["gf"] == 0 and delays["gb"] > 0
