@@ -35,19 +35,30 @@ def validate_result_file(path) -> None:
 
 @pytest.fixture(scope="session", autouse=True)
 def results_match_the_schema():
-    """Every result a test plans and writes in this process is validated against
-    result.schema.json as it is written (the signal tests validate their children's).
-    Stand-ins a test builds by hand to draw from (not a PlanResult) are not results."""
+    """Every result a test plans and writes in this process, a pair's or a fleet's, is
+    validated against result.schema.json as it is written (the signal tests validate their
+    children's). Stand-ins a test builds by hand to draw from (not a PlanResult or a
+    FleetResult) are not results."""
     from agplan.api import PlanResult
-    from agplan.report import results
-    write = results.write_result_files
+    from agplan.fleet_plan import FleetResult
+    from agplan.io import fleet_results, results
+    from agplan.report import fleet_results as report_fleet_results
+    from agplan.report import results as report_results
 
-    def write_and_validate(res, out):
-        write(res, out)
-        if isinstance(res, PlanResult):
-            validate_result_file(os.path.join(out, results.RESULT_FILE))
+    def validating(write, kind):
+        def write_and_validate(res, out):
+            write(res, out)
+            if isinstance(res, kind):
+                validate_result_file(os.path.join(out, results.RESULT_FILE))
+        return write_and_validate
+    pair = validating(results.write_result_files, PlanResult)
+    fleet = validating(fleet_results.write_fleet_files, FleetResult)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(results, "write_result_files", write_and_validate)
+        # The writers where they are defined and where they are imported from by name.
+        for module in (results, report_results):
+            mp.setattr(module, "write_result_files", pair)
+        for module in (fleet_results, report_fleet_results):
+            mp.setattr(module, "write_fleet_files", fleet)
         yield
 
 

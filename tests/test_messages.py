@@ -9,7 +9,7 @@ import pytest
 
 import agplan
 from agplan.cli import main
-from agplan.model.checks import fmt_m
+from agplan.model.validation import fmt_m
 
 TINY = ["--particles", "20", "--iterations", "2", "--seed", "1", "--quiet", "--no-plots"]
 GOAL = "875,1092,18"

@@ -14,7 +14,7 @@ ca = pytest.importorskip("casadi")
 
 import agplan  # noqa: E402
 from agplan import _core, planners  # noqa: E402
-from agplan.check.verify import _signed_nofly  # noqa: E402
+from agplan.world.polygons import signed_distance  # noqa: E402
 from agplan.model.scenario import Limits, Margins, Scenario  # noqa: E402
 from agplan.planners import guided, ipopt, nlp  # noqa: E402
 from agplan.world import World, circle  # noqa: E402
@@ -135,7 +135,7 @@ def test_nofly_constraints_are_conservative():
     nofly_rows = slice(4, None)            # after height, clearances and link
     ok = np.all(vals[nofly_rows] >= lb[nofly_rows, None], axis=0)
     assert ok.sum() > 1000 and (~ok).sum() > 100
-    exact = _signed_nofly(pts, world.nofly, world.in_nofly(pts[:, 0], pts[:, 1]))
+    exact = signed_distance(pts, world.nofly, world.in_nofly(pts[:, 0], pts[:, 1]))
     assert exact[ok].min() >= nlp.NLP_MARGINS.nofly - 1e-9
 
 
@@ -179,6 +179,7 @@ def test_ipopt_plans_a_verified_plan_cheaper_than_its_start(valley):
     assert res.settings["hessian"] == "limited-memory"
 
 
+@pytest.mark.slow
 def test_polish_keeps_only_a_verified_cheaper_plan(valley):
     sc = _valley_scenario()
     base = agplan.plan(sc, valley, particles=10, iterations=3, seed=1, progress=False, smooth=False)

@@ -49,9 +49,27 @@ def test_force_replaces_only_agplans_own_files(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
+def test_force_replaces_the_vehicles_folder_whole(tmp_path, capsys):
+    """vehicles/ is agplan's: an earlier fleet's CSVs and its separation figure go, and
+    the folder is not listed as kept."""
+    out = tmp_path / "run"
+    assert main(["plan", "--out", str(out), "--seed", "1"] + TINY) == 0
+    (out / "vehicles" / "g2.csv").write_text("t,x,y,z,v,heading,steer,a,steer_rate\n")
+    (out / "separation.png").write_bytes(b"old figure")
+    (out / "notes.txt").write_text("kept\n")
+    capsys.readouterr()
+    assert main(["plan", "--out", str(out), "--seed", "2", "--force"] + TINY[:-2]
+                + ["--no-plots"]) == 0
+    assert sorted(p.name for p in (out / "vehicles").iterdir()) == ["uav.csv", "ugv.csv"]
+    assert not (out / "separation.png").exists()
+    err = capsys.readouterr().err
+    assert "kept what is not agplan's own" in err and "notes.txt" in err
+    assert "vehicles" not in err.split("kept", 1)[1].split("(", 1)[0]
+
+
 def test_own_files_are_the_result_and_its_figures():
-    for name in ("result.json", "trajectory.csv", "scene.html", "topview.png", "speed.pdf",
-                 "convergence.svg"):
+    for name in ("result.json", "trajectory.csv", "vehicles", "scene.html", "topview.png",
+                 "speed.pdf", "convergence.svg", "separation.png"):
         assert is_result_file(name), name
     for name in ("uav.csv", "ugv.csv", "uav.plan", "trajectory.geojson", "rosbag",
                  "agplan.ompl.log", "notes.txt", "topview.jpg"):
@@ -125,7 +143,7 @@ def test_kill_9_while_writing_leaves_the_earlier_result(tmp_path, where):
     out = tmp_path / "run"
     assert main(["plan", "--out", str(out), "--seed", "1"] + TINY) == 0
     (out / "notes.txt").write_text("mine\n")
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
     p = subprocess.run([sys.executable, "-c", KILLED_WRITER, str(out), where])
     assert p.returncode == -signal.SIGKILL
     assert len(list(tmp_path.iterdir())) > 1              # its hidden folder(s) are left

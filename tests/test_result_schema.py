@@ -64,17 +64,27 @@ def test_a_polished_result_passes(world, tmp_path):
     validate_result_file(tmp_path / "run" / "result.json")
 
 
+def _saved_and_refused(res, out, broken) -> dict:
+    """Save `res` into `out`; its result.json passes the schema, and each of broken(doc)
+    (changed copies of it) is refused. The document."""
+    res.save(out)
+    doc = json.loads((out / "result.json").read_text())
+    v = _validator()
+    assert not list(v.iter_errors(doc))
+    for bad in broken(doc):
+        assert list(v.iter_errors(bad)), sorted(set(bad) ^ set(doc)) or "changed value"
+    return doc
+
+
 def test_the_schema_refuses_what_the_contract_does_not_hold(world, tmp_path):
     res = agplan.plan(agplan.experiment(1), world, particles=10, iterations=2, seed=1,
                       progress=False)
-    res.save(tmp_path / "run")
-    doc = json.loads((tmp_path / "run" / "result.json").read_text())
-    v = _validator()
-    assert not list(v.iter_errors(doc))
-    for broken in (dict(doc, undocumented=1), {k: doc[k] for k in doc if k != "metrics"},
-                   dict(doc, status="done"), dict(doc, objective=dict(doc["objective"], G=1.0)),
-                   dict(doc, scenario=dict(doc["scenario"], N="500"))):
-        assert list(v.iter_errors(broken)), sorted(set(broken) ^ set(doc)) or "changed value"
+    _saved_and_refused(res, tmp_path / "run", lambda doc: (
+        dict(doc, undocumented=1), {k: doc[k] for k in doc if k != "metrics"},
+        dict(doc, status="done"), dict(doc, objective=dict(doc["objective"], G=1.0)),
+        dict(doc, scenario=dict(doc["scenario"], N="500")),
+        {k: doc[k] for k in doc if k != "vehicles"}, dict(doc, vehicles=doc["vehicles"][:1]),
+        dict(doc, coordination=[])))                                 # a fleet's key
 
 
 def test_trajectory_columns_are_the_schemas_and_the_readmes():
@@ -93,3 +103,25 @@ def test_every_key_is_in_the_readme():
     missing = sorted({f"{where}.{name}" for where, props in _objects(result_schema())
                       for name in props if f"`{name}`" not in text})
     assert not missing, f"README's result.json section lacks {missing}"
+
+
+def test_a_fleets_result_passes_and_keeps_its_own_form(world, tmp_path):
+    from agplan.fleet_plan import plan_fleet
+    from agplan.model.fleet import Fleet
+    res = plan_fleet(Fleet.from_scenario(agplan.experiment(1)), world, particles=10,
+                     iterations=2, seed=1, progress=False)
+    doc = _saved_and_refused(res, tmp_path / "fleet", lambda doc: (
+        dict(doc, history=[1.0]),                                    # a pair's key
+        {k: doc[k] for k in doc if k != "coordination"},
+        dict(doc, metrics=dict(doc["metrics"], max_link_m=1.0)),
+        dict(doc, runtime_s={"total": 1.0}),                         # no pairs, plans
+        dict(doc, vehicles=[dict(doc["vehicles"][0], colour="red")])))
+    assert [e["csv"] for e in doc["vehicles"]] == ["vehicles/uav.csv", "vehicles/ugv.csv"]
+
+
+def test_vehicle_columns_are_the_schemas_and_the_readmes():
+    from agplan.io.fleet_results import VEHICLE_COLUMNS
+    assert result_schema()["x-vehicle-csv"]["columns"] == VEHICLE_COLUMNS
+    readme = (ROOT / "README.md").read_text()
+    for columns in VEHICLE_COLUMNS.values():
+        assert f"`{','.join(columns)}`" in readme, columns

@@ -165,7 +165,7 @@ def _builtin_world():
 def _over_ground(world, point, flag: str):
     """(x, y, Z over the ground at (x, y)) -> (x, y, absolute z); a point off the map is
     refused before the ground under it is looked up (outside, it would be extrapolated)."""
-    from .model.checks import check_on_map, fmt_m
+    from .model.validation import check_on_map, fmt_m
     x, y, z = point
     check_on_map(world, (x, y), f"{flag} {','.join(fmt_m(v) for v in point)}:")
     return (x, y, float(world.height(x, y)) + z)
@@ -445,21 +445,35 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
     startup_s = time.perf_counter() - t_origin
     if args.scenario is not None and scenario is None:
         return _plan_scenario(args, token, t_origin)
-    from .report.results import kept_entries, result_dir, update_runtime, write_result_files
+    from .report.results import write_result_files
+    return _plan_into_out(args, token,
+                          lambda: _plan_request(args, token, scenario, world, world_s),
+                          write_result_files, _print_summary, t_origin=t_origin,
+                          startup_s=startup_s)
+
+
+def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
+                   fleet: bool = False) -> int:
+    """Plan (make() -> the result, its world, the seconds spent on the world) and write the
+    run into --out atomically (write(res, folder)), then draw its figures (a fleet's with
+    `fleet`), print its summary; the exit code of its verdict. runtime_s gains the
+    command's own phases: startup, world, write, figures, total."""
     from .model.status import Status
+    from .report.results import kept_entries, result_dir, update_runtime
     # Everything the run needs is checked before it starts: a bad --out found after
     # minutes of planning would lose them. The hidden folder the result is written into
     # is made now, so a place that cannot be written to is found now too.
     with result_dir(args.out, args.force, "--out") as tmp:
-        res, world, world_s = _plan_request(args, token, scenario, world, world_s)
+        res, world, world_s = make()
         interrupted = res.status is Status.interrupted or token.requested
         token.enter("writing")
         kept = kept_entries(args.out)
         # The command's own phases beside the plan's: runtime_s.total is the whole command.
-        runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s, world=world_s)
+        runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s,
+                       world=world_s)
         t_write = time.perf_counter()
         res.runtime_s = dict(runtime, write=0.0, figures=0.0, total=time.perf_counter() - t_origin)
-        write_result_files(res, tmp)
+        write(res, tmp)
     runtime["write"] = time.perf_counter() - t_write
     # Figures come once the result is safely on disk: a figure that fails or a kill while
     # drawing costs no result.
@@ -470,7 +484,7 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
     elif interrupted:
         figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
     else:
-        figures_note = _draw_figures(Path(args.out), world)
+        figures_note = _draw_figures(Path(args.out), world, fleet=fleet)
     runtime["figures"] = time.perf_counter() - t_fig
     runtime["total"] = time.perf_counter() - t_origin
     res.runtime_s = runtime
@@ -483,7 +497,7 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
               file=sys.stderr)
     if not args.quiet:
         print(f"agplan plan -> {args.out}")
-        _print_summary(res)
+        summary(res)
     if interrupted:
         return EXIT_INTERRUPTED
     return EXIT_FEASIBLE if res.feasible else EXIT_INFEASIBLE
@@ -493,7 +507,7 @@ def _plan_request(args, token, scenario, world, world_s: float):
     """(the result, the world it was planned on, seconds spent on the world and scenario)
     of the plan the flags ask for."""
     from .api import plan
-    from .model.checks import fmt_m
+    from .model.validation import fmt_m
     from .model.scenario import EXPERIMENTS, Scenario, Weights, experiment
     if args.experiment is None and args.start is None and scenario is None:
         # Chosen over refusing: `agplan plan --out DIR` stays the shortest first run.
@@ -535,14 +549,15 @@ def _plan_request(args, token, scenario, world, world_s: float):
     return res, world, world_s
 
 
-def _draw_figures(run_dir, world) -> str:
-    """Draw the figures into run_dir; a figure that fails must not cost the result."""
+def _draw_figures(run_dir, world, fleet: bool = False) -> str:
+    """Draw the figures into run_dir (a fleet's with `fleet`); a figure that fails must not
+    cost the result."""
     try:
-        from .report.plots import plot_run
+        from .report.plots import plot_fleet, plot_run
     except ImportError as e:
         return f"figures not drawn ({e})"
     try:
-        plot_run(run_dir, world=world)
+        (plot_fleet if fleet else plot_run)(run_dir, world=world)
     except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
         return f"warning: figures not drawn ({type(e).__name__}: {e}); `agplan plot DIR` retries"
     return ""
@@ -551,6 +566,8 @@ def _draw_figures(run_dir, world) -> str:
 def _cmd_verify(args) -> int:
     from .report.results import load_result, load_world_for, scenario_from_dict
     from .check.verify import verify
+    if _is_fleet_dir(args.dir):
+        return _verify_fleet_dir(args.dir, _load_world(args.world) if args.world else None)
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc.get("scenario"))
@@ -571,10 +588,93 @@ def _cmd_verify(args) -> int:
     return EXIT_FEASIBLE
 
 
+def _is_fleet_dir(path) -> bool:
+    """A result folder of a fleet (its result.json names the fleet; no trajectory.csv)."""
+    from .io.fleet_results import is_fleet_result
+    try:
+        return is_fleet_result(json.loads((Path(path) / "result.json").read_text()))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return False
+
+
+# --------------------------------------------------------------------------- fleets
+def _plan_fleet_command(args, token, fleet, world, *, t_origin, world_s=0.0) -> int:
+    """`agplan plan --scenario FLEET.yaml`: plan `fleet` with the run settings of `args`
+    (already merged with the file's). t_origin: when the command started (perf_counter());
+    world_s: loading the file."""
+    startup_s = time.perf_counter() - t_origin
+    from .io.fleet_results import write_fleet_files
+
+    def make():
+        from .fleet_plan import plan_fleet
+        nonlocal fleet
+        run = _check_planner_flags(args)
+        options = _parse_options(args.option)
+        if args.encoding is not None:
+            options["encoding"] = args.encoding
+        if args.weights is not None:
+            from .model.scenario import Weights
+            fleet = fleet.with_(weights=Weights.from_sequence(args.weights))
+        res = plan_fleet(fleet, world, planner=args.planner, seed=args.seed,
+                         lateral_limits=not args.no_lateral_limits, smooth=not args.no_smooth,
+                         progress=None if not args.quiet else False, options=options,
+                         polish=args.polish, polish_time_limit_s=args.polish_time_limit,
+                         cancel=token, **run)
+        return res, res.world, world_s
+
+    return _plan_into_out(args, token, make, write_fleet_files, _print_fleet_summary,
+                          t_origin=t_origin, startup_s=startup_s, fleet=True)
+
+
+def _print_fleet_summary(res, limit: int = 10) -> None:
+    print(f"  planner / seed      {res.planner} / {res.seed}")
+    print(f"  status / feasible   {res.status} / {res.feasible}")
+    print(f"  F (fleet)           {res.objective['F']:.1f}")
+    fm = res.fleet_metrics
+    for key in ("min_uav_separation_m", "min_ugv_separation_m", "max_fleet_link_m"):
+        if fm.get(key) is not None:
+            print(f"  {key:<19} {fm[key]:.2f} m")
+    for c in res.coordination:
+        m = res.metrics[c["uav"]]
+        arr = m.get("arrival_time_s")
+        print(f"  {c['uav']}/{c['ugv']}: {c['how']}; UAV arrives "
+              f"{'never' if arr is None else f'at {arr:.1f} s'}")
+    print(f"  runtime total       {res.runtime_s['total']:.2f} s")
+    for v in res.violations[:limit]:
+        print(f"  violation: {v.message}")
+    if len(res.violations) > limit:
+        print(f"  ... and {len(res.violations) - limit} more violation(s); `agplan verify DIR` "
+              f"lists them all")
+
+
+def _verify_fleet_dir(run_dir, world=None) -> int:
+    """`agplan verify DIR` on a fleet folder: every vehicle from vehicles/*.csv."""
+    from .check.fleet_verify import verify_fleet
+    from .io.fleet_results import load_fleet_result
+    from .io.results import load_world_for
+    doc, fleet, states = load_fleet_result(run_dir)
+    if world is None:
+        world = load_world_for(doc)
+    settings = doc.get("settings") or {}
+    lateral = settings.get("lateral_limits", True) if isinstance(settings, dict) else True
+    if not isinstance(lateral, bool):
+        raise ValueError(f"{run_dir}/result.json: settings.lateral_limits must be true or "
+                         f"false, got {lateral!r}")
+    violations = verify_fleet(world, fleet, states, lateral_limits=lateral)
+    if violations:
+        print(f"{run_dir}: INFEASIBLE, {len(violations)} violation(s)")
+        for v in violations:
+            print(f"  {v.message}")
+        return EXIT_INFEASIBLE
+    print(f"{run_dir}: feasible ({len(fleet.vehicles)} vehicles, {fleet.N} steps checked, "
+          f"with the segments between them)")
+    return EXIT_FEASIBLE
+
+
 def _cmd_plot(args) -> int:
-    from .report.plots import plot_run
+    from .report.plots import plot_fleet, plot_run
     world = _load_world(args.world) if args.world else None
-    for path in plot_run(args.dir, world=world):
+    for path in (plot_fleet if _is_fleet_dir(args.dir) else plot_run)(args.dir, world=world):
         print(path)
     return 0
 
@@ -602,7 +702,7 @@ def _cmd_world(args) -> int:
 
 
 def _print_nearest(w, xy) -> int:
-    from .model.checks import check_on_map, fmt_m, nearest_road_point, uav_z_range
+    from .model.validation import check_on_map, fmt_m, nearest_road_point, uav_z_range
     from .model.scenario import Limits
     lim = Limits()
     check_on_map(w, xy, f"--nearest {fmt_m(xy[0])},{fmt_m(xy[1])}:", lim)
@@ -624,7 +724,7 @@ def _print_nearest(w, xy) -> int:
 
 
 def _print_info(w, builtin: bool) -> None:
-    from .model.checks import fmt_m, uav_z_range
+    from .model.validation import fmt_m, uav_z_range
     from .model.scenario import EXPERIMENTS, Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
@@ -660,11 +760,16 @@ def _phase_printer():
 
 def _plan_scenario(args, token, t_origin) -> int:
     """`agplan plan --scenario FILE`: the file's settings, unless a flag says otherwise."""
+    from .io.fleet_file import is_fleet_file, load_fleet
     from .io.scenario_file import load_scenario
     if args.world is not None or args.dem is not None or args.nofly is not None:
         raise ValueError("--scenario names its world: drop --world, --dem and --nofly")
+    fleet = None
     t_world = time.perf_counter()
-    sc, world, solver, seed = load_scenario(args.scenario)   # its world too
+    if is_fleet_file(args.scenario):
+        fleet, world, solver, seed = load_fleet(args.scenario)   # its world too
+    else:
+        sc, world, solver, seed = load_scenario(args.scenario)   # its world too
     world_s = time.perf_counter() - t_world
     defaults = build_parser().parse_args(["plan", "--out", "-"])
     flags = {"planner": "planner", "particles": "particles", "iterations": "iterations",
@@ -682,6 +787,8 @@ def _plan_scenario(args, token, t_origin) -> int:
     for key, value in (solver.get("options") or {}).items():
         if not any(o.partition("=")[0] == key for o in args.option):
             args.option.append(f"{key}={value}")
+    if fleet is not None:
+        return _plan_fleet_command(args, token, fleet, world, t_origin=t_origin, world_s=world_s)
     return _cmd_plan(args, token, scenario=sc, world=world, t_origin=t_origin, world_s=world_s)
 
 
@@ -710,7 +817,7 @@ def main(argv=None) -> int:
         return int(e.code or 0)
     try:
         if args.command == "plan":
-            from .planners import interrupts
+            from . import interrupts
             # Ctrl-C and SIGTERM cancel the run instead of killing it: the best plan so far
             # is written, then the exit code is 130.
             token = interrupts.CancelToken(on_phase=_phase_printer() if args.verbose else None)

@@ -11,6 +11,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Optional
 
+from ..model.fields import Problems, checked, unknown_keys
 from ..model.scenario import EXPERIMENTS, Limits, Scenario, Weights
 
 __all__ = ["load_scenario", "scenario_document", "save_scenario", "SOLVER_KEYS"]
@@ -18,10 +19,13 @@ __all__ = ["load_scenario", "scenario_document", "save_scenario", "SOLVER_KEYS"]
 TOP_KEYS = ("name", "world", "start", "goal", "N", "dt", "limits", "weights", "solver", "seed")
 WORLD_KEYS = ("builtin", "npz", "dem", "max_slope_deg", "nodata", "road_mask", "road_width_m",
               "utm_cell", "nofly")
-# solver key -> the type its value must have (None allowed where the flag allows it).
-SOLVER_KEYS = {"planner": str, "particles": int, "iterations": int, "init": str,
-               "encoding": str, "threads": int, "time_limit_s": float, "options": dict,
-               "lateral_limits": bool, "smooth": bool}
+# solver key -> the kind its value must be (model.fields.KINDS; None allowed where the
+# flag allows it).
+SOLVER_KEYS = {"planner": "text", "particles": "integer", "iterations": "integer",
+               "init": "text", "encoding": "text", "threads": "integer",
+               "time_limit_s": "number", "options": "mapping", "lateral_limits": "bool",
+               "smooth": "bool"}
+_SOLVER_OPTIONAL = ("time_limit_s", "encoding")
 
 
 def _yaml():
@@ -32,42 +36,8 @@ def _yaml():
     return yaml
 
 
-def _unknown(d: dict, allowed, where: str) -> None:
-    bad = [k for k in d if k not in allowed]
-    if bad:
-        raise ValueError(f"{', '.join(f'{where}{k}' for k in bad)}: unknown "
-                         f"key{'s' if len(bad) > 1 else ''} (allowed: {', '.join(allowed)})")
-
-
-class _Problems:
-    """Collects what is wrong with a scenario file, so that one run reports all of it:
-    `with problems:` around each check that stands on its own."""
-
-    def __init__(self, path: Path):
-        self.path, self.found = path, []
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, kind, err, tb):
-        if kind is not None and issubclass(kind, ValueError):
-            self.found.append(str(err))
-            return True
-        return False
-
-    def raise_any(self) -> None:
-        if len(self.found) == 1:
-            raise ValueError(self.found[0])
-        if self.found:
-            raise ValueError(f"{self.path}: {len(self.found)} problems: " + "; ".join(self.found))
-
-
 def _number(v, key: str, integer: bool = False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
-        raise ValueError(f"{key} must be {'an integer' if integer else 'a number'}, got {v!r}")
-    if not math.isfinite(v):
-        raise ValueError(f"{key} must be finite, got {v!r}")
-    return v
+    return checked(key, v, "integer" if integer else "number", finite=True)
 
 
 def _point(v, key: str):
@@ -76,13 +46,13 @@ def _point(v, key: str):
     return tuple(float(_number(c, f"{key}[{i}]")) for i, c in enumerate(v))
 
 
-def _world(d, base: Path):
+def world_of(d, base: Path):
     """The world `world:` names (None: the built-in one as it is)."""
     if d is None:
         return None
     if not isinstance(d, dict):
         raise ValueError(f"world must be a mapping, got {d!r}")
-    _unknown(d, WORLD_KEYS, "world.")
+    unknown_keys(d, WORLD_KEYS, "world.")
     kinds = [k for k in ("builtin", "npz", "dem") if k in d]
     if len(kinds) != 1:
         raise ValueError(f"world needs exactly one of builtin, npz, dem, got {kinds or 'none'}")
@@ -128,22 +98,28 @@ def _world(d, base: Path):
     return w
 
 
-def load_scenario(path):
-    """(Scenario with absolute z, World or None for the built-in one, solver settings dict,
-    seed or None) from a scenario file."""
-    path = Path(path)
+def read_document(path: Path):
+    """The YAML document of a scenario file, ValueError if it is missing or not YAML."""
     if not path.exists():
         raise ValueError(f"scenario file {str(path)!r} does not exist")
     yaml = _yaml()
     try:
-        doc = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except yaml.YAMLError as e:
         raise ValueError(f"{path}: not YAML ({e})") from None
+
+
+def load_scenario(path):
+    """(Scenario with absolute z, World or None for the built-in one, solver settings dict,
+    seed or None) from a scenario file. Every part of the file is checked before any is
+    refused: the ValueError names all that is wrong with it at once."""
+    path = Path(path)
+    doc = read_document(path)
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: a scenario file is a mapping of {', '.join(TOP_KEYS)}")
-    problems = _Problems(path)
+    problems = Problems(path)
     with problems:
-        _unknown(doc, TOP_KEYS, "")
+        unknown_keys(doc, TOP_KEYS, "")
     points = {}
     for k in ("start", "goal"):
         with problems:
@@ -158,19 +134,16 @@ def load_scenario(path):
         if "dt" in doc:
             kw["dt"] = float(_number(doc["dt"], "dt"))
     with problems:
-        kw["limits"] = _limits(doc.get("limits") or {}, problems)
+        kw["limits"] = limits_of(doc.get("limits"), problems=problems)
     with problems:
         if "weights" in doc:
-            kw["weights"] = _weights(doc["weights"])
-    solver = doc.get("solver") or {}
+            kw["weights"] = weights_of(doc["weights"])
+    solver = seed = None
     with problems:
-        _solver(solver, problems)
-    with problems:
-        if doc.get("seed") is not None:
-            _number(doc["seed"], "seed", integer=True)
+        solver, seed = load_solver(doc, problems)
     world = None
     with problems:
-        world = _world(doc.get("world"), path.parent)
+        world = world_of(doc.get("world"), path.parent)
     problems.raise_any()
 
     start, goal = points["start"], points["goal"]
@@ -179,7 +152,7 @@ def load_scenario(path):
         from ..world import paper_world
         ground = paper_world()
     # Off the map the ground would be extrapolated: refuse the point before looking it up.
-    from ..model.checks import check_on_map, fmt_m
+    from ..model.validation import check_on_map, fmt_m
     for key, p in (("start", start), ("goal", goal)):
         with problems:
             check_on_map(ground, p[:2], f"{key} [{', '.join(map(fmt_m, p))}]:")
@@ -189,48 +162,66 @@ def load_scenario(path):
     name = doc.get("name", path.stem)
     sc = Scenario.from_points(start, goal, name=str(name), **kw)
     sc.validate()
-    return sc, world, dict(solver), doc.get("seed")
+    return sc, world, solver, seed
 
 
-def _limits(lim, problems: _Problems) -> Limits:
-    if not isinstance(lim, dict):
-        raise ValueError(f"limits must be a mapping, got {lim!r}")
+def limits_of(d, where: str = "limits", base: Optional[dict] = None,
+              problems: Optional[Problems] = None) -> Limits:
+    """`limits:` (a mapping of Limits fields, or nothing) on top of the fields `base` sets;
+    an infinite limit switches it off (YAML writes it .inf). Each bad key is kept in
+    `problems` (or, without it, all of them raised together)."""
+    if d is None:
+        d = {}
+    if not isinstance(d, dict):
+        raise ValueError(f"{where} must be a mapping, got {d!r}")
+    own = problems is None
+    if own:
+        problems = Problems(where)
     names = [f.name for f in fields(Limits)]
     with problems:
-        _unknown(lim, names, "limits.")
-    values = {}
-    for k, v in lim.items():
+        unknown_keys(d, names, where + ".")
+    kw = dict(base or {})
+    for k, v in d.items():
         with problems:
-            # An infinite limit switches it off (YAML writes it .inf).
             if k in names:
-                values[k] = math.inf if v == math.inf else float(_number(v, f"limits.{k}"))
-    return Limits(**values)
+                kw[k] = math.inf if v == math.inf else float(_number(v, f"{where}.{k}"))
+    if own:
+        problems.raise_any()
+    return Limits(**kw)
 
 
-def _weights(w) -> Weights:
+def weights_of(w) -> Weights:
+    """`weights:` as [b1, ..., b5] or a mapping of b1..b5."""
     if isinstance(w, dict):
-        _unknown(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
+        unknown_keys(w, ("b1", "b2", "b3", "b4", "b5"), "weights.")
         return Weights(**{k: float(_number(v, f"weights.{k}")) for k, v in w.items()})
     if isinstance(w, list):
         return Weights.from_sequence([_number(v, f"weights[{i}]") for i, v in enumerate(w)])
     raise ValueError(f"weights must be [b1, ..., b5] or a mapping, got {w!r}")
 
 
-def _solver(solver, problems: _Problems) -> None:
+def load_solver(doc: dict, problems: Optional[Problems] = None):
+    """(solver settings dict, seed or None) of a scenario file's `solver:` and `seed:`.
+    Each bad key is kept in `problems` (or, without it, all of them raised together)."""
+    solver = doc.get("solver") or {}
     if not isinstance(solver, dict):
         raise ValueError(f"solver must be a mapping, got {solver!r}")
+    own = problems is None
+    if own:
+        problems = Problems("solver")
     with problems:
-        _unknown(solver, tuple(SOLVER_KEYS), "solver.")
+        unknown_keys(solver, tuple(SOLVER_KEYS), "solver.")
     for k, v in solver.items():
-        t = SOLVER_KEYS.get(k)
-        if t is None or (v is None and k in ("time_limit_s", "encoding")):
-            continue
-        ok = (isinstance(v, bool) if t is bool else
-              isinstance(v, (int, float)) and not isinstance(v, bool) if t is float else
-              isinstance(v, int) and not isinstance(v, bool) if t is int else isinstance(v, t))
         with problems:
-            if not ok:
-                raise ValueError(f"solver.{k} must be of type {t.__name__}, got {v!r}")
+            if k in SOLVER_KEYS:
+                checked(f"solver.{k}", v, SOLVER_KEYS[k], optional=k in _SOLVER_OPTIONAL)
+    seed = doc.get("seed")
+    with problems:
+        if seed is not None:
+            _number(seed, "seed", integer=True)
+    if own:
+        problems.raise_any()
+    return dict(solver), seed
 
 
 def scenario_document(n: int, *, planner: str = "aiwpso", particles: Optional[int] = None,
@@ -238,7 +229,8 @@ def scenario_document(n: int, *, planner: str = "aiwpso", particles: Optional[in
     """The paper's Experiment n as a scenario file's contents (the built-in world)."""
     if n not in EXPERIMENTS:
         raise ValueError(f"experiment must be one of 1..4, got {n!r}")
-    from ..planners.swarm import PSO_DEFAULTS
+    from .. import _core
+    swarm = _core.PsoConfig()  # the swarm planners' defaults (planners.PSO_DEFAULTS)
     start, goal = EXPERIMENTS[n]
     sc = Scenario.from_points(start, goal)
     return {
@@ -249,8 +241,8 @@ def scenario_document(n: int, *, planner: str = "aiwpso", particles: Optional[in
         "limits": {f.name: getattr(sc.limits, f.name) for f in fields(Limits)},
         "weights": list(sc.weights.as_tuple()),
         "solver": {"planner": planner,
-                   "particles": particles or PSO_DEFAULTS.particles,
-                   "iterations": iterations or PSO_DEFAULTS.iterations,
+                   "particles": particles or swarm.particles,
+                   "iterations": iterations or swarm.iterations,
                    "init": "guided"},
         "seed": seed,
     }

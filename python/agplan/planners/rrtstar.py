@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import _core, planners
 from ..model.status import Status
-from . import interrupts
+from .. import interrupts
 from ..world.roads import resample, smooth_within
 from .route import build_route_from_path, core_route
 from .swarm import centreline_knots
@@ -49,7 +49,6 @@ def config(ctx: planners.PlanContext) -> "_core.RrtStarConfig":
     cfg.iterations = DEFAULT_SAMPLES
     cfg.max_iterations = MAX_SAMPLES
     cfg.time_limit_s = math.inf if ctx.time_limit_s is None else max(1e-3, float(ctx.time_limit_s))
-    cfg.ugv_only = True
     opts = {k: v for k, v in ctx.options.items() if k not in FOLLOW_OPTIONS}
     return planners.apply_options("rrtstar", opts, cfg, OPTIONS)
 

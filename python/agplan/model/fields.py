@@ -1,0 +1,109 @@
+"""The one scheme for what users type (scenario files, --option, plan()'s settings, the
+arguments of reproduce): a key is either one of the keys allowed where it stands or
+refused, and a value is checked against its kind and its bounds. Every refusal is a
+ValueError that names the key as the user wrote it and the value given:
+
+    solver.particles must be an integer, got 'many'
+    particles must be an integer >= 2, got 1
+    limits.link: unknown key (allowed: uav_v_max, ...)
+
+Bounds a struct checks itself (the core's validate()) are left to it; this module checks
+what a value is before it is handed on.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Iterable
+
+import numpy as np
+
+__all__ = ["KINDS", "unknown_keys", "checked", "Problems"]
+
+# What a value of each kind is, as the messages say it.
+KINDS = {"number": "a number", "integer": "an integer", "bool": "true or false",
+         "text": "text", "mapping": "a mapping"}
+
+
+def unknown_keys(given: Iterable[str], allowed: Iterable[str], where: str = "") -> None:
+    """ValueError naming every key of `given` not in `allowed`, in one message (`where`
+    is the keys' prefix, e.g. "limits.")."""
+    allowed = tuple(allowed)
+    bad = [key for key in given if key not in allowed]
+    if bad:
+        raise ValueError(f"{', '.join(f'{where}{key}' for key in bad)}: unknown "
+                         f"key{'s' if len(bad) > 1 else ''} (allowed: {', '.join(allowed)})")
+
+
+class Problems:
+    """What is wrong with a document, collected so that one run reports all of it: each
+    check that stands on its own runs in `with problems:`, which keeps its ValueError and
+    goes on; raise_any() then raises them together, as "WHAT: 3 problems: ...; ...; ..."
+    (a single one as it is)."""
+
+    def __init__(self, what):
+        self.what, self.found = what, []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, err, tb):
+        if kind is not None and issubclass(kind, ValueError):
+            self.found.append(str(err))
+            return True
+        return False
+
+    def raise_any(self) -> None:
+        if len(self.found) == 1:
+            raise ValueError(self.found[0])
+        if self.found:
+            raise ValueError(f"{self.what}: {len(self.found)} problems: " + "; ".join(self.found))
+
+
+def _is_kind(value, kind: str) -> bool:
+    if kind == "bool":
+        return isinstance(value, (bool, np.bool_))
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    if kind == "number":
+        return isinstance(value, numbers.Real)
+    if kind == "integer":
+        return isinstance(value, numbers.Integral)
+    if kind == "text":
+        return isinstance(value, str)
+    if kind == "mapping":
+        return isinstance(value, dict)
+    raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+
+
+def _bound(x) -> str:
+    # 2**64 reads better as 2^64
+    if isinstance(x, int) and x >= 2**32 and x & (x - 1) == 0:
+        return f"2^{x.bit_length() - 1}"
+    return f"{x:g}"
+
+
+def checked(name: str, value, kind: str, *, minimum=None, below=None, finite: bool = False,
+            optional: bool = False, note: str = ""):
+    """`value` if it is of `kind` (one of KINDS) and within the bounds, else ValueError
+    naming `name`: `minimum` (inclusive) and `below` (exclusive) bound a number or an
+    integer, `finite` refuses inf and nan, `optional` lets None through, and `note` is
+    added to the message (e.g. "(0 = all cores)"). A number comes back as a float, an
+    integer as an int, a truth value as a bool."""
+    if value is None and optional:
+        return None
+    bounds = (f" >= {_bound(minimum)}" if minimum is not None and below is None else
+              f" in [{_bound(minimum)}, {_bound(below)})" if minimum is not None else
+              f" < {_bound(below)}" if below is not None else "")
+    what = KINDS.get(kind, kind) + bounds + (f" {note}" if note else "")
+    if not _is_kind(value, kind):
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    if kind == "bool":
+        return bool(value)
+    if kind not in ("number", "integer"):
+        return value
+    if finite and not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if (minimum is not None and not value >= minimum) or (below is not None and not value < below):
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return int(value) if kind == "integer" else float(value)
