@@ -5,8 +5,11 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 APT_PACKAGES := g++ cmake ninja-build libeigen3-dev libompl-dev libgtest-dev \
-  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
-SOURCES := $(shell find cpp baselines python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' -o -name '*.pyi' \) 2>/dev/null) CMakeLists.txt pyproject.toml
+  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev \
+  chromium
+# chromium: tests/test_view_browser.py opens view.html in it, headless, through playwright
+# (pointed at /usr/bin/chromium; playwright's own browser downloads are never used).
+SOURCES := $(shell find cpp baselines python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' -o -name '*.pyi' -o -name '*.js' -o -name '*.html' -o -name '*.css' \) 2>/dev/null) CMakeLists.txt pyproject.toml
 JOBS ?= 2
 
 .PHONY: all deps venv demo test ctest pytest test-sanitize bench clean

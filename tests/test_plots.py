@@ -83,10 +83,10 @@ def fake_run(tmp_path, name="run", feasible=True, history=None, wiggle=0.0, sett
 
 @pytest.fixture(scope="module")
 def plotted(tmp_path_factory):
-    """One fake run, drawn once (PNG and SVG, plus scene.html when plotly is there)."""
+    """One fake run, drawn once (PNG and SVG, plus the interactive view.html)."""
     from agplan.report.plots import plot_run
     run_dir = fake_run(tmp_path_factory.mktemp("plots"))
-    return run_dir, plot_run(run_dir, formats=("png", "svg"))
+    return run_dir, plot_run(run_dir, formats=("png", "svg"), html=True)
 
 
 def test_plot_run_writes_every_figure_as_a_valid_png(plotted):
@@ -113,16 +113,11 @@ def test_other_formats_and_html(plotted):
     svgs = [p for p in paths if p.suffix == ".svg"]
     assert sorted(p.stem for p in svgs) == sorted(FIGURES)
     assert all(p.read_text()[:200].lstrip().startswith("<?xml") for p in svgs)
-    html = run_dir / "scene.html"
-    try:
-        import plotly  # noqa: F401
-    except ImportError:
-        assert not html.exists() and html not in paths
-    else:
-        assert html in paths
-        text = html.read_text()
-        assert "<html" in text and "plotly" in text.lower() and len(text) > 1_000_000
-        assert "cdn.plot.ly" not in text.split("<body>")[0]   # the library is inlined
+    html = run_dir / "view.html"
+    assert html in paths
+    text = html.read_text()
+    assert "<html" in text and "plotly" in text.lower() and len(text) > 1_000_000
+    assert "<script src" not in text   # the library is inlined
 
 
 def test_degenerate_history_and_infeasible_run(tmp_path):

@@ -170,6 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a planner option, repeatable (e.g. velocity_clamp=0.001 for the "
                          "swarms, iterations=8000 for rrtstar)")
     pl.add_argument("--no-plots", action="store_true", help="do not draw the figures")
+    pl.add_argument("--no-view", action="store_true",
+                    help="do not write the interactive page DIR/view.html (agplan view)")
     pl.add_argument("--out", type=Path, required=True,
                     help="result folder: new, empty, or (with --force) an earlier result")
     pl.add_argument("--force", action="store_true", help="replace an earlier result in --out")
@@ -185,6 +187,14 @@ def build_parser() -> argparse.ArgumentParser:
     po = sub.add_parser("plot", help="redraw the figures of DIR from its saved files")
     po.add_argument("dir", type=Path)
     po.add_argument("--world", type=Path, default=None,
+                    help="the world .npz the run was planned on (default: the one result.json names)")
+
+    vw = sub.add_parser("view", help="write DIR/view.html: one self-contained interactive page "
+                        "(3-D scene, time control, time series, the verifier's verdict)")
+    vw.add_argument("dir", type=Path)
+    vw.add_argument("--out", type=Path, default=None, metavar="FILE",
+                    help="write the page here instead of DIR/view.html")
+    vw.add_argument("--world", type=Path, default=None,
                     help="the world .npz the run was planned on (default: the one result.json names)")
 
     wo = sub.add_parser("world", help="describe the built-in world, a world .npz or a DEM's, "
@@ -434,6 +444,8 @@ def _cmd_plan(args, token, scenario=None, world=None) -> int:
             figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
         else:
             figures_note = _draw_figures(tmp, world)
+        if not args.no_view and not interrupted:
+            figures_note = "; ".join(filter(None, [figures_note, _write_view(tmp, world)]))
     if figures_note:
         print(f"agplan: {figures_note}", file=sys.stderr)
     if not args.quiet:
@@ -455,6 +467,23 @@ def _draw_figures(run_dir, world) -> str:
     except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
         return f"warning: figures not drawn ({type(e).__name__}: {e}); `agplan plot DIR` retries"
     return ""
+
+
+def _write_view(run_dir, world) -> str:
+    """Write run_dir/view.html; like a figure, a page that fails must not cost the result."""
+    try:
+        from .report.page import view
+        view(run_dir, world=world)
+    except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
+        return f"warning: view.html not written ({type(e).__name__}: {e}); `agplan view DIR` retries"
+    return ""
+
+
+def _cmd_view(args) -> int:
+    from .report.page import view
+    world = _load_world(args.world) if args.world else None
+    print(view(args.dir, args.out, world=world))
+    return 0
 
 
 def _cmd_verify(args) -> int:
@@ -624,6 +653,8 @@ def main(argv=None) -> int:
             return _cmd_verify(args)
         if args.command == "plot":
             return _cmd_plot(args)
+        if args.command == "view":
+            return _cmd_view(args)
         if args.command == "export":
             return _cmd_export(args)
         if args.command == "scenario":

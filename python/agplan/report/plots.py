@@ -10,7 +10,7 @@
 * ``distance``      3-D UAV-UGV distance with the C-V2X link bound (Figure 8)
 * ``convergence``   best F per iteration (log scale); a baseline's own history (its
                     settings say what: RRT*'s path length in metres) where it has one
-* ``scene.html``    an interactive 3-D view, only if plotly is installed
+* ``view.html``     with ``html=True``: the interactive page of `agplan view` (page.py)
 
 `plot_comparison(DIRS, LABELS, OUT)` overlays several runs on one top view (ablation and
 baseline figures). Colours are fixed across figures: UAV red, UGV blue.
@@ -530,85 +530,13 @@ def _save(fig, base: Path, formats, tight=False) -> List[Path]:
     return out
 
 
-# --------------------------------------------------------------------------- html
-def _scene_html(run: _Run, path: Path) -> Optional[Path]:
-    try:
-        import plotly.graph_objects as go
-    except Exception:
-        return None
-    world = run.world
-    Xs, Ys, Zs, fr = _downsample(world)
-    zlo, zhi = float(np.min(world.elevation)), float(np.max(world.elevation))
-    road = (fr > 0.35).astype(float)
-    # surfacecolor: elevation scaled to [0.1, 1]; roads pinned to 0 (grey in the scale).
-    sc_val = np.where(road > 0, 0.0, 0.1 + 0.9 * (Zs - zlo) / max(zhi - zlo, 1e-9))
-    tc = _terrain_cmap()
-    scale = [[0.0, "rgb(105,105,110)"], [0.099, "rgb(105,105,110)"]]
-    for k in range(11):
-        r, g, b, _ = tc(k / 10)
-        scale.append([0.1 + 0.09 * k, f"rgb({int(r * 255)},{int(g * 255)},{int(b * 255)})"])
-    data = [go.Surface(x=Xs[0], y=Ys[:, 0], z=Zs, surfacecolor=sc_val, colorscale=scale,
-                       cmin=0, cmax=1, showscale=False, name="terrain", opacity=1.0,
-                       hoverinfo="skip")]
-    z_ref = float(np.nanmax(run.uav[:, 2]))
-    for j, p in enumerate(world.nofly):
-        p = np.asarray(p)
-        top, bot = _zone_top(world, p, z_ref)
-        k = len(p)
-        xs = np.concatenate([p[:, 0], p[:, 0]])
-        ys = np.concatenate([p[:, 1], p[:, 1]])
-        zs = np.concatenate([np.full(k, bot), np.full(k, top)])
-        ii, jj, kk = [], [], []
-        for a in range(k):
-            b = (a + 1) % k
-            ii += [a, b]
-            jj += [b, k + b]
-            kk += [k + a, k + a]
-        for a in range(1, k - 1):   # top cap (fan; zones are convex circles)
-            ii.append(k)
-            jj.append(k + a)
-            kk.append(k + a + 1)
-        data.append(go.Mesh3d(x=xs, y=ys, z=zs, i=ii, j=jj, k=kk, color="orange",
-                              opacity=0.4, name="no-fly zone", showlegend=(j == 0),
-                              hoverinfo="name"))
-    z_ugv = run.ugv_ground() + 1.0
-    data.append(go.Scatter3d(x=run.ugv[:, 0], y=run.ugv[:, 1], z=z_ugv, mode="lines",
-                             line=dict(color=UGV_COLOR, width=6), name="UGV",
-                             text=[f"t={t:.1f}s v={v:.1f}" for t, v in zip(run.t, run.ugv[:, 2])]))
-    data.append(go.Scatter3d(x=run.uav[:, 0], y=run.uav[:, 1], z=run.uav[:, 2], mode="lines",
-                             line=dict(color=UAV_COLOR, width=6), name="UAV",
-                             text=[f"t={t:.1f}s v={v:.1f}" for t, v in zip(run.t, run.uav[:, 3])]))
-    sc = run.sc
-    su = sc.get("start_uav") or run.uav[0, :3]
-    gu = sc.get("goal_uav") or run.uav[-1, :3]
-    data.append(go.Scatter3d(x=[su[0]], y=[su[1]], z=[su[2]], mode="markers", name="start",
-                             marker=dict(symbol="circle", size=7, color="white",
-                                         line=dict(color="black", width=2))))
-    data.append(go.Scatter3d(x=[gu[0]], y=[gu[1]], z=[gu[2]], mode="markers", name="goal",
-                             marker=dict(symbol="diamond", size=7, color=GOAL_COLOR)))
-    data.append(go.Scatter3d(x=[run.uav[-1, 0], run.ugv[-1, 0]],
-                             y=[run.uav[-1, 1], run.ugv[-1, 1]],
-                             z=[run.uav[-1, 2], z_ugv[-1]], mode="markers", name="end",
-                             marker=dict(symbol="square", size=6, color="black")))
-    xmin, xmax, ymin, ymax = _extent(world)
-    xr, yr = xmax - xmin, ymax - ymin
-    m = max(xr, yr)
-    fig = go.Figure(data=data)
-    fig.update_layout(title=f"3-D scene: {run.title}", scene=dict(
-        xaxis_title="x (m)", yaxis_title="y (m)", zaxis_title="z (m)", aspectmode="manual",
-        aspectratio=dict(x=xr / m, y=yr / m, z=0.35)), legend=dict(x=0.0, y=1.0),
-        margin=dict(l=0, r=0, t=40, b=0))
-    fig.write_html(str(path), include_plotlyjs=True, full_html=True)
-    return path
-
-
 # --------------------------------------------------------------------------- public
-def plot_run(run_dir, formats: Sequence[str] = ("png",), html: bool = True,
+def plot_run(run_dir, formats: Sequence[str] = ("png",), html: bool = False,
              world=None) -> List[Path]:
     """Draw every figure of a saved run next to its result.json; return the paths written.
 
-    `formats` are matplotlib file formats ("png", "pdf", "svg"); `scene.html` is written
-    too when plotly is importable and `html` is true. `world` (a World or the path of a
+    `formats` are matplotlib file formats ("png", "pdf", "svg"); with `html` the
+    interactive page view.html (agplan.report.view) is written too. `world` (a World or the path of a
     world .npz) overrides the world named in result.json: a run planned on a world built
     in Python records none, and a world file may have moved."""
     if isinstance(formats, str):
@@ -620,9 +548,8 @@ def plot_run(run_dir, formats: Sequence[str] = ("png",), html: bool = True,
             fig = _BUILDERS[name](run)
             written += _save(fig, run.dir / name, formats, tight=True)
     if html:
-        p = _scene_html(run, run.dir / "scene.html")
-        if p is not None:
-            written.append(p)
+        from .page import view
+        written.append(view(run.dir, world=run.world))
     return written
 
 

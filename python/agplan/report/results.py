@@ -17,7 +17,7 @@ from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
-           "write_result_files"]
+           "write_result_files", "load_document"]
 
 STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
                  "ugv_x", "ugv_y", "ugv_v", "ugv_heading", "ugv_steer"]
@@ -230,6 +230,20 @@ def write_result_files(res, out: Path) -> None:
                header=",".join(TRAJECTORY_COLUMNS), comments="")
 
 
+def load_document(out_dir) -> dict:
+    """DIR/result.json as a dict; ValueError saying what is wrong with it."""
+    out = Path(out_dir)
+    if not (out / RESULT_FILE).is_file():
+        raise ValueError(f"{out_dir}: no {RESULT_FILE}; not an agplan result folder")
+    try:
+        doc = json.loads((out / RESULT_FILE).read_text())
+    except (UnicodeDecodeError, ValueError, RecursionError) as e:
+        raise ValueError(f"{out / RESULT_FILE}: not valid JSON ({type(e).__name__})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{out / RESULT_FILE}: must hold a JSON object, got {type(doc).__name__}")
+    return doc
+
+
 def load_result(out_dir):
     """(result.json as a dict, UAV states (N+1, 7), UGV states (N+1, 5)). A folder that is
     not a readable result raises ValueError saying which file and what is wrong with it."""
@@ -237,15 +251,10 @@ def load_result(out_dir):
     if not out.is_dir():
         raise ValueError(f"{out_dir}: no such folder" if not out.exists()
                          else f"{out_dir}: not a folder")
-    for name in (RESULT_FILE, "trajectory.csv"):
-        if not (out / name).is_file():
-            raise ValueError(f"{out_dir}: no {name}; not an agplan result folder")
-    try:
-        doc = json.loads((out / RESULT_FILE).read_text())
-    except (UnicodeDecodeError, ValueError, RecursionError) as e:
-        raise ValueError(f"{out / RESULT_FILE}: not valid JSON ({type(e).__name__})") from None
-    if not isinstance(doc, dict):
-        raise ValueError(f"{out / RESULT_FILE}: must hold a JSON object, got {type(doc).__name__}")
+    if not (out / RESULT_FILE).is_file() or not (out / "trajectory.csv").is_file():
+        name = RESULT_FILE if not (out / RESULT_FILE).is_file() else "trajectory.csv"
+        raise ValueError(f"{out_dir}: no {name}; not an agplan result folder")
+    doc = load_document(out)
     path = out / "trajectory.csv"
     try:
         with open(path) as fh:

@@ -1,0 +1,382 @@
+"""`agplan view`: one self-contained interactive page (view.html) per result folder.
+
+The page is plotly.js (inlined from the `plotly` package, so it opens from file:// with no
+network) and a small script of agplan's own (view_page/view.js beside this file) that draws what
+`view_data` gathers:
+
+* ``vehicles``  a list, one entry per vehicle: name, kind (``uav``/``ugv``), escorts (the
+  UGV a UAV escorts), colour, its limits and its arrays over the steps (x, y, z, v; a UAV's
+  height over the ground under its UGV, ``hog``; a UGV's road clearance); the page knows no
+  vehicle by name, so a fleet's ``vehicles/NAME.csv`` files slot in as more entries;
+* ``links``     each link constraint: its two vehicles, its length per step, its limit;
+* ``verdict``   the verifier's, with each violation named by constraint, vehicle and step;
+* ``world``     the terrain downsampled to about GRID_TARGET cells a side (roads grey on
+  it), the no-fly zones as columns up to the UAV's ceiling;
+* ``events``    what became known during the mission (a ``simulate`` run): each at its t.
+"""
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+__all__ = ["view", "view_data", "VIEW_FILE", "GRID_TARGET"]
+
+VIEW_FILE = "view.html"
+GRID_TARGET = 200            # terrain cells along the longer side of the drawn surface
+_UAV_COLORS = ["#d62728", "#9467bd", "#e377c2", "#ff7f0e", "#8c564b"]
+_UGV_COLORS = ["#1f4fd6", "#17becf", "#2ca02c", "#7f7f7f", "#bcbd22"]
+_PAIR_UAV_COLS = ("uav_x", "uav_y", "uav_z", "uav_v")
+_PAIR_UGV_COLS = ("ugv_x", "ugv_y", "ugv_v")
+
+
+# --------------------------------------------------------------------------- reading
+def _read_table(path: Path) -> dict:
+    """A CSV of numbers with a header row -> {column: array}; ValueError naming the file."""
+    try:
+        with open(path) as fh:
+            header = fh.readline().strip().split(",")
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ValueError(f"{path}: not a table of numbers ({type(e).__name__}: "
+                         f"{str(e)[:120]})") from None
+    if table.size == 0 or table.shape[1] != len(header):
+        raise ValueError(f"{path}: {table.shape[0]} rows under a header of {len(header)} columns")
+    if not np.isfinite(table).all():
+        bad = int(np.argmax(~np.isfinite(table).all(axis=1)))
+        raise ValueError(f"{path}: non-finite values, the first in row {bad + 1}")
+    return {name: table[:, i] for i, name in enumerate(header)}
+
+
+def _columns(table: dict, names, path: Path) -> list:
+    missing = [c for c in names if c not in table]
+    if missing:
+        raise ValueError(f"{path} lacks the columns {missing}")
+    return [table[c] for c in names]
+
+
+def _pair_vehicles(run_dir: Path, world) -> tuple:
+    """(t, vehicles) of a single pair's trajectory.csv."""
+    path = run_dir / "trajectory.csv"
+    table = _read_table(path)
+    ux, uy, uz, uv = _columns(table, _PAIR_UAV_COLS, path)
+    gx, gy, gv = _columns(table, _PAIR_UGV_COLS, path)
+    t = table["t"] if "t" in table else None
+    ugv = {"name": "ugv", "kind": "ugv", "escorts": None,
+           "x": gx, "y": gy, "z": world.height(gx, gy), "v": gv}
+    uav = {"name": "uav", "kind": "uav", "escorts": "ugv", "x": ux, "y": uy, "z": uz, "v": uv}
+    return t, [uav, ugv]
+
+
+def _fleet_vehicles(run_dir: Path, entries: list) -> tuple:
+    """(t, vehicles) of a fleet: result.json's `vehicles` list, each with its csv file
+    (t, x, y, z, v, ...; a UGV's z is the ground under it)."""
+    vehicles, t = [], None
+    for k, e in enumerate(entries):
+        if not isinstance(e, dict) or not isinstance(e.get("name"), str) \
+                or e.get("kind") not in ("uav", "ugv"):
+            raise ValueError(f"result.json: vehicles[{k}] must have a name and a kind uav or "
+                             f"ugv, got {e!r}")
+        path = run_dir / str(e.get("csv") or f"vehicles/{e['name']}.csv")
+        table = _read_table(path)
+        x, y, z, v = _columns(table, ("x", "y", "z", "v"), path)
+        if t is None:
+            t = table.get("t")
+        elif len(x) != len(t):
+            raise ValueError(f"{path}: {len(x)} rows, the other vehicles have {len(t)}")
+        vehicles.append({"name": e["name"], "kind": e["kind"], "escorts": e.get("escorts"),
+                         "x": x, "y": y, "z": z, "v": v, "limits": e.get("limits")})
+    return t, vehicles
+
+
+def _scenario_limits(doc: dict) -> dict:
+    sc = doc.get("scenario")
+    lim = sc.get("limits") if isinstance(sc, dict) else None
+    return lim if isinstance(lim, dict) else {}
+
+
+def _limit(lim: dict, key: str, default: Optional[float]) -> Optional[float]:
+    v = lim.get(key, default)
+    if v is None or isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        return None   # switched off (null in result.json)
+    return float(v)
+
+
+def _vehicle_limits(kind: str, lim: dict) -> dict:
+    if kind == "uav":
+        return {"v_max": _limit(lim, "uav_v_max", None), "h_min": _limit(lim, "h_min_m", None),
+                "h_max": _limit(lim, "h_max_m", None), "link_max": _limit(lim, "link_max_m", None)}
+    return {"v_max": _limit(lim, "ugv_v_max", None),
+            "clearance_min": _limit(lim, "ugv_clearance_m", None)}
+
+
+def _derive(vehicles: list, world, lim: dict) -> list:
+    """Add each vehicle's limits and per-step quantities; return the links."""
+    by_name = {v["name"]: v for v in vehicles}
+    if len(by_name) != len(vehicles):
+        raise ValueError("result.json: two vehicles of one name")
+    links = []
+    for k, v in enumerate(vehicles):
+        v["limits"] = _vehicle_limits(v["kind"], {**lim, **(v.get("limits") or {})})
+        same_kind = [u for u in vehicles if u["kind"] == v["kind"]].index(v)
+        palette = _UAV_COLORS if v["kind"] == "uav" else _UGV_COLORS
+        v["color"] = palette[same_kind % len(palette)]
+        if v["kind"] == "ugv":
+            v["clearance"] = world.clearance(v["x"], v["y"])
+            continue
+        g = by_name.get(v["escorts"])
+        if g is None or g["kind"] != "ugv":
+            raise ValueError(f"result.json: vehicle {v['name']} escorts {v['escorts']!r}, "
+                             f"which is no UGV of the run")
+        # The band and the link take the ground under the UGV as the UGV's height.
+        hog = v["z"] - world.height(g["x"], g["y"])
+        v["hog"] = hog
+        d = np.sqrt((v["x"] - g["x"]) ** 2 + (v["y"] - g["y"]) ** 2 + hog ** 2)
+        links.append({"a": v["name"], "b": g["name"], "d": d, "limit": v["limits"]["link_max"]})
+    return links
+
+
+def _verdict(run_dir: Path, doc: dict, world, vehicles: list, pair: bool) -> dict:
+    """The verifier's verdict on the states in the folder (re-checked for a pair, as
+    `agplan verify DIR` does; a fleet's or a simulate run's as result.json records it)."""
+    recorded = doc.get("violations") if isinstance(doc.get("violations"), list) else []
+    source = "result.json"
+    violations = [v for v in recorded if isinstance(v, dict)]
+    feasible = doc.get("feasible")
+    if pair and "replans" not in doc:
+        from ..check.verify import verify
+        from .results import load_result, scenario_from_dict
+        _, uav, ugv = load_result(run_dir)
+        settings = doc.get("settings") if isinstance(doc.get("settings"), dict) else {}
+        found = verify(world, scenario_from_dict(doc.get("scenario")), uav, ugv,
+                       lateral_limits=settings.get("lateral_limits", True) is not False)
+        violations = [{"constraint": v.constraint, "step": v.step, "value": v.value,
+                       "limit": v.limit, "message": v.message, "count": v.count} for v in found]
+        feasible, source = not found, "verifier"
+    names = [v["name"] for v in vehicles]
+    out = []
+    for v in violations:
+        step = v.get("step")
+        step = int(step) if isinstance(step, (int, float)) and not isinstance(step, bool) else -1
+        who = v.get("vehicles") or v.get("vehicle") or _vehicle_of(str(v.get("constraint")), vehicles)
+        who = [w for w in ([who] if isinstance(who, str) else list(who or [])) if w in names]
+        out.append({"constraint": str(v.get("constraint", "?")), "step": step,
+                    "vehicles": who, "message": str(v.get("message", "")),
+                    "value": v.get("value"), "limit": v.get("limit"), "count": v.get("count", 1)})
+    return {"feasible": None if feasible is None else bool(feasible), "source": source,
+            "recorded_feasible": doc.get("feasible"), "violations": out}
+
+
+def _vehicle_of(constraint: str, vehicles: list) -> list:
+    """The vehicle a pair's constraint code is about (uav_*, ugv_*; band, link and no-fly
+    zones bind the UAV); none for the whole-plan checks (shape, horizon, ...)."""
+    kind = constraint.split("_")[0]
+    if constraint in ("band", "link", "nofly"):
+        kind = "uav"
+    return [v["name"] for v in vehicles if v["kind"] == kind][:1]
+
+
+# --------------------------------------------------------------------------- the world
+def _ear_triangles(poly: np.ndarray) -> list:
+    """Triangles (index triples) covering a simple polygon, by ear clipping."""
+    idx = list(range(len(poly)))
+    area = 0.5 * sum(poly[i - 1, 0] * poly[i, 1] - poly[i, 0] * poly[i - 1, 1] for i in idx)
+    if area < 0:
+        idx.reverse()
+    tris = []
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    guard = 0
+    while len(idx) > 3 and guard < 10 * len(poly) ** 2:
+        guard += 1
+        for k in range(len(idx)):
+            a, b, c = idx[k - 1], idx[k], idx[(k + 1) % len(idx)]
+            if cross(poly[a], poly[b], poly[c]) <= 0:
+                continue
+            inside = any(cross(poly[a], poly[b], poly[p]) >= 0 and cross(poly[b], poly[c], poly[p]) >= 0
+                         and cross(poly[c], poly[a], poly[p]) >= 0
+                         for p in idx if p not in (a, b, c))
+            if not inside:
+                tris.append((a, b, c))
+                del idx[k]
+                break
+        else:
+            break   # degenerate rest (collinear points): leave it open
+    if len(idx) == 3:
+        tris.append(tuple(idx))
+    return tris
+
+
+def _column(poly, world, top: float) -> dict:
+    """A no-fly zone as a Mesh3d column from the lowest ground in it up to `top`."""
+    p = np.asarray(poly, dtype=float)
+    if len(p) > 3 and np.allclose(p[0], p[-1]):
+        p = p[:-1]
+    k = len(p)
+    bottom = float(np.min(world.height(p[:, 0], p[:, 1])))
+    i, j, kk = [], [], []
+    for a in range(k):
+        b = (a + 1) % k
+        i += [a, b]
+        j += [b, k + b]
+        kk += [k + a, k + a]
+    for a, b, c in _ear_triangles(p):
+        i.append(k + a)
+        j.append(k + b)
+        kk.append(k + c)
+    return {"x": np.concatenate([p[:, 0], p[:, 0]]), "y": np.concatenate([p[:, 1], p[:, 1]]),
+            "z": np.concatenate([np.full(k, bottom), np.full(k, top)]), "i": i, "j": j, "k": kk}
+
+
+def _ceiling(vehicles: list, world) -> float:
+    """The UAVs' ceiling: the band's top over the highest ground under a UGV they escort
+    (above the highest UAV point where the band is switched off)."""
+    by_name = {v["name"]: v for v in vehicles}
+    tops = []
+    for v in vehicles:
+        if v["kind"] != "uav":
+            continue
+        g = by_name[v["escorts"]]
+        h_max = v["limits"]["h_max"]
+        ground = float(np.max(world.height(g["x"], g["y"])))
+        tops.append(ground + h_max if h_max is not None else float(np.max(v["z"])) + 10.0)
+    return max(tops) if tops else float(np.max(world.elevation)) + 10.0
+
+
+def _world_data(world, vehicles: list) -> dict:
+    from .plots import _downsample, _terrain_cmap
+    Xs, Ys, Zs, road_share = _downsample(world, target=GRID_TARGET)
+    zlo, zhi = float(np.min(Zs)), float(np.max(Zs))
+    # Surface colour: elevation on [0.1, 1]; road faces pinned to 0, grey in the scale.
+    colour = np.where(road_share > 0.35, 0.0, 0.1 + 0.9 * (Zs - zlo) / max(zhi - zlo, 1e-9))
+    cmap = _terrain_cmap()
+    scale = [[0.0, "rgb(96,96,102)"], [0.09, "rgb(96,96,102)"]]
+    for k in range(11):
+        r, g, b, _ = cmap(k / 10)
+        scale.append([0.1 + 0.09 * k, f"rgb({int(r * 255)},{int(g * 255)},{int(b * 255)})"])
+    top = _ceiling(vehicles, world)
+    xmin, xmax, ymin, ymax = world.bounds
+    return {"x": Xs[0], "y": Ys[:, 0], "z": Zs, "colour": colour, "colourscale": scale,
+            "bounds": [xmin, xmax, ymin, ymax], "z_range": [zlo, zhi], "ceiling": top,
+            "nofly": [_column(p, world, top) for p in world.nofly]}
+
+
+def _events(doc: dict, world, top: float) -> list:
+    """A simulate run's events (entries of issue 20's events file, as result.json records
+    them under `events`), each at its t: a new no-fly zone as a column up to the ceiling,
+    a road block as a low red column, a delay as a mark on the time axis."""
+    out = []
+    for e in doc.get("events") or []:
+        if not isinstance(e, dict) or isinstance(e.get("t"), bool) \
+                or not isinstance(e.get("t"), (int, float)):
+            continue
+        for kind in ("nofly", "block"):
+            poly = e.get(kind)
+            if isinstance(poly, list) and len(poly) >= 3:
+                p = np.asarray(poly, dtype=float)
+                height = top if kind == "nofly" else float(np.max(world.height(p[:, 0], p[:, 1]))) + 4.0
+                out.append({"t": float(e["t"]), "kind": kind, "column": _column(p, world, height)})
+        if isinstance(e.get("delay"), dict):
+            out.append({"t": float(e["t"]), "kind": "delay", "vehicle": str(e["delay"].get("vehicle"))})
+    return out
+
+
+# --------------------------------------------------------------------------- the page
+def view_data(run_dir, world=None) -> dict:
+    """Everything the page draws, from a result folder (result.json with trajectory.csv,
+    or a fleet's vehicles/*.csv). `world` (a World or a world .npz path) overrides the
+    world result.json names. Arrays are numpy; the page rounds them."""
+    from .results import load_document, load_world_for
+    from ..world import World
+    run_dir = Path(run_dir)
+    doc = load_document(run_dir)
+    if isinstance(world, (str, Path)):
+        world = World.load(world)
+    if world is None:
+        world = load_world_for(doc)
+    fleet = doc.get("vehicles")
+    pair = not (isinstance(fleet, list) and fleet)
+    t, vehicles = _pair_vehicles(run_dir, world) if pair else _fleet_vehicles(run_dir, fleet)
+    sc = doc.get("scenario") if isinstance(doc.get("scenario"), dict) else {}
+    dt = sc.get("dt") if isinstance(sc.get("dt"), (int, float)) and sc.get("dt", 0) > 0 else 0.2
+    n = len(vehicles[0]["x"])
+    if t is None or len(t) != n:
+        t = np.arange(n) * float(dt)
+    links = _derive(vehicles, world, _scenario_limits(doc))
+    scene = _world_data(world, vehicles)
+    objective = doc.get("objective") if isinstance(doc.get("objective"), dict) else {}
+    name = str(sc.get("name") or "custom scenario")
+    return {
+        "title": f"{name}: {doc.get('planner', '?')}, seed {doc.get('seed', '?')}",
+        "folder": run_dir.resolve().name,
+        "planner": doc.get("planner"), "seed": doc.get("seed"), "status": doc.get("status"),
+        "F": objective.get("F"), "dt": float(dt), "t": t,
+        "vehicles": vehicles, "links": links,
+        "verdict": _verdict(run_dir, doc, world, vehicles, pair),
+        "world": scene, "events": _events(doc, world, scene["ceiling"]),
+        "draw_lift_m": 1.0,   # UGVs are drawn this far above the (downsampled) ground
+    }
+
+
+def _jsonable(obj, digits: int = 2):
+    """Plain JSON values; arrays rounded to `digits` decimals (cm, and 0.01 of a colour)."""
+    if isinstance(obj, dict):
+        return {k: _jsonable(v, digits) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v, digits) for v in obj]
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "iub":
+            return obj.tolist()
+        return np.where(np.isfinite(obj), np.round(obj.astype(float), digits), np.nan).tolist()
+    if isinstance(obj, (float, np.floating)):
+        return round(float(obj), 6) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def _page(data: dict) -> str:
+    import plotly.offline
+    here = Path(__file__).with_name("view_page")
+    text = json.dumps(_jsonable(data), separators=(",", ":"), allow_nan=False)
+    # Inside <script>, "</" could end the element: JSON allows writing it "<\/".
+    text = text.replace("</", "<\\/")
+    title = data["title"].replace("&", "&amp;").replace("<", "&lt;")
+    return ((here / "view.html").read_text()
+            .replace("{{TITLE}}", title)
+            .replace("{{STYLE}}", (here / "view.css").read_text())
+            .replace("{{PLOTLY}}", plotly.offline.get_plotlyjs())
+            .replace("{{DATA}}", text)
+            .replace("{{SCRIPT}}", (here / "view.js").read_text()))
+
+
+def view(result_or_dir, path=None, world=None) -> Path:
+    """Write the interactive page of a run: `result_or_dir` is a result folder (the page
+    goes to DIR/view.html unless `path` says where) or a PlanResult (then `path` is
+    required). Returns the path written."""
+    from .results import write_result_files
+    if isinstance(result_or_dir, (str, Path)):
+        run_dir = Path(result_or_dir)
+        if not run_dir.is_dir():
+            raise ValueError(f"{result_or_dir}: no such result folder")
+        data = view_data(run_dir, world)
+        out = Path(path) if path is not None else run_dir / VIEW_FILE
+    else:
+        if path is None:
+            raise ValueError("path: required when viewing a PlanResult (it has no folder)")
+        with tempfile.TemporaryDirectory(prefix="agplan-view-") as tmp:
+            write_result_files(result_or_dir, Path(tmp))
+            data = view_data(tmp, world)
+        data["folder"] = Path(path).stem
+        out = Path(path)
+    if out.is_dir():
+        raise ValueError(f"path {out}: is a folder; give the page's file name")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(_page(data), encoding="utf-8")
+    return out

@@ -1,0 +1,184 @@
+"""agplan view without a browser: the data the page reads (vehicles as a list, links,
+the verifier's verdict), the fleet's files, the page's self-containment and the command
+line. tests/test_view_browser.py opens the pages in Chromium."""
+import json
+import re
+
+import numpy as np
+import pytest
+
+from agplan.cli import main
+from agplan.report.results import load_result
+from agplan.report.page import VIEW_FILE, _ear_triangles, view, view_data
+from test_plots import fake_run
+
+
+def page_data(path):
+    """The JSON document embedded in a written page."""
+    text = path.read_text()
+    m = re.search(r'<script type="application/json" id="view-data">(.*?)</script>', text, re.S)
+    assert m, "the page holds no data element"
+    return json.loads(m.group(1).replace("<\\/", "</"))
+
+
+def break_band(run_dir, steps=range(20, 26), lift=40.0):
+    """Raise the UAV 40 m at a few steps of trajectory.csv: above the 35 m band."""
+    path = run_dir / "trajectory.csv"
+    header = path.read_text().splitlines()[0]
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    col = header.split(",").index("uav_z")
+    table[list(steps), col] += lift
+    np.savetxt(path, table, delimiter=",", fmt="%.17g", header=header, comments="")
+
+
+def write_fleet(run_dir, pairs=2):
+    """Turn a pair's folder into issue 18's fleet layout: vehicles/NAME.csv per vehicle and
+    result.json's `vehicles` list; pair k is shifted k * 3 m north."""
+    doc, uav, ugv = load_result(run_dir)
+    n = uav.shape[0]
+    t = np.arange(n) * doc["scenario"]["dt"]
+    (run_dir / "vehicles").mkdir()
+    entries = []
+    for k in range(pairs):
+        a, g = uav.copy(), ugv.copy()
+        a[:, 1] += 3.0 * k
+        g[:, 1] += 3.0 * k
+        ground = np.zeros(n)   # the fake world's road lies at 0
+        np.savetxt(run_dir / f"vehicles/g{k}.csv",
+                   np.column_stack([t, g[:, 0], g[:, 1], ground, g[:, 2], g[:, 3], g[:, 4]]),
+                   delimiter=",", header="t,x,y,z,v,heading,steer", comments="")
+        np.savetxt(run_dir / f"vehicles/a{k}.csv", np.column_stack([t, a]), delimiter=",",
+                   header="t,x,y,z,v,roll,pitch,yaw", comments="")
+        entries += [{"name": f"g{k}", "kind": "ugv", "escorts": None, "csv": f"vehicles/g{k}.csv"},
+                    {"name": f"a{k}", "kind": "uav", "escorts": f"g{k}", "csv": f"vehicles/a{k}.csv"}]
+    doc["vehicles"] = entries
+    doc["feasible"] = False
+    doc["violations"] = [{"constraint": "separation", "vehicles": ["a0", "a1"], "step": 5,
+                          "value": 3.0, "limit": 10.0, "message": "a0-a1 3 m apart at step 5"}]
+    (run_dir / "result.json").write_text(json.dumps(doc))
+    return uav, ugv
+
+
+def test_a_pair_is_two_vehicles_and_one_link(tmp_path):
+    run = fake_run(tmp_path)
+    doc, uav, ugv = load_result(run)
+    d = view_data(run)
+    kinds = {v["name"]: (v["kind"], v["escorts"]) for v in d["vehicles"]}
+    assert kinds == {"uav": ("uav", "ugv"), "ugv": ("ugv", None)}
+    by = {v["name"]: v for v in d["vehicles"]}
+    np.testing.assert_allclose(by["uav"]["z"], uav[:, 2])
+    np.testing.assert_allclose(by["ugv"]["v"], ugv[:, 2])
+    # The road of the fake world lies at 0: height over ground is z, the link is 3-D.
+    np.testing.assert_allclose(by["uav"]["hog"], uav[:, 2], atol=1e-9)
+    [link] = d["links"]
+    assert (link["a"], link["b"], link["limit"]) == ("uav", "ugv", 70.0)
+    np.testing.assert_allclose(link["d"], np.sqrt((uav[:, 1] - ugv[:, 1]) ** 2 + uav[:, 2] ** 2),
+                               atol=1e-9)
+    assert by["uav"]["limits"]["h_min"] == 10.0 and by["ugv"]["limits"]["clearance_min"] == 5.0
+    assert by["uav"]["color"] != by["ugv"]["color"]
+    assert len(d["t"]) == uav.shape[0] and d["t"][1] == pytest.approx(0.2)
+    assert d["world"]["nofly"] and d["world"]["ceiling"] == pytest.approx(35.0)
+
+
+def test_the_verdict_is_the_verifiers_on_the_saved_states(tmp_path):
+    run = fake_run(tmp_path)
+    before = {(v["constraint"], v["step"]) for v in view_data(run)["verdict"]["violations"]}
+    break_band(run)
+    vd = view_data(run)["verdict"]
+    assert vd["source"] == "verifier" and vd["feasible"] is False
+    band = [v for v in vd["violations"] if v["constraint"] == "band"]
+    assert band and ("band", band[0]["step"]) not in before
+    assert 19 <= band[0]["step"] <= 25 and band[0]["vehicles"] == ["uav"]
+    assert "band" in band[0]["message"] or "35" in band[0]["message"]
+
+
+def test_a_fleet_reads_its_vehicle_files(tmp_path):
+    run = fake_run(tmp_path)
+    uav, _ = write_fleet(run)
+    (run / "trajectory.csv").unlink()   # the fleet's files alone
+    d = view_data(run)
+    assert [v["name"] for v in d["vehicles"]] == ["g0", "a0", "g1", "a1"]
+    assert [(l["a"], l["b"]) for l in d["links"]] == [("a0", "g0"), ("a1", "g1")]
+    assert len({v["color"] for v in d["vehicles"]}) == 4
+    np.testing.assert_allclose(d["vehicles"][3]["y"], uav[:, 1] + 3.0)
+    vd = d["verdict"]
+    assert vd["source"] == "result.json" and vd["feasible"] is False
+    assert vd["violations"][0]["vehicles"] == ["a0", "a1"]
+
+
+def test_fleet_errors_name_the_vehicle(tmp_path):
+    run = fake_run(tmp_path)
+    write_fleet(run)
+    doc = json.loads((run / "result.json").read_text())
+    doc["vehicles"][1]["escorts"] = "nobody"
+    (run / "result.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="a0 escorts 'nobody'"):
+        view_data(run)
+
+
+def test_the_page_is_one_file_with_everything_inlined(tmp_path):
+    run = fake_run(tmp_path)
+    path = view(run)
+    assert path == run / VIEW_FILE
+    text = path.read_text()
+    assert "<script src" not in text and "<link" not in text and "@import" not in text
+    assert '<input type="range" id="time"' in text
+    data = page_data(path)
+    assert [v["name"] for v in data["vehicles"]] == ["uav", "ugv"]
+    assert len(data["vehicles"][0]["x"]) == 61
+    other = view(run, tmp_path / "elsewhere" / "page.html")
+    assert other.is_file() and page_data(other)["title"] == data["title"]
+
+
+def test_view_of_a_plan_result(tmp_path):
+    import agplan
+    run = fake_run(tmp_path)
+    world = agplan.World.load(tmp_path / "world.npz")
+    from agplan.report.plots import _Run
+    r = _Run(run)
+    res = agplan.PlanResult(planner="aiwpso", seed=1, status=agplan.Status.solved, feasible=True,
+                            violations=[], scenario=agplan.report.scenario_from_dict(r.doc["scenario"]),
+                            settings={}, uav=r.uav, ugv=r.ugv, controls=np.zeros((60, 5)),
+                            objective={"F": 1.0}, metrics={}, runtime_s={}, history=np.zeros(1))
+    with pytest.raises(ValueError, match="path"):
+        view(res)
+    out = agplan.report.view(res, tmp_path / "res.html", world=world)
+    assert page_data(out)["folder"] == "res" and page_data(out)["F"] == 1.0
+
+
+def test_ear_clipping_covers_a_concave_polygon():
+    poly = np.array([[0, 0], [4, 0], [4, 4], [2, 1.5], [0, 4]], dtype=float)
+    tris = _ear_triangles(poly)
+    assert len(tris) == 3
+    def tri_area(a, b, c):
+        (ux, uy), (vx, vy) = poly[b] - poly[a], poly[c] - poly[a]
+        return abs(ux * vy - uy * vx) / 2
+    area = sum(tri_area(*t) for t in tris)
+    assert area == pytest.approx(16 - 0.5 * 4 * 2.5)
+
+
+def test_cli_view(tmp_path, capsys):
+    run = fake_run(tmp_path)
+    assert main(["view", str(run)]) == 0
+    assert (run / VIEW_FILE).is_file() and str(run / VIEW_FILE) in capsys.readouterr().out
+    assert main(["view", str(run), "--out", str(tmp_path / "v.html")]) == 0
+    assert (tmp_path / "v.html").is_file()
+    assert main(["view", str(tmp_path / "missing")]) == 2
+    assert "missing" in capsys.readouterr().err
+    (run / "trajectory.csv").write_text("t,uav_x\n1,2\n")
+    assert main(["view", str(run)]) == 2
+    assert "trajectory.csv" in capsys.readouterr().err
+
+
+def test_plan_writes_the_page_unless_told_not_to(tmp_path):
+    common = ["plan", "--experiment", "1", "--seed", "1", "--particles", "20", "--iterations", "5",
+              "--no-plots", "--quiet"]
+    assert main(common + ["--out", str(tmp_path / "a")]) == 0
+    page = tmp_path / "a" / VIEW_FILE
+    size = page.stat().st_size
+    assert 1_000_000 < size < 10_000_000, size   # Experiment 1: well under 10 MB
+    d = page_data(page)
+    assert d["verdict"]["feasible"] is True and d["planner"] == "aiwpso"
+    assert max(len(d["world"]["x"]), len(d["world"]["y"])) <= 200
+    assert main(common + ["--no-view", "--out", str(tmp_path / "b")]) == 0
+    assert not (tmp_path / "b" / VIEW_FILE).exists()
