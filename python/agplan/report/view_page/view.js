@@ -9,8 +9,8 @@
   const V = D.vehicles, L = D.links, W = D.world;
   const byName = {};
   V.forEach(function (v) { byName[v.name] = v; });
-  const sceneDiv = document.getElementById("scene");
-  const seriesDiv = document.getElementById("series");
+  const sceneDiv = document.getElementById("view3d");
+  const seriesDiv = document.getElementById("charts");
   const slider = document.getElementById("time");
   const readout = document.getElementById("readout");
   const playButton = document.getElementById("play");
