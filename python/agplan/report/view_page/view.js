@@ -55,6 +55,12 @@
       box.innerHTML = '<p class="note">' + (vd.feasible ? "No violations: every constraint holds at the steps and along the segments." : "") + "</p>";
       return;
     }
+    const kinds = Array.from(new Set(vd.violations.map(function (x) { return x.constraint; })));
+    const note = document.createElement("p");
+    note.className = "note";
+    note.textContent = vd.violations.length + " violation(s) listed, of " + kinds.join(", ") +
+                       "; a row moves the time control to its step.";
+    box.appendChild(note);
     const table = document.createElement("table");
     table.innerHTML = "<tr><th>constraint</th><th>vehicle</th><th>t (s)</th><th>step</th><th>steps in all</th><th>what</th></tr>";
     vd.violations.forEach(function (x) {
@@ -86,7 +92,7 @@
              hoverinfo: "name" };
   }
   W.nofly.forEach(function (c, n) {
-    traces.push(column(c, "no-fly zone (to the UAV ceiling, " + fmt(W.ceiling, 0) + " m)", "#ff8c00", 0.35, "nofly", n === 0));
+    traces.push(column(c, "no-fly zone (to the UAV ceiling, " + fmt(W.ceiling, 0) + " m)", "#ff7b00", 0.55, "nofly", n === 0));
   });
   V.forEach(function (v) {
     let extra, custom;
