@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import tempfile
 from pathlib import Path
 from typing import Optional
@@ -378,5 +379,11 @@ def view(result_or_dir, path=None, world=None) -> Path:
     if out.is_dir():
         raise ValueError(f"path {out}: is a folder; give the page's file name")
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(_page(data), encoding="utf-8")
+    # Whole or not at all: a kill while writing leaves the earlier page (or none).
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(_page(data), encoding="utf-8")
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
     return out
