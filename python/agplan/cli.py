@@ -463,7 +463,7 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
     # The command's own phases beside the plan's: runtime_s.total is the whole command.
     runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s, world=world_s)
     t_write = time.perf_counter()
-    res.runtime_s = dict(runtime, write=0.0, figures=0.0, total=time.perf_counter() - t_origin)
+    res.runtime_s = dict(runtime, write=0.0, figures=0.0, view=0.0, total=time.perf_counter() - t_origin)
     with result_dir(args.out, args.force, "--out") as tmp:
         write_result_files(res, tmp)
     runtime["write"] = time.perf_counter() - t_write
@@ -476,9 +476,11 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
         figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
     else:
         figures_note = _draw_figures(Path(args.out), world)
+    runtime["figures"] = time.perf_counter() - t_fig
+    t_view = time.perf_counter()
     if not args.no_view and not interrupted:
         figures_note = "; ".join(filter(None, [figures_note, _write_view(Path(args.out), world)]))
-    runtime["figures"] = time.perf_counter() - t_fig
+    runtime["view"] = time.perf_counter() - t_view
     runtime["total"] = time.perf_counter() - t_origin
     res.runtime_s = runtime
     update_runtime(args.out, runtime)
