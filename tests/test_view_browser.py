@@ -59,10 +59,19 @@ class Page:
         self.page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         self.page.wait_for_timeout(300)
 
-    def shot(self, selector="#view3d"):
+    def shot(self, selector="#view3d", tries=40):
+        """A screenshot once the picture has settled: WebGL in software can take seconds
+        for its first frame, so wait until two screenshots in a row agree."""
         self.settle()
-        img = Image.open(io.BytesIO(self.page.locator(selector).screenshot())).convert("RGB")
-        return np.asarray(img, dtype=int)
+        last = None
+        for _ in range(tries):
+            img = np.asarray(Image.open(io.BytesIO(self.page.locator(selector).screenshot()))
+                             .convert("RGB"), dtype=int)
+            if last is not None and np.array_equal(img, last) and img.std() > 5:
+                return img
+            last = img
+            self.page.wait_for_timeout(250)
+        return last
 
     def set_time(self, step):
         self.page.eval_on_selector("#time", "(e, k) => { e.value = String(k); "
@@ -140,6 +149,23 @@ def test_the_time_control_moves_the_vehicles(demo):
     # whole scene (the camera and the terrain stayed).
     assert diff.mean() < 0.05
     assert pg.errors() == []
+
+
+def test_the_link_is_drawn(demo):
+    """At the step of the longest link, hiding the link's line changes the picture."""
+    pg = demo
+    k = pg.page.evaluate("(() => { const d = window.agplanView.data.links[0].d; "
+                         "return d.indexOf(Math.max(...d)); })()")
+    pg.set_time(k)
+    colour, index = pg.page.evaluate("""() => { const d = document.getElementById('view3d').data;
+        const i = d.findIndex(t => t.name.startsWith('link ')); return [d[i].line.color, i]; }""")
+    assert colour.startswith("rgb(")   # what plotly's WebGL lines can read
+    with_link = pg.shot()
+    pg.page.evaluate(f"Plotly.restyle(document.getElementById('view3d'), {{visible: false}}, [{index}])")
+    without = pg.shot()
+    pg.page.evaluate(f"Plotly.restyle(document.getElementById('view3d'), {{visible: true}}, [{index}])")
+    changed = int((np.abs(with_link - without).sum(axis=-1) > 40).sum())
+    assert changed > 30, f"the link ({colour}) is not drawn: {changed} pixels change without it"
 
 
 def test_a_violation_is_listed_with_its_constraint(browser, tmp_path):

@@ -27,13 +27,15 @@
   function fmt(x, d) { return (x === null || x === undefined || isNaN(x)) ? "–" : Number(x).toFixed(d); }
   function escortOf(ugv) { return V.find(function (u) { return u.kind === "uav" && u.escorts === ugv.name; }); }
   function linkOf(v) { return L.find(function (l) { return l.a === v.name || l.b === v.name; }); }
-  // Link colour: green well inside the limit, through amber, red at and above it.
+  // Link colour: green up to half the limit, through amber at 3/4, red at and above it
+  // (rgb() strings: plotly's WebGL traces read no hsl()).
+  const GREEN = [43, 138, 62], AMBER = [240, 160, 0], RED = [201, 42, 42];
+  function mix(a, b, f) { return a.map(function (x, i) { return Math.round(x + (b[i] - x) * f); }); }
   function linkColour(d, limit) {
-    if (limit === null) return "#2b8a3e";
-    const r = d / limit;
-    if (r >= 1) return BAD;
-    const hue = 120 * Math.min(1, Math.max(0, (1 - r) / 0.5));
-    return "hsl(" + hue.toFixed(0) + ",80%,40%)";
+    const r = limit === null ? 0 : d / limit;
+    const c = r >= 1 ? RED : r <= 0.5 ? GREEN : r <= 0.75 ? mix(GREEN, AMBER, (r - 0.5) / 0.25)
+                                                          : mix(AMBER, RED, (r - 0.75) / 0.25);
+    return "rgb(" + c.join(",") + ")";
   }
 
   // ------------------------------------------------------------------ header
