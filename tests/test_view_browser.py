@@ -199,3 +199,30 @@ def test_a_fleet_page_draws_every_vehicle(browser, tmp_path):
         assert "separation" in pg.page.locator("#violations").inner_text()
     finally:
         pg.close()
+
+
+def test_a_simulate_runs_events_appear_at_their_time(browser, tmp_path):
+    """Issue 20's events as result.json would record them: a zone from t = 6 s, a road
+    block from t = 8 s, a delay; each column is shown from its time on."""
+    import json
+    run = fake_run(tmp_path)
+    doc = json.loads((run / "result.json").read_text())
+    doc["events"] = [{"t": 6.0, "nofly": [[150, 110], [170, 110], [170, 130], [150, 130]]},
+                     {"t": 8.0, "block": [[200, 90], [210, 90], [210, 110], [200, 110]]},
+                     {"t": 2.0, "delay": {"vehicle": "ugv", "s": 1.0}}]
+    doc["replans"] = []
+    (run / "result.json").write_text(json.dumps(doc))
+    pg = Page(browser, view(run))
+    try:
+        shown = ("() => document.getElementById('view3d').data.filter(t => / from t = /.test(t.name))"
+                 ".map(t => t.visible !== false)")
+        pg.set_time(0)
+        assert pg.page.evaluate(shown) == [False, False]
+        pg.set_time(35)   # t = 7 s
+        assert pg.page.evaluate(shown) == [True, False]
+        pg.set_time(60)
+        assert pg.page.evaluate(shown) == [True, True]
+        assert pg.page.locator("#verdict").inner_text() in ("FEASIBLE", "INFEASIBLE")
+        assert pg.errors() == []
+    finally:
+        pg.close()
