@@ -9,7 +9,7 @@ import pytest
 
 from agplan.cli import main
 from agplan.report.results import load_result
-from agplan.report.page import VIEW_FILE, _ear_triangles, view, view_data
+from agplan.report.page import VIEW_FILE, _cap, _ear_triangles, view, view_data
 from test_plots import fake_run
 
 
@@ -146,15 +146,19 @@ def test_view_of_a_plan_result(tmp_path):
     assert page_data(out)["folder"] == "res" and page_data(out)["F"] == 1.0
 
 
-def test_ear_clipping_covers_a_concave_polygon():
-    poly = np.array([[0, 0], [4, 0], [4, 4], [2, 1.5], [0, 4]], dtype=float)
-    tris = _ear_triangles(poly)
-    assert len(tris) == 3
-    def tri_area(a, b, c):
-        (ux, uy), (vx, vy) = poly[b] - poly[a], poly[c] - poly[a]
-        return abs(ux * vy - uy * vx) / 2
-    area = sum(tri_area(*t) for t in tris)
-    assert area == pytest.approx(16 - 0.5 * 4 * 2.5)
+def test_the_top_of_a_column_covers_its_zone():
+    def area(poly, tris):
+        total = 0.0
+        for a, b, c in tris:
+            (ux, uy), (vx, vy) = poly[b] - poly[a], poly[c] - poly[a]
+            total += abs(ux * vy - uy * vx) / 2
+        return total
+    concave = np.array([[0, 0], [4, 0], [4, 4], [2, 1.5], [0, 4]], dtype=float)
+    tris = _ear_triangles(concave)
+    assert len(tris) == 3 and area(concave, tris) == pytest.approx(16 - 0.5 * 4 * 2.5)
+    assert sorted(_cap(concave)) == sorted(tris)
+    square = concave[[0, 1, 2, 4]]
+    assert len(_cap(square)) == 2 and area(square, _cap(square)) == pytest.approx(16)
 
 
 def test_cli_view(tmp_path, capsys):

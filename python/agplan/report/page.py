@@ -100,8 +100,8 @@ def _scenario_limits(doc: dict) -> dict:
     return lim if isinstance(lim, dict) else {}
 
 
-def _limit(lim: dict, key: str, default: Optional[float]) -> Optional[float]:
-    v = lim.get(key, default)
+def _limit(lim: dict, key: str) -> Optional[float]:
+    v = lim.get(key)
     if v is None or isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         return None   # switched off (null in result.json)
     return float(v)
@@ -109,10 +109,9 @@ def _limit(lim: dict, key: str, default: Optional[float]) -> Optional[float]:
 
 def _vehicle_limits(kind: str, lim: dict) -> dict:
     if kind == "uav":
-        return {"v_max": _limit(lim, "uav_v_max", None), "h_min": _limit(lim, "h_min_m", None),
-                "h_max": _limit(lim, "h_max_m", None), "link_max": _limit(lim, "link_max_m", None)}
-    return {"v_max": _limit(lim, "ugv_v_max", None),
-            "clearance_min": _limit(lim, "ugv_clearance_m", None)}
+        return {"v_max": _limit(lim, "uav_v_max"), "h_min": _limit(lim, "h_min_m"),
+                "h_max": _limit(lim, "h_max_m"), "link_max": _limit(lim, "link_max_m")}
+    return {"v_max": _limit(lim, "ugv_v_max"), "clearance_min": _limit(lim, "ugv_clearance_m")}
 
 
 def _derive(vehicles: list, world, lim: dict) -> list:
@@ -120,12 +119,12 @@ def _derive(vehicles: list, world, lim: dict) -> list:
     by_name = {v["name"]: v for v in vehicles}
     if len(by_name) != len(vehicles):
         raise ValueError("result.json: two vehicles of one name")
-    links = []
-    for k, v in enumerate(vehicles):
+    links, seen = [], {"uav": 0, "ugv": 0}
+    for v in vehicles:
         v["limits"] = _vehicle_limits(v["kind"], {**lim, **(v.get("limits") or {})})
-        same_kind = [u for u in vehicles if u["kind"] == v["kind"]].index(v)
         palette = _UAV_COLORS if v["kind"] == "uav" else _UGV_COLORS
-        v["color"] = palette[same_kind % len(palette)]
+        v["color"] = palette[seen[v["kind"]] % len(palette)]   # the n-th of its kind
+        seen[v["kind"]] += 1
         if v["kind"] == "ugv":
             v["clearance"] = world.clearance(v["x"], v["y"])
             continue
@@ -214,6 +213,19 @@ def _ear_triangles(poly: np.ndarray) -> list:
     return tris
 
 
+EAR_CLIP_MAX = 200   # vertices; a larger concave zone's column is drawn without its top
+
+
+def _cap(p: np.ndarray) -> list:
+    """The triangles of a column's top: a fan for a convex zone, ear clipping (cubic in
+    the vertices) for a concave one of up to EAR_CLIP_MAX vertices, none above that."""
+    e = np.roll(p, -1, axis=0) - p
+    turn = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+    if np.all(turn >= 0) or np.all(turn <= 0):
+        return [(0, a, a + 1) for a in range(1, len(p) - 1)]
+    return _ear_triangles(p) if len(p) <= EAR_CLIP_MAX else []
+
+
 def _column(poly, world, top: float) -> dict:
     """A no-fly zone as a Mesh3d column from the lowest ground in it up to `top`."""
     p = np.asarray(poly, dtype=float)
@@ -227,7 +239,7 @@ def _column(poly, world, top: float) -> dict:
         i += [a, b]
         j += [b, k + b]
         kk += [k + a, k + a]
-    for a, b, c in _ear_triangles(p):
+    for a, b, c in _cap(p):
         i.append(k + a)
         j.append(k + b)
         kk.append(k + c)
