@@ -293,7 +293,10 @@
     }
   });
 
-  const config = { responsive: true, displaylogo: false };
+  // WebGL at the screen's own pixel ratio (plotly's default, 2, draws four times the
+  // pixels on an ordinary screen: a quarter of the time per frame where WebGL is software).
+  const config = { responsive: true, displaylogo: false,
+                   plotGlPixelRatio: Math.max(1, Math.min(2, window.devicePixelRatio || 1)) };
   Promise.all([Plotly.newPlot(sceneDiv, traces, sceneLayout, config),
                Plotly.newPlot(seriesDiv, series, seriesLayout, config)]).then(function () {
     seriesDiv.on("plotly_click", function (ev) {
