@@ -106,6 +106,18 @@ def test_the_page_needs_no_network_and_logs_no_error(demo):
     assert demo.errors() == []
     assert demo.page.locator("#verdict").inner_text() == "FEASIBLE"
     assert demo.page.locator("#time").get_attribute("max") == "500"
+    # Hover on a path: t, speed, height over ground and link, from each point's own data.
+    hover = demo.page.evaluate("""() => document.getElementById('view3d').data
+        .filter(t => t.mode === 'lines' && t.legendgroup).map(t => [t.name, t.hovertemplate,
+                                                                   t.customdata[100]])""")
+    data = demo.page.evaluate("window.agplanView.data")
+    by = {v["name"]: v for v in data["vehicles"]}
+    for name, template, row in hover:
+        for word in ("t = ", "speed = ", "height over ground", "link = "):
+            assert word in template, (name, template)
+        v = by[name.lower()]
+        assert row[0] == data["t"][100] and row[1] == v["v"][100]
+        assert row[3] == data["links"][0]["d"][100]
 
 
 def test_the_screenshot_shows_the_paths(demo):
