@@ -7,6 +7,7 @@ import re
 import numpy as np
 import pytest
 
+from agplan.check.verify import verify
 from agplan.cli import main
 from agplan.report.results import load_result
 from agplan.report.page import VIEW_FILE, _cap, _ear_triangles, view, view_data
@@ -82,9 +83,11 @@ def test_a_pair_is_two_vehicles_and_one_link(tmp_path):
 
 def test_the_verdict_is_the_verifiers_on_the_saved_states(tmp_path):
     run = fake_run(tmp_path)
-    before = {(v["constraint"], v["step"]) for v in view_data(run)["verdict"]["violations"]}
+    before = {(v["constraint"], v["step"]) for v in view_data(run, verifier=verify)["verdict"]["violations"]}
     break_band(run)
-    vd = view_data(run)["verdict"]
+    recorded = view_data(run)["verdict"]   # without the verifier: result.json's word
+    assert recorded["source"] == "result.json" and recorded["violations"] == []
+    vd = view_data(run, verifier=verify)["verdict"]
     assert vd["source"] == "verifier" and vd["feasible"] is False
     band = [v for v in vd["violations"] if v["constraint"] == "band"]
     assert band and ("band", band[0]["step"]) not in before

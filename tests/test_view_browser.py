@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from agplan.check.verify import verify
 from agplan.report.page import view
 from test_plots import fake_run
 from test_view import break_band, write_fleet
@@ -183,7 +184,7 @@ def test_the_link_is_drawn(demo):
 def test_a_violation_is_listed_with_its_constraint(browser, tmp_path):
     run = fake_run(tmp_path)
     break_band(run)
-    pg = Page(browser, view(run))
+    pg = Page(browser, view(run, verifier=verify))
     try:
         assert pg.page.locator("#verdict").inner_text() == "INFEASIBLE"
         rows = pg.page.locator("#violations tr.violation")

@@ -510,17 +510,19 @@ def _draw_figures(run_dir, world) -> str:
 def _write_view(run_dir, world) -> str:
     """Write run_dir/view.html; like a figure, a page that fails must not cost the result."""
     try:
+        from .check.verify import verify
         from .report.page import view
-        view(run_dir, world=world)
+        view(run_dir, world=world, verifier=verify)
     except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
         return f"warning: view.html not written ({type(e).__name__}: {e}); `agplan view DIR` retries"
     return ""
 
 
 def _cmd_view(args) -> int:
+    from .check.verify import verify
     from .report.page import view
     world = _load_world(args.world) if args.world else None
-    print(view(args.dir, args.out, world=world))
+    print(view(args.dir, args.out, world=world, verifier=verify))
     return 0
 
 
@@ -578,7 +580,7 @@ def _cmd_world(args) -> int:
 
 
 def _print_nearest(w, xy) -> int:
-    from .model.checks import nearest_road_point, uav_z_range
+    from .model.validation import nearest_road_point, uav_z_range
     from .model.scenario import Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
@@ -602,7 +604,7 @@ def _print_nearest(w, xy) -> int:
 
 
 def _print_info(w, builtin: bool) -> None:
-    from .model.checks import uav_z_range
+    from .model.validation import uav_z_range
     from .model.scenario import EXPERIMENTS, Limits
     lim = Limits()
     xmin, xmax, ymin, ymax = w.bounds
@@ -686,7 +688,7 @@ def main(argv=None) -> int:
         return int(e.code or 0)
     try:
         if args.command == "plan":
-            from .planners import interrupts
+            from . import interrupts
             # Ctrl-C and SIGTERM cancel the run instead of killing it: the best plan so far
             # is written, then the exit code is 130.
             token = interrupts.CancelToken(on_phase=_phase_printer() if args.verbose else None)

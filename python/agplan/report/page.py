@@ -25,6 +25,9 @@ from typing import Optional
 
 import numpy as np
 
+from ..io.results import (load_document, load_result, load_world_for, scenario_from_dict,
+                          write_result_files)
+
 __all__ = ["view", "view_data", "VIEW_FILE", "GRID_TARGET"]
 
 VIEW_FILE = "view.html"
@@ -140,20 +143,19 @@ def _derive(vehicles: list, world, lim: dict) -> list:
     return links
 
 
-def _verdict(run_dir: Path, doc: dict, world, vehicles: list, pair: bool) -> dict:
-    """The verifier's verdict on the states in the folder (re-checked for a pair, as
-    `agplan verify DIR` does; a fleet's or a simulate run's as result.json records it)."""
+def _verdict(run_dir: Path, doc: dict, world, vehicles: list, pair: bool, verifier) -> dict:
+    """The verdict result.json records, or, given `verifier` (agplan.verify, as `agplan
+    view` passes it) and a pair's plan, the verifier's on the states in the folder, as
+    `agplan verify DIR` checks them. A fleet's or a simulate run's is result.json's."""
     recorded = doc.get("violations") if isinstance(doc.get("violations"), list) else []
     source = "result.json"
     violations = [v for v in recorded if isinstance(v, dict)]
     feasible = doc.get("feasible")
-    if pair and "replans" not in doc:
-        from ..check.verify import verify
-        from .results import load_result, scenario_from_dict
+    if verifier is not None and pair and "replans" not in doc:
         _, uav, ugv = load_result(run_dir)
         settings = doc.get("settings") if isinstance(doc.get("settings"), dict) else {}
-        found = verify(world, scenario_from_dict(doc.get("scenario")), uav, ugv,
-                       lateral_limits=settings.get("lateral_limits", True) is not False)
+        found = verifier(world, scenario_from_dict(doc.get("scenario")), uav, ugv,
+                         lateral_limits=settings.get("lateral_limits", True) is not False)
         violations = [{"constraint": v.constraint, "step": v.step, "value": v.value,
                        "limit": v.limit, "message": v.message, "count": v.count} for v in found]
         feasible, source = not found, "verifier"
@@ -301,11 +303,11 @@ def _events(doc: dict, world, top: float) -> list:
 
 
 # --------------------------------------------------------------------------- the page
-def view_data(run_dir, world=None) -> dict:
+def view_data(run_dir, world=None, verifier=None) -> dict:
     """Everything the page draws, from a result folder (result.json with trajectory.csv,
     or a fleet's vehicles/*.csv). `world` (a World or a world .npz path) overrides the
-    world result.json names. Arrays are numpy; the page rounds them."""
-    from .results import load_document, load_world_for
+    world result.json names; `verifier` (agplan.verify) re-checks a pair's saved states
+    (see _verdict). Arrays are numpy; the page rounds them."""
     from ..world import World
     run_dir = Path(run_dir)
     doc = load_document(run_dir)
@@ -331,7 +333,7 @@ def view_data(run_dir, world=None) -> dict:
         "planner": doc.get("planner"), "seed": doc.get("seed"), "status": doc.get("status"),
         "F": objective.get("F"), "dt": float(dt), "t": t,
         "vehicles": vehicles, "links": links,
-        "verdict": _verdict(run_dir, doc, world, vehicles, pair),
+        "verdict": _verdict(run_dir, doc, world, vehicles, pair, verifier),
         "world": scene, "events": _events(doc, world, scene["ceiling"]),
         "draw_lift_m": 1.0,   # UGVs are drawn this far above the (downsampled) ground
     }
@@ -369,23 +371,24 @@ def _page(data: dict) -> str:
             .replace("{{SCRIPT}}", (here / "view.js").read_text()))
 
 
-def view(result_or_dir, path=None, world=None) -> Path:
+def view(result_or_dir, path=None, world=None, verifier=None) -> Path:
     """Write the interactive page of a run: `result_or_dir` is a result folder (the page
     goes to DIR/view.html unless `path` says where) or a PlanResult (then `path` is
-    required). Returns the path written."""
-    from .results import write_result_files
+    required). With `verifier=agplan.verify` (what `agplan view` and `agplan plan` pass)
+    the verdict shown is the verifier's on the saved states, else the one result.json
+    records. Returns the path written."""
     if isinstance(result_or_dir, (str, Path)):
         run_dir = Path(result_or_dir)
         if not run_dir.is_dir():
             raise ValueError(f"{result_or_dir}: no such result folder")
-        data = view_data(run_dir, world)
+        data = view_data(run_dir, world, verifier)
         out = Path(path) if path is not None else run_dir / VIEW_FILE
     else:
         if path is None:
             raise ValueError("path: required when viewing a PlanResult (it has no folder)")
         with tempfile.TemporaryDirectory(prefix="agplan-view-") as tmp:
             write_result_files(result_or_dir, Path(tmp))
-            data = view_data(tmp, world)
+            data = view_data(tmp, world, verifier)
         data["folder"] = Path(path).stem
         out = Path(path)
     if out.is_dir():
