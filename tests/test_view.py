@@ -33,26 +33,31 @@ def break_band(run_dir, steps=range(20, 26), lift=40.0):
 
 
 def write_fleet(run_dir, pairs=2):
-    """Turn a pair's folder into issue 18's fleet layout: vehicles/NAME.csv per vehicle and
-    result.json's `vehicles` list; pair k is shifted k * 3 m north."""
+    """Turn a pair's folder into a fleet's (io.fleet_results' format: result.json with
+    `fleet` and `vehicles`, vehicles/NAME.csv by its writer); pair k is shifted k * 3 m
+    north; a separation violation between the UAVs is recorded."""
+    from agplan.io.fleet_results import write_vehicle_csv
+    from agplan.world import World
     doc, uav, ugv = load_result(run_dir)
-    n = uav.shape[0]
-    t = np.arange(n) * doc["scenario"]["dt"]
-    (run_dir / "vehicles").mkdir()
-    entries = []
+    world = World.load(doc["world"]["path"])
+    dt = doc["scenario"]["dt"]
+    limits = doc["scenario"]["limits"]
+    (run_dir / "vehicles").mkdir(exist_ok=True)
+    entries, specs = [], []
     for k in range(pairs):
         a, g = uav.copy(), ugv.copy()
         a[:, 1] += 3.0 * k
         g[:, 1] += 3.0 * k
-        ground = np.zeros(n)   # the fake world's road lies at 0
-        np.savetxt(run_dir / f"vehicles/g{k}.csv",
-                   np.column_stack([t, g[:, 0], g[:, 1], ground, g[:, 2], g[:, 3], g[:, 4]]),
-                   delimiter=",", header="t,x,y,z,v,heading,steer", comments="")
-        np.savetxt(run_dir / f"vehicles/a{k}.csv", np.column_stack([t, a]), delimiter=",",
-                   header="t,x,y,z,v,roll,pitch,yaw", comments="")
+        write_vehicle_csv(run_dir / f"vehicles/g{k}.csv", "ugv", g, np.zeros((len(g) - 1, 2)), dt, world)
+        write_vehicle_csv(run_dir / f"vehicles/a{k}.csv", "uav", a, np.zeros((len(a) - 1, 3)), dt, world)
         entries += [{"name": f"g{k}", "kind": "ugv", "escorts": None, "csv": f"vehicles/g{k}.csv"},
                     {"name": f"a{k}", "kind": "uav", "escorts": f"g{k}", "csv": f"vehicles/a{k}.csv"}]
+        specs += [{"name": f"g{k}", "kind": "ugv", "limits": limits},
+                  {"name": f"a{k}", "kind": "uav", "limits": limits}]
     doc["vehicles"] = entries
+    doc["fleet"] = {"name": "two pairs", "N": len(uav) - 1, "dt": dt, "vehicles": specs,
+                    "links": [["a0", "a1"]] if pairs > 1 else []}
+    del doc["scenario"]
     doc["feasible"] = False
     doc["violations"] = [{"constraint": "separation", "vehicles": ["a0", "a1"], "step": 5,
                           "value": 3.0, "limit": 10.0, "message": "a0-a1 3 m apart at step 5"}]
@@ -101,7 +106,9 @@ def test_a_fleet_reads_its_vehicle_files(tmp_path):
     (run / "trajectory.csv").unlink()   # the fleet's files alone
     d = view_data(run)
     assert [v["name"] for v in d["vehicles"]] == ["g0", "a0", "g1", "a1"]
-    assert [(l["a"], l["b"]) for l in d["links"]] == [("a0", "g0"), ("a1", "g1")]
+    assert [(l["a"], l["b"]) for l in d["links"]] == [("a0", "g0"), ("a1", "g1"), ("a0", "a1")]
+    np.testing.assert_allclose(d["links"][2]["d"], 3.0)   # the relay link, 3 m apart
+    assert d["title"].startswith("two pairs") and d["t"][-1] == pytest.approx(12.0)
     assert len({v["color"] for v in d["vehicles"]}) == 4
     np.testing.assert_allclose(d["vehicles"][3]["y"], uav[:, 1] + 3.0)
     vd = d["verdict"]

@@ -25,18 +25,22 @@ __getattr__ = _lazy_attributes(__name__, {
     "._core": ("kernel_isa",),
     ".api": ("PlanResult", "plan"),
     ".check": ("Violation", "metrics", "verify"),
+    ".check.fleet_verify": ("FleetViolation", "verify_fleet"),
+    ".fleet_plan": ("FleetResult", "plan_fleet"),
     ".model": ("EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "Scenario", "Weights",
                "experiment"),
+    ".model.fleet": ("Fleet", "Separation", "Vehicle"),
     ".model.status": ("Status",),
     ".planners.smoothing": ("SmoothParams", "SmoothResult", "smooth"),
     ".world": ("World", "paper_world"),
-}, submodules=("_core", "api", "check", "cli", "interrupts", "io", "model", "planners", "report",
-               "reproduce", "world"))
+}, submodules=("_core", "api", "check", "cli", "fleet_plan", "interrupts", "io", "model", "planners",
+               "report", "reproduce", "world"))
 
 __all__ = [
     "EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "PlanResult", "Scenario", "SmoothParams",
     "SmoothResult", "Status", "Violation", "Weights", "World", "experiment", "kernel_isa", "metrics", "paper_world",
     "plan", "smooth", "verify",
+    "Fleet", "FleetResult", "FleetViolation", "Separation", "Vehicle", "plan_fleet", "verify_fleet",
 ]
 
 

@@ -420,9 +420,8 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
     if args.scenario is not None and scenario is None:
         return _plan_scenario(args, token, t_origin)
     from .api import plan
-    from .report.results import check_out_dir, result_dir, update_runtime, write_result_files
+    from .report.results import check_out_dir, write_result_files
     from .model.scenario import Scenario, Weights, experiment
-    from .model.status import Status
     # Everything the run needs is checked before it starts: a bad --out found after
     # minutes of planning would lose them.
     check_out_dir(args.out, args.force, "--out")
@@ -457,6 +456,17 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
                progress=None if not args.quiet else False, smooth=not args.no_smooth,
                options=options, polish=args.polish, polish_time_limit_s=args.polish_time_limit,
                cancel=token, **run)
+    return _write_run(args, token, res, write_result_files, world, _print_summary,
+                      t_origin=t_origin, startup_s=startup_s, world_s=world_s)
+
+
+def _write_run(args, token, res, write, world, summary, *, t_origin, startup_s, world_s,
+               fleet: bool = False) -> int:
+    """Write a planned run into --out atomically (write(res, folder)), then draw its
+    figures (a fleet's with `fleet`), print its summary; the exit code of its verdict.
+    runtime_s gains the command's own phases: startup, world, write, figures, total."""
+    from .model.status import Status
+    from .report.results import result_dir, update_runtime
     interrupted = res.status is Status.interrupted or token.requested
     figures_note = ""
     token.enter("writing")
@@ -465,7 +475,7 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
     t_write = time.perf_counter()
     res.runtime_s = dict(runtime, write=0.0, figures=0.0, view=0.0, total=time.perf_counter() - t_origin)
     with result_dir(args.out, args.force, "--out") as tmp:
-        write_result_files(res, tmp)
+        write(res, tmp)
     runtime["write"] = time.perf_counter() - t_write
     # Figures come once the result is safely on disk: a figure that fails or a kill while
     # drawing costs no result.
@@ -475,7 +485,7 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
     elif interrupted:
         figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
     else:
-        figures_note = _draw_figures(Path(args.out), world)
+        figures_note = _draw_figures(Path(args.out), world, fleet=fleet)
     runtime["figures"] = time.perf_counter() - t_fig
     t_view = time.perf_counter()
     if not args.no_view and not interrupted:
@@ -488,20 +498,21 @@ def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0
         print(f"agplan: {figures_note}", file=sys.stderr)
     if not args.quiet:
         print(f"agplan plan -> {args.out}")
-        _print_summary(res)
+        summary(res)
     if interrupted:
         return EXIT_INTERRUPTED
     return EXIT_FEASIBLE if res.feasible else EXIT_INFEASIBLE
 
 
-def _draw_figures(run_dir, world) -> str:
-    """Draw the figures into run_dir; a figure that fails must not cost the result."""
+def _draw_figures(run_dir, world, fleet: bool = False) -> str:
+    """Draw the figures into run_dir (a fleet's with `fleet`); a figure that fails must not
+    cost the result."""
     try:
-        from .report.plots import plot_run
+        from .report.plots import plot_fleet, plot_run
     except ImportError as e:
         return f"figures not drawn ({e})"
     try:
-        plot_run(run_dir, world=world)
+        (plot_fleet if fleet else plot_run)(run_dir, world=world)
     except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
         return f"warning: figures not drawn ({type(e).__name__}: {e}); `agplan plot DIR` retries"
     return ""
@@ -529,6 +540,8 @@ def _cmd_view(args) -> int:
 def _cmd_verify(args) -> int:
     from .report.results import load_result, load_world_for, scenario_from_dict
     from .check.verify import verify
+    if _is_fleet_dir(args.dir):
+        return _verify_fleet_dir(args.dir, _load_world(args.world) if args.world else None)
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc.get("scenario"))
@@ -549,10 +562,90 @@ def _cmd_verify(args) -> int:
     return EXIT_FEASIBLE
 
 
+def _is_fleet_dir(path) -> bool:
+    """A result folder of a fleet (its result.json names the fleet; no trajectory.csv)."""
+    from .io.fleet_results import is_fleet_result
+    try:
+        return is_fleet_result(json.loads((Path(path) / "result.json").read_text()))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return False
+
+
+# --------------------------------------------------------------------------- fleets
+def _plan_fleet_command(args, token, fleet, world, *, t_origin, world_s=0.0) -> int:
+    """`agplan plan --scenario FLEET.yaml`: plan `fleet` with the run settings of `args`
+    (already merged with the file's). t_origin: when the command started (perf_counter());
+    world_s: loading the file."""
+    startup_s = time.perf_counter() - t_origin
+    from .fleet_plan import plan_fleet
+    from .io.fleet_results import write_fleet_files
+    from .io.results import check_out_dir
+    check_out_dir(args.out, args.force, "--out")
+    run = _check_planner_flags(args)
+    options = _parse_options(args.option)
+    if args.encoding is not None:
+        options["encoding"] = args.encoding
+    if args.weights is not None:
+        from .model.scenario import Weights
+        fleet = fleet.with_(weights=Weights.from_sequence(args.weights))
+    res = plan_fleet(fleet, world, planner=args.planner, seed=args.seed,
+                     lateral_limits=not args.no_lateral_limits, smooth=not args.no_smooth,
+                     progress=None if not args.quiet else False, options=options,
+                     polish=args.polish, polish_time_limit_s=args.polish_time_limit,
+                     cancel=token, **run)
+    return _write_run(args, token, res, write_fleet_files, res.world, _print_fleet_summary,
+                      t_origin=t_origin, startup_s=startup_s, world_s=world_s, fleet=True)
+
+
+def _print_fleet_summary(res, limit: int = 10) -> None:
+    print(f"  planner / seed      {res.planner} / {res.seed}")
+    print(f"  status / feasible   {res.status} / {res.feasible}")
+    print(f"  F (fleet)           {res.objective['F']:.1f}")
+    fm = res.fleet_metrics
+    for key in ("min_uav_separation_m", "min_ugv_separation_m", "max_fleet_link_m"):
+        if fm.get(key) is not None:
+            print(f"  {key:<19} {fm[key]:.2f} m")
+    for c in res.coordination:
+        m = res.metrics[c["uav"]]
+        arr = m.get("arrival_time_s")
+        print(f"  {c['uav']}/{c['ugv']}: {c['how']}; UAV arrives "
+              f"{'never' if arr is None else f'at {arr:.1f} s'}")
+    print(f"  runtime total       {res.runtime_s['total']:.2f} s")
+    for v in res.violations[:limit]:
+        print(f"  violation: {v.message}")
+    if len(res.violations) > limit:
+        print(f"  ... and {len(res.violations) - limit} more violation(s); `agplan verify DIR` "
+              f"lists them all")
+
+
+def _verify_fleet_dir(run_dir, world=None) -> int:
+    """`agplan verify DIR` on a fleet folder: every vehicle from vehicles/*.csv."""
+    from .check.fleet_verify import verify_fleet
+    from .io.fleet_results import load_fleet_result
+    from .io.results import load_world_for
+    doc, fleet, states = load_fleet_result(run_dir)
+    if world is None:
+        world = load_world_for(doc)
+    settings = doc.get("settings") or {}
+    lateral = settings.get("lateral_limits", True) if isinstance(settings, dict) else True
+    if not isinstance(lateral, bool):
+        raise ValueError(f"{run_dir}/result.json: settings.lateral_limits must be true or "
+                         f"false, got {lateral!r}")
+    violations = verify_fleet(world, fleet, states, lateral_limits=lateral)
+    if violations:
+        print(f"{run_dir}: INFEASIBLE, {len(violations)} violation(s)")
+        for v in violations:
+            print(f"  {v.message}")
+        return EXIT_INFEASIBLE
+    print(f"{run_dir}: feasible ({len(fleet.vehicles)} vehicles, {fleet.N} steps checked, "
+          f"with the segments between them)")
+    return EXIT_FEASIBLE
+
+
 def _cmd_plot(args) -> int:
-    from .report.plots import plot_run
+    from .report.plots import plot_fleet, plot_run
     world = _load_world(args.world) if args.world else None
-    for path in plot_run(args.dir, world=world):
+    for path in (plot_fleet if _is_fleet_dir(args.dir) else plot_run)(args.dir, world=world):
         print(path)
     return 0
 
@@ -639,11 +732,16 @@ def _phase_printer():
 
 def _plan_scenario(args, token, t_origin) -> int:
     """`agplan plan --scenario FILE`: the file's settings, unless a flag says otherwise."""
+    from .io.fleet_file import is_fleet_file, load_fleet
     from .io.scenario_file import load_scenario
     if args.world is not None or args.dem is not None or args.nofly is not None:
         raise ValueError("--scenario names its world: drop --world, --dem and --nofly")
+    fleet = None
     t_world = time.perf_counter()
-    sc, world, solver, seed = load_scenario(args.scenario)   # its world too
+    if is_fleet_file(args.scenario):
+        fleet, world, solver, seed = load_fleet(args.scenario)   # its world too
+    else:
+        sc, world, solver, seed = load_scenario(args.scenario)   # its world too
     world_s = time.perf_counter() - t_world
     defaults = build_parser().parse_args(["plan", "--out", "-"])
     flags = {"planner": "planner", "particles": "particles", "iterations": "iterations",
@@ -661,6 +759,8 @@ def _plan_scenario(args, token, t_origin) -> int:
     for key, value in (solver.get("options") or {}).items():
         if not any(o.partition("=")[0] == key for o in args.option):
             args.option.append(f"{key}={value}")
+    if fleet is not None:
+        return _plan_fleet_command(args, token, fleet, world, t_origin=t_origin, world_s=world_s)
     return _cmd_plan(args, token, scenario=sc, world=world, t_origin=t_origin, world_s=world_s)
 
 

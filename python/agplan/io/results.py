@@ -17,7 +17,7 @@ from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
-           "write_result_files", "update_runtime", "load_document"]
+           "write_result_files", "update_runtime", "json_ready", "load_document"]
 
 STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
                  "ugv_x", "ugv_y", "ugv_v", "ugv_heading", "ugv_steer"]
@@ -35,13 +35,14 @@ def _num(x):
     return x
 
 
-def _clean(obj):
+def json_ready(obj):
+    """`obj` with NumPy values as Python ones and inf/NaN as null, for json.dumps."""
     if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
+        return {k: json_ready(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [json_ready(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return [_clean(v) for v in obj.tolist()]
+        return [json_ready(v) for v in obj.tolist()]
     return _num(obj)
 
 
@@ -207,7 +208,7 @@ def update_runtime(out: Path, runtime_s: dict) -> None:
     doc["runtime_s"] = runtime_s
     tmp = path.with_name(f".{RESULT_FILE}.tmp-{secrets.token_hex(4)}")
     try:
-        tmp.write_text(json.dumps(_clean(doc), indent=2) + "\n")
+        tmp.write_text(json.dumps(json_ready(doc), indent=2) + "\n")
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -236,7 +237,12 @@ def write_result_files(res, out: Path) -> None:
     }
     for key, value in getattr(res, "extra", {}).items():
         doc[key] = value
-    (out / RESULT_FILE).write_text(json.dumps(_clean(doc), indent=2) + "\n")
+    # The same run as a 1 + 1 fleet: vehicles/uav.csv, vehicles/ugv.csv and their entries.
+    from .fleet_results import pair_vehicle_entries
+    world = getattr(res, "world", None)
+    doc["vehicles"] = pair_vehicle_entries(res, out, world if world is not None
+                                           else load_world_for({"world": res.world_source}))
+    (out / RESULT_FILE).write_text(json.dumps(json_ready(doc), indent=2) + "\n")
     n = res.uav.shape[0]
     ctl = np.zeros((n, 5))
     ctl[:-1] = res.controls

@@ -14,7 +14,7 @@ from .registry import PlanContext, RawPlan, apply_options, register
 from .runner import run_interruptible
 
 __all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "tracker_seeds",
-           "tracker_bounds", "centreline_knots",
+           "tracker_bounds", "centreline_knots", "tracker_config", "rollout_knots",
            "route_for", "SWARM_OPTIONS", "TRACKER_OPTIONS", "ENCODINGS", "PSO_DEFAULTS"]
 
 
@@ -111,6 +111,25 @@ def centreline_knots(tracker: "_core.TrackerConfig", scenario, margins,
     kn[:, 0] = min(max(scale, lo[0]), hi[0])
     kn[:, 4] = 0.5 * (lo[4] + hi[4])
     return kn
+
+
+def tracker_config(settings: dict) -> "_core.TrackerConfig":
+    """The tracker's configuration with the options a run's settings record (the rest at
+    their defaults)."""
+    cfg = _core.TrackerConfig()
+    for key in TRACKER_OPTIONS:
+        if key in settings:
+            setattr(cfg, key, settings[key])
+    return cfg
+
+
+def rollout_knots(world, scenario, tracker: "_core.TrackerConfig", knots):
+    """(UAV states (N+1, 7), UGV states (N+1, 5)): the tracker's rollout of `knots` (K, 5)
+    along the scenario's route, without margins (the exact model)."""
+    out = _core.simulate_tracker(core_world(world), core_scenario(scenario),
+                                 route_for(world, scenario)[1], tracker,
+                                 np.ascontiguousarray(knots, dtype=float), _core.Margins.zero())
+    return np.asarray(out["uav"]), np.asarray(out["ugv"])
 
 
 def tracker_seeds(ctx: PlanContext, cfg: "_core.PsoConfig", n: int) -> list:

@@ -25,6 +25,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..io.fleet_results import is_fleet_result
 from ..io.results import (load_document, load_result, load_world_for, scenario_from_dict,
                           write_result_files)
 
@@ -76,25 +77,36 @@ def _pair_vehicles(run_dir: Path, world) -> tuple:
     return t, [uav, ugv]
 
 
-def _fleet_vehicles(run_dir: Path, entries: list) -> tuple:
-    """(t, vehicles) of a fleet: result.json's `vehicles` list, each with its csv file
-    (t, x, y, z, v, ...; a UGV's z is the ground under it)."""
-    vehicles, t = [], None
-    for k, e in enumerate(entries):
+def _fleet_vehicles(run_dir: Path, doc: dict, world) -> tuple:
+    """(dt, vehicles) of a fleet's folder: result.json's `vehicles` entries in file order,
+    each with its vehicles/NAME.csv (io.fleet_results) and its limits from `fleet`."""
+    from ..io.fleet_results import VEHICLES_DIR, read_vehicle_csv
+    fleet = doc["fleet"]
+    limits = {v.get("name"): v.get("limits") for v in fleet.get("vehicles") or []
+              if isinstance(v, dict)}
+    vehicles, n = [], None
+    for k, e in enumerate(doc.get("vehicles") or []):
         if not isinstance(e, dict) or not isinstance(e.get("name"), str) \
                 or e.get("kind") not in ("uav", "ugv"):
             raise ValueError(f"result.json: vehicles[{k}] must have a name and a kind uav or "
                              f"ugv, got {e!r}")
-        path = run_dir / str(e.get("csv") or f"vehicles/{e['name']}.csv")
-        table = _read_table(path)
-        x, y, z, v = _columns(table, ("x", "y", "z", "v"), path)
-        if t is None:
-            t = table.get("t")
-        elif len(x) != len(t):
-            raise ValueError(f"{path}: {len(x)} rows, the other vehicles have {len(t)}")
+        path = run_dir / str(e.get("csv") or f"{VEHICLES_DIR}/{e['name']}.csv")
+        s = read_vehicle_csv(path, e["kind"])
+        if n is not None and len(s) != n:
+            raise ValueError(f"{path}: {len(s)} rows, the other vehicles have {n}")
+        n = len(s)
+        if e["kind"] == "uav":
+            x, y, z, v = s[:, 0], s[:, 1], s[:, 2], s[:, 3]
+        else:
+            x, y, v = s[:, 0], s[:, 1], s[:, 2]
+            z = world.height(x, y)
         vehicles.append({"name": e["name"], "kind": e["kind"], "escorts": e.get("escorts"),
-                         "x": x, "y": y, "z": z, "v": v, "limits": e.get("limits")})
-    return t, vehicles
+                         "x": x, "y": y, "z": z, "v": v, "limits": limits.get(e["name"])})
+    if not vehicles:
+        raise ValueError("result.json: the fleet's `vehicles` list is empty")
+    dt = fleet.get("dt")
+    return (dt if isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0
+            else None), vehicles
 
 
 def _scenario_limits(doc: dict) -> dict:
@@ -141,6 +153,22 @@ def _derive(vehicles: list, world, lim: dict) -> list:
         d = np.sqrt((v["x"] - g["x"]) ** 2 + (v["y"] - g["y"]) ** 2 + hog ** 2)
         links.append({"a": v["name"], "b": g["name"], "d": d, "limit": v["limits"]["link_max"]})
     return links
+
+
+def _extra_links(pairs, vehicles: list) -> list:
+    """A fleet's `links: [[A, B], ...]` beyond the escorts: the 3-D distance between the
+    two (a UGV at the ground under it), against A's link limit (B's if A has none)."""
+    by_name = {v["name"]: v for v in vehicles}
+    out = []
+    for pair in pairs or []:
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2 \
+                or not all(p in by_name for p in pair):
+            raise ValueError(f"result.json: fleet.links entry {pair!r} must name two vehicles")
+        a, b = by_name[pair[0]], by_name[pair[1]]
+        d = np.sqrt((a["x"] - b["x"]) ** 2 + (a["y"] - b["y"]) ** 2 + (a["z"] - b["z"]) ** 2)
+        limit = a["limits"].get("link_max", b["limits"].get("link_max"))
+        out.append({"a": a["name"], "b": b["name"], "d": d, "limit": limit})
+    return out
 
 
 def _verdict(run_dir: Path, doc: dict, world, vehicles: list, pair: bool, verifier) -> dict:
@@ -315,18 +343,24 @@ def view_data(run_dir, world=None, verifier=None) -> dict:
         world = World.load(world)
     if world is None:
         world = load_world_for(doc)
-    fleet = doc.get("vehicles")
-    pair = not (isinstance(fleet, list) and fleet)
-    t, vehicles = _pair_vehicles(run_dir, world) if pair else _fleet_vehicles(run_dir, fleet)
-    sc = doc.get("scenario") if isinstance(doc.get("scenario"), dict) else {}
-    dt = sc.get("dt") if isinstance(sc.get("dt"), (int, float)) and sc.get("dt", 0) > 0 else 0.2
+    pair = not is_fleet_result(doc)
+    sc = doc.get("scenario") if pair and isinstance(doc.get("scenario"), dict) else {}
+    if pair:
+        t, vehicles = _pair_vehicles(run_dir, world)
+        dt = sc.get("dt")
+    else:
+        dt, vehicles = _fleet_vehicles(run_dir, doc, world)
+        t = None
+    dt = float(dt) if isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0 else 0.2
     n = len(vehicles[0]["x"])
     if t is None or len(t) != n:
-        t = np.arange(n) * float(dt)
+        t = np.arange(n) * dt
     links = _derive(vehicles, world, _scenario_limits(doc))
+    if not pair:
+        links += _extra_links(doc["fleet"].get("links"), vehicles)
     scene = _world_data(world, vehicles)
     objective = doc.get("objective") if isinstance(doc.get("objective"), dict) else {}
-    name = str(sc.get("name") or "custom scenario")
+    name = str((sc if pair else doc["fleet"]).get("name") or "custom scenario")
     return {
         "title": f"{name}: {doc.get('planner', '?')}, seed {doc.get('seed', '?')}",
         "folder": run_dir.resolve().name,
