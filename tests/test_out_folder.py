@@ -68,7 +68,7 @@ def test_force_replaces_the_vehicles_folder_whole(tmp_path, capsys):
 
 
 def test_own_files_are_the_result_and_its_figures():
-    for name in ("result.json", "trajectory.csv", "vehicles", "scene.html", "topview.png",
+    for name in ("result.json", "trajectory.csv", "vehicles", "scene.html", "view.html", "topview.png",
                  "speed.pdf", "convergence.svg", "separation.png"):
         assert is_result_file(name), name
     for name in ("uav.csv", "ugv.csv", "uav.plan", "trajectory.geojson", "rosbag",

@@ -219,6 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "swarms, iterations=8000 for rrtstar)")
     pl.add_argument("--no-plots", "--no-figures", dest="no_plots", action="store_true",
                     help="do not draw the figures")
+    pl.add_argument("--no-view", action="store_true",
+                    help="do not write the interactive page DIR/view.html (agplan view)")
     pl.add_argument("--out", type=Path, required=True,
                     help="result folder: new, empty, or (with --force) an earlier result")
     pl.add_argument("--force", action="store_true", help="replace an earlier result in --out")
@@ -234,6 +236,14 @@ def build_parser() -> argparse.ArgumentParser:
     po = sub.add_parser("plot", help="redraw the figures of DIR from its saved files")
     po.add_argument("dir", type=Path)
     po.add_argument("--world", type=Path, default=None,
+                    help="the world .npz the run was planned on (default: the one result.json names)")
+
+    vw = sub.add_parser("view", help="write DIR/view.html: one self-contained interactive page "
+                        "(3-D scene, time control, time series, the verifier's verdict)")
+    vw.add_argument("dir", type=Path)
+    vw.add_argument("--out", type=Path, default=None, metavar="FILE",
+                    help="write the page here instead of DIR/view.html")
+    vw.add_argument("--world", type=Path, default=None,
                     help="the world .npz the run was planned on (default: the one result.json names)")
 
     wo = sub.add_parser("world", help="describe the built-in world, a world .npz or a DEM's, "
@@ -457,7 +467,7 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
     """Plan (make() -> the result, its world, the seconds spent on the world) and write the
     run into --out atomically (write(res, folder)), then draw its figures (a fleet's with
     `fleet`), print its summary; the exit code of its verdict. runtime_s gains the
-    command's own phases: startup, world, write, figures, total."""
+    command's own phases: startup, world, write, figures, view, total."""
     from .model.status import Status
     from .report.results import kept_entries, result_dir, update_runtime
     # Everything the run needs is checked before it starts: a bad --out found after
@@ -472,7 +482,8 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
         runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s,
                        world=world_s)
         t_write = time.perf_counter()
-        res.runtime_s = dict(runtime, write=0.0, figures=0.0, total=time.perf_counter() - t_origin)
+        res.runtime_s = dict(runtime, write=0.0, figures=0.0, view=0.0,
+                             total=time.perf_counter() - t_origin)
         write(res, tmp)
     runtime["write"] = time.perf_counter() - t_write
     # Figures come once the result is safely on disk: a figure that fails or a kill while
@@ -486,6 +497,10 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
     else:
         figures_note = _draw_figures(Path(args.out), world, fleet=fleet)
     runtime["figures"] = time.perf_counter() - t_fig
+    t_view = time.perf_counter()
+    if not args.no_view and not interrupted:
+        figures_note = "; ".join(filter(None, [figures_note, _write_view(Path(args.out), world)]))
+    runtime["view"] = time.perf_counter() - t_view
     runtime["total"] = time.perf_counter() - t_origin
     res.runtime_s = runtime
     update_runtime(args.out, runtime)
@@ -561,6 +576,25 @@ def _draw_figures(run_dir, world, fleet: bool = False) -> str:
     except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
         return f"warning: figures not drawn ({type(e).__name__}: {e}); `agplan plot DIR` retries"
     return ""
+
+
+def _write_view(run_dir, world) -> str:
+    """Write run_dir/view.html; like a figure, a page that fails must not cost the result."""
+    try:
+        from .check.verify import verify
+        from .report.page import view
+        view(run_dir, world=world, verifier=verify)
+    except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
+        return f"warning: view.html not written ({type(e).__name__}: {e}); `agplan view DIR` retries"
+    return ""
+
+
+def _cmd_view(args) -> int:
+    from .check.verify import verify
+    from .report.page import view
+    world = _load_world(args.world) if args.world else None
+    print(view(args.dir, args.out, world=world, verifier=verify))
+    return 0
 
 
 def _cmd_verify(args) -> int:
@@ -827,6 +861,8 @@ def main(argv=None) -> int:
             return _cmd_verify(args)
         if args.command == "plot":
             return _cmd_plot(args)
+        if args.command == "view":
+            return _cmd_view(args)
         if args.command == "export":
             return _cmd_export(args)
         if args.command == "scenario":

@@ -18,9 +18,9 @@ from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
-           "write_result_files", "update_runtime", "json_ready", "is_result_file",
-           "kept_entries", "RESULT_FILES", "VEHICLES_DIR", "FIGURES", "FLEET_FIGURES",
-           "FIGURE_FORMATS"]
+           "write_result_files", "update_runtime", "json_ready", "load_document",
+           "is_result_file", "kept_entries", "RESULT_FILES", "VIEW_FILE", "VEHICLES_DIR",
+           "FIGURES", "FLEET_FIGURES", "FIGURE_FORMATS"]
 
 STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
                  "ugv_x", "ugv_y", "ugv_v", "ugv_heading", "ugv_steer"]
@@ -119,9 +119,11 @@ RESULT_FILE = "result.json"
 VEHICLES_DIR = "vehicles"
 # What agplan writes into a result folder, and so what --force replaces: the result, the
 # vehicles' folder, the figures (report.plots draws FIGURES of a pair's run and
-# FLEET_FIGURES of a fleet's, in any of FIGURE_FORMATS) and the 3-D scene. Every other
-# entry of the folder (exports, the user's notes) is kept.
-RESULT_FILES = (RESULT_FILE, "trajectory.csv", VEHICLES_DIR, "scene.html")
+# FLEET_FIGURES of a fleet's, in any of FIGURE_FORMATS), the 3-D scene and the interactive
+# page (report.page writes VIEW_FILE). Every other entry of the folder (exports, the
+# user's notes) is kept.
+VIEW_FILE = "view.html"
+RESULT_FILES = (RESULT_FILE, "trajectory.csv", VEHICLES_DIR, "scene.html", VIEW_FILE)
 FIGURES = ("terrain3d", "topview", "speed", "acceleration", "distance", "convergence")
 FLEET_FIGURES = ("topview", "speed", "separation")
 FIGURE_FORMATS = ("png", "pdf", "svg")
@@ -377,6 +379,20 @@ def write_result_files(res, out: Path) -> None:
                header=",".join(TRAJECTORY_COLUMNS), comments="")
 
 
+def load_document(out_dir) -> dict:
+    """DIR/result.json as a dict; ValueError saying what is wrong with it."""
+    out = Path(out_dir)
+    if not (out / RESULT_FILE).is_file():
+        raise ValueError(f"{out_dir}: no {RESULT_FILE}; not an agplan result folder")
+    try:
+        doc = json.loads((out / RESULT_FILE).read_text())
+    except (UnicodeDecodeError, ValueError, RecursionError) as e:
+        raise ValueError(f"{out / RESULT_FILE}: not valid JSON ({type(e).__name__})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{out / RESULT_FILE}: must hold a JSON object, got {type(doc).__name__}")
+    return doc
+
+
 def load_result(out_dir):
     """(result.json as a dict, UAV states (N+1, 7), UGV states (N+1, 5)). A folder that is
     not a readable result raises ValueError saying which file and what is wrong with it."""
@@ -387,12 +403,7 @@ def load_result(out_dir):
     for name in (RESULT_FILE, "trajectory.csv"):
         if not (out / name).is_file():
             raise ValueError(f"{out_dir}: no {name}; not an agplan result folder")
-    try:
-        doc = json.loads((out / RESULT_FILE).read_text())
-    except (UnicodeDecodeError, ValueError, RecursionError) as e:
-        raise ValueError(f"{out / RESULT_FILE}: not valid JSON ({type(e).__name__})") from None
-    if not isinstance(doc, dict):
-        raise ValueError(f"{out / RESULT_FILE}: must hold a JSON object, got {type(doc).__name__}")
+    doc = load_document(out)
     path = out / "trajectory.csv"
     try:
         with open(path) as fh:
