@@ -56,6 +56,9 @@ def test_pairs_in_file_order():
      ["'a2'", "separation.uav_m"]),
     (lambda vs: vs[:3] + [Vehicle("a2", "uav", (900, 250), (340, 520, 20), escorts="g2")],
      ["'a2'", "start"]),
+    # goals closer than the separation: never feasible, refused before planning
+    (lambda vs: vs[:2] + [Vehicle("g2", "ugv", (900, 250), vs[0].goal[:2]), vs[3]],
+     ["'g2'", "goal", "separation.ugv_m"]),
     (lambda vs: vs[:3] + [Vehicle("a2", "boat", (900, 250, 20), (340, 520, 20), escorts="g2")],
      ["'a2'", "kind"]),
     (lambda vs: vs[:3] + [Vehicle("a2", "uav", (900, 250, 20), (340, 520, 20), Limits(h_min_m=-1.0),

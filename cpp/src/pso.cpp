@@ -10,6 +10,7 @@
 #include <ctime>
 #include <sstream>
 #include <memory>
+#include <sched.h>
 #include <stdexcept>
 #include <thread>
 
@@ -82,9 +83,16 @@ struct Swarm {
     }
   }
 
+  // threads = 0: the CPUs this process may run on (taskset, cpusets), not the machine's.
   static int thread_count(const PsoConfig& c, std::size_t blocks) {
     int t = c.threads;
-    if (t == 0) t = int(std::max(1u, std::thread::hardware_concurrency()));
+    if (t == 0) {
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      t = sched_getaffinity(0, sizeof(set), &set) == 0 ? CPU_COUNT(&set)
+                                                       : int(std::thread::hardware_concurrency());
+      t = std::max(1, t);
+    }
     return std::max(1, std::min<int>(t, int(blocks)));
   }
 

@@ -68,7 +68,7 @@ class WorkPool {
   void run(long count, Body&& body) {
     if (count <= 0) return;
     ++passes_;
-    if (helpers_.empty() || count == 1) {
+    if (helpers_.empty() || count == 1 || std::uint64_t(count) >= kClosed) {
       for (long i = 0; i < count; ++i) body(i, 0);
       return;
     }
@@ -95,7 +95,10 @@ class WorkPool {
     task_.store(task);
     claim_.store(epoch << 32, std::memory_order_release);
     epoch_.store(epoch, std::memory_order_release);
-    if (sleepers_.load(std::memory_order_acquire) > 0) {
+    // Either this load sees a helper that went to sleep, or that helper's check of the
+    // epoch (after its increment, seq_cst) sees this pass: no wake-up is lost.
+    std::atomic_thread_fence(std::memory_order_seq_cst);
+    if (sleepers_.load(std::memory_order_relaxed) > 0) {
       { std::lock_guard<std::mutex> lock(mutex_); }
       wake_.notify_all();
     }
@@ -142,7 +145,8 @@ class WorkPool {
     std::atomic_thread_fence(std::memory_order_acquire);  // the task was read before
     std::uint64_t v = claim_.load(std::memory_order_relaxed);
     for (;;) {
-      if ((v >> 32) != epoch || long(v & 0xffffffffu) >= task.count) break;
+      // The word keeps the epoch's low 32 bits (it wraps after 2^32 passes of one pool).
+      if ((v >> 32) != (epoch & 0xffffffffu) || long(v & 0xffffffffu) >= task.count) break;
       if (!claim_.compare_exchange_weak(v, v + 1, std::memory_order_acq_rel)) continue;
       const long i = long(v & 0xffffffffu);
       try {
@@ -170,7 +174,7 @@ class WorkPool {
       }
       if (e == seen) {
         std::unique_lock<std::mutex> lock(mutex_);
-        sleepers_.fetch_add(1, std::memory_order_acq_rel);
+        sleepers_.fetch_add(1, std::memory_order_seq_cst);
         wake_.wait(lock, [&] { return epoch_.load(std::memory_order_acquire) != seen || stop_; });
         sleepers_.fetch_sub(1, std::memory_order_acq_rel);
         e = epoch_.load(std::memory_order_acquire);
@@ -185,13 +189,18 @@ class WorkPool {
   // Whether the helpers pay is judged within each shared pass, so that passes of
   // different sizes and costs compare fairly: the blocks the helpers ran, at the caller's
   // own wall time per block, against the time the caller then waited for them. A running
-  // average below zero sends the pool solo; solo, a pass is shared again now and then, at
-  // intervals that double each time the try confirms the choice (a busy machine pays for
-  // few tries; one that became quiet is noticed within some hundred passes).
+  // average below zero sends the pool solo (it starts in the helpers' favour, so that one
+  // slow first pass, helpers not yet started, does not); solo, kTrial consecutive passes
+  // are shared again now and then (the first pays the helpers' wake-up), at intervals that
+  // double each time the try confirms the choice, from 16 passes up to 1024.
+  static constexpr int kTrial = 3;
   bool use_helpers() {
     if (!solo_ || always_share_) return true;
+    if (trial_left_ > 0) return true;
     if (++since_probe_ < probe_every_) return false;
     since_probe_ = 0;
+    trial_left_ = kTrial;
+    trial_sum_ = 0.0;
     return true;
   }
   void judge(double working_s, long mine, long count, double waiting_s) {
@@ -200,9 +209,11 @@ class WorkPool {
     const double per_block = mine > 0 ? working_s / double(mine) : total / double(count);
     const double gain = (double(count - mine) * per_block - waiting_s) / total;
     if (solo_) {
-      // A try: one pass decides, with the average restarted from it.
-      gain_ = gain;
-      solo_ = gain <= 0;
+      // A try: its passes' mean gain decides, and restarts the average.
+      trial_sum_ += gain;
+      if (--trial_left_ > 0) return;
+      gain_ = trial_sum_ / kTrial;
+      solo_ = gain_ <= 0;
       probe_every_ = solo_ ? std::min(probe_every_ * 2, 1024) : 16;
       return;
     }
@@ -221,9 +232,9 @@ class WorkPool {
   std::exception_ptr failure_;
   std::atomic<bool> stop_{false};
   // The caller's judgement of the helpers (only the caller touches these).
-  double gain_ = 0.0;
+  double gain_ = 0.2, trial_sum_ = 0.0;
   bool solo_ = false, always_share_ = false;
-  int since_probe_ = 0, probe_every_ = 16;
+  int since_probe_ = 0, probe_every_ = 16, trial_left_ = 0;
   long passes_ = 0, solo_passes_ = 0;
 };
 

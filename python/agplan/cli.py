@@ -411,14 +411,16 @@ def _parse_options(items) -> dict:
     return options
 
 
-def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0) -> int:
+def _cmd_plan(args, token, scenario=None, world=None, t_origin=None, world_s=0.0,
+              startup_s=None) -> int:
     # t_origin: when the process started (as perf_counter() reads), or when main() was
     # called from Python; start-up is everything before this point (the interpreter, the
     # imports, the parser), and runtime_s.total counts from t_origin.
     t_origin = time.perf_counter() if t_origin is None else t_origin
-    startup_s = time.perf_counter() - t_origin
+    if startup_s is None:   # once: a scenario file comes back here after loading its world
+        startup_s = time.perf_counter() - t_origin
     if args.scenario is not None and scenario is None:
-        return _plan_scenario(args, token, t_origin)
+        return _plan_scenario(args, token, t_origin, startup_s)
     from .api import plan
     from .report.results import check_out_dir, write_result_files
     from .model.scenario import Scenario, Weights, experiment
@@ -572,11 +574,10 @@ def _is_fleet_dir(path) -> bool:
 
 
 # --------------------------------------------------------------------------- fleets
-def _plan_fleet_command(args, token, fleet, world, *, t_origin, world_s=0.0) -> int:
+def _plan_fleet_command(args, token, fleet, world, *, t_origin, startup_s, world_s=0.0) -> int:
     """`agplan plan --scenario FLEET.yaml`: plan `fleet` with the run settings of `args`
     (already merged with the file's). t_origin: when the command started (perf_counter());
-    world_s: loading the file."""
-    startup_s = time.perf_counter() - t_origin
+    world_s: loading the file; startup_s: the command's start-up, measured once."""
     from .fleet_plan import plan_fleet
     from .io.fleet_results import write_fleet_files
     from .io.results import check_out_dir
@@ -730,7 +731,7 @@ def _phase_printer():
     return show
 
 
-def _plan_scenario(args, token, t_origin) -> int:
+def _plan_scenario(args, token, t_origin, startup_s) -> int:
     """`agplan plan --scenario FILE`: the file's settings, unless a flag says otherwise."""
     from .io.fleet_file import is_fleet_file, load_fleet
     from .io.scenario_file import load_scenario
@@ -760,8 +761,10 @@ def _plan_scenario(args, token, t_origin) -> int:
         if not any(o.partition("=")[0] == key for o in args.option):
             args.option.append(f"{key}={value}")
     if fleet is not None:
-        return _plan_fleet_command(args, token, fleet, world, t_origin=t_origin, world_s=world_s)
-    return _cmd_plan(args, token, scenario=sc, world=world, t_origin=t_origin, world_s=world_s)
+        return _plan_fleet_command(args, token, fleet, world, t_origin=t_origin,
+                                   startup_s=startup_s, world_s=world_s)
+    return _cmd_plan(args, token, scenario=sc, world=world, t_origin=t_origin, world_s=world_s,
+                     startup_s=startup_s)
 
 
 def _cmd_scenario(args) -> int:

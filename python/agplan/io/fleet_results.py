@@ -72,6 +72,10 @@ def read_vehicle_csv(path, kind: str) -> np.ndarray:
         raise ValueError(f"{path}: the header must be {','.join(want)} for a {kind}")
     rows = []
     for k, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            if any(rest.strip() for rest in lines[k:]):
+                raise ValueError(f"{path}:{k}: an empty line between the rows")
+            break   # blank lines at the end (another tool's writer): the table has ended
         cells = line.split(",")
         if len(cells) != len(want):
             raise ValueError(f"{path}:{k}: {len(cells)} values, the header has {len(want)}")
@@ -108,7 +112,12 @@ def fleet_from_dict(d: dict) -> Fleet:
             vs.append(Vehicle(str(v["name"]), v["kind"], tuple(float(c) for c in v["start"]),
                               tuple(float(c) for c in v["goal"]), Limits(**lim),
                               escorts=v.get("escorts"), heading=v.get("heading")))
-        fleet = Fleet(vehicles=tuple(vs), links=tuple(tuple(x) for x in d.get("links", [])),
+        links = d.get("links", [])
+        if not isinstance(links, list) or not all(
+                isinstance(x, list) and len(x) == 2 and all(isinstance(n, str) for n in x)
+                for x in links):
+            raise ValueError(f"fleet.links must be a list of [NAME, NAME] pairs, got {links!r}")
+        fleet = Fleet(vehicles=tuple(vs), links=tuple(tuple(x) for x in links),
                       separation=Separation(**d.get("separation", {})), N=int(d["N"]),
                       dt=float(d["dt"]), weights=Weights.from_sequence(d["weights"]),
                       penalty_weight=float(d.get("penalty_weight", 1e6)),

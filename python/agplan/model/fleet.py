@@ -212,17 +212,21 @@ class Fleet:
                     raise ValueError(f"vehicles {p.uav!r}/{p.ugv!r}: {e}") from None
 
     def _check_start_separation(self) -> None:
+        # Goals too: the vehicles stand still on them, so goals closer than the separation
+        # can never be feasible, and would only be found so after every pair is planned.
         for kind in KINDS:
             sep = self.separation.of(kind)
             vs = self.of_kind(kind)
             for i, a in enumerate(vs):
                 for b in vs[i + 1:]:
-                    d = math.dist(a.start, b.start)
-                    if d < sep:
-                        raise ValueError(
-                            f"vehicle {b.name!r}: its start {_fmt(b.start)} is {d:.2f} m from "
-                            f"the start of {a.name!r} {_fmt(a.start)}, closer than the "
-                            f"separation separation.{kind}_m = {sep:g} m")
+                    for end in ("start", "goal"):
+                        pa, pb = getattr(a, end), getattr(b, end)
+                        d = math.dist(pa, pb)
+                        if d < sep:
+                            raise ValueError(
+                                f"vehicle {b.name!r}: its {end} {_fmt(pb)} is {d:.2f} m from "
+                                f"the {end} of {a.name!r} {_fmt(pa)}, closer than the "
+                                f"separation separation.{kind}_m = {sep:g} m")
 
     # ----------------------------------------------------------------- pairs
     def pair_limits(self, uav: Vehicle, ugv: Vehicle) -> Limits:

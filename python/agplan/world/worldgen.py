@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import numbers
 import os
 import tempfile
 from pathlib import Path
@@ -133,7 +134,8 @@ def paper_world(cell_size: float = 2.0) -> World:
     result is kept in a cache folder (cache_dir()) under a key of the generator's own
     source: a changed generator never meets an old world.
     """
-    if not (isinstance(cell_size, (int, float)) and math.isfinite(cell_size) and cell_size > 0):
+    if (isinstance(cell_size, bool) or not isinstance(cell_size, numbers.Real)
+            or not (math.isfinite(cell_size) and cell_size > 0)):
         raise ValueError(f"cell_size must be finite and > 0, got {cell_size!r}")
     folder = cache_dir()
     path = None if folder is None else folder / f"paper-world-{_generator_key(float(cell_size))}.npz"
