@@ -486,8 +486,13 @@ def test_summary_holds_short_verdicts_that_agree_with_their_sentences(tmp_path):
                 if r["verdict"].startswith("Not supported") and "untested" in r["verdict"]]
     miss = next(r for r in got if r["claim"].startswith("APSO misses the goal"))
     assert miss["ratio"] == ""
-    link = re.search(r"\[docs/model\.md\]\(([^)]+)\)", report).group(1)
-    assert (out / link).resolve() == (Path(__file__).parents[1] / "docs" / "model.md").resolve()
+    import agplan.reproduce.summary as summary_module
+    if (Path(summary_module.__file__).resolve().parents[3] / "docs" / "model.md").is_file():
+        # run from the sources: a link relative to the output folder that resolves
+        link = re.search(r"\[docs/model\.md\]\(([^)]+)\)", report).group(1)
+        assert (out / link).resolve() == (Path(__file__).parents[1] / "docs" / "model.md").resolve()
+    else:   # an installed package carries no docs/: the report names the file instead
+        assert "docs/model.md of the agplan sources" in report
 
 
 def test_untested_opposite_direction_is_said_as_such():
