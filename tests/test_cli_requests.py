@@ -68,7 +68,7 @@ def test_empty_existing_folder_is_used(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_failed_write_leaves_no_half_result(tmp_path, monkeypatch):
+def test_a_failed_write_leaves_no_half_result(tmp_path, monkeypatch, capsys):
     import agplan.report.results as results
     out = tmp_path / "run"
     assert main(["plan", "--out", str(out)] + TINY) == 0
@@ -81,11 +81,11 @@ def test_a_failed_write_leaves_no_half_result(tmp_path, monkeypatch):
         (folder / "result.json").write_text("{")   # half written, then the crash
         raise OSError("disk full")
     monkeypatch.setattr(results, "write_result_files", crash)
-    with pytest.raises(OSError, match="disk full"):
-        main(["plan", "--out", str(out), "--force"] + TINY)
+    capsys.readouterr()
+    assert main(["plan", "--out", str(out), "--force"] + TINY) == 2   # said, not a traceback
+    assert "writing the result failed (disk full" in capsys.readouterr().err
     assert files() == before
-    with pytest.raises(OSError):
-        main(["plan", "--out", str(tmp_path / "new")] + TINY)
+    assert main(["plan", "--out", str(tmp_path / "new")] + TINY) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 

@@ -125,6 +125,8 @@ KILLED_WRITER = """
 import os, signal, sys
 from agplan.report import results
 out, where = sys.argv[1], sys.argv[2]
+from agplan.io import results as io_results
+io_results._exchange = lambda a, b: False    # the two renames of systems without renameat2
 real_rename = os.rename
 def rename(a, b):
     real_rename(a, b)

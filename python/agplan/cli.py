@@ -471,7 +471,7 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
     `fleet`), print its summary; the exit code of its verdict. runtime_s gains the
     command's own phases: startup, world, write, figures, view, total."""
     from .model.status import Status
-    from .report.results import kept_entries, result_dir, update_runtime
+    from .report.results import folder_id, kept_entries, result_dir, update_runtime
     # Everything the run needs is checked before it starts: a bad --out found after
     # minutes of planning would lose them. The hidden folder the result is written into
     # is made now, so a place that cannot be written to is found now too.
@@ -486,7 +486,14 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
         t_write = time.perf_counter()
         res.runtime_s = dict(runtime, write=0.0, figures=0.0, view=0.0,
                              total=time.perf_counter() - t_origin)
-        write(res, tmp)
+        try:
+            write(res, tmp)
+        except OSError as e:   # a full disk, a read-only or failing file system
+            raise ValueError(f"--out {args.out}: writing the result failed "
+                             f"({e.strerror or e}: {e.filename or tmp}); "
+                             f"{'the earlier result is kept' if kept or Path(args.out).exists() else 'nothing was written'}"
+                             ) from None
+        written = folder_id(tmp)   # kept by the rename into --out
     runtime["write"] = time.perf_counter() - t_write
     # Figures come once the result is safely on disk: a figure that fails or a kill while
     # drawing costs no result.
@@ -505,7 +512,9 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
     runtime["view"] = time.perf_counter() - t_view
     runtime["total"] = time.perf_counter() - t_origin
     res.runtime_s = runtime
-    update_runtime(args.out, runtime)
+    if not update_runtime(args.out, runtime, written):
+        print(f"agplan: another run (with --force) replaced this result in {args.out} "
+              f"meanwhile; {args.out} holds that run's result", file=sys.stderr)
     if figures_note:
         print(f"agplan: {figures_note}", file=sys.stderr)
     if kept and not args.quiet:

@@ -1,6 +1,8 @@
 """Files other tools read: DIR/result.json and DIR/trajectory.csv (names are a contract)."""
 from __future__ import annotations
 
+import ctypes
+import errno
 import json
 import math
 import os
@@ -18,7 +20,7 @@ from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
-           "write_result_files", "update_runtime", "json_ready", "load_document",
+           "write_result_files", "update_runtime", "folder_id", "json_ready", "load_document",
            "is_result_file", "kept_entries", "RESULT_FILES", "VIEW_FILE", "VEHICLES_DIR",
            "FIGURES", "FLEET_FIGURES", "FIGURE_FORMATS"]
 
@@ -205,6 +207,14 @@ def result_dir(out_dir, force: bool = False, name: str = "out_dir"):
         raise
     try:
         _publish(tmp, out, force, name, out_dir)
+    except OSError as e:
+        shutil.rmtree(tmp, ignore_errors=True)
+        # Another run's result took the place between the check and the rename (or the
+        # file system refused the rename): the folder holds that run's result, whole.
+        taken = e.errno in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOENT)
+        raise ValueError(f"{name} {out_dir}: " + (
+            "another run wrote its result there meanwhile; this run's result was not written"
+            if taken else f"the result could not be put in place ({e.strerror or e})")) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -282,13 +292,62 @@ def _publish(tmp: Path, out: Path, force: bool, name: str, shown) -> None:
         # system has none): until the renames below, the earlier folder is whole.
         for entry in kept_entries(out):
             _link_tree(out / entry, tmp / entry)
-        old = out.parent / f".{out.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
-        os.rename(out, old)
-        os.rename(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
+        if _exchange(tmp, out):
+            # One atomic step: `out` is the new result, `tmp` the earlier one (removed
+            # here, or by the next run should this one be killed now).
+            shutil.rmtree(tmp, ignore_errors=True)
+        else:
+            old = out.parent / f".{out.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
+            os.rename(out, old)
+            try:
+                os.rename(tmp, out)
+            except OSError:
+                _restore(old, out)
+                raise
+            shutil.rmtree(old, ignore_errors=True)
     else:
         os.replace(tmp, out)   # onto nothing, or onto an empty folder
     _fsync_dir(out.parent)
+
+
+def _restore(old: Path, out: Path) -> None:
+    """Put the earlier result moved aside to `old` back, unless another run's took `out`."""
+    try:
+        os.rename(old, out)
+    except OSError:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+_RENAME_EXCHANGE = 2   # linux/fs.h
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap the folders `a` and `b` in one step (Linux renameat2 RENAME_EXCHANGE): a kill
+    at any moment leaves `b` whole, the earlier or the new. False where the system or the
+    file system cannot (then the caller renames twice)."""
+    libc = _libc()
+    fn = getattr(libc, "renameat2", None) if libc is not None else None
+    if fn is None:
+        return False
+    at_fdcwd = -100
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EPERM):
+        return False
+    raise OSError(err, os.strerror(err), os.fspath(b))
+
+
+_LIBC = []
+
+
+def _libc():
+    if not _LIBC:
+        try:
+            _LIBC.append(ctypes.CDLL(None, use_errno=True))
+        except OSError:
+            _LIBC.append(None)
+    return _LIBC[0]
 
 
 def _link_file(src, dst) -> None:
@@ -326,20 +385,40 @@ def save_result(res, out_dir, *, force: bool = False) -> None:
         write_result_files(res, tmp)
 
 
-def update_runtime(out: Path, runtime_s: dict) -> None:
+def folder_id(path) -> tuple:
+    """What tells a folder from another put in its place: its (device, inode), which a
+    rename keeps."""
+    st = os.stat(path)
+    return st.st_dev, st.st_ino
+
+
+def update_runtime(out: Path, runtime_s: dict, written=None) -> bool:
     """Replace result.json's runtime_s in the published folder `out` (atomically: a new
     file renamed over the old one), for the phases that come after the result is safely
-    on disk (the figures) and the command's total."""
-    path = Path(out) / RESULT_FILE
-    doc = json.loads(path.read_text())
-    doc["runtime_s"] = runtime_s
-    tmp = path.with_name(f".{RESULT_FILE}.tmp-{secrets.token_hex(4)}")
-    try:
-        tmp.write_text(json.dumps(json_ready(doc), indent=2) + "\n")
-        os.replace(tmp, path)
+    on disk (the figures) and the command's total. With `written` (the folder_id of the
+    folder the result was written in), only while `out` is still that folder: False, and
+    nothing changed, when another run's result has taken its place meanwhile."""
+    fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+    try:   # through the folder's descriptor: a folder renamed into `out` now is not touched
+        st = os.fstat(fd)
+        if written is not None and (st.st_dev, st.st_ino) != tuple(written):
+            return False
+        with open(RESULT_FILE, opener=lambda p, fl: os.open(p, fl, dir_fd=fd)) as fh:
+            doc = json.loads(fh.read())
+        doc["runtime_s"] = runtime_s
+        tmp = f".{RESULT_FILE}.tmp-{secrets.token_hex(4)}"
+        try:
+            with open(tmp, "w", opener=lambda p, fl: os.open(p, fl, 0o666, dir_fd=fd)) as fh:
+                fh.write(json.dumps(json_ready(doc), indent=2) + "\n")
+            os.replace(tmp, RESULT_FILE, src_dir_fd=fd, dst_dir_fd=fd)
+        finally:
+            try:
+                os.unlink(tmp, dir_fd=fd)
+            except FileNotFoundError:
+                pass
+        return True
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        os.close(fd)
 
 
 def write_result_files(res, out: Path) -> None:
