@@ -411,6 +411,10 @@ def update_runtime(out: Path, runtime_s: dict, written=None) -> bool:
             with open(tmp, "w", opener=lambda p, fl: os.open(p, fl, 0o666, dir_fd=fd)) as fh:
                 fh.write(json.dumps(json_ready(doc), indent=2) + "\n")
             os.replace(tmp, RESULT_FILE, src_dir_fd=fd, dst_dir_fd=fd)
+        except FileNotFoundError:
+            # The folder was swapped out and is being removed by the run that replaced
+            # it (its rmtree took our file): this run's result is no longer there.
+            return False
         finally:
             try:
                 os.unlink(tmp, dir_fd=fd)
