@@ -18,10 +18,10 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 import agplan
 from agplan.model.fleet import Fleet, Vehicle
+from bench_exp1 import fit_exponent   # benchmarks/ is this script's folder
 
 
 def fleet_of(k: int, world) -> Fleet:
@@ -76,9 +76,9 @@ def main(argv=None) -> int:
         print(f"| {r['pairs']} | {r['vehicles']} | {r['wall_s']:.1f} | {r['optimize_s']:.1f} | "
               f"{r['pair_plans']} | {r['F']:,.0f} | {r['feasible']} | {r['violations']} |")
     if len(ok) >= 2:
-        v = np.log([r["vehicles"] for r in ok])
-        print(f"\nexponent of wall time in vehicles: {np.polyfit(v, np.log([r['wall_s'] for r in ok]), 1)[0]:.2f}; "
-              f"of the optimisation: {np.polyfit(v, np.log([r['optimize_s'] for r in ok]), 1)[0]:.2f}")
+        v = [r["vehicles"] for r in ok]
+        print(f"\nexponent of wall time in vehicles: {fit_exponent(v, [r['wall_s'] for r in ok]):.2f}; "
+              f"of the optimisation: {fit_exponent(v, [r['optimize_s'] for r in ok]):.2f}")
         one = next((r for r in ok if r["pairs"] == 1), None)
         if one:
             for r in ok:

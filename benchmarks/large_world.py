@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_exp1 import fit_exponent   # benchmarks/ is this script's folder
+
 CELL = 2.0
 
 
@@ -86,11 +88,6 @@ def measure(path: str, start, goal) -> dict:
     return out
 
 
-def slope(xs, ys) -> float:
-    lx, ly = np.log(np.asarray(xs, float)), np.log(np.maximum(np.asarray(ys, float), 1e-6))
-    return float(np.polyfit(lx, ly, 1)[0])
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", default="1000,2000,4000")
@@ -137,7 +134,7 @@ def main(argv=None) -> int:
     if len(ok) >= 2:
         cells = [r["cells"] for r in ok]
         print("\ngrowth exponent in cells: " + ", ".join(
-            f"{k} {slope(cells, [r[k] for r in ok]):.2f}"
+            f"{k} {fit_exponent(cells, np.maximum([r[k] for r in ok], 1e-6)):.2f}"
             for k in ("load_s", "distance_transforms_s", "route_s", "plan_s", "peak_rss_mib")))
         big = ok[-1]
         print(f"peak memory per cell at {big['n']} x {big['n']}: "

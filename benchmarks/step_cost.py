@@ -30,6 +30,7 @@ from agplan import Status, _core, experiment, paper_world, planners
 from agplan.planners.guided import resolve_headings
 from agplan.planners.swarm import route_for, tracker_seeds
 from agplan.scenario import Margins
+from bench_exp1 import cpu_model   # benchmarks/ is this script's folder
 
 
 def run(encoding: str, ctx, cw, csc, cm, initial, route, n: int, iters: int) -> dict:
@@ -49,16 +50,6 @@ def run(encoding: str, ctx, cw, csc, cm, initial, route, n: int, iters: int) -> 
 
 
 LANES = {"avx512": 16, "avx2": 8, "generic": 4}
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown CPU"
 
 
 def compare_kernels(a, kernels) -> int:
