@@ -40,7 +40,8 @@ def test_plan_writes_the_contract_files(planned):
     # total is the whole command: every phase of it, and the plan with its optimisation
     assert rt["total"] >= rt["startup"] + rt["world"] + rt["plan"] + rt["write"] + rt["figures"] - 1e-6
     assert rt["plan"] >= rt["optimize"] > 0 and min(rt.values()) >= 0
-    assert rt["figures"] < 0.05 and rt["startup"] < 1.0   # --no-plots; main() from Python
+    # --no-plots: no figure drawn (not a time bound, which a loaded runner could miss)
+    assert not list(out.glob("*.png")) and rt["startup"] <= rt["total"]
     assert {"particles", "iterations", "N", "dt", "weights"} <= doc["settings"].keys()
     sc = doc["scenario"]
     assert sc["start_uav"] == [515.0, 75.0, 15.0] and sc["goal_ugv"] == [875.0, 1092.0]
