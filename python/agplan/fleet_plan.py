@@ -16,6 +16,7 @@ Whatever conflict remains is the fleet verifier's to report: `feasible` is its v
 from __future__ import annotations
 
 import itertools
+import math
 import secrets
 import time
 from dataclasses import dataclass, field
@@ -262,6 +263,11 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
     if seed is None:
         seed = secrets.randbits(62)
     seed = int(seed)
+    if planner == "ipopt" and len(fleet.pairs()) > 1:
+        res = _plan_joint_nlp(fleet, world, seed=seed, lateral_limits=lateral_limits,
+                              smooth=smooth, replans=replans, token=token, t0=t0, **plan_kw)
+        res.world_source = world_source
+        return res
     objectives: Dict[str, dict] = {}
     coordination: List[dict] = []
     results_tried: List[PlanResult] = []
@@ -364,6 +370,64 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
                                      lateral_limits=lateral_limits, smooth=smooth,
                                      seeds=[seed + k for k in range(len(results))]),
                        world=world)
+
+
+def _plan_joint_nlp(fleet: Fleet, world, *, seed, lateral_limits, smooth, replans, token, t0,
+                    options=None, time_limit_s=None, progress=None, **plan_kw) -> FleetResult:
+    """Planner "ipopt" on a fleet of several pairs: the joint NLP of every vehicle
+    (planners.fleet_ipopt), warm-started from the coordinated plan of the default planner
+    (delays included) at the given swarm settings; `options` and `time_limit_s` are the
+    NLP's. The result goes through the fleet verifier as any fleet plan."""
+    from dataclasses import replace as _replace
+    from .planners import fleet_ipopt
+    from .planners.guided import resolve_headings
+    opts = fleet_ipopt.options_of(options or {})
+    warm = plan_fleet(fleet, world, seed=seed, lateral_limits=lateral_limits, smooth=smooth,
+                      replans=replans, cancel=token, progress=progress, **plan_kw)
+    judged = {p.uav: resolve_headings(world, p.scenario) for p in fleet.pairs()}
+    interrupts.phase("nlp")
+    out = fleet_ipopt.solve_fleet(
+        world, fleet, judged, warm.states, warm.controls, F_warm=float(warm.objective["F"]),
+        feasible_warm=warm.feasible, lateral_limits=lateral_limits,
+        time_limit_s=math.inf if time_limit_s is None else float(time_limit_s),
+        max_iter=opts.max_iter, tol=opts.tol, hessian=opts.hessian, stall_iter=opts.stall_iter,
+        stall_rtol=opts.stall_rtol, progress=progress, cancelled=lambda: token.requested)
+    nlp = {k: out[k] for k in ("returned", "status", "ipopt_status", "iterations", "F_warm",
+                               "F", "build_s", "runtime_s", "rows")}
+    settings = dict(warm.settings, **fleet_ipopt.settings_of(opts),
+                    warm_start=f"the coordinated plan of {warm.planner} (delays included)",
+                    joint_nlp=nlp)
+    runtime = {"total": time.perf_counter() - t0, "warm_start": warm.runtime_s["total"],
+               "nlp": out["runtime_s"], "pairs": warm.runtime_s["pairs"],
+               "plans": warm.runtime_s["plans"]}
+    status = Status.of(out["status"]) if out["status"] != "solved" else warm.status
+    if token.requested:
+        status = Status.interrupted
+    coordination = [dict(c, how=f"joint NLP from the coordinated plan ({c['how']})")
+                    for c in warm.coordination]
+    if out["states"] is None:
+        return _replace(warm, planner="ipopt", status=status, settings=settings,
+                        runtime_s=runtime, coordination=coordination,
+                        message=f"No IPOPT iterate that the fleet verifier accepts has a lower "
+                                f"F than the coordinated plan's ({warm.objective['F']:.6g}): "
+                                f"that plan is returned.")
+    states = {n: out["states"][n] for n in fleet.names}
+    violations = verify_fleet(world, fleet, states, lateral_limits=lateral_limits)
+    per, whole = fleet_metrics(world, fleet, states)
+    for c in coordination:
+        per[c["ugv"]]["delay_s"] = c["delay_s"]
+    for c in coordination:
+        mine = {c["uav"], c["ugv"]}
+        c["conflict_steps"] = sum(v.count for v in verify_between(world, fleet, states, max_listed=1)
+                                  if mine & set(v.vehicles))
+    return _replace(warm, planner="ipopt", status=status, feasible=not violations,
+                    violations=violations, states=states,
+                    controls={n: out["controls"][n] for n in fleet.names},
+                    objective=_fleet_objective(fleet, out["objectives"]), metrics=per,
+                    fleet_metrics=whole, runtime_s=runtime, coordination=coordination,
+                    settings=settings,
+                    message=f"IPOPT on the joint NLP: fleet F {warm.objective['F']:.6g} -> "
+                            f"{out['F']:.6g} ({out['returned']}).")
 
 
 def _without(d: dict, key: str) -> dict:

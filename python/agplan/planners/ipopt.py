@@ -24,7 +24,7 @@ from .. import interrupts
 from .nlp import NLP_MARGINS, Transcription, controls_of, states_from_core
 
 __all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "run", "polish",
-           "solve_from", "HISTORY"]
+           "solve_from", "HISTORY", "stalled", "show_best"]
 
 DEFAULT_POLISH_TIME_S = 15.0
 HISTORY = ("best exact F (the core's re-simulation of the controls, zero margins) of the "
@@ -89,6 +89,21 @@ def _sigint_sets(flag: threading.Event):
         signal.signal(signal.SIGINT, previous)
 
 
+def stalled(history, stall_iter: int, stall_rtol: float) -> bool:
+    """The stall test: the best F (history, one entry per iteration) has improved by at
+    most stall_rtol of it over the last stall_iter iterations (0: never)."""
+    return (stall_iter > 0 and len(history) > stall_iter
+            and history[-1 - stall_iter] - history[-1] <= stall_rtol * abs(history[-1]))
+
+
+def show_best(bar, k: int, F: float) -> None:
+    """A progress bar (or None) at iteration k with the best F so far."""
+    if bar is not None:
+        bar.n = k
+        bar.set_postfix_str(f"best F {F:.6g}", refresh=False)
+        bar.refresh()
+
+
 def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float = math.inf,
                max_iter: int = DEFAULT_MAX_ITER, tol: float = 1e-8,
                hessian: str = "limited-memory", stall_iter: int = 200, stall_rtol: float = 1e-4,
@@ -132,12 +147,8 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
         if f < best["F"]:
             best.update(F=f, controls=U, k=k)
         history.append(best["F"])
-        if bar is not None:
-            bar.n = k
-            bar.set_postfix_str(f"best F {best['F']:.6g}", refresh=False)
-            bar.refresh()
-        return (stall_iter > 0 and len(history) > stall_iter and best["controls"] is not None
-                and history[-1 - stall_iter] - history[-1] <= stall_rtol * abs(history[-1]))
+        show_best(bar, k, best["F"])
+        return best["controls"] is not None and stalled(history, stall_iter, stall_rtol)
 
     remaining = time_limit_s - (time.perf_counter() - t0)
     # Within plan() the run's token is the cancel request (set by SIGINT and, from the

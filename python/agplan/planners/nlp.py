@@ -32,7 +32,7 @@ from ..model.reference import G, control_box
 from ..model.scenario import Margins, Scenario
 from ..world.grid import points_in_polygon
 
-__all__ = ["NLP_MARGINS", "NlpResult", "Transcription", "HESSIANS", "STATE_NAMES",
+__all__ = ["NLP_MARGINS", "NlpResult", "IpoptProblem", "Transcription", "HESSIANS", "STATE_NAMES",
            "states_from_core", "controls_of"]
 
 # NLP state columns. Roll is not a state: it is atan(v r cos(pitch) / g) of state and
@@ -179,6 +179,81 @@ class _IterationCallback(ca.Callback):
 
 # --------------------------------------------------------------------------- the NLP
 
+class IpoptProblem:
+    """An NLP in CasADi symbols solved by IPOPT: what a subclass builds (w_sym, f_sym,
+    g_sym and its function g_fn, the bounds lbx, ubx, lbg, ubg, n_w and the objective's scale) and how it is
+    solved. Transcription is one pair's; the fleet's joint NLP (planners.fleet_ipopt)
+    stacks several."""
+
+    def max_violation(self, w) -> float:
+        """The largest violation of any bound or constraint at w (what IPOPT calls the
+        primal infeasibility, unscaled)."""
+        w = np.asarray(w, float).ravel()
+        g = np.asarray(self.g_fn(w)).ravel()
+        return self._max_violation(w, g)
+
+    def _max_violation(self, w, g) -> float:
+        return float(max(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0),
+                         np.max(np.maximum(self.lbx - w, w - self.ubx), initial=0.0)))
+
+    # ----------------------------------------------------------------- solving
+    def solve(self, w0, *, max_iter: int = 3000, time_limit_s: float = math.inf,
+              hessian: str = "exact", tol: float = 1e-8,
+              cancelled: Callable[[], bool] = lambda: False,
+              on_iteration: Optional[Callable[[int, np.ndarray], bool]] = None,
+              ipopt_options: Optional[dict] = None) -> NlpResult:
+        """IPOPT from w0. Stops when it converges, after max_iter iterations, when
+        time_limit_s has passed (checked every iteration, and IPOPT's own wall-time limit)
+        or when cancelled() turns true (polled every iteration). on_iteration(k, w) sees
+        every iterate; returning True stops IPOPT as converged (the caller's own test,
+        e.g. on the re-simulated objective). Returns the last iterate."""
+        if hessian not in HESSIANS:
+            raise ValueError(f"hessian must be one of {', '.join(HESSIANS)}, got {hessian!r}")
+        t0 = time.perf_counter()
+        deadline = t0 + time_limit_s
+        rec = {"obj": [], "inf": [], "why": None}
+
+        def watch(f, x, g):
+            rec["obj"].append(f / self.scale)
+            rec["inf"].append(self._max_violation(x, g))
+            if on_iteration is not None and on_iteration(len(rec["obj"]) - 1, x):
+                rec["why"] = "solved"
+            if cancelled():
+                rec["why"] = "interrupted"
+            elif rec["why"] is None and time.perf_counter() >= deadline:
+                rec["why"] = "timeout"
+            return rec["why"] is not None
+
+        cb = _IterationCallback(self.n_w, self.g_sym.shape[0], watch)
+        opts = {"ipopt.max_iter": int(max_iter), "ipopt.tol": float(tol),
+                "ipopt.hessian_approximation": hessian, "ipopt.linear_solver": "mumps",
+                "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                "ipopt.mu_init": 1e-3, "ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8,
+                "iteration_callback": cb}
+        if math.isfinite(time_limit_s):
+            opts["ipopt.max_wall_time"] = max(1e-3, float(time_limit_s))
+        opts.update(ipopt_options or {})
+        solver = ca.nlpsol("agplan_nlp", "ipopt",
+                           {"x": self.w_sym, "f": self.f_sym, "g": self.g_sym}, opts)
+        w0 = np.clip(np.asarray(w0, float).ravel(), self.lbx, self.ubx)
+        sol = solver(x0=w0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        stats = solver.stats()
+        self.last_stats = stats   # IPOPT's timings and counts, for profiling
+        ipopt_status = str(stats.get("return_status", "unknown"))
+        if rec["why"] is not None:
+            status = rec["why"]
+            if status == "solved":
+                ipopt_status = "Stopped_By_Convergence_Test"
+        elif ipopt_status in ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"):
+            status = "timeout"
+        else:
+            status = "solved"
+        return NlpResult(status=status, ipopt_status=ipopt_status, w=np.asarray(sol["x"]).ravel(),
+                         iterations=int(stats.get("iter_count", len(rec["obj"]))),
+                         objective=rec["obj"], infeasibility=rec["inf"],
+                         runtime_s=time.perf_counter() - t0, message=f"IPOPT: {ipopt_status}")
+
+
 @dataclass(frozen=True)
 class _Block:
     name: str
@@ -187,7 +262,7 @@ class _Block:
     count: int             # columns: steps it covers
 
 
-class Transcription:
+class Transcription(IpoptProblem):
     """The NLP of one scenario on one world. Variables w = [vec(X), vec(U)] with X the
     states (11 x N+1, STATE_NAMES; column 0 fixed to the start, the goal positions of
     column N fixed too) and U the controls (5 x N) of steps 0..N-1.
@@ -443,71 +518,3 @@ class Transcription:
             if kind_of[name] in kinds:
                 total += float(np.sum(np.maximum(0.0, lo - g) + np.maximum(0.0, g - hi)))
         return total
-
-    def max_violation(self, w) -> float:
-        """The largest violation of any bound or constraint at w (what IPOPT calls the
-        primal infeasibility, unscaled)."""
-        w = np.asarray(w, float).ravel()
-        g = np.asarray(self.g_fn(w)).ravel()
-        return self._max_violation(w, g)
-
-    def _max_violation(self, w, g) -> float:
-        return float(max(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0),
-                         np.max(np.maximum(self.lbx - w, w - self.ubx), initial=0.0)))
-
-    # ----------------------------------------------------------------- solving
-    def solve(self, w0, *, max_iter: int = 3000, time_limit_s: float = math.inf,
-              hessian: str = "exact", tol: float = 1e-8,
-              cancelled: Callable[[], bool] = lambda: False,
-              on_iteration: Optional[Callable[[int, np.ndarray], bool]] = None,
-              ipopt_options: Optional[dict] = None) -> NlpResult:
-        """IPOPT from w0. Stops when it converges, after max_iter iterations, when
-        time_limit_s has passed (checked every iteration, and IPOPT's own wall-time limit)
-        or when cancelled() turns true (polled every iteration). on_iteration(k, w) sees
-        every iterate; returning True stops IPOPT as converged (the caller's own test,
-        e.g. on the re-simulated objective). Returns the last iterate."""
-        if hessian not in HESSIANS:
-            raise ValueError(f"hessian must be one of {', '.join(HESSIANS)}, got {hessian!r}")
-        t0 = time.perf_counter()
-        deadline = t0 + time_limit_s
-        rec = {"obj": [], "inf": [], "why": None}
-
-        def watch(f, x, g):
-            rec["obj"].append(f / self.scale)
-            rec["inf"].append(self._max_violation(x, g))
-            if on_iteration is not None and on_iteration(len(rec["obj"]) - 1, x):
-                rec["why"] = "solved"
-            if cancelled():
-                rec["why"] = "interrupted"
-            elif rec["why"] is None and time.perf_counter() >= deadline:
-                rec["why"] = "timeout"
-            return rec["why"] is not None
-
-        cb = _IterationCallback(self.n_w, self.g_sym.shape[0], watch)
-        opts = {"ipopt.max_iter": int(max_iter), "ipopt.tol": float(tol),
-                "ipopt.hessian_approximation": hessian, "ipopt.linear_solver": "mumps",
-                "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-                "ipopt.mu_init": 1e-3, "ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8,
-                "iteration_callback": cb}
-        if math.isfinite(time_limit_s):
-            opts["ipopt.max_wall_time"] = max(1e-3, float(time_limit_s))
-        opts.update(ipopt_options or {})
-        solver = ca.nlpsol("agplan_nlp", "ipopt",
-                           {"x": self.w_sym, "f": self.f_sym, "g": self.g_sym}, opts)
-        w0 = np.clip(np.asarray(w0, float).ravel(), self.lbx, self.ubx)
-        sol = solver(x0=w0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
-        stats = solver.stats()
-        self.last_stats = stats   # IPOPT's timings and counts, for profiling
-        ipopt_status = str(stats.get("return_status", "unknown"))
-        if rec["why"] is not None:
-            status = rec["why"]
-            if status == "solved":
-                ipopt_status = "Stopped_By_Convergence_Test"
-        elif ipopt_status in ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"):
-            status = "timeout"
-        else:
-            status = "solved"
-        return NlpResult(status=status, ipopt_status=ipopt_status, w=np.asarray(sol["x"]).ravel(),
-                         iterations=int(stats.get("iter_count", len(rec["obj"]))),
-                         objective=rec["obj"], infeasibility=rec["inf"],
-                         runtime_s=time.perf_counter() - t0, message=f"IPOPT: {ipopt_status}")
