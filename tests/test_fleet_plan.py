@@ -70,9 +70,10 @@ def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
     when they pass, whatever the delay or the seed; the verifier says so by name."""
     from agplan.model.fleet import Separation
     fleet = load_fleet(EXAMPLES / "head_on.yaml")[0].with_(separation=Separation(ugv_m=25.0))
-    res = plan_fleet(fleet, world, seed=1, replans=1, **SMALL)
-    # Both pairs are in the conflict: each is planned again once.
-    assert res.runtime_s["plans"] == 4 and [c["plans"] for c in res.coordination] == [2, 2]
+    res = plan_fleet(fleet, world, seed=1, replans=2, **SMALL)
+    # Only the later pair of the kept order is planned again (the other's plan is what
+    # its delays were searched against), once per attempt.
+    assert res.runtime_s["plans"] == 4 and sorted(c["plans"] for c in res.coordination) == [1, 3]
     assert not res.feasible
     sep = [v for v in res.violations if v.constraint == "ugv_separation"]
     assert sep and sep[0].vehicles == ("north", "south")
@@ -83,21 +84,11 @@ def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
 def test_priority_order_lets_the_front_pair_go_first(world):
     """Two pairs on the south road's straight, the faster one behind and first in the
     file: only the order front-first clears the conflict, by delaying the one behind."""
-    from types import SimpleNamespace
-
     from agplan.fleet_plan import _coordinate, _in_order
-    from agplan.model import bridge
     from agplan.model.fleet import Vehicle
-    from agplan.model.scenario import Scenario
 
-    def straight(x0, acc, steps, N=150):
-        sc = Scenario.from_points((x0, 68.0, 18.0), (x0, 68.0, 18.0), N=N, heading_uav=0.0,
-                                  heading_ugv=0.0)
-        u = np.zeros((N, 5))
-        u[:steps, 0] = u[:steps, 3] = acc
-        u[steps:2 * steps, 0] = u[steps:2 * steps, 3] = -acc
-        uav, ugv, _, _ = bridge.exact_rollout(world, sc, u)
-        return SimpleNamespace(uav=uav, ugv=ugv)
+    def straight(x0, acc, steps):
+        return _straight(world, x0, acc, steps)
 
     # behind: 48 m in 8 s; front: 100 m in 20 s, caught up with after about 5 s.
     behind, front = straight(450.0, 3.0, 20), straight(480.0, 1.0, 50)
@@ -117,3 +108,48 @@ def test_priority_order_lets_the_front_pair_go_first(world):
     conflicts = _coordinate(world, fleet, groups, planned, delays)
     assert conflicts == {"gb": 0, "gf": 0}
     assert delays["gf"] == 0 and delays["gb"] > 0
+
+
+def _straight(world, x0, acc, steps, N=150):
+    """A pair driving east on the south road's straight: speeding up at `acc` for `steps`
+    steps, braking as long, then standing (uav, ugv states)."""
+    from types import SimpleNamespace
+
+    from agplan.model import bridge
+    from agplan.model.scenario import Scenario
+    sc = Scenario.from_points((x0, 68.0, 18.0), (x0, 68.0, 18.0), N=N, heading_uav=0.0,
+                              heading_ugv=0.0)
+    u = np.zeros((N, 5))
+    u[:steps, 0] = u[:steps, 3] = acc
+    u[steps:2 * steps, 0] = u[steps:2 * steps, 3] = -acc
+    uav, ugv, _, _ = bridge.exact_rollout(world, sc, u)
+    return SimpleNamespace(uav=uav, ugv=ugv)
+
+
+def test_conflict_table_sums_what_the_whole_check_counts(world):
+    """The coordination's table (pairwise counts, each computed once) gives the count of
+    one check of a group against all the placed ones, at every delay tried."""
+    from agplan.fleet_plan import ConflictTable, _conflicts
+    from agplan.model.fleet import delayed_states
+    from agplan.model.fleet import Vehicle
+    plans = [_straight(world, 450.0, 3.0, 20), _straight(world, 480.0, 1.0, 50),
+             _straight(world, 520.0, 2.0, 25)]
+    vs = []
+    for j, p in enumerate(plans):
+        vs += [Vehicle(f"g{j}", "ugv", tuple(p.ugv[0, :2]), tuple(p.ugv[-1, :2]), heading=0.0),
+               Vehicle(f"a{j}", "uav", tuple(p.uav[0, :3]), tuple(p.uav[-1, :3]),
+                       escorts=f"g{j}", heading=0.0)]
+    fleet = Fleet(vehicles=tuple(vs), N=150, links=(("a0", "g1"),))
+    groups = {p.ugv: p for p in fleet.pairs()}
+    table = ConflictTable(world, fleet)
+    seen = set()
+    for k0, k1, k2 in ((0, 0, 0), (5, 0, 10), (0, 20, 5), (15, 15, 0)):
+        placed = [(groups["g0"], plans[0], k0), (groups["g1"], plans[1], k1)]
+        fixed = {}
+        for g, p, k in placed:
+            fixed[g.uav], fixed[g.ugv] = delayed_states(p.uav, k), delayed_states(p.ugv, k)
+        new = {"a2": delayed_states(plans[2].uav, k2), "g2": delayed_states(plans[2].ugv, k2)}
+        want = _conflicts(world, fleet, fixed, new)
+        assert table.count(groups["g2"], plans[2], k2, placed) == want
+        seen.add(want)
+    assert len(seen) > 1 and max(seen) > 0      # the cases do differ, and conflict

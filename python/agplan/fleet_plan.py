@@ -28,10 +28,10 @@ from .api import PlanResult, plan
 from .check.fleet_verify import fleet_metrics, verify_between, verify_fleet
 from . import interrupts
 from .model import bridge
-from .model.fleet import Fleet, Separation
+from .model.fleet import Fleet, Separation, delayed_states
 from .model.status import Status
 
-__all__ = ["FleetResult", "plan_fleet", "DELAYS_S", "VEHICLE_TERMS"]
+__all__ = ["FleetResult", "plan_fleet", "DELAYS_S", "VEHICLE_TERMS", "ConflictTable"]
 
 # A pair that no delay clears is planned again (at most `replans` times) from its seed +
 # this times the attempt.
@@ -91,17 +91,6 @@ class FleetResult:
         save_fleet_result(self, out_dir, force=force)
 
 
-def _delayed(states: np.ndarray, k: int) -> Optional[np.ndarray]:
-    """The states shifted k steps later (the start held for k steps), or None when the
-    vehicle does not stand still over its last k steps (the shift would cut its motion)."""
-    if k == 0:
-        return states
-    tail = states[-(k + 1):]
-    if not np.array_equal(tail, np.broadcast_to(tail[-1], tail.shape)):
-        return None
-    return np.concatenate([np.repeat(states[:1], k, axis=0), states[:-k]])
-
-
 def _pair_objective(world, sc, uav, ugv, lateral_limits: bool) -> dict:
     return bridge.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)[1]
 
@@ -141,7 +130,7 @@ def _sibling(world, fleet, pair, first: PlanResult, fixed: dict, k: int, lateral
             tried += 1
             if not np.array_equal(ugv, first.ugv):
                 return None, "the tracker's UGV differs on this UAV's route"
-            uav_k = _delayed(uav, k)
+            uav_k = delayed_states(uav, k)
             if (uav_k is None or verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
                     or _conflicts(world, fleet, fixed, {pair.uav: uav_k})):
                 continue
@@ -154,18 +143,61 @@ def _sibling(world, fleet, pair, first: PlanResult, fixed: dict, k: int, lateral
     return best[0], best[1]
 
 
-def _least_delay(world, fleet: Fleet, fixed: dict, new: dict):
-    """(conflict steps, delay steps) of the least delay in DELAYS_S that clears the `new`
-    vehicles' conflicts with the `fixed` ones, or of the delay that leaves the fewest."""
-    best = (_conflicts(world, fleet, fixed, new), 0)
+class ConflictTable:
+    """Conflicting steps (as _conflicts counts them) between two groups' plans at given
+    delays, each combination computed once: a count over the new vehicles is the sum of
+    its counts against each fixed group (every check is between two vehicles), so the
+    priority orders, delays and replans of the coordination look them up. A plan is any
+    object with `uav` and `ugv` states (kept alive here, as its id is the key)."""
+
+    def __init__(self, world, fleet: Fleet):
+        sep = fleet.separation
+        self.world = world
+        self.fleet = fleet.with_(separation=Separation(sep.uav_m + SEPARATION_MARGIN_M,
+                                                       sep.ugv_m + SEPARATION_MARGIN_M))
+        self._counts: Dict[tuple, int] = {}
+        self._plans: Dict[int, object] = {}
+
+    def _states(self, g, res, k) -> dict:
+        self._plans[id(res)] = res
+        return {g.uav: delayed_states(res.uav, k), g.ugv: delayed_states(res.ugv, k)}
+
+    def own(self, g, res, k: int) -> int:
+        """The group's own links (between its UAV and UGV, if the fleet lists one)."""
+        key = (id(res), k)
+        if key not in self._counts:
+            self._counts[key] = sum(v.count for v in verify_between(
+                self.world, self.fleet, self._states(g, res, k), max_listed=1))
+        return self._counts[key]
+
+    def between(self, g, res, k: int, h, res_h, k_h) -> int:
+        """Steps at which group g (plan res, delay k) conflicts with group h."""
+        key = (id(res), k, id(res_h), k_h) if id(res) < id(res_h) else (id(res_h), k_h, id(res), k)
+        if key not in self._counts:
+            new, fixed = self._states(g, res, k), self._states(h, res_h, k_h)
+            self._counts[key] = sum(
+                v.count for v in verify_between(self.world, self.fleet, dict(fixed, **new),
+                                                max_listed=1, involving=new)
+                if set(v.vehicles) & set(fixed))
+        return self._counts[key]
+
+    def count(self, g, res, k: int, placed) -> int:
+        """Group g's conflicting steps with the `placed` ones [(group, plan, delay), ...]."""
+        return self.own(g, res, k) + sum(self.between(g, res, k, h, r, kh) for h, r, kh in placed)
+
+
+def _least_delay(table: ConflictTable, fleet: Fleet, placed, g, res):
+    """(conflict steps, delay steps) of the least delay in DELAYS_S that clears group g's
+    plan `res` of its conflicts with the `placed` groups [(group, plan, delay), ...], or
+    of the delay that leaves the fewest."""
+    best = (table.count(g, res, 0, placed), 0)
     for d in DELAYS_S:
         if best[0] == 0:
             break
         k = int(round(d / fleet.dt))
-        moved = {n: _delayed(s, k) for n, s in new.items()} if k < fleet.N else {}
-        if not moved or any(s is None for s in moved.values()):
+        if k >= fleet.N or delayed_states(res.uav, k) is None or delayed_states(res.ugv, k) is None:
             break           # the plan has no slack for this delay (nor a longer one)
-        c = _conflicts(world, fleet, fixed, moved)
+        c = table.count(g, res, k, placed)
         if c < best[0]:
             best = (c, k)
     return best
@@ -177,42 +209,53 @@ def _placed(groups, planned, delays, skip=None) -> dict:
     for g in groups:
         if g.ugv != skip:
             res, k = planned[g.ugv], delays[g.ugv]
-            out[g.uav], out[g.ugv] = _delayed(res.uav, k), _delayed(res.ugv, k)
+            out[g.uav], out[g.ugv] = delayed_states(res.uav, k), delayed_states(res.ugv, k)
     return out
 
 
-def _in_order(world, fleet, order, planned):
+def _others(groups, planned, delays, skip):
+    return [(h, planned[h.ugv], delays[h.ugv]) for h in groups if h.ugv != skip]
+
+
+def _in_order(world, fleet, order, planned, table: Optional[ConflictTable] = None):
     """Prioritised delays: each group, in `order`, takes the least delay that clears its
-    conflicts with the groups before it. (total conflicting steps, delays)."""
-    placed, delays, total = {}, {}, 0
+    conflicts with the groups before it. (total conflicting steps, delays, each group's
+    conflicting steps with the groups before it)."""
+    table = table or ConflictTable(world, fleet)
+    placed, delays, blame, total = [], {}, {}, 0
     for g in order:
         res = planned[g.ugv]
-        c, k = _least_delay(world, fleet, placed, {g.uav: res.uav, g.ugv: res.ugv})
-        delays[g.ugv], total = k, total + c
-        placed[g.uav], placed[g.ugv] = _delayed(res.uav, k), _delayed(res.ugv, k)
-    return total, delays
+        c, k = _least_delay(table, fleet, placed, g, res)
+        delays[g.ugv], blame[g.ugv], total = k, c, total + c
+        placed.append((g, res, k))
+    return total, delays, blame
 
 
-def _coordinate(world, fleet, groups, planned, delays) -> dict:
+def _coordinate(world, fleet, groups, planned, delays, table: Optional[ConflictTable] = None,
+                blame: Optional[dict] = None) -> dict:
     """Delays by priority: the file order first, then (up to MAX_ORDERS_GROUPS groups)
     every other order, until one leaves no conflict (a convoy whose file order puts the
     last vehicle first needs the front one to go first); the order with the fewest
-    conflicting steps, then the least waiting, is kept. Updates `delays`; returns each
-    group's conflicting steps with the others."""
+    conflicting steps, then the least waiting, is kept. Updates `delays` (and `blame`:
+    each group's conflicting steps with the groups before it in the kept order); returns
+    each group's conflicting steps with the others."""
+    table = table or ConflictTable(world, fleet)
     orders = (itertools.permutations(groups) if len(groups) <= MAX_ORDERS_GROUPS
               else (groups, groups[::-1]))
     best = None
     for order in orders:
-        total, d = _in_order(world, fleet, order, planned)
+        total, d, b = _in_order(world, fleet, order, planned, table)
         key = (total, sum(d.values()))
         if best is None or key < best[0]:
-            best = (key, d)
+            best = (key, d, b)
         if total == 0:
             break
     delays.update(best[1])
-    return {g.ugv: _conflicts(world, fleet, _placed(groups, planned, delays, skip=g.ugv),
-                              {g.uav: _delayed(planned[g.ugv].uav, delays[g.ugv]),
-                               g.ugv: _delayed(planned[g.ugv].ugv, delays[g.ugv])})
+    if blame is not None:
+        blame.clear()
+        blame.update(best[2])
+    return {g.ugv: table.count(g, planned[g.ugv], delays[g.ugv],
+                               _others(groups, planned, delays, g.ugv))
             for g in groups}
 
 
@@ -242,8 +285,7 @@ def _layered(world, fleet: Fleet, pair):
 
 
 def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optional[int] = None,
-               lateral_limits: bool = True, smooth: bool = True, replans: int = 2,
-               cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
+               lateral_limits: bool = True, smooth: bool = True, replans: int = 2, cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
     """Plan every vehicle of `fleet` on `world` (default: the built-in world): the first
     pair of the k-th UGV by `agplan.plan(pair_scenario, world, planner, seed=seed + k,
     ...)`, then delays by priority, siblings, as the module says; a pair that no delay
@@ -295,20 +337,28 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
     for g in groups:
         planned[g.ugv], chosen[g.ugv] = plan_group(g, 0), 0
     delays = {g.ugv: 0 for g in groups}
-    conflicts = _coordinate(world, fleet, groups, planned, delays)
+    t_coord = time.perf_counter()
+    table, blame = ConflictTable(world, fleet), {}
+    conflicts = _coordinate(world, fleet, groups, planned, delays, table, blame)
+    coordination_s = time.perf_counter() - t_coord
     for attempt in range(1, replans + 1):
         # A plan that no delay clears is planned again from another seed: its lateral
         # offsets and speeds differ, and two pairs that must pass each other may then.
-        bad = [g for g in groups if conflicts[g.ugv] > 0]
+        # Only the groups the kept order could not clear are: in a conflict of two, the
+        # later one (the earlier one's plan stays where the later one's delays found it).
+        bad = [g for g in groups if blame.get(g.ugv, 0) > 0]
         if not bad or token.requested:
             break
         for g in bad:
             res = plan_group(g, attempt)
-            others = _placed(groups, planned, delays, skip=g.ugv)
-            c, k = _least_delay(world, fleet, others, {g.uav: res.uav, g.ugv: res.ugv})
+            t_coord = time.perf_counter()
+            c, k = _least_delay(table, fleet, _others(groups, planned, delays, g.ugv), g, res)
             if c < conflicts[g.ugv]:
                 planned[g.ugv], chosen[g.ugv], delays[g.ugv] = res, attempt, k
-        conflicts = _coordinate(world, fleet, groups, planned, delays)
+            coordination_s += time.perf_counter() - t_coord
+        t_coord = time.perf_counter()
+        conflicts = _coordinate(world, fleet, groups, planned, delays, table, blame)
+        coordination_s += time.perf_counter() - t_coord
     states = _placed(groups, planned, delays)
     results = [planned[g.ugv] for g in groups]
     statuses = [Status.of(r.status) for r in results]
@@ -321,7 +371,7 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
             uav, note = _sibling(world, fleet, pair, res, _without(states, pair.uav), k,
                                  lateral_limits)
             if uav is None:     # stands in, and the verifier says what it breaks
-                uav = _delayed(res.uav, k)
+                uav = delayed_states(res.uav, k)
                 note = f"sibling failed ({note}): the first UAV's track stands in"
             states[pair.uav] = uav
             objectives[key] = _pair_objective(world, judged[pair.uav], uav, states[pair.ugv],
@@ -364,7 +414,10 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
                        fleet_metrics=whole,
                        runtime_s={"total": time.perf_counter() - t0,
                                   "pairs": [float(r.runtime_s["total"]) for r in results],
-                                  "plans": len(results_tried)},
+                                  "plans": len(results_tried),
+                                  "planning": sum(float(r.runtime_s["total"])
+                                                  for r in results_tried),
+                                  "coordination": coordination_s,},
                        coordination=coordination, pairs=results, world_source=world_source,
                        settings=dict(results[0].settings if results else {},
                                      lateral_limits=lateral_limits, smooth=smooth,

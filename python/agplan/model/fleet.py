@@ -19,7 +19,7 @@ from .scenario import Limits, Scenario, Weights
 
 __all__ = ["Vehicle", "Fleet", "Separation", "EscortPair", "KINDS", "UAV_LIMIT_FIELDS",
            "UGV_LIMIT_FIELDS", "UAV_KEYS", "UGV_KEYS", "strip_kind", "vehicle_positions",
-           "closest_approach"]
+           "closest_approach", "delayed_states"]
 
 KINDS = ("uav", "ugv")
 
@@ -281,6 +281,17 @@ def vehicle_positions(world, kind: str, states) -> np.ndarray:
         return s[:, :3].copy()
     z = np.asarray(world.height(s[:, 0], s[:, 1]), dtype=float).reshape(-1)
     return np.column_stack([s[:, 0], s[:, 1], z])
+
+
+def delayed_states(states, k: int):
+    """The states shifted k steps later (the start held for k steps), or None when the
+    vehicle does not stand still over its last k steps (the shift would cut its motion)."""
+    if k == 0:
+        return states
+    tail = states[-(k + 1):]
+    if not np.array_equal(tail, np.broadcast_to(tail[-1], tail.shape)):
+        return None
+    return np.concatenate([np.repeat(states[:1], k, axis=0), states[:-k]])
 
 
 def closest_approach(A, B):
