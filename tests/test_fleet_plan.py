@@ -70,7 +70,7 @@ def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
     when they pass, whatever the delay or the seed; the verifier says so by name."""
     from agplan.model.fleet import Separation
     fleet = load_fleet(EXAMPLES / "head_on.yaml")[0].with_(separation=Separation(ugv_m=25.0))
-    res = plan_fleet(fleet, world, seed=1, replans=2, **SMALL)
+    res = plan_fleet(fleet, world, seed=1, replans=2, refine=False, **SMALL)
     # Only the later pair of the kept order is planned again (the other's plan is what
     # its delays were searched against), once per attempt.
     assert res.runtime_s["plans"] == 4 and sorted(c["plans"] for c in res.coordination) == [1, 3]
@@ -79,6 +79,27 @@ def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
     assert sep and sep[0].vehicles == ("north", "south")
     assert sep[0].message.startswith("north/south: ugv_separation")
     assert res.coordination[1]["conflict_steps"] > 0
+
+
+def test_a_pass_that_delays_cannot_clear_is_refined_jointly(world):
+    """Head-on with 14 m between the UGVs on a road 20 m wide: the pairs must take lanes.
+    The coordination (delays, a replan) leaves a conflict; the joint refinement of both
+    pairs' knots (planners.fleet_refine) clears it, and the verifier agrees."""
+    from agplan.model.fleet import Separation
+    fleet = load_fleet(EXAMPLES / "head_on.yaml")[0].with_(separation=Separation(ugv_m=14.0))
+    res = plan_fleet(fleet, world, seed=1, replans=1, **SMALL)
+    ref = res.settings["refinement"]
+    assert ref["start_metres"] > 0 and ref["accepted"] and ref["metres"] == 0.0
+    assert res.feasible and verify_fleet(world, fleet, res.states) == []
+    assert res.fleet_metrics["min_ugv_separation_m"] >= 14.0
+    assert all(c["how"].endswith("refined jointly with the other pairs") for c in res.coordination)
+    # The refined pairs are the tracker's rollouts of the knots they carry.
+    from agplan.planners.guided import resolve_headings
+    from agplan.planners.swarm import rollout_knots, tracker_config
+    for p, pr in zip(fleet.pairs(), res.pairs):
+        uav, ugv = rollout_knots(world, resolve_headings(world, p.scenario),
+                                 tracker_config(pr.settings), np.asarray(pr.extra["knots"]))
+        assert np.array_equal(uav, pr.uav) and np.array_equal(ugv, pr.ugv)
 
 
 def test_priority_order_lets_the_front_pair_go_first(world):

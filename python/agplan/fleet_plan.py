@@ -285,12 +285,15 @@ def _layered(world, fleet: Fleet, pair):
 
 
 def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optional[int] = None,
-               lateral_limits: bool = True, smooth: bool = True, replans: int = 2, cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
+               lateral_limits: bool = True, smooth: bool = True, replans: int = 2,
+               refine: bool = True, cancel: Optional[interrupts.CancelToken] = None, **plan_kw) -> FleetResult:
     """Plan every vehicle of `fleet` on `world` (default: the built-in world): the first
     pair of the k-th UGV by `agplan.plan(pair_scenario, world, planner, seed=seed + k,
     ...)`, then delays by priority, siblings, as the module says; a pair that no delay
     clears is planned again from another seed, at most `replans` times, and its plan with
-    the fewest conflicting steps kept; then the fleet verifier's verdict. `plan_kw` go to
+    the fewest conflicting steps kept; when conflicts remain (and `refine`), the pairs'
+    tracker knots are refined jointly (planners.fleet_refine); then the fleet verifier's
+    verdict. `plan_kw` go to
     every plan() (particles, iterations, options, polish, ...). Raises ValueError on bad
     input (naming the vehicle)."""
     t0 = time.perf_counter()
@@ -359,6 +362,12 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
         t_coord = time.perf_counter()
         conflicts = _coordinate(world, fleet, groups, planned, delays, table, blame)
         coordination_s += time.perf_counter() - t_coord
+    refined = None
+    if refine and any(c > 0 for c in conflicts.values()) and not token.requested:
+        t_ref = time.perf_counter()
+        refined = _refine(world, fleet, groups, planned, delays, judged, seed,
+                          lateral_limits, token)
+        refined["runtime_s"] = time.perf_counter() - t_ref
     states = _placed(groups, planned, delays)
     results = [planned[g.ugv] for g in groups]
     statuses = [Status.of(r.status) for r in results]
@@ -390,6 +399,8 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
                             if len(fleet.escorts_of(pair.ugv)) > 1 else ""))
             if a:
                 entry["replanned_seed"] = seed + index[pair.ugv] + REPLAN_SEED * a
+            if refined is not None and refined.get("accepted"):
+                entry["how"] += "; knots refined jointly with the other pairs"
         coordination.append(entry)
     for entry in coordination:
         mine = {entry["uav"], entry["ugv"]}
@@ -417,10 +428,12 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
                                   "plans": len(results_tried),
                                   "planning": sum(float(r.runtime_s["total"])
                                                   for r in results_tried),
-                                  "coordination": coordination_s,},
+                                  "coordination": coordination_s,
+                                  **({"refinement": refined["runtime_s"]} if refined else {})},
                        coordination=coordination, pairs=results, world_source=world_source,
                        settings=dict(results[0].settings if results else {},
                                      lateral_limits=lateral_limits, smooth=smooth,
+                                     **({"refinement": refined} if refined else {}),
                                      seeds=[seed + k for k in range(len(results))]),
                        world=world)
 
@@ -481,6 +494,43 @@ def _plan_joint_nlp(fleet: Fleet, world, *, seed, lateral_limits, smooth, replan
                     settings=settings,
                     message=f"IPOPT on the joint NLP: fleet F {warm.objective['F']:.6g} -> "
                             f"{out['F']:.6g} ({out['returned']}).")
+
+
+def _refine(world, fleet, groups, planned, delays, judged, seed, lateral_limits, token) -> dict:
+    """The joint refinement of every pair's knots at their delays (planners.fleet_refine),
+    seeded from the coordinated plan. It replaces the pairs' plans (by the knots'
+    rollouts, unsmoothed) when it leaves fewer metres of conflict. What it did, for
+    settings["refinement"]."""
+    from dataclasses import replace as _replace
+    from .check.verify import verify
+    from .planners import fleet_refine
+    from .planners.swarm import rollout_knots, tracker_config
+    if any(len(fleet.escorts_of(g.ugv)) > 1 for g in groups):
+        return {"accepted": False, "reason": "a UGV with several UAVs (not yet refined)"}
+    if any(planned[g.ugv].extra.get("knots") is None for g in groups):
+        return {"accepted": False, "reason": "a pair has no tracker knots"}
+    trackers = [tracker_config(planned[g.ugv].settings) for g in groups]
+    scs = [judged[g.uav] for g in groups]
+    cost = fleet_refine.FleetKnots(world, fleet, groups, scs, trackers,
+                                   [delays[g.ugv] for g in groups])
+    out = fleet_refine.refine_knots(cost, [planned[g.ugv].extra["knots"] for g in groups],
+                                    seed=seed, cancelled=lambda: token.requested)
+    doc = {k: out[k] for k in ("cost", "F", "metres", "start_cost", "start_F",
+                               "start_metres", "evaluations")}
+    doc.update(particles=fleet_refine.PARTICLES, iterations=fleet_refine.ITERATIONS)
+    if not out["metres"] < out["start_metres"]:
+        return dict(doc, accepted=False, reason="no fewer metres of conflict")
+    for g, sc, t, kn in zip(groups, scs, trackers, out["knots"]):
+        res = planned[g.ugv]
+        uav, ugv = rollout_knots(world, sc, t, kn)
+        controls, objective = bridge.evaluate_states(world, sc, uav, ugv,
+                                                     lateral_limits=lateral_limits)
+        vio = verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
+        planned[g.ugv] = _replace(
+            res, uav=uav, ugv=ugv, controls=np.asarray(controls, float), objective=objective,
+            feasible=not vio, violations=vio, extra=dict(res.extra, knots=kn.tolist()),
+            smoothing=dict(res.smoothing, returned="raw", outcome="refined_jointly"))
+    return dict(doc, accepted=True, reason="fewer metres of conflict")
 
 
 def _without(d: dict, key: str) -> dict:

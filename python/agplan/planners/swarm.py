@@ -123,11 +123,13 @@ def tracker_config(settings: dict) -> "_core.TrackerConfig":
     return cfg
 
 
-def rollout_knots(world, scenario, tracker: "_core.TrackerConfig", knots):
+def rollout_knots(world, scenario, tracker: "_core.TrackerConfig", knots, route=None):
     """(UAV states (N+1, 7), UGV states (N+1, 5)): the tracker's rollout of `knots` (K, 5)
-    along the scenario's route, without margins (the exact model)."""
-    out = _core.simulate_tracker(core_world(world), core_scenario(scenario),
-                                 route_for(world, scenario)[1], tracker,
+    along the scenario's route (`route`: its core copy, route_for(world, scenario)[1],
+    for a caller that alternates between scenarios), without margins (the exact model)."""
+    if route is None:
+        route = route_for(world, scenario)[1]
+    out = _core.simulate_tracker(core_world(world), core_scenario(scenario), route, tracker,
                                  np.ascontiguousarray(knots, dtype=float), _core.Margins.zero())
     return np.asarray(out["uav"]), np.asarray(out["ugv"])
 
