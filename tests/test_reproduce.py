@@ -500,3 +500,97 @@ def test_untested_opposite_direction_is_said_as_such():
     v = _direction_verdict("F", -10.0, +4.0, None, "one seed")
     assert v.startswith("Opposite direction, untested (one seed)"), v
     assert _direction_verdict("F", -10.0, 0.01, None).startswith("No measurable change")
+
+
+# ---------------------------------------------------------------- the page from made-up rows
+
+def _every_part_rows():
+    """Rows for every part of the report, three seeds: Experiments 1-4, the four variants
+    of AIWPSO, PSO and APSO (with histories), raw plans, the seven weight groups, final
+    swarms that trade energy against length, RRT* and an IPOPT plan."""
+    from agplan.reproduce.jobs import VARIANTS
+    e = np.linspace(1.0, 2.0, 12)
+    swarm = {"F_UAV_E": list(1000 * e), "F_UGV_E": list(500 * e),
+             "F_UAV_D": list(3000 / e), "F_UGV_D": list(2000 / e)}
+    rows = [_row("ipopt", None, seed=0, F=800.0)]
+    for s in (1, 2, 3):
+        rows += [_row(experiment=x, seed=s, F=1000.0 + 10 * x + s) for x in (2, 3, 4)]
+        rows += [_row("rrtstar", None, seed=s, F=1500.0 + s, F_UGV_D=900.0 + s)]
+        for v in VARIANTS:
+            hist = [2000.0 + s, 1500.0, 1000.0 + s]
+            rows += [_row(variant=v, seed=s, F=900.0 + s, history=hist, swarm_terms=swarm,
+                          heading_change_ugv_rad=9.0 + 0.01 * s),
+                     _row(variant=v, seed=s, smooth=False, heading_change_ugv_rad=10.0 + s),
+                     _row("pso", v, seed=s, F=1100.0 + s, history=[h * 1.2 for h in hist]),
+                     _row("apso", v, seed=s, F=1200.0 + s, goal_deviation_ugv_m=19.0 + s)]
+            if v in VARIANTS[:2]:
+                rows += [_row(variant=v, seed=s, group=g, F_UAV_E=1000.0 * g, F_UGV_E=500.0 * g,
+                              F_UGV_D=1000.0 / g, F_UAV_D=2000.0 / g)
+                         for g in (1, 2, 3, 5, 6, 7)]
+    return rows
+
+
+def test_the_report_holds_every_part_in_order_and_only_the_parts_selected(tmp_path):
+    from agplan.reproduce import SELECTIONS
+    from agplan.reproduce.summary import build_report
+    rows = _every_part_rows()
+    out = tmp_path / "all"
+    build_report(rows, out, seeds=[1, 2, 3], budget=TINY, selection=list(SELECTIONS),
+                 quick=False, wall_s=12.0, figures=False,
+                 failed=[("e1_bad", "ValueError: encoding 'bogus'\ntraceback")],
+                 skipped={"nlp": "no CasADi"})
+    report = (out / "report.md").read_text()
+    assert re.findall(r"^## (.*)$", report, re.M) == ["Not in this report", "Summary", "Tables"]
+    assert "Wall time 12 s." in report and "parts: exp1, exp2" in report
+    assert "- job `e1_bad` failed: ValueError: encoding 'bogus'" in report and "traceback" not in report
+    assert "- planner `nlp` skipped: no CasADi" in report
+    tables = ["summary", "planners", "table6", "table4", "sensitivity_factors", "pareto", "exp5",
+              "exp6", "exp7", "rrtstar"]
+    assert re.findall(r"^CSV: \[(\w+)\.csv\]", report, re.M) == tables
+    with open(out / "summary.csv") as fh:
+        claims = list(csv.DictReader(fh))
+    # Per experiment two claims, then Table 4's two, Fig. 9's, PSO's three, PCHIP's two,
+    # APSO's six, RRT*'s three and the ceiling.
+    assert [c["section"] for c in claims] == (
+        ["5.2", "5.2"] + ["5.2 (Table 6)", "5.2"] * 3 + ["5.2 (Table 4)"] * 2 + ["5.2 (Fig. 9)"]
+        + ["5.3"] * 3 + ["5.4"] * 2 + ["5.5"] * 9 + ["-"])
+    assert all(c["verdict"] for c in claims)
+    for k, c in enumerate(claims, 1):
+        assert f"\n{k}. {c['verdict']}\n" in report, k
+    verdict = {c["claim"]: c["verdict"] for c in claims}
+    assert verdict["The final swarm trades total energy against total length "
+                   "(an inverse relation)"].startswith("Supported"), verdict
+    assert verdict["AIWPSO plans a feasible cooperative trajectory for Experiment 3 that "
+                   "reaches the goal"].startswith("Supported: every seed feasible")
+    # Three seeds a side: no rank test gets below p = 0.1.
+    v = verdict["AIWPSO's F is below standard PSO's"]
+    assert v.startswith("Same direction but not significant") and "3 seeds each" in v, v
+    with open(out / "runs.csv") as fh:
+        assert len(list(csv.reader(fh))) == len(rows) + 1
+    # Experiment 1 alone: its tables and claims, none of the other parts'.
+    one = tmp_path / "exp1"
+    build_report(rows, one, seeds=[1, 2, 3], budget=TINY, selection=["exp1"], quick=True,
+                 figures=False)
+    report = (one / "report.md").read_text()
+    assert re.findall(r"^## (.*)$", report, re.M) == ["Summary", "Tables"]
+    assert re.findall(r"^CSV: \[(\w+)\.csv\]", report, re.M) == ["summary", "planners", "table6"]
+    with open(one / "summary.csv") as fh:
+        sections = {c["section"] for c in csv.DictReader(fh)}
+    # The IPOPT row is there, so the ceiling claim is too: --quick says it is wiring only.
+    assert sections == {"5.2", "5.2 (Table 6)", "-"}
+    assert not (one / "exp5.csv").exists()
+
+
+def test_the_comparison_figures_are_drawn_from_the_rows_alone(tmp_path):
+    from agplan.reproduce import summary as s
+    R = s.Runs(_every_part_rows())
+    for draw in (s._fig_pareto, s._fig_convergence, s._fig_sensitivity, s._fig_table6,
+                 s._fig_baselines):
+        path = draw(R, tmp_path / f"{draw.__name__}.png")
+        assert path == tmp_path / f"{draw.__name__}.png", draw.__name__
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", draw.__name__
+    # Without final swarms, histories or compared planners those figures are left out.
+    bare = s.Runs([_row(seed=1)])
+    for draw in (s._fig_pareto, s._fig_convergence, s._fig_baselines):
+        assert draw(bare, tmp_path / "none.png") is None, draw.__name__
+    assert not (tmp_path / "none.png").exists()
