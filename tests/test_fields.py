@@ -1,12 +1,13 @@
 """The one scheme for what users type (agplan.model.fields): kinds, bounds, unknown keys,
 and the places that go through it naming the key as the user wrote it."""
 import math
+import re
 
 import numpy as np
 import pytest
 
 import agplan
-from agplan.model.fields import Problems, checked, unknown_keys
+from agplan.model.fields import Problems, checked, one_of, unknown_keys
 
 
 @pytest.mark.parametrize("value, kind, want", [
@@ -83,3 +84,51 @@ def test_reproduce_arguments_go_through_the_scheme(tmp_path, kw, message):
     from agplan.reproduce import reproduce
     with pytest.raises(ValueError, match=message):
         reproduce(tmp_path / "out", quick=True, **kw)
+
+
+@pytest.mark.parametrize("kw, text", [
+    ({"above": 0}, " > 0"), ({"maximum": 1}, " <= 1"), ({"above": 0, "maximum": 1}, " in (0, 1]"),
+    ({"minimum": 0, "maximum": 1}, " in [0, 1]"), ({"above": 0, "below": 1}, " in (0, 1)")])
+def test_open_and_closed_bounds_are_said_as_they_are_checked(kw, text):
+    lo = kw.get("minimum", kw.get("above"))
+    hi = kw.get("maximum", kw.get("below"))
+    for v in (lo, hi):
+        if v is None:
+            continue
+        inside = ("minimum" in kw and v == lo) or ("maximum" in kw and v == hi)
+        if inside:
+            assert checked("key", v, "number", **kw) == v
+        else:
+            with pytest.raises(ValueError, match=f"^key must be a number{re.escape(text)}, got {v}$"):
+                checked("key", v, "number", **kw)
+    assert checked("key", 0.5, "number", **kw) == 0.5
+
+
+def test_one_of_names_the_key_the_choices_and_the_value():
+    assert one_of("init", "guided", ("guided", "random")) == "guided"
+    for bad in ("Guided", None, ["guided"]):
+        with pytest.raises(ValueError, match=r"^init must be one of guided, random, got "):
+            one_of("init", bad, ("guided", "random"))
+
+
+@pytest.mark.parametrize("kw, message", [
+    (dict(init="uniform"), "init must be one of guided, random, got 'uniform'"),
+    (dict(guided_fraction=0), r"guided_fraction must be a number in \(0, 1\], got 0"),
+    (dict(guided_fraction="half"), r"guided_fraction must be a number in \(0, 1\], got 'half'"),
+    (dict(polish=1), "polish must be true or false, got 1"),
+    (dict(polish_time_limit_s=0), "polish_time_limit_s must be a number > 0, got 0"),
+    (dict(polish_time_limit_s=math.inf), "polish_time_limit_s must be finite, got inf")])
+def test_plan_settings_of_the_seeding_and_the_polish_go_through_the_scheme(world, kw, message):
+    with pytest.raises(ValueError, match=message):
+        agplan.plan(agplan.experiment(1), world, progress=False, **kw)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--seeds", "two"], "--seeds must be an integer >= 1, got 'two'"),
+    (["--workers", "0"], "--workers must be an integer >= 1, got 0"),
+    (["--only", "exp1,bogus"], "--only must be one of exp1, .*, got 'bogus'"),
+    (["--only", ","], "--only must name at least one part, got none")])
+def test_reproduce_flags_go_through_the_scheme(tmp_path, capsys, argv, message):
+    from agplan.cli import main
+    assert main(["reproduce", "--out", str(tmp_path / "r"), *argv]) == 2
+    assert re.search(message, capsys.readouterr().err)

@@ -41,7 +41,7 @@ def test_jobs_are_unique_stable_and_named_from_their_configuration():
         assert any(x.experiment == 1 and x.planner == "aiwpso" and x.swarm_terms for x in js), part
     sens = jobs_for(["sensitivity"], [1], Budget())
     assert {x.group for x in sens} == set(range(1, 8))
-    with pytest.raises(ValueError, match="--only bogus"):
+    with pytest.raises(ValueError, match="--only must be one of exp1, .*, got 'bogus'"):
         jobs_for(["bogus"], [1], Budget())
 
 

@@ -2,7 +2,6 @@
 re-simulates its best controls in double precision and lets the verifier judge them."""
 from __future__ import annotations
 
-import math
 import secrets
 import time
 from dataclasses import asdict, dataclass, field
@@ -12,6 +11,7 @@ import numpy as np
 
 from . import planners
 from .model import bridge
+from .model.fields import checked, one_of
 from .model.validation import validate_problem, validate_settings
 from .model.scenario import Margins, Scenario
 from .model.status import Status
@@ -112,18 +112,13 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
     t_start = time.perf_counter()
     smooth_params = smooth_params or SmoothParams()
     smooth_params.validate()
-    if init not in INITS:
-        raise ValueError(f"init must be one of {', '.join(INITS)}, got {init!r}")
-    if not (0.0 < guided_fraction <= 1.0):
-        raise ValueError(f"guided_fraction must be in (0, 1], got {guided_fraction!r}")
+    one_of("init", init, INITS)
+    checked("guided_fraction", guided_fraction, "number", above=0, maximum=1)
     run = planners.get(planner)
     validate_settings(particles, iterations, seed, threads, time_limit_s)
-    if not isinstance(polish, bool):
-        raise ValueError(f"polish must be True or False, got {polish!r}")
-    if polish_time_limit_s is not None and (
-            isinstance(polish_time_limit_s, bool) or not isinstance(polish_time_limit_s, (int, float))
-            or not (math.isfinite(polish_time_limit_s) and polish_time_limit_s > 0)):
-        raise ValueError(f"polish_time_limit_s must be finite and > 0, got {polish_time_limit_s!r}")
+    polish = checked("polish", polish, "bool")
+    checked("polish_time_limit_s", polish_time_limit_s, "number", above=0, finite=True,
+            optional=True)
     if polish and not planners.has_nlp():
         raise ValueError("polish needs the extra 'nlp': pip install 'agplan[nlp]'")
     if world is None:

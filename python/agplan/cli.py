@@ -295,13 +295,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _positive_int(flag: str, text: str) -> int:
+    from .model.fields import checked
     try:
-        v = int(text)
+        value = int(text)
     except (TypeError, ValueError):
-        v = None
-    if v is None or v < 1:
-        raise ValueError(f"{flag} must be an integer >= 1, got {text!r}")
-    return v
+        value = text     # refused as not an integer, in the scheme's words
+    return checked(flag, value, "integer", minimum=1)
 
 
 def _cmd_reproduce(args) -> int:
@@ -312,11 +311,7 @@ def _cmd_reproduce(args) -> int:
     workers = _positive_int("--workers", args.workers)
     only = None
     if args.only is not None:
-        only = [s.strip() for s in args.only.split(",") if s.strip()]
-        unknown = [s for s in only if s not in rp.SELECTIONS]
-        if unknown or not only:
-            raise ValueError(f"--only {args.only!r}: unknown part(s) {', '.join(unknown) or '(none given)'}; "
-                             f"choose from {', '.join(rp.SELECTIONS)}")
+        only = rp.check_parts([s.strip() for s in args.only.split(",") if s.strip()])
     rp.check_out(args.out)
 
     class _Handler(logging.Handler):

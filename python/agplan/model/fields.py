@@ -18,7 +18,7 @@ from typing import Iterable
 
 import numpy as np
 
-__all__ = ["KINDS", "unknown_keys", "checked", "Problems"]
+__all__ = ["KINDS", "unknown_keys", "checked", "one_of", "Problems"]
 
 # What a value of each kind is, as the messages say it.
 KINDS = {"number": "a number", "integer": "an integer", "bool": "true or false",
@@ -83,18 +83,31 @@ def _bound(x) -> str:
     return f"{x:g}"
 
 
-def checked(name: str, value, kind: str, *, minimum=None, below=None, finite: bool = False,
-            optional: bool = False, note: str = ""):
+def _bounds_text(minimum, above, below, maximum) -> str:
+    lo = (f"[{_bound(minimum)}" if minimum is not None else
+          f"({_bound(above)}" if above is not None else "")
+    hi = (f"{_bound(below)})" if below is not None else
+          f"{_bound(maximum)}]" if maximum is not None else "")
+    if lo and hi:
+        return f" in {lo}, {hi}"
+    if lo:
+        return f" >= {_bound(minimum)}" if minimum is not None else f" > {_bound(above)}"
+    if hi:
+        return f" < {_bound(below)}" if below is not None else f" <= {_bound(maximum)}"
+    return ""
+
+
+def checked(name: str, value, kind: str, *, minimum=None, above=None, below=None, maximum=None,
+            finite: bool = False, optional: bool = False, note: str = ""):
     """`value` if it is of `kind` (one of KINDS) and within the bounds, else ValueError
-    naming `name`: `minimum` (inclusive) and `below` (exclusive) bound a number or an
-    integer, `finite` refuses inf and nan, `optional` lets None through, and `note` is
-    added to the message (e.g. "(0 = all cores)"). A number comes back as a float, an
-    integer as an int, a truth value as a bool."""
+    naming `name`: `minimum` and `above` bound a number or an integer from below
+    (inclusive, exclusive), `below` and `maximum` from above (exclusive, inclusive),
+    `finite` refuses inf and nan, `optional` lets None through, and `note` is added to
+    the message (e.g. "(0 = all cores)"). A number comes back as a float, an integer as
+    an int, a truth value as a bool."""
     if value is None and optional:
         return None
-    bounds = (f" >= {_bound(minimum)}" if minimum is not None and below is None else
-              f" in [{_bound(minimum)}, {_bound(below)})" if minimum is not None else
-              f" < {_bound(below)}" if below is not None else "")
+    bounds = _bounds_text(minimum, above, below, maximum)
     what = KINDS.get(kind, kind) + bounds + (f" {note}" if note else "")
     if not _is_kind(value, kind):
         raise ValueError(f"{name} must be {what}, got {value!r}")
@@ -104,6 +117,17 @@ def checked(name: str, value, kind: str, *, minimum=None, below=None, finite: bo
         return value
     if finite and not math.isfinite(value):
         raise ValueError(f"{name} must be finite, got {value!r}")
-    if (minimum is not None and not value >= minimum) or (below is not None and not value < below):
+    if ((minimum is not None and not value >= minimum) or (above is not None and not value > above)
+            or (below is not None and not value < below)
+            or (maximum is not None and not value <= maximum)):
         raise ValueError(f"{name} must be {what}, got {value!r}")
     return int(value) if kind == "integer" else float(value)
+
+
+def one_of(name: str, value, choices: Iterable):
+    """`value` if it is one of `choices` (words: a planner, an initialisation, a part of
+    the report), else ValueError naming `name`, the choices and the value."""
+    choices = tuple(choices)
+    if not (isinstance(value, str) and value in choices):
+        raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+    return value

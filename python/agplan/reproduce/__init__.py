@@ -17,12 +17,12 @@ from typing import Callable, Optional, Sequence
 
 from ..model.fields import checked
 from .execute import Interrupted, pending, run_dask, run_local
-from .jobs import SELECTIONS, Budget, Job, clean_stale, jobs_for, run_job
+from .jobs import SELECTIONS, Budget, Job, check_parts, clean_stale, jobs_for, run_job
 from .summary import build_report, load_rows
 from .stats import parse_seeds
 
 __all__ = ["reproduce", "check_out", "Budget", "Job", "SELECTIONS", "Interrupted", "JobsFailed",
-           "jobs_for", "run_job", "parse_seeds"]
+           "check_parts", "jobs_for", "run_job", "parse_seeds"]
 
 log = logging.getLogger("agplan.reproduce")
 

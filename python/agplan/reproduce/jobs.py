@@ -17,7 +17,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
-__all__ = ["Job", "Budget", "SELECTIONS", "DEFAULT_SELECTION", "jobs_for", "run_job",
+from ..model.fields import one_of
+
+__all__ = ["Job", "Budget", "SELECTIONS", "DEFAULT_SELECTION", "check_parts", "jobs_for", "run_job",
            "PSO_FAMILY", "VARIANTS"]
 
 PSO_FAMILY = ("aiwpso", "pso", "apso")
@@ -116,12 +118,16 @@ def _swarm_jobs(exp, planner, seeds, budget, variants=VARIANTS, group=DEFAULT_GR
             for enc, init in variants for s in seeds]
 
 
+def check_parts(parts: Sequence[str]) -> List[str]:
+    """The parts of the report named (--only): at least one, each one of SELECTIONS."""
+    if not parts:
+        raise ValueError("--only must name at least one part, got none")
+    return [one_of("--only", p, SELECTIONS) for p in parts]
+
+
 def jobs_for(selection: Sequence[str], seeds: Sequence[int], budget: Budget) -> List[Job]:
     """Every job the selected parts of the report need, each once, in a stable order."""
-    unknown = [s for s in selection if s not in SELECTIONS]
-    if unknown:
-        raise ValueError(f"--only {','.join(unknown)}: unknown; choose from {','.join(SELECTIONS)}")
-    sel = set(selection)
+    sel = set(check_parts(selection))
     jobs: List[Job] = []
     # Experiment 1's AIWPSO runs also record their final swarm: the Pareto front is theirs.
     exp1 = _swarm_jobs(1, "aiwpso", seeds, budget, swarm_terms=True)
