@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, List, Optional
+from typing import Callable, List, Optional, Sequence
 
 import numpy as np
 
@@ -43,7 +43,7 @@ CONSTRAINTS = (
     "uav_pitch", "uav_pitch_rate", "uav_yaw_rate", "uav_bank",
     "ugv_steer", "ugv_steer_rate", "ugv_curvature", "ugv_lateral_acceleration",
     "uav_consistency", "ugv_consistency", "ugv_heading_consistency", "uav_roll_consistency",
-    "band", "uav_clearance", "ugv_clearance", "nofly", "link",
+    "band", "uav_clearance", "ugv_clearance", "nofly", "road_block", "link",
     "uav_goal", "ugv_goal",
 )
 
@@ -198,7 +198,8 @@ class _Excess:
 
     # Which margin tightens the lower and the upper bound of a code.
     _TIGHTEN = {"band": ("band", "band"), "uav_clearance": ("clearance", None),
-                "ugv_clearance": ("clearance", None), "nofly": ("nofly", None),
+                "ugv_clearance": ("clearance", None), "road_block": ("clearance", None),
+                "nofly": ("nofly", None),
                 "link": (None, "link"), "ugv_lateral_acceleration": (None, "lat"),
                 "uav_bank": ("bank", "bank")}
     # A goal miss is charged by the terminal terms (Eq. 9, 14), not the penalty.
@@ -236,7 +237,8 @@ class _Excess:
 def verify(world, scenario: Scenario, uav, ugv, *, tol: float = _TOL.bound,
            goal_tolerance_m: float = _TOL.goal, substep_m: float = _TOL.substep,
            consistency_tol_m: Optional[float] = _TOL.consistency, lateral_limits: bool = True,
-           start_tolerance_m: float = _TOL.start, max_listed: int = MAX_PER_CODE) -> List[Violation]:
+           start_tolerance_m: float = _TOL.start, max_listed: int = MAX_PER_CODE,
+           events: Sequence = (), t0: float = 0.0) -> List[Violation]:
     """Check the state sequences uav (N+1, 7) = x, y, z, v, roll, pitch, yaw and
     ugv (N+1, 5) = x, y, v, heading, steer against every constraint of the scenario.
 
@@ -245,11 +247,18 @@ def verify(world, scenario: Scenario, uav, ugv, *, tol: float = _TOL.bound,
     is relaxed by `tol`. `consistency_tol_m=None` skips the dynamic-consistency check
     (diagnostics only: plan() and `agplan verify` always run it); `lateral_limits=False` skips bank angle and lateral
     acceleration (the paper's exact setting).
+
+    `events` (agplan.model.events.Event) are zones that become known during the mission,
+    each checked from its time on, the states' times being t0 + k dt: a `nofly` zone as
+    the world's (code nofly), a `block` against the UGV (code road_block: its exact
+    distance to the polygon at least the UGV clearance, ugv_clearance_m). Delays are not
+    constraints and are passed over.
     """
     rep = _Report(tol, max_listed)
     _check(rep, world, scenario, uav, ugv, goal_tolerance_m=goal_tolerance_m,
            substep_m=substep_m, consistency_tol_m=consistency_tol_m,
-           lateral_limits=lateral_limits, start_tolerance_m=start_tolerance_m)
+           lateral_limits=lateral_limits, start_tolerance_m=start_tolerance_m,
+           events=events, t0=t0)
     return rep.items
 
 
@@ -276,7 +285,7 @@ def excess(world, scenario: Scenario, uav, ugv, *, margins: Optional[Margins] = 
 
 
 def _check(rep, world, scenario: Scenario, uav, ugv, *, goal_tolerance_m, substep_m,
-           consistency_tol_m, lateral_limits, start_tolerance_m):
+           consistency_tol_m, lateral_limits, start_tolerance_m, events=(), t0=0.0):
     """Every check of verify(), handed to `rep` (a _Report or an _Excess)."""
     tol = rep.tol
     lim, dt = scenario.limits, float(scenario.dt)
@@ -432,6 +441,8 @@ def _check(rep, world, scenario: Scenario, uav, ugv, *, goal_tolerance_m, subste
         rep.add("nofly", "UAV signed distance to the no-fly zones (negative inside)", " m",
                 sseg_nf, sd, lo=0.0, fracs=sfrac_nf)
 
+    _check_events(rep, scenario, uav, events, t0, sseg, sfrac, su, sg)
+
     # Goals at the last state.
     dgu = float(np.linalg.norm(uav[-1, :3] - np.asarray(scenario.goal_uav, float)[:3]))
     dgg = float(np.linalg.norm(ugv[-1, :2] - np.asarray(scenario.goal_ugv, float)[:2]))
@@ -440,6 +451,36 @@ def _check(rep, world, scenario: Scenario, uav, ugv, *, goal_tolerance_m, subste
             rep.single(code, N, d, goal_tolerance_m,
                        f"{who} ends {d:.6g} m from its goal at step {N}, more than the "
                        f"tolerance {goal_tolerance_m:.6g} m")
+
+
+def _check_events(rep, scenario: Scenario, uav, events, t0, sseg, sfrac, su, sg):
+    """The zones of `events` from their times on (see verify()), at the samples of the
+    geometric checks (segment sseg, fraction sfrac: time t0 + (sseg + sfrac) dt) and, for a
+    no-fly zone, where the UAV's segments cross its edges."""
+    dt = float(scenario.dt)
+    when = t0 + (sseg + sfrac) * dt
+    for j, ev in enumerate(events):
+        if ev.kind not in ("nofly", "block"):
+            continue
+        poly = [np.asarray(ev.polygon, dtype=float)]
+        bound = when >= ev.t - 1e-9
+        if not bound.any():
+            continue
+        where = f"the {ev.describe()} (event {j})"
+        if ev.kind == "block":
+            rep.add("road_block", f"UGV distance to {where}", " m", sseg[bound],
+                    signed_distance(sg[bound, :2], poly), lo=scenario.limits.ugv_clearance_m,
+                    fracs=sfrac[bound])
+            continue
+        steps, fracs, sd = sseg[bound], sfrac[bound], signed_distance(su[bound, :2], poly)
+        cseg, cpts, cfrac = chord_points(uav[:-1, :2], uav[1:, :2], poly)
+        if len(cseg):
+            late = t0 + (cseg + cfrac) * dt >= ev.t - 1e-9
+            steps = np.concatenate([steps, cseg[late]])
+            fracs = np.concatenate([fracs, cfrac[late]])
+            sd = np.concatenate([sd, signed_distance(cpts[late], poly)])
+        rep.add("nofly", f"UAV signed distance to {where} (negative inside)", " m", steps, sd,
+                lo=0.0, fracs=fracs)
 
 
 def _json_float(x):
