@@ -27,13 +27,15 @@ __getattr__ = _lazy_attributes(__name__, {
     ".check": ("Violation", "metrics", "verify"),
     ".check.fleet_verify": ("FleetViolation", "verify_fleet"),
     ".fleet_plan": ("FleetResult", "plan_fleet"),
+    ".mission": ("SimulationResult", "replan", "simulate"),
+    ".model.events": ("Event",),
     ".model": ("EXPERIMENTS", "WEIGHT_GROUPS", "Limits", "Margins", "Scenario", "Weights",
                "experiment"),
     ".model.fleet": ("Fleet", "Separation", "Vehicle"),
     ".model.status": ("Status",),
     ".planners.smoothing": ("SmoothParams", "SmoothResult", "smooth"),
     ".world": ("World", "paper_world"),
-}, submodules=("_core", "api", "check", "cli", "fleet_plan", "interrupts", "io", "model", "planners",
+}, submodules=("_core", "api", "check", "cli", "fleet_plan", "interrupts", "io", "mission", "model", "planners",
                "report", "reproduce", "world"))
 
 __all__ = [
@@ -41,6 +43,7 @@ __all__ = [
     "SmoothResult", "Status", "Violation", "Weights", "World", "experiment", "kernel_isa", "metrics", "paper_world",
     "plan", "smooth", "verify",
     "Fleet", "FleetResult", "FleetViolation", "Separation", "Vehicle", "plan_fleet", "verify_fleet",
+    "Event", "SimulationResult", "replan", "simulate",
 ]
 
 

@@ -228,6 +228,32 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--verbose", action="store_true",
                     help="print each phase (world, seeding, optimising, smoothing, ...) as it starts")
 
+    si = sub.add_parser("simulate", help="plan, then execute the plan step by step and replan "
+                        "at each event of an events file; write DIR/result.json (the executed "
+                        "trajectory), trajectory.csv and plans/K",
+                        epilog="Exit codes: 0 the executed trajectory is feasible, 3 it is not or "
+                               "a replan had to stop the vehicles safely (status no_solution), "
+                               "2 bad input, 130 interrupted.")
+    swhere = si.add_mutually_exclusive_group()
+    swhere.add_argument("--scenario", type=Path, default=None, metavar="FILE.yaml",
+                        help="a scenario file (a pair's)")
+    swhere.add_argument("--experiment", type=int, choices=[1, 2, 3, 4],
+                        help="the paper's Experiment N (default 1)")
+    si.add_argument("--events", type=Path, required=True, metavar="EVENTS.yaml",
+                    help="what becomes known when: nofly, block and delay events")
+    si.add_argument("--out", type=Path, required=True, metavar="DIR")
+    si.add_argument("--replan-budget", type=float, default=None, metavar="S",
+                    help="wall seconds for each replan (default 0.2)")
+    si.add_argument("--replan-particles", type=int, default=None, metavar="N",
+                    help="the swarm of a replan (default 40)")
+    si.add_argument("--particles", type=int, default=None, help="the first plan's swarm")
+    si.add_argument("--iterations", type=int, default=None, help="the first plan's iterations")
+    si.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")
+    si.add_argument("--no-plots", "--no-figures", dest="no_plots", action="store_true",
+                    help="write no figures")
+    si.add_argument("--force", action="store_true", help="replace an earlier result in --out")
+    si.add_argument("--quiet", action="store_true")
+
     ve = sub.add_parser("verify", help="re-verify DIR/trajectory.csv from its states")
     ve.add_argument("dir", type=Path)
     ve.add_argument("--world", type=Path, default=None,
@@ -623,7 +649,8 @@ def _cmd_verify(args) -> int:
     if not isinstance(lateral, bool):
         raise ValueError(f"{args.dir}/result.json: settings.lateral_limits must be true or "
                          f"false, got {lateral!r}")
-    violations = verify(world, sc, uav, ugv, lateral_limits=lateral)
+    events, t0 = _saved_events(args.dir, doc)
+    violations = verify(world, sc, uav, ugv, lateral_limits=lateral, events=events, t0=t0)
     if violations:
         print(f"{args.dir}: INFEASIBLE, {len(violations)} violation(s)")
         for v in violations:
@@ -631,6 +658,92 @@ def _cmd_verify(args) -> int:
         return EXIT_INFEASIBLE
     print(f"{args.dir}: feasible ({uav.shape[0] - 1} steps checked, with the segments between them)")
     return EXIT_FEASIBLE
+
+
+def _saved_events(run_dir, doc: dict):
+    """(events, t0) a simulate run's result.json records (none, 0 for any other run)."""
+    from .model.events import Event
+    items, t0 = doc.get("events", []), doc.get("t0_s", 0.0)
+    try:
+        if isinstance(t0, bool) or not isinstance(t0, (int, float)):
+            raise TypeError(f"t0_s must be a number, got {t0!r}")
+        return [Event.from_dict(d) for d in items], float(t0)
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        what = f"missing key {e}" if isinstance(e, KeyError) else str(e)
+        raise ValueError(f"{run_dir}/result.json: the events cannot be read ({what})") from None
+
+
+def _cmd_simulate(args, token) -> int:
+    """`agplan simulate`: plan, execute step by step, replan at each event; the exit code
+    of the executed trajectory's verdict (3 also for a safe stop)."""
+    from .io.events_file import load_events
+    from .io.fleet_file import is_fleet_file
+    from .io.results import result_dir, write_simulation_files
+    from .model.fields import checked
+    from .model.scenario import experiment
+    from .model.status import Status
+    from .mission import DEFAULT_BUDGET_S, REPLAN_PARTICLES, simulate
+    budget = checked("--replan-budget", DEFAULT_BUDGET_S if args.replan_budget is None
+                     else args.replan_budget, "number", minimum=1e-3, finite=True)
+    swarm = checked("--replan-particles", REPLAN_PARTICLES if args.replan_particles is None
+                    else args.replan_particles, "integer", minimum=2)
+    solver, seed = {}, args.seed
+    if args.scenario is not None:
+        from .io.scenario_file import load_scenario
+        if is_fleet_file(args.scenario):
+            raise ValueError(f"--scenario {args.scenario}: a fleet; agplan simulate runs a "
+                             f"single pair so far")
+        sc, world, solver, file_seed = load_scenario(args.scenario)
+        seed = file_seed if seed is None else seed
+    else:
+        sc, world = experiment(args.experiment or 1), None
+    if world is None:
+        world = _builtin_world()
+    events = load_events(args.events, world, sc.N * sc.dt)
+    from . import planners
+    run = {"particles": args.particles or solver.get("particles", planners.PSO_DEFAULTS.particles),
+           "iterations": args.iterations or solver.get("iterations", planners.PSO_DEFAULTS.iterations)}
+    for key in ("init", "threads", "time_limit_s"):
+        if key in solver:
+            run[key] = solver[key]
+    options = dict(solver.get("options") or {})
+    if "encoding" in solver:
+        options["encoding"] = solver["encoding"]
+    with result_dir(args.out, args.force, "--out") as tmp:
+        sim = simulate(sc, world, events, budget_s=budget, replan_particles=swarm, cancel=token,
+                       planner=solver.get("planner", "aiwpso"), seed=seed, options=options,
+                       smooth=solver.get("smooth", True),
+                       lateral_limits=solver.get("lateral_limits", True),
+                       progress=None if not args.quiet else False, **run)
+        write_simulation_files(sim, tmp)
+    note = "" if args.no_plots else _draw_simulation(Path(args.out), world)
+    if note:
+        print(f"agplan: {note}", file=sys.stderr)
+    if not args.quiet:
+        ex = sim.executed
+        print(f"agplan simulate -> {args.out}")
+        print(f"  status / feasible  {ex.status} / {ex.feasible}: {ex.message}")
+        for k, e in enumerate(sim.replans):
+            ev = e["event"]
+            print(f"  replan {k + 1} at t = {e['t_replan']:g} s ({ev['kind']}): {e['status']}, "
+                  f"feasible {e['feasible']}, wall {e['wall_s']:.3f} s of {e['budget_s']:g} s, "
+                  f"F {e['F_before']:.6g} -> {e['F_after']:.6g}")
+        for v in ex.violations[:SUMMARY_VIOLATIONS]:
+            print(f"  violation: {v.message}")
+    if sim.status is Status.interrupted or token.requested:
+        return EXIT_INTERRUPTED
+    return EXIT_FEASIBLE if sim.feasible and sim.status is not Status.no_solution else EXIT_INFEASIBLE
+
+
+def _draw_simulation(run_dir, world) -> str:
+    """The figures of a simulated run (the plans before and after each event); like every
+    figure, one that fails must not cost the result."""
+    try:
+        from .report.plots import plot_simulation
+        plot_simulation(run_dir, world=world)
+    except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
+        return f"warning: figures not drawn ({type(e).__name__}: {e})"
+    return ""
 
 
 def _is_fleet_dir(path) -> bool:
@@ -869,6 +982,11 @@ def main(argv=None) -> int:
             token = interrupts.CancelToken(on_phase=_phase_printer() if args.verbose else None)
             with interrupts.on_signals(token, (signal.SIGINT, signal.SIGTERM)):
                 return _cmd_plan(args, token, t_origin=t_origin)
+        if args.command == "simulate":
+            from . import interrupts
+            token = interrupts.CancelToken()
+            with interrupts.on_signals(token, (signal.SIGINT, signal.SIGTERM)):
+                return _cmd_simulate(args, token)
         if args.command == "verify":
             return _cmd_verify(args)
         if args.command == "plot":

@@ -22,7 +22,8 @@ __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
            "write_result_files", "update_runtime", "folder_id", "json_ready", "load_document",
            "is_result_file", "kept_entries", "RESULT_FILES", "VIEW_FILE", "VEHICLES_DIR",
-           "FIGURES", "FLEET_FIGURES", "FIGURE_FORMATS"]
+           "FIGURES", "FLEET_FIGURES", "FIGURE_FORMATS", "SIMULATION_FIGURES", "PLANS_DIR", "save_simulation",
+           "write_simulation_files"]
 
 STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
                  "ugv_x", "ugv_y", "ugv_v", "ugv_heading", "ugv_steer"]
@@ -125,17 +126,21 @@ VEHICLES_DIR = "vehicles"
 # page (report.page writes VIEW_FILE). Every other entry of the folder (exports, the
 # user's notes) is kept.
 VIEW_FILE = "view.html"
-RESULT_FILES = (RESULT_FILE, "trajectory.csv", VEHICLES_DIR, "scene.html", VIEW_FILE)
+# A simulated mission's plans (agplan simulate): PLANS_DIR/K, each an ordinary result.
+PLANS_DIR = "plans"
+RESULT_FILES = (RESULT_FILE, "trajectory.csv", VEHICLES_DIR, PLANS_DIR, "scene.html", VIEW_FILE)
 FIGURES = ("terrain3d", "topview", "speed", "acceleration", "distance", "convergence")
 FLEET_FIGURES = ("topview", "speed", "separation")
 FIGURE_FORMATS = ("png", "pdf", "svg")
+# A simulated mission's figure (report.plots.plot_simulation): the plans round each event.
+SIMULATION_FIGURES = ("replans",)
 
 
 def is_result_file(name: str) -> bool:
     """Whether `name` in a result folder is one of agplan's own files (see RESULT_FILES)."""
     stem, _, ext = name.rpartition(".")
-    return name in RESULT_FILES or ((stem in FIGURES or stem in FLEET_FIGURES)
-                                    and ext in FIGURE_FORMATS)
+    return name in RESULT_FILES or ((stem in FIGURES or stem in FLEET_FIGURES
+                                     or stem in SIMULATION_FIGURES) and ext in FIGURE_FORMATS)
 
 
 def kept_entries(out_dir) -> list:
@@ -383,6 +388,24 @@ def save_result(res, out_dir, *, force: bool = False) -> None:
     """Write DIR/result.json and DIR/trajectory.csv atomically (see result_dir)."""
     with result_dir(out_dir, force) as tmp:
         write_result_files(res, tmp)
+
+
+def write_simulation_files(sim, out: Path) -> None:
+    """A simulated mission (agplan.simulate.SimulationResult) into the existing folder
+    `out`: the executed trajectory as result.json and trajectory.csv, each plan made
+    (the first, then one per event) as an ordinary result in PLANS_DIR/K."""
+    out = Path(out)
+    write_result_files(sim.executed, out)
+    for k, p in enumerate(sim.plans):
+        d = out / PLANS_DIR / str(k)
+        d.mkdir(parents=True)
+        write_result_files(p, d)
+
+
+def save_simulation(sim, out_dir, *, force: bool = False) -> None:
+    """Write a simulated mission into out_dir atomically (see result_dir)."""
+    with result_dir(out_dir, force) as tmp:
+        write_simulation_files(sim, tmp)
 
 
 def folder_id(path) -> tuple:

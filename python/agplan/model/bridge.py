@@ -40,7 +40,10 @@ def core_world(world) -> "_core.World":
                      np.ascontiguousarray(world.drivable, dtype=bool), float(world.cell_size),
                      (float(world.origin[0]), float(world.origin[1])),
                      [np.asarray(p, dtype=float) for p in world.nofly])
-    _WORLD_CACHE.clear()  # one world at a time is the common case; keep memory bounded
+    # A few worlds at a time (a replan's world with its events beside the base world);
+    # the oldest goes first, which keeps memory bounded.
+    while len(_WORLD_CACHE) >= 3:
+        _WORLD_CACHE.pop(next(iter(_WORLD_CACHE)))
     _WORLD_CACHE[key] = (world, cw)
     return cw
 

@@ -1,6 +1,6 @@
 """What becomes known while a mission runs (issue 20): a new no-fly zone, a road block, a
 vehicle held up. Plain data: the events file reader (io/events_file.py) makes them, the
-simulation loop (agplan.simulate) acts on them, the verifier (check/timed.py) holds each
+simulation loop (agplan.mission) acts on them, the verifier (check/verify.py) holds each
 constraint from its time on.
 
 - `nofly`: a polygon closed to the UAV from `t` on;

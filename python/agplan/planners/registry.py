@@ -36,6 +36,11 @@ class PlanContext:
     margins: Margins
     progress: Optional[bool]      # None: a bar when stderr is a terminal
     options: dict = field(default_factory=dict)  # planner-specific keyword options
+    # A replan's warm start (agplan.simulate): particles to start the swarm with (knots
+    # (K, 5) in the tracker encoding, controls (N, 5) in the per-step one), and the route
+    # from the current state (planners.route.Route) in place of the scenario's own.
+    initial: list = field(default_factory=list)
+    route: object = None
 
     @property
     def time_limit(self) -> float:

@@ -11,6 +11,7 @@ from ..model.bridge import core_limits, core_margins, core_scenario, core_value,
 from ..model.status import Status
 from .. import interrupts
 from .registry import PlanContext, RawPlan, apply_options, register
+from .route import core_route
 from .runner import run_interruptible
 
 __all__ = ["guided_seeds", "jittered_seeds", "swarm_config", "swarm_options", "tracker_seeds",
@@ -184,7 +185,8 @@ def _swarm(adaptive: bool):
         interrupts.phase("seeding")
         if tracker:
             try:
-                route = route_for(ctx.world, ctx.scenario)[1]
+                route = (route_for(ctx.world, ctx.scenario)[1] if ctx.route is None
+                         else core_route(ctx.route))
             except ValueError as e:
                 return RawPlan(status=Status.no_solution, message=f"no route for the tracker: {e}")
             if ctx.init == "guided":
@@ -194,6 +196,9 @@ def _swarm(adaptive: bool):
                 initial = guided_seeds(ctx, ctx.particles)
             except ValueError as e:  # e.g. the goal is cut off: search anyway, say so
                 note = f"guided seeds unavailable ({e}); uniform initialisation only. "
+        if ctx.initial:   # a warm start first, then the usual seeds up to the swarm's size
+            initial = [np.asarray(p, dtype=float) for p in ctx.initial] + list(initial)
+            initial = initial[:ctx.particles]
         solver = _core.SwarmPlanner(cfg)
         interrupts.phase("optimising")
         out = run_interruptible(

@@ -12,6 +12,9 @@
                     settings say what: RRT*'s path length in metres) where it has one
 * ``view.html``     with ``html=True``: the interactive page of `agplan view` (page.py)
 
+`plot_simulation(DIR)` draws a simulated mission's ``replans`` figure: a top view per event
+with the plan before it, the plan after it, the path flown so far and the event itself.
+
 `plot_comparison(DIRS, LABELS, OUT)` overlays several runs on one top view (ablation and
 baseline figures). Colours are fixed across figures: UAV red, UGV blue.
 """
@@ -34,7 +37,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch, Polygon  # noqa: E402
 from scipy import ndimage  # noqa: E402
 
-__all__ = ["plot_run", "plot_comparison", "UAV_COLOR", "UGV_COLOR", "NOFLY_COLOR",
+__all__ = ["plot_run", "plot_comparison", "plot_simulation", "UAV_COLOR", "UGV_COLOR", "NOFLY_COLOR",
            "FIGURES", "downsample", "terrain_cmap"]
 
 UAV_COLOR = "#d62728"      # red
@@ -695,4 +698,69 @@ def plot_fleet(run_dir, formats: Sequence[str] = ("png",), world=None) -> List[P
             ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0, fontsize=8)
         fig.tight_layout()
         written += _save(fig, run_dir / "separation", formats, tight=True)
+    return written
+
+
+_EVENT_COLORS = {"nofly": NOFLY_COLOR, "block": "#e6194b"}
+
+
+def plot_simulation(run_dir, formats: Sequence[str] = ("png",), world=None) -> List[Path]:
+    """The figure `replans` of a simulated mission (agplan simulate): one top view per
+    event, zoomed on where the pair was, with the plan before the event (thin, dashed),
+    the plan after it (thick), the path flown until the replan (grey) and the event (a
+    new no-fly zone orange, a road block red, a delay a ring where the pair waited)."""
+    if isinstance(formats, str):
+        formats = (formats,)
+    run = _Run(run_dir, world=world)
+    replans = run.doc.get("replans") or []
+    if not replans:
+        return []
+    plans = [_Run(run.dir / "plans" / str(k), world=run.world) for k in range(len(replans) + 1)]
+    cols = min(3, len(replans))
+    rows = int(math.ceil(len(replans) / cols))
+    dt = float(run.sc.get("dt", 0.2))
+    with plt.rc_context(_RC):
+        fig, axes = plt.subplots(rows, cols, figsize=(5.6 * cols, 5.4 * rows), squeeze=False)
+        for j, entry in enumerate(replans):
+            ax = axes[j // cols][j % cols]
+            _draw_topview_background(ax, run.world)
+            k = int(round(float(entry.get("t_replan", entry["t"])) / dt))
+            before, after = plans[j], plans[j + 1]
+            t0 = float(before.doc.get("t0_s", 0.0))
+            ahead = slice(max(0, k - int(round(t0 / dt))), None)
+            ax.plot(run.ugv[:k + 1, 0], run.ugv[:k + 1, 1], color="0.55", lw=3.0, zorder=3,
+                    label="flown (UGV)")
+            for r, ls, lw, tag in ((before, (0, (3, 2)), 1.4, "before"), (after, "-", 2.6, "after")):
+                part = ahead if r is before else slice(None)
+                ax.plot(r.ugv[part, 0], r.ugv[part, 1], color=UGV_COLOR, ls=ls, lw=lw, zorder=4,
+                        label=f"UGV {tag}")
+                ax.plot(r.uav[part, 0], r.uav[part, 1], color=UAV_COLOR, ls=ls, lw=lw * 0.8,
+                        zorder=5, label=f"UAV {tag}")
+            ev = entry["event"]
+            here = run.ugv[k, :2]
+            if ev["kind"] in _EVENT_COLORS:
+                poly = np.asarray(ev["polygon"], float)
+                c = _EVENT_COLORS[ev["kind"]]
+                ax.add_patch(Polygon(poly, closed=True, facecolor=c, alpha=0.55, edgecolor="black",
+                                     linewidth=1.8, hatch="//", zorder=6,
+                                     label="new no-fly zone" if ev["kind"] == "nofly" else "road block"))
+                focus = np.vstack([poly, here[None]])
+            else:
+                ax.plot(here[0], here[1], "o", ms=16, mfc="none", mec="#a05eff", mew=2.5,
+                        zorder=7, label=f"delay {ev.get('s', 0):g} s")
+                focus = here[None]
+            ax.plot(here[0], here[1], "X", ms=11, mfc="white", mec="black", zorder=8,
+                    label="replan")
+            lo, hi = focus.min(axis=0) - 150.0, focus.max(axis=0) + 150.0
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
+            stop = " (safe stop)" if entry.get("safe_stop") else ""
+            ax.set_title(f"{j + 1}: {ev['kind']} at t = {float(entry['t']):g} s: "
+                         f"{entry['status']}{stop}, F {_fmt_f(entry['F_before'] or math.nan)} -> "
+                         f"{_fmt_f(entry['F_after'] or math.nan)}", fontsize=9.5)
+            ax.legend(loc="upper left", fontsize=7.5, framealpha=0.9)
+        for j in range(len(replans), rows * cols):
+            axes[j // cols][j % cols].axis("off")
+        fig.suptitle("Plans before and after each event")
+        written = _save(fig, run.dir / "replans", formats, tight=True)
     return written
