@@ -230,8 +230,7 @@ def _paths_from_state(world, new_zones, sc: Scenario, uav_plan, ugv_plan):
                 Q = uav_reference_path(_Zones(world, new_zones), Q, z_mid)[0]
             except ValueError:
                 return tail, None
-            from .world.polygons import signed_distance
-            if float(np.min(signed_distance(Q, world.nofly))) < 0.0:
+            if float(np.min(world.nofly_sdf(Q[:, 0], Q[:, 1]))) < -world.cell_size:
                 return tail, None        # the detour meets another zone: find one round all
         return tail, Q
     # The road graph from the first point along the path whose cell it takes as a start
@@ -299,7 +298,7 @@ def _step_of(result: PlanResult, t: float) -> int:
 def replan(result: PlanResult, t: float, events: Sequence = (), budget_s: float = DEFAULT_BUDGET_S,
            *, world=None, seed: Optional[int] = None, particles: int = REPLAN_PARTICLES,
            iterations: int = REPLAN_ITERATIONS, margins: Optional[Margins] = None,
-           cancel: Optional[interrupts.CancelToken] = None) -> PlanResult:
+           cancel: Optional[interrupts.CancelToken] = None, warm: bool = True) -> PlanResult:
     """The plan from the state of `result` at mission time t (the first step at or after
     it) to the end of its horizon, for the world with the events known by t (those of
     `result` and of `events` with their t <= t), within about `budget_s` seconds of wall
@@ -307,10 +306,15 @@ def replan(result: PlanResult, t: float, events: Sequence = (), budget_s: float 
 
     The result is an ordinary PlanResult: its status is the swarm's (timeout when the budget
     cut it), or no_solution for a safe stop; `extra` holds `t0_s`, the events known and
-    `replan` (`wall_s`, `verify_s`, `budget_s`, `F_before`, `F_after`, `safe_stop`)."""
+    `replan` (`wall_s`, `verify_s`, `budget_s`, `F_before`, `F_after`, `safe_stop`).
+
+    `budget_s=None` sets no deadline (the swarm runs its iterations) and `warm=False`
+    starts the swarm without the current plan's knots: a cold plan from the same state
+    and world, on the same route, the benchmarks' reference."""
     t_world = time.perf_counter()
-    if not (isinstance(budget_s, (int, float)) and not isinstance(budget_s, bool)
-            and math.isfinite(budget_s) and budget_s > 0):
+    if budget_s is not None and not (isinstance(budget_s, (int, float))
+                                     and not isinstance(budget_s, bool)
+                                     and math.isfinite(budget_s) and budget_s > 0):
         raise ValueError(f"budget_s must be a finite number of seconds > 0, got {budget_s!r}")
     base = world if world is not None else result.world
     if base is None:
@@ -347,31 +351,11 @@ def replan(result: PlanResult, t: float, events: Sequence = (), budget_s: float 
     else:
         try:
             raw, ctx = _search(result, k, w, new_zones, sc_rest, uav_plan, ugv_plan, budget_s,
-                               t_start, seed, particles, iterations, margins, token)
+                               t_start, seed, particles, iterations, margins, token, warm)
         except ValueError as e:
             reason = str(e)
-    controls, status, message = None, Status.no_solution, ""
-    if raw is not None and raw.controls is not None:
-        controls = np.vstack([hold, np.asarray(raw.controls, float)])
-        _, _, _, obj = bridge.exact_rollout(w, sc_k, controls)
-        goal_miss = obj["punish_uav"] + obj["punish_ugv"] > 1.0 * sc0.terminal_weight
-        if obj["punish_constraints"] > 0 or goal_miss:
-            reason = (f"the replanned plan {'breaks a constraint' if obj['punish_constraints'] > 0 else 'misses the goal'}"
-                      f" (core penalty {obj['punish_constraints']:.3g}, F {obj['F']:.6g})")
-        else:
-            status, message = Status.of(raw.status), raw.message
+    controls, status, message = _chosen(w, sc_k, hold, raw, reason, uav_plan, ugv_plan)
     safe_stop = status is Status.no_solution
-    if safe_stop:
-        # Stand still before whatever stopped the plan; the horizon is held to its end.
-        stop = hold_controls(sc_k, uav_plan, ugv_plan, sc_k.N)
-        cand = controls
-        controls = stop
-        if cand is not None:
-            _, _, _, obj_stop = bridge.exact_rollout(w, sc_k, stop)
-            _, _, _, obj_cand = bridge.exact_rollout(w, sc_k, cand)
-            if obj_stop["punish_constraints"] > 0 and obj_cand["punish_constraints"] <= obj_stop["punish_constraints"]:
-                controls = cand    # the stop is no safer: keep the plan found
-        message = f"safe stop: {reason}"
     wall = time.perf_counter() - t_start
     # The current plan's remainder in the world as known now: F before.
     _, before = bridge.evaluate_states(w, sc_k, uav_plan, ugv_plan)
@@ -392,10 +376,33 @@ def replan(result: PlanResult, t: float, events: Sequence = (), budget_s: float 
     res.world = base
     res.extra.update(t0_s=t_now, events=[e.to_dict() for e in known], replan={
         "wall_s": wall, "world_s": world_s, "verify_s": time.perf_counter() - t_start - wall,
-        "budget_s": float(budget_s),
+        "budget_s": None if budget_s is None else float(budget_s),
         "F_before": float(before["F"]), "F_after": float(res.objective["F"]),
         "safe_stop": bool(safe_stop), "hold_steps": int(n_hold)})
     return res
+
+
+def _chosen(w, sc_k, hold, raw, reason, uav_plan, ugv_plan):
+    """(controls from the start of sc_k, status, message): the hold then the plan found,
+    where the core judges it feasible and on its goals; else the safe stop (the hold to
+    the end of the horizon), status no_solution with the reason, unless the stop is no
+    safer than the plan found."""
+    cand = None
+    if raw is not None and raw.controls is not None:
+        cand = np.vstack([hold, np.asarray(raw.controls, float)])
+        obj = bridge.exact_rollout(w, sc_k, cand)[3]
+        miss = obj["punish_uav"] + obj["punish_ugv"] > sc_k.terminal_weight   # over 1 m
+        if obj["punish_constraints"] <= 0 and not miss:
+            return cand, Status.of(raw.status), raw.message
+        reason = (f"the replanned plan {'breaks a constraint' if obj['punish_constraints'] > 0 else 'misses the goal'}"
+                  f" (core penalty {obj['punish_constraints']:.3g}, F {obj['F']:.6g})")
+    # Stand still before whatever stopped the plan; the horizon is held to its end.
+    stop = hold_controls(sc_k, uav_plan, ugv_plan, sc_k.N)
+    if cand is not None:
+        p_stop = bridge.exact_rollout(w, sc_k, stop)[3]["punish_constraints"]
+        if p_stop > 0 and bridge.exact_rollout(w, sc_k, cand)[3]["punish_constraints"] <= p_stop:
+            return cand, Status.no_solution, f"safe stop impossible, the plan kept: {reason}"
+    return stop, Status.no_solution, f"safe stop: {reason}"
 
 
 def _context(w, sc, particles, iterations, seed, time_limit_s, margins, **kw):
@@ -406,7 +413,7 @@ def _context(w, sc, particles, iterations, seed, time_limit_s, margins, **kw):
 
 
 def _search(result, k, w, new_zones, sc, uav_plan, ugv_plan, budget_s, t_start, seed,
-            particles, iterations, margins, token):
+            particles, iterations, margins, token, warm=True):
     """(raw plan, context) of the swarm from the start of `sc` on `w`, warm-started and
     stopped at the budget's deadline. ValueError when there is no road or the start is
     not a valid one on this world (the caller stops safely)."""
@@ -417,11 +424,12 @@ def _search(result, k, w, new_zones, sc, uav_plan, ugv_plan, budget_s, t_start, 
     road, corridor = _paths_from_state(w, new_zones, sc, uav_plan, ugv_plan)
     route = build_route_from_path(w, sc, road, uav_path=corridor)
     tracker = tracker_config(result.settings)
-    initial = _shifted_knots(result, k, tracker)
-    left = budget_s - (time.perf_counter() - t_start)
+    initial = _shifted_knots(result, k, tracker) if warm else []
+    # The swarm stops at the deadline, with a little left for the exact rollout after it.
+    limit = None if budget_s is None else max(0.01, budget_s - (time.perf_counter() - t_start) - 0.01)
     ctx = _context(w, sc, particles, iterations,
                    result.seed + k + 1 if seed is None else seed,
-                   max(0.02, 0.9 * left), margins, initial=initial, route=route)
+                   limit, margins, initial=initial, route=route)
     run = planners.get("aiwpso")
     with interrupts.active(token):
         return run(ctx), ctx
