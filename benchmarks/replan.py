@@ -67,18 +67,20 @@ def run(exp, budget, seed, cold_particles, cold_iterations, world):
 
 def table(rows, budget) -> str:
     lines = ["| experiment | replans | wall median (s) | wall max (s) | median / budget | "
-             "wall / cold plan | F / cold F median (max) | feasible | world update median (s) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "wall / cold plan | F / cold F median (max), feasible ones | feasible | "
+             "safe stops | world update median (s) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     groups = sorted({r["experiment"] for r in rows})
     for g in groups + ["all"]:
         rs = [r for r in rows if g == "all" or r["experiment"] == g]
         w = np.array([r["wall_s"] for r in rs])
         c = np.array([r["cold_wall_s"] for r in rs])
-        f = np.array([r["F_ratio"] for r in rs])
+        f = np.array([r["F_ratio"] for r in rs if r["feasible"] and r["feasible_cold"]])
+        ratio = f"{np.median(f):.3f} ({f.max():.3f})" if len(f) else "-"
         lines.append(f"| {g} | {len(rs)} | {np.median(w):.3f} | {w.max():.3f} | "
-                     f"{np.median(w) / budget:.2f} | {np.median(w / c):.3f} | "
-                     f"{np.median(f):.3f} ({f.max():.3f}) | "
+                     f"{np.median(w) / budget:.2f} | {np.median(w / c):.3f} | {ratio} | "
                      f"{sum(r['feasible'] for r in rs)}/{len(rs)} | "
+                     f"{sum(r['status'] == 'no_solution' for r in rs)} | "
                      f"{np.median([r['world_s'] for r in rs]):.3f} |")
     return "\n".join(lines)
 
@@ -91,7 +93,14 @@ def main(argv=None):
     ap.add_argument("--cold-particles", type=int, default=600)
     ap.add_argument("--cold-iterations", type=int, default=1000)
     ap.add_argument("--out", type=Path, default=Path("out/replan"))
+    ap.add_argument("--table-only", action="store_true",
+                    help="rebuild OUT/replan.md from OUT/replan.json")
     args = ap.parse_args(argv)
+    if args.table_only:
+        text = table(json.loads((args.out / "replan.json").read_text()), args.budget)
+        (args.out / "replan.md").write_text(text + "\n")
+        print(text)
+        return
     world = agplan.paper_world()
     rows = []
     for exp in span(args.experiments):

@@ -251,6 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--seed", type=int, default=None, help="default: a fresh one, recorded")
     si.add_argument("--no-plots", "--no-figures", dest="no_plots", action="store_true",
                     help="write no figures")
+    si.add_argument("--no-view", action="store_true",
+                    help="do not write DIR/view.html (agplan view DIR writes it later)")
     si.add_argument("--force", action="store_true", help="replace an earlier result in --out")
     si.add_argument("--quiet", action="store_true")
 
@@ -717,6 +719,8 @@ def _cmd_simulate(args, token) -> int:
                        progress=None if not args.quiet else False, **run)
         write_simulation_files(sim, tmp)
     note = "" if args.no_plots else _draw_simulation(Path(args.out), world)
+    if not args.no_view:
+        note = "; ".join(filter(None, [note, _write_view(Path(args.out), world)]))
     if note:
         print(f"agplan: {note}", file=sys.stderr)
     if not args.quiet:
@@ -829,9 +833,12 @@ def _verify_fleet_dir(run_dir, world=None) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from .report.plots import plot_fleet, plot_run
+    from .report.plots import plot_fleet, plot_run, plot_simulation
     world = _load_world(args.world) if args.world else None
-    for path in (plot_fleet if _is_fleet_dir(args.dir) else plot_run)(args.dir, world=world):
+    draw = plot_fleet if _is_fleet_dir(args.dir) else plot_run
+    if (Path(args.dir) / "plans").is_dir():       # agplan simulate's: the plans round each event
+        draw = plot_simulation
+    for path in draw(args.dir, world=world):
         print(path)
     return 0
 

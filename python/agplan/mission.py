@@ -202,7 +202,8 @@ class _Zones:
 
 
 def _paths_from_state(world, new_zones, sc: Scenario, uav_plan, ugv_plan):
-    """(UGV road (k, 2), UAV corridor (k, 2) or None) from the start of `sc` to its goal on
+    """(UGV road (k, 2), UAV corridor (k, 2) or None, whether the road is the plan's own
+    path) from the start of `sc` to its goal on
     `world`: the current plan's own paths where its UGV path reaches the goal and keeps its
     clearance on this world (the UAV's pushed round the zones `new_zones` where it meets
     them), else the road graph's path from the nearest road point along it (and the
@@ -229,10 +230,10 @@ def _paths_from_state(world, new_zones, sc: Scenario, uav_plan, ugv_plan):
             try:
                 Q = uav_reference_path(_Zones(world, new_zones), Q, z_mid)[0]
             except ValueError:
-                return tail, None
+                return tail, None, True
             if float(np.min(world.nofly_sdf(Q[:, 0], Q[:, 1]))) < -world.cell_size:
-                return tail, None        # the detour meets another zone: find one round all
-        return tail, Q
+                return tail, None, True  # the detour meets another zone: find one round all
+        return tail, Q, True
     # The road graph from the first point along the path whose cell it takes as a start
     # (road_path's own test: the nearest cell's EDT at least clearance + 1.5 m).
     need = L.ugv_clearance_m + 1.5
@@ -250,7 +251,7 @@ def _paths_from_state(world, new_zones, sc: Scenario, uav_plan, ugv_plan):
         raise ValueError(f"no road from the UGV at ({start[0]:.1f}, {start[1]:.1f}) to its goal "
                          f"({goal[0]:.1f}, {goal[1]:.1f}) with {L.ugv_clearance_m:g} m clearance "
                          f"({e})") from None
-    return np.vstack([tail[:i], road]), None
+    return np.vstack([tail[:i], road]), None, False
 
 
 def _shifted_knots(result: PlanResult, k: int, tracker) -> list:
@@ -273,6 +274,27 @@ def _shifted_knots(result: PlanResult, k: int, tracker) -> list:
     flat = shifted.copy()
     flat[:, 1:4] = 0.0
     return [flat, shifted]
+
+
+def _seed_on_route(world, route, tracker, sc, margins, uav_plan, ugv_plan) -> np.ndarray:
+    """Knots that ride the route (the current plan's own paths) as the plan does: at each
+    knot the UGV's speed of the plan there over the route's limit, no offset, no lead, the
+    plan's UAV height over the ground under its UGV."""
+    from .planners.swarm import tracker_bounds
+    P = np.asarray(ugv_plan, float)
+    U = np.asarray(uav_plan, float)
+    s_plan = _arc(P)
+    idx = np.arange(len(P), dtype=float)
+    j0 = int(np.argmin(np.hypot(*(P[:, :2] - np.asarray(sc.start_ugv, float)[:2]).T)))
+    s_knot = np.linspace(0.0, route.length, tracker.knots)
+    tau = np.interp(s_knot + s_plan[j0], s_plan + 1e-9 * idx, idx)
+    lo, hi = tracker_bounds(tracker, sc, margins or Margins())
+    kn = np.zeros((tracker.knots, 5))
+    v = np.interp(tau, idx, P[:, 2])
+    kn[:, 0] = v / np.maximum(np.interp(s_knot, route.s, route.v_limit), 1e-6)
+    gx, gy = np.interp(tau, idx, P[:, 0]), np.interp(tau, idx, P[:, 1])
+    kn[:, 4] = np.interp(tau, idx, U[:, 2]) - world.height(gx, gy)
+    return np.clip(kn, lo, hi)
 
 
 # ---------------------------------------------------------------------------- replan
@@ -354,11 +376,13 @@ def replan(result: PlanResult, t: float, events: Sequence = (), budget_s: float 
                                t_start, seed, particles, iterations, margins, token, warm)
         except ValueError as e:
             reason = str(e)
-    controls, status, message = _chosen(w, sc_k, hold, raw, reason, uav_plan, ugv_plan)
+    # The current plan's remainder in the world as known now: F before, and a candidate
+    # where no hold comes first (it starts at the reached state).
+    before = bridge.exact_rollout(w, sc_k, result.controls[k:])[3]
+    controls, status, message = _chosen(w, sc_k, hold, raw, reason, uav_plan, ugv_plan,
+                                        None if n_hold or not warm else (result.controls[k:], before))
     safe_stop = status is Status.no_solution
     wall = time.perf_counter() - t_start
-    # The current plan's remainder in the world as known now: F before.
-    _, before = bridge.evaluate_states(w, sc_k, uav_plan, ugv_plan)
     if ctx is None:
         ctx = _context(w, sc_k, 1, 1, seed or 0, None, margins)
     ctx = replace(ctx, scenario=sc_k)
@@ -382,17 +406,26 @@ def replan(result: PlanResult, t: float, events: Sequence = (), budget_s: float 
     return res
 
 
-def _chosen(w, sc_k, hold, raw, reason, uav_plan, ugv_plan):
+def _holds(obj, sc) -> bool:
+    """Whether the core's objective says feasible and on both goals (within 1 m)."""
+    return obj["punish_constraints"] <= 0 and obj["punish_uav"] + obj["punish_ugv"] <= sc.terminal_weight
+
+
+def _chosen(w, sc_k, hold, raw, reason, uav_plan, ugv_plan, kept=None):
     """(controls from the start of sc_k, status, message): the hold then the plan found,
-    where the core judges it feasible and on its goals; else the safe stop (the hold to
-    the end of the horizon), status no_solution with the reason, unless the stop is no
-    safer than the plan found."""
+    where the core judges it feasible and on its goals (or the current plan's remainder
+    `kept` = (controls, objective), where it holds and costs less); else the safe stop
+    (the hold to the end of the horizon), status no_solution with the reason, unless the
+    stop is no safer than the plan found."""
     cand = None
     if raw is not None and raw.controls is not None:
         cand = np.vstack([hold, np.asarray(raw.controls, float)])
         obj = bridge.exact_rollout(w, sc_k, cand)[3]
-        miss = obj["punish_uav"] + obj["punish_ugv"] > sc_k.terminal_weight   # over 1 m
-        if obj["punish_constraints"] <= 0 and not miss:
+        if kept is not None and _holds(kept[1], sc_k) and (kept[1]["F"] <= obj["F"] or not _holds(obj, sc_k)):
+            return kept[0], Status.solved, (f"the current plan is kept: it holds in the world "
+                                            f"as known now and costs less (F {kept[1]['F']:.6g} "
+                                            f"against {obj['F']:.6g})")
+        if _holds(obj, sc_k):
             return cand, Status.of(raw.status), raw.message
         reason = (f"the replanned plan {'breaks a constraint' if obj['punish_constraints'] > 0 else 'misses the goal'}"
                   f" (core penalty {obj['punish_constraints']:.3g}, F {obj['F']:.6g})")
@@ -421,10 +454,14 @@ def _search(result, k, w, new_zones, sc, uav_plan, ugv_plan, budget_s, t_start, 
     from .planners.route import build_route_from_path
     from .planners.swarm import tracker_config
     validate_problem(w, sc)
-    road, corridor = _paths_from_state(w, new_zones, sc, uav_plan, ugv_plan)
+    road, corridor, own = _paths_from_state(w, new_zones, sc, uav_plan, ugv_plan)
     route = build_route_from_path(w, sc, road, uav_path=corridor)
     tracker = tracker_config(result.settings)
-    initial = _shifted_knots(result, k, tracker) if warm else []
+    initial = []
+    if warm:
+        if own:
+            initial.append(_seed_on_route(w, route, tracker, sc, margins, uav_plan, ugv_plan))
+        initial += _shifted_knots(result, k, tracker)
     # The swarm stops at the deadline, with a little left for the exact rollout after it.
     limit = None if budget_s is None else max(0.01, budget_s - (time.perf_counter() - t_start) - 0.01)
     ctx = _context(w, sc, particles, iterations,
@@ -462,11 +499,14 @@ class SimulationResult:
 
 def simulate(scenario: Scenario, world=None, events: Sequence = (), *,
              budget_s: float = DEFAULT_BUDGET_S, first: Optional[PlanResult] = None,
-             replan_particles: int = REPLAN_PARTICLES, cancel=None, **plan_kw) -> SimulationResult:
+             replan_particles: int = REPLAN_PARTICLES, replan_iterations: int = REPLAN_ITERATIONS,
+             cancel=None, **plan_kw) -> SimulationResult:
     """Plan `scenario` on `world` as plan() does (`plan_kw`), or take the plan `first`,
     then execute it step by step; at each event (Event objects or mappings as an events
     file has them) replan from the state reached (replan()), and go on with the new plan.
-    ValueError on bad events (naming the event) before anything is planned."""
+    ValueError on bad events (naming the event) before anything is planned. Each replan
+    runs `replan_particles` x `replan_iterations` at most, stopped at `budget_s`: with a
+    budget that does not bind, a run is reproducible (a deadline depends on the machine)."""
     if world is None:
         from .world import paper_world
         world = paper_world()
@@ -488,10 +528,12 @@ def simulate(scenario: Scenario, world=None, events: Sequence = (), *,
         ctl[a:b] = cur.controls[:b - a]
 
     for j, ev in enumerate(evs):
+        if cancel is not None and cancel.requested:
+            break              # interrupted: the plan in hand is flown to the end
         k = min(N - 1, max(k_cur, int(math.ceil(ev.t / dt - 1e-9))))
         follow(k)
         new = replan(cur, k * dt, [ev], budget_s, world=world, particles=replan_particles,
-                     cancel=cancel)
+                     iterations=replan_iterations, cancel=cancel)
         info = new.extra["replan"]
         entries.append({"t": ev.t, "event": ev.to_dict(), "wall_s": info["wall_s"],
                         "budget_s": info["budget_s"], "status": str(new.status),
@@ -505,6 +547,8 @@ def simulate(scenario: Scenario, world=None, events: Sequence = (), *,
     follow(N)
     executed = _executed(first, plans, world, sc, uav, ugv, ctl, evs, entries, budget_s,
                          replan_particles)
+    if cancel is not None and cancel.requested:
+        executed.status = Status.interrupted
     return SimulationResult(executed=executed, plans=plans, replans=entries, events=evs)
 
 
