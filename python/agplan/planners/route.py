@@ -73,12 +73,22 @@ def _curvature(P, ds, smooth_pts):
     return ndimage.uniform_filter1d(k, 2 * smooth_pts + 1, mode="nearest")
 
 
-def _free_width(ok_fn, P, n, max_w, step=0.25):
-    """How far (m) each point of P may move along n before ok_fn fails (0 if at once)."""
+def _free_width(ok_fn, P, n, max_w, step=0.25, chunk=8):
+    """How far (m) each point of P may move along n before ok_fn fails (0 if at once).
+    The offsets are tried `chunk` at a time, outward, and only for the points that have
+    not failed yet (a replan builds its route within its budget)."""
     d = np.arange(step, max_w + step / 2, step)
-    pts = P[:, None, :] + d[None, :, None] * n[:, None, :]
-    ok = ok_fn(pts[..., 0].ravel(), pts[..., 1].ravel()).reshape(len(P), len(d))
-    first_bad = np.where(ok.all(axis=1), len(d), np.argmin(ok, axis=1))
+    first_bad = np.full(len(P), len(d))
+    live = np.arange(len(P))
+    for lo in range(0, len(d), chunk):
+        if not len(live):
+            break
+        dd = d[lo:lo + chunk]
+        pts = P[live, None, :] + dd[None, :, None] * n[live, None, :]
+        ok = ok_fn(pts[..., 0].ravel(), pts[..., 1].ravel()).reshape(len(live), len(dd))
+        failed = ~ok.all(axis=1)
+        first_bad[live[failed]] = lo + np.argmin(ok[failed], axis=1)
+        live = live[~failed]
     return np.where(first_bad > 0, d[np.maximum(first_bad - 1, 0)], 0.0)
 
 
