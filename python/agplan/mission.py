@@ -16,7 +16,10 @@ with those zones (`world_with`). A replan
 - plans the rest with the swarm, warm-started from the current plan: the route is the
   current plan's own UGV path from the reached state (or, where a block cuts it, the road
   graph's detour from the nearest road point), and the first particles are the current
-  plan's tracker knots shifted to the part of the route that is left;
+  plan's tracker knots shifted to the part of the route that is left, and knots that ride
+  the plan's own speeds and heights on the new route;
+- keeps the current plan where it still holds in the world as known now (the core's
+  judgement) and costs less than the plan found;
 - stops safely where the goal can no longer be reached (no road, or no plan the core
   judges feasible): the hold to the end of the horizon, status no_solution with the reason.
 
