@@ -118,8 +118,8 @@ def test_other_formats_and_html(plotted):
     html = run_dir / "view.html"
     assert html in paths
     text = html.read_text()
-    assert "<html" in text and "plotly" in text.lower() and len(text) > 1_000_000
-    assert "<script src" not in text   # the library is inlined
+    assert "<html" in text and '<canvas id="gl">' in text and len(text) > 10_000
+    assert "<script src" not in text   # the page's script is inlined
 
 
 @pytest.mark.slow

@@ -3,6 +3,7 @@ the verifier's verdict), the fleet's files, the page's self-containment and the 
 line. tests/test_view_browser.py opens the pages in Chromium."""
 import json
 import re
+import shutil
 
 import numpy as np
 import pytest
@@ -63,6 +64,27 @@ def write_fleet(run_dir, pairs=2):
                           "value": 3.0, "limit": 10.0, "message": "a0-a1 3 m apart at step 5"}]
     (run_dir / "result.json").write_text(json.dumps(doc))
     return uav, ugv
+
+
+def fake_simulate(run):
+    """A simulate run's folder as issue 20 writes it: result.json with `events` and
+    `replans`, the replan's plan in plans/0 (an ordinary result folder: the run's own,
+    its UAV 6 m further north, the whole plan counted from the replan's t)."""
+    doc = json.loads((run / "result.json").read_text())
+    zone = {"t": 6.0, "kind": "nofly", "polygon": [[150, 110], [170, 110], [170, 130], [150, 130]]}
+    doc["events"] = [zone, {"t": 8.0, "kind": "block", "polygon": [[200, 90], [210, 90], [210, 110], [200, 110]]},
+                     {"t": 2.0, "kind": "delay", "vehicle": "ugv", "s": 1.0}]
+    plan = run / "plans" / "0"
+    shutil.copytree(run, plan, ignore=shutil.ignore_patterns("plans", "view.html"))
+    path = plan / "trajectory.csv"
+    header = path.read_text().splitlines()[0].split(",")
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    table[:, header.index("uav_y")] += 6.0
+    np.savetxt(path, table, delimiter=",", fmt="%.17g", header=",".join(header), comments="")
+    doc["replans"] = [{"t": 6.0, "event": zone, "wall_s": 0.12, "budget_s": 0.2, "status": "solved",
+                       "feasible": True, "F_before": 2.3e6, "F_after": 2.1e6, "plan": "plans/0"}]
+    (run / "result.json").write_text(json.dumps(doc))
+    return run
 
 
 def test_a_pair_is_two_vehicles_and_one_link(tmp_path):
@@ -190,9 +212,49 @@ def test_plan_writes_the_page_unless_told_not_to(tmp_path):
     assert main(common + ["--out", str(tmp_path / "a")]) == 0
     page = tmp_path / "a" / VIEW_FILE
     size = page.stat().st_size
-    assert 1_000_000 < size < 10_000_000, size   # Experiment 1: well under 10 MB
+    assert 100_000 < size < 2_000_000, size   # Experiment 1: well under 10 MB (0.45 MB)
     d = page_data(page)
     assert d["verdict"]["feasible"] is True and d["planner"] == "aiwpso"
     assert max(len(d["world"]["x"]), len(d["world"]["y"])) <= 200
     assert main(common + ["--no-view", "--out", str(tmp_path / "b")]) == 0
     assert not (tmp_path / "b" / VIEW_FILE).exists()
+
+
+def test_a_simulate_runs_events_and_replans(tmp_path):
+    run = fake_simulate(fake_run(tmp_path))
+    d = view_data(run)
+    assert [(e["kind"], e["t"]) for e in d["events"]] == [("nofly", 6.0), ("block", 8.0), ("delay", 2.0)]
+    assert d["events"][2]["vehicle"] == "ugv" and d["events"][2]["s"] == 1.0
+    assert d["events"][0]["column"]["z"].max() == pytest.approx(d["world"]["ceiling"])
+    [r] = d["replans"]
+    assert (r["t"], r["event"], r["status"], r["F_after"]) == (6.0, "nofly", "solved", 2.1e6)
+    # The plan's own t starts at 0: its steps are counted from the replan's t.
+    assert r["t_plan"][0] == pytest.approx(6.0) and r["t_plan"][1] == pytest.approx(6.2)
+    by = {p["name"]: p for p in r["paths"]}
+    main_uav = next(v for v in d["vehicles"] if v["name"] == "uav")
+    np.testing.assert_allclose(by["uav"]["y"], main_uav["y"] + 6.0)
+    # The events file's own spelling ({t, nofly: [...]}, {t, delay: {...}}) reads the same.
+    doc = json.loads((run / "result.json").read_text())
+    doc["events"] = [{"t": 6.0, "nofly": doc["events"][0]["polygon"]},
+                     {"t": 2.0, "delay": {"vehicle": "ugv", "s": 1.0}}]
+    (run / "result.json").write_text(json.dumps(doc))
+    assert [(e["kind"], e.get("s")) for e in view_data(run)["events"]] == [("nofly", None), ("delay", 1.0)]
+
+
+def test_a_simulate_runs_bad_entries_are_named(tmp_path, capsys):
+    run = fake_simulate(fake_run(tmp_path))
+    doc = json.loads((run / "result.json").read_text())
+    shutil.rmtree(run / "plans" / "0")
+    with pytest.raises(ValueError, match=r"replans\[0\]\.plan 'plans/0'"):
+        view_data(run)
+    assert main(["view", str(run)]) == 2
+    assert "replans[0].plan" in capsys.readouterr().err
+    doc["replans"] = []
+    doc["events"][1] = {"t": 8.0, "kind": "flood"}
+    (run / "result.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"events\[1\]"):
+        view_data(run)
+    doc["events"][1] = {"t": 8.0, "kind": "block", "polygon": [[1, 2]]}
+    (run / "result.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"events\[1\]\.polygon"):
+        view_data(run)

@@ -3,6 +3,8 @@ browser `make deps` installs at /usr/bin/chromium; playwright's own downloads ar
 used). The page must work from file:// alone, draw the paths, move the vehicles with the
 time control and list a violation."""
 import io
+import json
+import re
 import shutil
 from pathlib import Path
 
@@ -12,7 +14,7 @@ import pytest
 from agplan.check.verify import verify
 from agplan.report.page import view
 from test_plots import fake_run
-from test_view import break_band, write_fleet
+from test_view import break_band, fake_simulate, write_fleet
 
 CHROMIUM = next((p for p in (shutil.which("chromium"), "/usr/bin/chromium") if p and Path(p).is_file()),
                 None)
@@ -56,13 +58,20 @@ class Page:
         self.page.wait_for_selector("body[data-ready='1']", timeout=90_000)
 
     def settle(self):
-        """Until plotly has drawn what the last change asked for (two animation frames)."""
+        """Until the page has drawn what the last change asked for (two animation frames)."""
         self.page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         self.page.wait_for_timeout(300)
 
     def shot(self, selector="#view3d", tries=40):
-        """A screenshot once the picture has settled: WebGL in software can take seconds
-        for its first frame, so wait until two screenshots in a row agree."""
+        """A screenshot of the scene alone (the legend, which greys a hidden layer's row,
+        hidden), once the picture has settled (two in a row agree)."""
+        self.page.evaluate("document.getElementById('legend').style.visibility = 'hidden'")
+        try:
+            return self._shot(selector, tries)
+        finally:
+            self.page.evaluate("document.getElementById('legend').style.visibility = ''")
+
+    def _shot(self, selector, tries):
         self.settle()
         last = None
         for _ in range(tries):
@@ -77,6 +86,24 @@ class Page:
     def set_time(self, step):
         self.page.eval_on_selector("#time", "(e, k) => { e.value = String(k); "
                                    "e.dispatchEvent(new Event('input')); }", step)
+
+    def layers(self, pattern=""):
+        """{name: shown} of the scene's layers whose name matches `pattern` (a regex)."""
+        return {l["name"]: l["shown"] for l in self.page.evaluate("window.agplanView.layers()")
+                if re.search(pattern, l["name"])}
+
+    def set_visible(self, name, on):
+        self.page.evaluate("([n, on]) => window.agplanView.setVisible(n, on)", [name, on])
+
+    def changed_without(self, name):
+        """Pixels of the 3-D view that change when the layer `name` is hidden."""
+        shown = self.shot()
+        self.set_visible(name, False)
+        try:
+            hidden = self.shot()
+        finally:
+            self.set_visible(name, True)
+        return int((np.abs(shown - hidden).sum(axis=-1) > 40).sum())
 
     def errors(self):
         return [(kind, text) for kind, text in self.console if kind in ("error", "pageerror")]
@@ -107,38 +134,54 @@ def test_the_page_needs_no_network_and_logs_no_error(demo):
     assert demo.errors() == []
     assert demo.page.locator("#verdict").inner_text() == "FEASIBLE"
     assert demo.page.locator("#time").get_attribute("max") == "500"
-    # Hover on a path: t, speed, height over ground and link, from each point's own data.
-    hover = demo.page.evaluate("""() => document.getElementById('view3d').data
-        .filter(t => t.mode === 'lines' && t.legendgroup).map(t => [t.name, t.hovertemplate,
-                                                                   t.customdata[100]])""")
+
+
+def test_hover_on_a_path_shows_its_point(demo):
+    """The mouse over a vehicle's step 100: the tip names a vehicle and a step near it
+    and shows that step's t, speed, height over ground and link from the data."""
     data = demo.page.evaluate("window.agplanView.data")
     by = {v["name"]: v for v in data["vehicles"]}
-    for name, template, row in hover:
-        for word in ("t = ", "speed = ", "height over ground", "link = "):
-            assert word in template, (name, template)
-        v = by[name.lower()]
-        assert row[0] == data["t"][100] and row[1] == v["v"][100]
-        assert row[3] == data["links"][0]["d"][100]
+    for name in ("uav", "ugv"):
+        x, y = demo.page.evaluate("([n, k]) => window.agplanView.project(n, k)", [name, 100])
+        demo.page.mouse.move(x, y)
+        demo.page.wait_for_timeout(100)
+        tip = demo.page.locator("#tip").inner_text()
+        m = re.match(r"(UAV|UGV) step (\d+)", tip)
+        assert m, tip
+        v, k = by[m.group(1).lower()], int(m.group(2))
+        assert abs(k - 100) <= 5, tip
+        for word, value in (("t = ", data["t"][k]), ("speed = ", v["v"][k]),
+                            ("link = ", data["links"][0]["d"][k])):
+            shown = float(re.search(re.escape(word) + r"(-?[\d.]+)", tip).group(1))
+            assert shown == pytest.approx(value, abs=0.051), (word, tip)
+        hog = by["uav"]["hog"][k]
+        assert f"height over ground (under ugv) = {hog:.2f}" in tip or \
+            f"uav height over ground = {hog:.2f}" in tip, tip
+    demo.page.mouse.move(2, 2)
 
 
 def test_the_screenshot_shows_the_paths(demo):
     pg = demo
+    full = np.asarray(Image.open(io.BytesIO(pg.page.screenshot())).convert("L"), dtype=float)
+    assert full.std() > 20, "the page looks blank"
+    colours = dict(pg.page.evaluate("window.agplanView.data.vehicles.map(v => [v.name, v.color])"))
+    with_paths = pg.shot()
+    # The same view with the two paths hidden by their legend entries: the difference is
+    # the paths.
+    legend = pg.page.locator("#legend div")
+    rows = [legend.nth(i) for i in range(legend.count()) if legend.nth(i).inner_text() in ("UAV", "UGV")]
+    assert len(rows) == 2
+    for row in rows:
+        row.click()
     try:
-        full = np.asarray(Image.open(io.BytesIO(pg.page.screenshot())).convert("L"), dtype=float)
-        assert full.std() > 20, "the page looks blank"
-        data = pg.page.evaluate("window.agplanView.data.vehicles.map(v => [v.name, v.color])")
-        colours = dict(data)
-        with_paths = pg.shot()
-        # The same view with the two path traces hidden: the difference is the paths.
-        pg.page.evaluate("""() => { const d = document.getElementById('view3d');
-            const idx = d.data.map((t, i) => t.mode === 'lines' && t.legendgroup ? i : -1).filter(i => i >= 0);
-            window._paths = idx; return Plotly.restyle(d, {visible: false}, idx); }""")
+        assert pg.layers("^U[AG]V$") == {"UAV": False, "UGV": False}
         without = pg.shot()
-        for name in ("uav", "ugv"):
-            gained = near(with_paths, colours[name]) - near(without, colours[name])
-            assert gained > 300, f"the {name}'s path is not drawn ({gained} pixels of its colour)"
     finally:
-        pg.page.evaluate("Plotly.restyle(document.getElementById('view3d'), {visible: true}, window._paths)")
+        for row in rows:
+            row.click()
+    for name in ("uav", "ugv"):
+        gained = near(with_paths, colours[name]) - near(without, colours[name])
+        assert gained > 300, f"the {name}'s path is not drawn ({gained} pixels of its colour)"
 
 
 def test_the_time_control_moves_the_vehicles(demo):
@@ -150,12 +193,11 @@ def test_the_time_control_moves_the_vehicles(demo):
     at120 = pg.shot()
     assert pg.page.locator("#readout").inner_text() != readout0
     assert "t =   24.0 s" in pg.page.locator("#readout").inner_text()
-    # The markers (the traces after the paths) now stand at step 120 of each vehicle.
-    moved = pg.page.evaluate("""() => { const v = window.agplanView.data.vehicles;
-        const d = document.getElementById('view3d').data;
-        return v.map(x => d.some(t => t.name === (x.name.toUpperCase()) + ' now'
-                                    && t.x[0] === x.x[120] && t.y[0] === x.y[120])); }""")
-    assert moved == [True, True]
+    # The markers stand at step 120 of each vehicle.
+    data = pg.page.evaluate("window.agplanView.data.vehicles")
+    markers = pg.page.evaluate("window.agplanView.markers()")
+    assert [(m["name"], m["x"], m["y"]) for m in markers] == \
+        [(v["name"], v["x"][120], v["y"][120]) for v in data]
     diff = np.abs(at0 - at120).sum(axis=-1) > 40
     assert diff.sum() > 100, "the two screenshots do not differ"
     # Where they differ is where the vehicles were and are: two small regions, not the
@@ -170,15 +212,8 @@ def test_the_link_is_drawn(demo):
     k = pg.page.evaluate("(() => { const d = window.agplanView.data.links[0].d; "
                          "return d.indexOf(Math.max(...d)); })()")
     pg.set_time(k)
-    colour, index = pg.page.evaluate("""() => { const d = document.getElementById('view3d').data;
-        const i = d.findIndex(t => t.name.startsWith('link ')); return [d[i].line.color, i]; }""")
-    assert colour.startswith("rgb(")   # what plotly's WebGL lines can read
-    with_link = pg.shot()
-    pg.page.evaluate(f"Plotly.restyle(document.getElementById('view3d'), {{visible: false}}, [{index}])")
-    without = pg.shot()
-    pg.page.evaluate(f"Plotly.restyle(document.getElementById('view3d'), {{visible: true}}, [{index}])")
-    changed = int((np.abs(with_link - without).sum(axis=-1) > 40).sum())
-    assert changed > 30, f"the link ({colour}) is not drawn: {changed} pixels change without it"
+    changed = pg.changed_without("links now")
+    assert changed > 30, f"the link is not drawn: {changed} pixels change without it"
 
 
 def test_a_violation_is_listed_with_its_constraint(browser, tmp_path):
@@ -195,6 +230,9 @@ def test_a_violation_is_listed_with_its_constraint(browser, tmp_path):
         step = int(band[0].split("\t")[3])
         rows.nth(texts.index(band[0])).click()
         assert pg.page.locator("#time").input_value() == str(step)
+        # ... and it is marked in the scene.
+        assert pg.layers("^violation$") == {"violation": True}
+        assert pg.changed_without("violation") > 20
         assert pg.errors() == []
     finally:
         pg.close()
@@ -206,36 +244,49 @@ def test_a_fleet_page_draws_every_vehicle(browser, tmp_path):
     pg = Page(browser, view(run))
     try:
         assert pg.errors() == []
-        legend = pg.page.locator("#view3d .legend").text_content()
+        legend = pg.page.locator("#legend").inner_text()
         for name in ("g0 (UGV)", "a0 (UAV)", "g1 (UGV)", "a1 (UAV)"):
             assert name in legend
         assert "separation" in pg.page.locator("#violations").inner_text()
+        assert len(pg.page.evaluate("window.agplanView.markers()")) == 4
     finally:
         pg.close()
 
 
-def test_a_simulate_runs_events_appear_at_their_time(browser, tmp_path):
-    """Issue 20's events as result.json would record them: a zone from t = 6 s, a road
-    block from t = 8 s, a delay; each column is shown from its time on."""
-    import json
-    run = fake_run(tmp_path)
-    doc = json.loads((run / "result.json").read_text())
-    doc["events"] = [{"t": 6.0, "nofly": [[150, 110], [170, 110], [170, 130], [150, 130]]},
-                     {"t": 8.0, "block": [[200, 90], [210, 90], [210, 110], [200, 110]]},
-                     {"t": 2.0, "delay": {"vehicle": "ugv", "s": 1.0}}]
-    doc["replans"] = []
-    (run / "result.json").write_text(json.dumps(doc))
+def test_a_simulate_runs_events_and_replans_appear_at_their_time(browser, tmp_path):
+    """A zone from t = 6 s, a road block from t = 8 s, a delay, and the replan at 6 s:
+    each is shown from its time on, and the replan's row is listed."""
+    run = fake_simulate(fake_run(tmp_path))
     pg = Page(browser, view(run))
     try:
-        shown = ("() => document.getElementById('view3d').data.filter(t => / from t = /.test(t.name))"
-                 ".map(t => t.visible !== false)")
+        pattern = " from t = "
+        zone, block, plan = "nofly from t = 6.0 s", "block from t = 8.0 s", "plan 0 from t = 6.0 s (nofly)"
         pg.set_time(0)
-        assert pg.page.evaluate(shown) == [False, False]
+        assert pg.layers(pattern) == {zone: False, block: False, plan: False}
         pg.set_time(35)   # t = 7 s
-        assert pg.page.evaluate(shown) == [True, False]
+        assert pg.layers(pattern) == {zone: True, block: False, plan: True}
         pg.set_time(60)
-        assert pg.page.evaluate(shown) == [True, True]
+        assert pg.layers(pattern) == {zone: True, block: True, plan: True}
+        for name in (zone, block, plan):   # each is drawn, not only switched on
+            assert pg.changed_without(name) > 30, name
+        rows = pg.page.locator("#replans").inner_text()
+        assert "plan 0" in rows and "solved" in rows and "ugv stands 1.0 s" in rows
         assert pg.page.locator("#verdict").inner_text() in ("FEASIBLE", "INFEASIBLE")
         assert pg.errors() == []
+    finally:
+        pg.close()
+
+
+def test_a_baseline_runs_page(browser, tmp_path):
+    """An RRT* run (a baseline: a path of its own, or none within its time) draws too."""
+    from agplan.cli import main
+    out = tmp_path / "rrt"
+    assert main(["plan", "--experiment", "1", "--seed", "1", "--planner", "rrtstar",
+                 "--time-limit", "0.5", "--no-plots", "--quiet", "--out", str(out)]) in (0, 3)
+    pg = Page(browser, out / "view.html")
+    try:
+        assert pg.errors() == []
+        assert "rrtstar" in pg.page.locator("#title").inner_text()
+        assert pg.changed_without("terrain (roads grey)") > 10_000
     finally:
         pg.close()

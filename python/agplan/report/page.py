@@ -1,8 +1,8 @@
 """`agplan view`: one self-contained interactive page (view.html) per result folder.
 
-The page is plotly.js (inlined from the `plotly` package, so it opens from file:// with no
-network) and a small script of agplan's own (view_page/view.js beside this file) that draws what
-`view_data` gathers:
+The page is agplan's own: view_page/view.js beside this file draws what `view_data` gathers
+with WebGL (the 3-D scene) and a 2-D canvas (the time series), no library, all inlined, so
+it opens from file:// with no network (README: why not plotly.js):
 
 * ``vehicles``  a list, one entry per vehicle: name, kind (``uav``/``ugv``), escorts (the
   UGV a UAV escorts), colour, its limits and its arrays over the steps (x, y, z, v; a UAV's
@@ -12,7 +12,9 @@ network) and a small script of agplan's own (view_page/view.js beside this file)
 * ``verdict``   the verifier's, with each violation named by constraint, vehicle and step;
 * ``world``     the terrain downsampled to about GRID_TARGET cells a side (roads grey on
   it), the no-fly zones as columns up to the UAV's ceiling;
-* ``events``    what became known during the mission (a ``simulate`` run): each at its t.
+* ``events``    what became known during the mission (a ``simulate`` run): each at its t;
+* ``replans``   a ``simulate`` run's replans: each with its t, what it reported and the
+  paths of its plan (DIR/plans/K), drawn from its t on.
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from ..io.results import (VIEW_FILE, load_document, load_result, load_world_for,
 
 __all__ = ["view", "view_data", "VIEW_FILE", "GRID_TARGET"]
 
+DRAW_LIFT_M = 1.0            # UGVs are drawn this far above the (downsampled) ground
 GRID_TARGET = 200            # terrain cells along the longer side of the drawn surface
 _UAV_COLORS = ["#d62728", "#9467bd", "#e377c2", "#ff7f0e", "#8c564b"]
 _UGV_COLORS = ["#1f4fd6", "#17becf", "#2ca02c", "#7f7f7f", "#bcbd22"]
@@ -309,23 +312,85 @@ def _world_data(world, vehicles: list) -> dict:
             "nofly": [_column(p, world, top) for p in world.nofly]}
 
 
+EVENT_KINDS = ("nofly", "block", "delay")
+
+
+def _number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _event_fields(e) -> Optional[tuple]:
+    """(t, kind, polygon, vehicle, s) of an event as result.json records it
+    ({"t", "kind", "polygon" | "vehicle", "s"}) or as the events file writes it
+    ({"t", "nofly": [...]}, {"t", "delay": {"vehicle", "s"}}); None if it is neither."""
+    if not isinstance(e, dict) or not _number(e.get("t")):
+        return None
+    kind = e.get("kind") if e.get("kind") in EVENT_KINDS else \
+        next((k for k in EVENT_KINDS if k in e), None)
+    if kind is None:
+        return None
+    delay = e.get("delay") if isinstance(e.get("delay"), dict) else e
+    poly = e.get("polygon", e.get(kind)) if kind != "delay" else None
+    return float(e["t"]), kind, poly, delay.get("vehicle"), delay.get("s")
+
+
 def _events(doc: dict, world, top: float) -> list:
-    """A simulate run's events (entries of issue 20's events file, as result.json records
-    them under `events`), each at its t: a new no-fly zone as a column up to the ceiling,
-    a road block as a low red column, a delay as a mark on the time axis."""
+    """A simulate run's events (result.json's `events`), each at its t: a new no-fly zone
+    as a column up to the ceiling, a road block as a low red column, a delay as a mark on
+    the time axis."""
     out = []
-    for e in doc.get("events") or []:
-        if not isinstance(e, dict) or isinstance(e.get("t"), bool) \
-                or not isinstance(e.get("t"), (int, float)):
+    for k, e in enumerate(doc.get("events") or []):
+        fields = _event_fields(e)
+        if fields is None:
+            raise ValueError(f"result.json: events[{k}] must have a number t and a kind "
+                             f"nofly, block or delay, got {e!r}")
+        t, kind, poly, vehicle, s = fields
+        if kind == "delay":
+            out.append({"t": t, "kind": kind, "vehicle": str(vehicle),
+                        "s": float(s) if _number(s) else None})
             continue
-        for kind in ("nofly", "block"):
-            poly = e.get(kind)
-            if isinstance(poly, list) and len(poly) >= 3:
-                p = np.asarray(poly, dtype=float)
-                height = top if kind == "nofly" else float(np.max(world.height(p[:, 0], p[:, 1]))) + 4.0
-                out.append({"t": float(e["t"]), "kind": kind, "column": _column(p, world, height)})
-        if isinstance(e.get("delay"), dict):
-            out.append({"t": float(e["t"]), "kind": "delay", "vehicle": str(e["delay"].get("vehicle"))})
+        if not isinstance(poly, list) or len(poly) < 3:
+            raise ValueError(f"result.json: events[{k}].polygon must list at least 3 points, "
+                             f"got {poly!r}")
+        p = np.asarray(poly, dtype=float)
+        height = top if kind == "nofly" else float(np.max(world.height(p[:, 0], p[:, 1]))) + 4.0
+        out.append({"t": t, "kind": kind, "column": _column(p, world, height)})
+    return out
+
+
+def _replans(run_dir: Path, doc: dict, world, dt: float) -> list:
+    """A simulate run's `replans`, each with the paths of its plan folder (DIR/plans/K,
+    an ordinary result folder: a pair's trajectory.csv or a fleet's vehicles/*.csv) and
+    their times: the plan's own t where it starts at the replan's t, else counted from it."""
+    out = []
+    for k, r in enumerate(doc.get("replans") or []):
+        if not isinstance(r, dict) or not _number(r.get("t")) or not isinstance(r.get("plan"), str):
+            raise ValueError(f"result.json: replans[{k}] must have a number t and a plan "
+                             f"folder, got {r!r}")
+        folder = run_dir / r["plan"]
+        if not (folder / "result.json").is_file():
+            raise ValueError(f"result.json: replans[{k}].plan {r['plan']!r}: no result "
+                             f"folder at {folder}")
+        sub = load_document(folder)
+        if is_fleet_result(sub):
+            _, vehicles = _fleet_vehicles(folder, sub, world)
+            t = None
+        else:
+            t, vehicles = _pair_vehicles(folder, world)
+        t0 = float(r["t"])
+        n = len(vehicles[0]["x"])
+        if t is None or len(t) != n or abs(float(t[0]) - t0) > dt / 2:
+            t = t0 + (np.arange(n) * dt if t is None or len(t) != n else t - t[0])
+        fields = _event_fields(r.get("event"))
+        out.append({"t": t0, "event": fields[1] if fields else "?", "t_plan": t,
+                    "status": r.get("status"), "feasible": r.get("feasible"),
+                    "F_before": r.get("F_before") if _number(r.get("F_before")) else None,
+                    "F_after": r.get("F_after") if _number(r.get("F_after")) else None,
+                    "wall_s": r.get("wall_s") if _number(r.get("wall_s")) else None,
+                    "budget_s": r.get("budget_s") if _number(r.get("budget_s")) else None,
+                    "paths": [{"name": v["name"], "x": v["x"], "y": v["y"],
+                               "z": v["z"] + (DRAW_LIFT_M if v["kind"] == "ugv" else 0.0)}
+                              for v in vehicles]})
     return out
 
 
@@ -368,7 +433,8 @@ def view_data(run_dir, world=None, verifier=None) -> dict:
         "vehicles": vehicles, "links": links,
         "verdict": _verdict(run_dir, doc, world, vehicles, pair, verifier),
         "world": scene, "events": _events(doc, world, scene["ceiling"]),
-        "draw_lift_m": 1.0,   # UGVs are drawn this far above the (downsampled) ground
+        "replans": _replans(run_dir, doc, world, float(dt)),
+        "draw_lift_m": DRAW_LIFT_M,   # UGVs are drawn this far above the (downsampled) ground
     }
 
 
@@ -390,7 +456,6 @@ def _jsonable(obj, digits: int = 2):
 
 
 def _page(data: dict) -> str:
-    import plotly.offline
     here = Path(__file__).with_name("view_page")
     text = json.dumps(_jsonable(data), separators=(",", ":"), allow_nan=False)
     # Inside <script>, "</" could end the element: JSON allows writing it "<\/".
@@ -399,7 +464,6 @@ def _page(data: dict) -> str:
     return ((here / "view.html").read_text()
             .replace("{{TITLE}}", title)
             .replace("{{STYLE}}", (here / "view.css").read_text())
-            .replace("{{PLOTLY}}", plotly.offline.get_plotlyjs())
             .replace("{{DATA}}", text)
             .replace("{{SCRIPT}}", (here / "view.js").read_text()))
 
