@@ -31,7 +31,7 @@ import tempfile
 from pathlib import Path
 
 ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--disable-gpu-sandbox"]
-MARKS = ("agplan:script", "agplan:data", "agplan:built", "agplan:3d", "agplan:series", "agplan:ready")
+MARKS = ("agplan:script", "agplan:data", "agplan:built", "agplan:series", "agplan:3d", "agplan:ready")
 STEP_JS = """k => new Promise(done => { const s = document.getElementById('time'), t0 = performance.now();
     s.value = String(k); s.dispatchEvent(new Event('input'));
     requestAnimationFrame(() => requestAnimationFrame(() => done(performance.now() - t0))); })"""

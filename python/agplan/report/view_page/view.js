@@ -305,7 +305,7 @@
   }
 
   // ------------------------------------------------------------------ camera
-  const HOME = { az: Math.atan2(-1.0, -0.45), el: Math.atan2(1.25, Math.hypot(0.45, 1.0)), dist: 2.05, target: [0, 0, 0] };
+  const HOME = { az: Math.atan2(-1.0, -0.45), el: Math.atan2(1.25, Math.hypot(0.45, 1.0)), dist: 1.85, target: [0, 0, 0] };
   const cam = JSON.parse(JSON.stringify(HOME));
   let MVP = null, VW = 1, VH = 1;   // the scene's matrix and its canvas size in CSS pixels
   function mul(a, b) {   // column-major 4x4
@@ -853,11 +853,11 @@
   legend();
   performance.mark("agplan:built");
   setStep(0);
-  render();
-  if (gl) gl.finish();   // the first frame rasterised, not only asked for
-  performance.mark("agplan:3d");
+  render();   // the GPU process rasterises while this process draws the series
   drawSeries();
   performance.mark("agplan:series");
+  if (gl) gl.finish();   // the first frame rasterised, not only asked for
+  performance.mark("agplan:3d");
   requestAnimationFrame(function () {
     window.agplanView.readyMs = performance.now();   // since navigation started
     performance.mark("agplan:ready");
