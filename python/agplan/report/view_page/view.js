@@ -136,8 +136,9 @@
   const BOX = [mx(B[0]), mx(B[1]), my(B[2]), my(B[3]), mz(zlo), mz(zhi)];
 
   // ------------------------------------------------------------------ WebGL
-  const gl = glCanvas.getContext("webgl", { antialias: true, preserveDrawingBuffer: true }) ||
-             glCanvas.getContext("experimental-webgl", { preserveDrawingBuffer: true });
+  // Opaque: the translucent columns blend over the scene, never over the page behind it.
+  const GL_OPTIONS = { alpha: false, antialias: true, preserveDrawingBuffer: true };
+  const gl = glCanvas.getContext("webgl", GL_OPTIONS) || glCanvas.getContext("experimental-webgl", GL_OPTIONS);
   if (!gl) document.getElementById("nogl").hidden = false;
   const uintIndex = gl && gl.getExtension("OES_element_index_uint");
   function program(vs, fs) {
@@ -202,11 +203,11 @@
     "void main() { gl_FragColor = vec4(min(c, vec3(1.0)), alpha); }";
   // A line of some pixels' width: each segment a quad pushed out across its screen direction.
   const LINE_VS = "attribute vec3 pos; attribute vec3 other; attribute float side; uniform mat4 mvp;" +
-    "uniform vec2 viewport; uniform float width;" +
+    "uniform vec2 viewport; uniform float width; uniform float bias;" +
     "void main() { vec4 a = mvp * vec4(pos, 1.0); vec4 b = mvp * vec4(other, 1.0);" +
     " vec2 d = b.xy / b.w * viewport - a.xy / a.w * viewport;" +
     " d = length(d) > 1e-6 ? normalize(d) : vec2(1.0, 0.0);" +
-    " a.xy += vec2(-d.y, d.x) * side * width / viewport * a.w; a.z -= 0.002 * a.w; gl_Position = a; }";
+    " a.xy += vec2(-d.y, d.x) * side * width / viewport * a.w; a.z -= bias * a.w; gl_Position = a; }";
   const LINE_FS = "precision mediump float; uniform vec4 colour; void main() { gl_FragColor = colour; }";
   // Markers: 0 circle, 1 square, 2 diamond, 3 cross; filled, with a dark outline.
   const POINT_VS = "attribute vec3 pos; attribute vec3 col; attribute float size; attribute float shape;" +
@@ -354,12 +355,13 @@
     if (alpha < 1) gl.uniform2f(P_SURF.u.shade, 0.8, 0.25); else gl.uniform2f(P_SURF.u.shade, 0.62, 0.42);
     gl.drawElements(gl.TRIANGLES, m.count, m.type, 0);
   }
-  function drawLine(m, colour, width, alpha) {
+  function drawLine(m, colour, width, alpha, bias) {
     bind(P_LINE, m);
     const c = rgb(colour);
     gl.uniformMatrix4fv(P_LINE.u.mvp, false, MVP);
     gl.uniform2f(P_LINE.u.viewport, glCanvas.width / 2, glCanvas.height / 2);
     gl.uniform1f(P_LINE.u.width, width * DPR);
+    gl.uniform1f(P_LINE.u.bias, bias === undefined ? 0.002 : bias);   // lines before the ground
     gl.uniform4f(P_LINE.u.colour, c[0], c[1], c[2], alpha === undefined ? 1 : alpha);
     gl.drawElements(gl.TRIANGLES, m.count, m.type, 0);
   }
@@ -406,12 +408,15 @@
                                              draw: function () { drawLine(m, v.color, 4); } });
     });
     RP.forEach(function (r, n) {
+      // A replan's plan: thinner, in its vehicle's colour half-way to white; hidden
+      // under the executed path where the vehicles went as it planned.
       const ms = r.paths.map(function (p) {
-        return [lineMesh(p.x, p.y, p.z), byName[p.name] ? byName[p.name].color : "#555555"];
+        const c = rgb(byName[p.name] ? byName[p.name].color : "#555555");
+        return [lineMesh(p.x, p.y, p.z), css(c.map(function (x) { return x + (1 - x) * 0.5; }))];
       });
       layer("plan " + n + " from t = " + fmt(r.t, 1) + " s (" + r.event + ")", { swatch: ms.length ? ms[0][1] : "#555555",
-        from: r.t, replan: n, dashed: true,
-        draw: function () { ms.forEach(function (m) { drawLine(m[0], m[1], 2.5, 0.55); }); } });
+        from: r.t, replan: n,
+        draw: function () { ms.forEach(function (m) { drawLine(m[0], m[1], 2.5, 1, 0.0005); }); } });
     });
     function ends(k, name, shape, fill, size) {
       const m = pointMesh(V.map(function (v) { return [v.x[k], v.y[k], drawnZ(v)[k], fill, size, shape]; }));
