@@ -9,7 +9,8 @@ browser context (no cache) per load.
 
 "Interactive" is the time from navigation start to the page's `agplan:ready` mark, which
 view.js sets in the first animation frame after all of: the 3-D scene's first frame drawn
-and rasterised (gl.finish), the time series drawn, the #time control's listener attached.
+and rasterised (a pixel read back, which waits for it; gl.finish does not in SwiftShader),
+the time series drawn, the #time control's listener attached.
 To show that the control then responds, each load also times one step of it: from the
 `input` event on #time to the second animation frame after it (the frame with the moved
 markers and cursor handed to the compositor).
@@ -17,8 +18,9 @@ markers and cursor handed to the compositor).
 The page's own marks split the time: `agplan:script` (the HTML, its data element included,
 parsed, our script starting), `agplan:data` (the data parsed), `agplan:built` (the scene's
 buffers and shaders made), `agplan:3d` (first 3-D frame rasterised), `agplan:series`,
-`agplan:ready`. A page without these marks (the plotly.js page agplan wrote before) is
-timed by its `window.agplanView.readyMs` and `body[data-ready]` alone.
+`agplan:ready`, and `frame`: one whole frame drawn and rasterised on its own after the load
+(`agplanView.frameMs()`, the best of five). A page without these marks (the plotly.js page
+agplan wrote before) is timed by its `window.agplanView.readyMs` alone.
 """
 from __future__ import annotations
 
@@ -58,6 +60,8 @@ def load_once(browser, page_path: Path, step: int) -> dict:
         if "agplan:ready" not in marks:
             marks["agplan:ready"] = page.evaluate("window.agplanView.readyMs")
         marks["step"] = page.evaluate(STEP_JS, step)
+        if page.evaluate("typeof (window.agplanView || {}).frameMs === 'function'"):
+            marks["frame"] = min(page.evaluate("window.agplanView.frameMs()") for _ in range(5))
         if errors:
             raise RuntimeError(f"the page reported errors: {errors}")
         return marks
@@ -87,7 +91,7 @@ def main(argv=None) -> int:
                 runs = [load_once(browser, page, a.step) for _ in range(a.loads)]
             finally:
                 browser.close()
-    cols = [m for m in MARKS if all(m in r for r in runs)] + ["step"]
+    cols = [m for m in MARKS + ("step", "frame") if all(m in r for r in runs)]
     print("ms since navigation start (step: one #time input to its frame)")
     print(f"{'':>8}" + "".join(f"{c.replace('agplan:', ''):>9}" for c in cols))
     for k, r in enumerate(runs):

@@ -34,7 +34,7 @@ from ..io.results import (VIEW_FILE, load_document, load_result, load_world_for,
 __all__ = ["view", "view_data", "VIEW_FILE", "GRID_TARGET"]
 
 DRAW_LIFT_M = 1.0            # UGVs are drawn this far above the (downsampled) ground
-GRID_TARGET = 200            # terrain cells along the longer side of the drawn surface
+GRID_TARGET = 120            # terrain cells along the longer side of the drawn surface
 _UAV_COLORS = ["#d62728", "#9467bd", "#e377c2", "#ff7f0e", "#8c564b"]
 _UGV_COLORS = ["#1f4fd6", "#17becf", "#2ca02c", "#7f7f7f", "#bcbd22"]
 _PAIR_UAV_COLS = ("uav_x", "uav_y", "uav_z", "uav_v")

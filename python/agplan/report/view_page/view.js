@@ -137,7 +137,7 @@
 
   // ------------------------------------------------------------------ WebGL
   // Opaque: the translucent columns blend over the scene, never over the page behind it.
-  const GL_OPTIONS = { alpha: false, antialias: true, preserveDrawingBuffer: true };
+  const GL_OPTIONS = { alpha: false, antialias: false, preserveDrawingBuffer: false };
   const gl = glCanvas.getContext("webgl", GL_OPTIONS) || glCanvas.getContext("experimental-webgl", GL_OPTIONS);
   if (!gl) document.getElementById("nogl").hidden = false;
   const uintIndex = gl && gl.getExtension("OES_element_index_uint");
@@ -520,6 +520,9 @@
     text("y (m)", B[0] - 0.1 * span, (B[2] + B[3]) / 2, zlo);
     text("z (m)", B[1] + 0.03 * span, B[2] - 0.03 * span, zhi + 0.12 * (zhi - zlo));
   }
+  // Until the GPU has drawn what was asked: reading a pixel back has to wait for it
+  // (gl.finish does not: SwiftShader, software WebGL, returns from it at once).
+  function rasterised() { if (gl) gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4)); }
   let renderQueued = false;
   function requestRender() {
     if (renderQueued) return;
@@ -849,6 +852,12 @@
     markers: function () {
       return dynamicPoints ? dynamicPoints.points.map(function (p, i) { return { name: V[i].name, x: p[0], y: p[1], z: p[2] }; }) : [];
     },
+    frameMs: function () {   // one whole frame drawn and rasterised now, in ms
+      const t0 = performance.now();
+      render();
+      rasterised();
+      return performance.now() - t0;
+    },
     project: function (name, k) {   // page coordinates of a vehicle's step
       const v = byName[name], q = project(v.x[k], v.y[k], drawnZ(v)[k]), r = glCanvas.getBoundingClientRect();
       return q && [r.left + q[0], r.top + q[1]];
@@ -861,7 +870,7 @@
   render();   // the GPU process rasterises while this process draws the series
   drawSeries();
   performance.mark("agplan:series");
-  if (gl) gl.finish();   // the first frame rasterised, not only asked for
+  rasterised();   // the first frame on the canvas, not only asked for
   performance.mark("agplan:3d");
   requestAnimationFrame(function () {
     window.agplanView.readyMs = performance.now();   // since navigation started
