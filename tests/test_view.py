@@ -11,7 +11,7 @@ import pytest
 from agplan.check.verify import verify
 from agplan.cli import main
 from agplan.report.results import load_result
-from agplan.report.page import VIEW_FILE, _cap, _ear_triangles, view, view_data
+from agplan.report.page import GRID_TARGET, VIEW_FILE, _cap, _ear_triangles, view, view_data
 from test_plots import fake_run
 
 
@@ -212,10 +212,10 @@ def test_plan_writes_the_page_unless_told_not_to(tmp_path):
     assert main(common + ["--out", str(tmp_path / "a")]) == 0
     page = tmp_path / "a" / VIEW_FILE
     size = page.stat().st_size
-    assert 100_000 < size < 2_000_000, size   # Experiment 1: well under 10 MB (0.45 MB)
+    assert 100_000 < size < 1_000_000, size   # Experiment 1: well under 10 MB (0.22 MB)
     d = page_data(page)
     assert d["verdict"]["feasible"] is True and d["planner"] == "aiwpso"
-    assert max(len(d["world"]["x"]), len(d["world"]["y"])) <= 200
+    assert max(len(d["world"]["x"]), len(d["world"]["y"])) <= GRID_TARGET == 120
     assert main(common + ["--no-view", "--out", str(tmp_path / "b")]) == 0
     assert not (tmp_path / "b" / VIEW_FILE).exists()
 
