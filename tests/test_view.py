@@ -215,7 +215,7 @@ def test_plan_writes_the_page_unless_told_not_to(tmp_path):
     assert 100_000 < size < 1_000_000, size   # Experiment 1: well under 10 MB (0.22 MB)
     d = page_data(page)
     assert d["verdict"]["feasible"] is True and d["planner"] == "aiwpso"
-    assert max(len(d["world"]["x"]), len(d["world"]["y"])) <= GRID_TARGET == 120
+    assert max(len(d["world"]["x"]), len(d["world"]["y"])) <= GRID_TARGET
     assert main(common + ["--no-view", "--out", str(tmp_path / "b")]) == 0
     assert not (tmp_path / "b" / VIEW_FILE).exists()
 
