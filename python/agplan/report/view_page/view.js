@@ -503,7 +503,7 @@
     return out;
   }
   function axisLabels() {
-    const ctx = labelCanvas.getContext("2d");
+    const ctx = ctx2d(labelCanvas);
     ctx.setTransform(DPR, 0, 0, DPR, 0, 0);
     ctx.clearRect(0, 0, VW, VH);
     ctx.font = "11px system-ui, sans-serif";
@@ -523,6 +523,9 @@
   // Until the GPU has drawn what was asked: reading a pixel back has to wait for it
   // (gl.finish does not: SwiftShader, software WebGL, returns from it at once).
   function rasterised() { if (gl) gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4)); }
+  // The 2-D canvases in software (willReadFrequently): drawn here, in parallel with the
+  // GPU process's WebGL, not queued behind it (in software WebGL the two share it).
+  function ctx2d(c) { return c.getContext("2d", { willReadFrequently: true }); }
   let renderQueued = false;
   function requestRender() {
     if (renderQueued) return;
@@ -705,7 +708,7 @@
     SW = size[0]; SH = size[1];
     staticSeries = document.createElement("canvas");
     staticSeries.width = seriesCanvas.width; staticSeries.height = seriesCanvas.height;
-    const ctx = staticSeries.getContext("2d");
+    const ctx = ctx2d(staticSeries);
     ctx.setTransform(DPR, 0, 0, DPR, 0, 0);
     ctx.fillStyle = "#fff";
     ctx.fillRect(0, 0, SW, SH);
@@ -765,7 +768,7 @@
     drawCursor();
   }
   function drawCursor() {
-    const ctx = seriesCanvas.getContext("2d");
+    const ctx = ctx2d(seriesCanvas);
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.drawImage(staticSeries, 0, 0);
     ctx.setTransform(DPR, 0, 0, DPR, 0, 0);
