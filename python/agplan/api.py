@@ -232,13 +232,14 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
     else:
         interrupts.phase("smoothing")
         try:
-            s = smooth_plan(world, sc, uav, ugv, params, lateral_limits=lateral_limits)
+            s = smooth_plan(world, sc, uav, ugv, params, lateral_limits=lateral_limits,
+                            encoding=(raw.settings or {}).get("encoding"))
         except interrupts.Interrupted as e:
             smoothing.update(outcome="interrupted",
                              reason=f"{e} while smoothing; the raw plan is returned")
     if s is not None:
         smoothing.update(outcome=s.outcome, tries=s.tries, control_points=s.control_points,
-                         reason=s.reason)
+                         reason=s.reason, method=s.method)
         if s.smoothed:
             # smooth() has verified it; the verdict that counts is this one.
             s_viol = verify(world, sc, s.uav, s.ugv, lateral_limits=lateral_limits)

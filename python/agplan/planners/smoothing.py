@@ -1,16 +1,29 @@
-"""PCHIP smoothing of a finished plan (docs/model.md §6, the paper's Sec. 4.4).
+"""Smoothing of a finished plan: the paper's PCHIP (docs/model.md §6, Sec. 4.4) and, for
+the tracker encoding's plans, a path smoothing that keeps the raw plan's timing.
 
-Control points are states of the raw plan picked by time index; a PCHIP per coordinate
-(UAV x, y, z and UGV x, y) through them, over time, is resampled at the N+1 step times.
-The other states follow from the positions by forward differences, so that the smoothed
-states are an exact explicit-Euler integration of docs/discretisation.md (speed, pitch
-and yaw of state i describe segment i, the UGV's steering is the one that turns its
-heading from segment i to segment i+1). The verifier judges the result; on a violation
-the positions are projected (UGV pulled back toward the raw path for its clearance, UAV
-pulled back toward the raw path out of no-fly zones, toward the UGV for the link, raised
-or lowered into its band and clearance), and if that is not enough N_point more control
-points, at the violations first, pin the curve closer to the raw plan, up to T_max times.
-A plan that never verifies is returned raw.
+PCHIP ("pchip"): control points are states of the raw plan picked by time index; a PCHIP
+per coordinate (UAV x, y, z and UGV x, y) through them, over time, is resampled at the N+1
+step times. The other states follow from the positions by forward differences, so that
+the smoothed states are an exact explicit-Euler integration of docs/discretisation.md
+(speed, pitch and yaw of state i describe segment i, the UGV's steering is the one that
+turns its heading from segment i to segment i+1). The verifier judges the result; on a
+violation the positions are projected (UGV pulled back toward the raw path for its
+clearance, UAV pulled back toward the raw path out of no-fly zones, toward the UGV for the
+link, raised or lowered into its band and clearance), and if that is not enough N_point
+more control points, at the violations first, pin the curve closer to the raw plan, up to
+T_max times. A plan that never verifies is returned raw.
+
+Path ("path", the tracker encoding's): the tracker's plans ride the lateral-acceleration,
+bank and acceleration limits, and a curve through sparse control points in time breaks
+one of them. This method smooths each vehicle's horizontal path in arc length (a moving
+average over path_window_m, twice) and puts every state back at the same fraction of the
+path's length as in the raw plan, so that speeds and accelerations stay the raw plan's
+(scaled by the small change of length) and only the path's wiggles go. The UAV keeps its
+raw altitude. The change fades in over the first and out over the last path_window_m of
+each path (where the vehicles are slow, a small sideways move is a large turn). Where the
+verifier objects, the change is pulled back toward the raw plan around the violating steps
+(the raw plan passes), up to T_max times; a vehicle whose heading change would rise keeps
+its raw path. The same states_from_positions turns the positions into states.
 """
 from __future__ import annotations
 
@@ -20,44 +33,57 @@ from typing import Optional
 import numpy as np
 
 from .._core import GRAVITY as G
-from ..check.verify import verify
+from ..check.verify import Violation, verify
 from ..model import bridge
 from ..model.scenario import Margins, Scenario
 from .. import interrupts
 
 __all__ = ["SmoothParams", "SmoothResult", "smooth", "states_from_positions",
-           "leave_along_start", "OUTCOMES"]
+           "leave_along_start", "resolve_method", "OUTCOMES", "METHODS"]
 
 # What smooth() did; PlanResult.smoothing["outcome"] is one of these.
 OUTCOMES = ("smoothed", "smoothed_after_projection", "fallback_raw", "off", "interrupted")
+# SmoothParams.method: "auto" is "path" for the tracker encoding's plans, "pchip" otherwise.
+METHODS = ("auto", "pchip", "path")
 
 _STILL_M = 1e-9   # a segment shorter than this is "not moving": heading and pitch are held
 
 
 @dataclass(frozen=True)
 class SmoothParams:
-    """Settings of the smoothing. Defaults are the ones that smooth every experiment's
-    plan on the built-in world on the first fit (see README "Smoothing").
+    """Settings of the smoothing (README "Smoothing").
 
+    method: "pchip" (the paper's), "path" (the tracker encoding's: the path smoothed in
+      arc length, the raw timing kept) or "auto" (default: "path" for plans of the tracker
+      encoding, "pchip" for every other, the paper's per-step encoding included).
+    path_window_m: "path": length (m) of the moving average along the path.
     m_point: control points of the first fit, evenly spaced in time (the start, the last
       still step before departure, the arrival and the end are always added).
     n_point: control points added on each retry, at the violating steps first.
     t_max: retries after the first fit; 0 means one fit and no retry.
     margin_m: how far inside a geometric bound a projection aims.
-    window: half-width (steps) over which a projection is spread so that it stays smooth.
+    window: half-width (steps) over which a projection is spread so that it stays smooth
+      ("path": over which the change is pulled back around a violation).
     """
     m_point: int = 51
     n_point: int = 25
     t_max: int = 8
     margin_m: float = 0.3
     window: int = 8
+    method: str = "auto"
+    path_window_m: float = 20.0
 
     def validate(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"smooth_params.method must be one of {', '.join(METHODS)}, "
+                             f"got {self.method!r}")
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "margin_m":
-                if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
-                    raise ValueError(f"smooth_params.margin_m must be finite and >= 0, got {v!r}")
+            if f.name == "method":
+                continue
+            if f.name in ("margin_m", "path_window_m"):
+                if isinstance(v, bool) or not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
+                    raise ValueError(f"smooth_params.{f.name} must be finite and >= 0, got {v!r}")
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
                 raise ValueError(f"smooth_params.{f.name} must be an integer, got {v!r}")
@@ -75,7 +101,8 @@ class SmoothParams:
 class SmoothResult:
     """uav (N+1, 7), ugv (N+1, 5), controls (N, 5) reconstructed and clipped, objective
     (model.bridge.OBJECTIVE_KEYS) of the returned states; outcome one of OUTCOMES; tries = fits
-    made; control_points of the returned fit (0 when raw); reason in words."""
+    made; control_points of the returned fit (0 when raw or "path"); reason in words;
+    method the one that ran ("pchip" or "path")."""
     uav: np.ndarray
     ugv: np.ndarray
     controls: np.ndarray
@@ -84,6 +111,7 @@ class SmoothResult:
     tries: int
     control_points: int
     reason: str
+    method: str = "pchip"
 
     @property
     def smoothed(self) -> bool:
@@ -347,15 +375,181 @@ def _project(world, lim, xyz, xy, raw_u, raw_g, margin: float, w: int):
     return xyz, xy
 
 
+# --------------------------------------------------------------------------- path
+
+def _arc_lengths(X: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(X, axis=0).T))])
+
+
+def _moving_average(F: np.ndarray, h: int) -> np.ndarray:
+    """Centred moving average of F (m, d) over 2h+1 samples, the window shrinking to the
+    ends so that both end points stay where they are."""
+    m = len(F)
+    i = np.arange(m)
+    hw = np.minimum(h, np.minimum(i, m - 1 - i))
+    c = np.vstack([np.zeros((1, F.shape[1])), np.cumsum(F, axis=0)])
+    return (c[i + hw + 1] - c[i - hw]) / (2 * hw + 1)[:, None]
+
+
+def path_smooth(xy, window_m: float, spacing_m: float = 0.5):
+    """The horizontal path xy (n+1, 2) smoothed in arc length (a moving average over
+    window_m, twice), each point put at the same fraction of the path's length as in xy:
+    the timing (how far along its path a vehicle is at each step) is the raw one. Also
+    returns the fade (n+1,) in [0, 1] that takes the change in over the first and out
+    over the last window_m of the path."""
+    xy = np.asarray(xy, dtype=float)
+    s = _arc_lengths(xy)
+    length = float(s[-1])
+    if window_m <= 0 or length < 4 * spacing_m:
+        return xy.copy(), np.zeros(len(xy))
+    m = int(np.ceil(length / spacing_m)) + 1
+    grid = np.linspace(0.0, length, m)
+    moved = np.concatenate([[True], np.diff(s) > 0])   # np.interp needs rising lengths
+    F = np.column_stack([np.interp(grid, s[moved], xy[moved, k]) for k in range(2)])
+    h = max(1, int(round(0.5 * window_m / (length / (m - 1)))))
+    for _ in range(2):
+        F = _moving_average(F, h)
+    sigma = _arc_lengths(F)
+    at = s / length * sigma[-1]
+    out = np.column_stack([np.interp(at, sigma, F[:, k]) for k in range(2)])
+    t = np.clip(np.minimum(s, length - s) / window_m, 0.0, 1.0)
+    return out, t * t * (3.0 - 2.0 * t)
+
+
+def _heading_change(angles: np.ndarray) -> float:
+    """The metric heading_change_*_rad (check.verify.metrics): sum of |wrapped steps|."""
+    d = np.diff(angles)
+    return float(np.abs(d - 2 * np.pi * np.round(d / (2 * np.pi))).sum())
+
+
+class _WithoutZones:
+    """The world with its no-fly polygons hidden: verify() on it checks every other bound
+    (the polygons' exact distances are most of its cost). Between tries the zones are
+    screened on the world's signed-distance grid; a plan is returned only after a verify()
+    on the world itself."""
+    nofly = ()
+
+    def __init__(self, world):
+        self._world = world
+
+    def __getattr__(self, name):
+        return getattr(self._world, name)
+
+
+def _steps_of(violations, n: int, vehicle: str) -> np.ndarray:
+    """States near the steps that `violations` name for vehicle "uav" or "ugv" (codes of
+    the other vehicle left out; shared bounds such as the link count for both)."""
+    other = "ugv_" if vehicle == "uav" else "uav_"
+    bad = np.zeros(n + 1, dtype=bool)
+    for v in violations:
+        if v.constraint.startswith(other):
+            continue
+        if v.step < 0:
+            bad[:] = True
+        else:
+            bad[max(0, v.step - 1):min(n, v.step + 2) + 1] = True
+    return bad
+
+
+def _turn_at_rest_as_raw(su: np.ndarray, raw_u: np.ndarray, dt: float) -> np.ndarray:
+    """The UAV states su with the raw plan's yaw and pitch wherever both stand still (a
+    UAV at rest may turn, as the tracker's does before it leaves for its goal; positions
+    alone would hold the heading and then jump), and roll recomputed as the coordinated
+    turn of every segment."""
+    def still(P):
+        return np.linalg.norm(np.diff(P[:, :3], axis=0), axis=1) <= _STILL_M
+    rest = np.flatnonzero(still(su) & still(raw_u))
+    if not len(rest):
+        return su
+    su = su.copy()
+    for c in (5, 6):
+        turns = np.round((su[rest, c] - raw_u[rest, c]) / (2 * np.pi)) if c == 6 else 0.0
+        su[rest, c] = raw_u[rest, c] + 2 * np.pi * turns
+    yaw_rate = np.append(np.diff(su[:, 6]), 0.0) / dt
+    su[:, 4] = np.arctan(su[:, 3] * yaw_rate * np.cos(su[:, 5]) / G)
+    su[-1, 4] = su[-2, 4]
+    return su
+
+
+def _nofly_screen(world, raw_u, su) -> list:
+    """UAV states nearer a no-fly zone, on the world's signed-distance grid, than the
+    optimiser's margin (or than the raw plan's state, where that is nearer)."""
+    need = np.minimum(Margins().nofly, world.nofly_sdf(raw_u[:, 0], raw_u[:, 1]))
+    near = np.flatnonzero(world.nofly_sdf(su[:, 0], su[:, 1]) < need)
+    return [Violation("nofly", int(k), float("nan"), 0.0, "near a no-fly zone") for k in near]
+
+
+def _smooth_path(world, raw_u, raw_g, params: SmoothParams, judge):
+    """The "path" method; returns (uav, ugv, outcome, tries, reason), uav None when
+    nothing smoothed verified. judge(xyz, xy, world) -> (uav, ugv, violations)."""
+    n = len(raw_u) - 1
+    sm_u, fade_u = path_smooth(raw_u[:, :2], params.path_window_m)
+    sm_g, fade_g = path_smooth(raw_g[:, :2], params.path_window_m)
+    change = {"uav": np.zeros((n + 1, 3)), "ugv": sm_g - raw_g[:, :2]}
+    change["uav"][:, :2] = sm_u - raw_u[:, :2]
+    alpha = {"uav": fade_u, "ugv": fade_g}
+    heading_raw = {"uav": _heading_change(raw_u[:, 6]), "ugv": _heading_change(raw_g[:, 3])}
+    screen = _WithoutZones(world) if world.nofly else world
+    kept_raw, last = [], []
+    for attempt in range(params.t_max + 1):
+        interrupts.check()
+        if not (alpha["uav"].any() or alpha["ugv"].any()):
+            break
+        xyz = raw_u[:, :3] + alpha["uav"][:, None] * change["uav"]
+        xy = raw_g[:, :2] + alpha["ugv"][:, None] * change["ugv"]
+        su, sg, viol = judge(xyz, xy, screen)
+        if not viol:
+            # A vehicle whose heading change would rise keeps its raw path.
+            rises = [w for w, a in (("uav", su[:, 6]), ("ugv", sg[:, 3]))
+                     if alpha[w].any() and _heading_change(a) > heading_raw[w]]
+            for w in rises:
+                alpha[w] = np.zeros(n + 1)
+                kept_raw.append(w.upper())
+            if rises:
+                last = []
+                continue
+            if world.nofly:
+                viol = _nofly_screen(world, raw_u, su) or judge(xyz, xy, world)[2]
+        if not viol:
+            moved = max(float(np.max(np.abs(alpha[w][:, None] * change[w]))) for w in alpha)
+            reason = (f"path smoothed over {params.path_window_m:g} m (moved up to {moved:.2f} m), "
+                      f"verified" + (f" after {attempt} pull-backs" if attempt else ""))
+            if kept_raw:
+                reason += f"; the {' and the '.join(kept_raw)} kept its raw path (its heading change would rise)"
+            outcome = "smoothed" if attempt == 0 and not kept_raw else "smoothed_after_projection"
+            return su, sg, outcome, attempt + 1, reason
+        last = viol
+        # Pull the change back toward the raw plan (which passes) around the violations.
+        for w in alpha:
+            bad = _steps_of(viol, n, w)
+            alpha[w] = np.minimum(alpha[w], _spread_at_most(np.where(bad, 0.0, alpha[w]),
+                                                            params.window))
+    why = (", ".join(sorted({v.constraint for v in last})) if last else
+           "the heading change would rise")
+    return None, None, "fallback_raw", attempt + 1, (
+        f"no smoothed path verified in {attempt + 1} tries (last: {why}); "
+        f"the raw plan is returned")
+
+
+def resolve_method(method: str, encoding: Optional[str]) -> str:
+    """The method "auto" stands for: "path" for the tracker encoding's plans, else "pchip"."""
+    if method != "auto":
+        return method
+    return "path" if encoding == "tracker" else "pchip"
+
+
 # --------------------------------------------------------------------------- driver
 
 def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] = None, *,
-           lateral_limits: bool = True) -> SmoothResult:
+           lateral_limits: bool = True, encoding: Optional[str] = None) -> SmoothResult:
     """Smooth the finished plan (uav (N+1, 7), ugv (N+1, 5)) and return the smoothed
     states if the verifier accepts them, else the raw ones (outcome "fallback_raw").
+    `encoding` is the plan's (the settings' "encoding": "tracker" or "controls", None
+    for planners without one); params.method "auto" picks the method from it.
     Within a cancelled plan() run it raises interrupts.Interrupted between its steps."""
     params = params or SmoothParams()
     params.validate()
+    method = resolve_method(params.method, encoding)
     raw_u = np.asarray(uav, dtype=float)
     raw_g = np.asarray(ugv, dtype=float)
     n = len(raw_u) - 1
@@ -366,17 +560,25 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
     heading0 = raw_g[0, 3] if scenario.heading_ugv is None else float(scenario.heading_ugv)
     pitch0, steer0 = float(scenario.pitch_uav), float(scenario.steer_ugv)
 
-    def judge(xyz, xy):
+    def judge(xyz, xy, on=world):
         xyz, xy = leave_along_start(xyz, xy, yaw0, pitch0, heading0)
         su, sg = states_from_positions(xyz, xy, dt, lim.wheelbase_m, yaw0=yaw0,
                                        heading0=heading0, steer0=steer0, pitch0=pitch0)
-        return su, sg, verify(world, scenario, su, sg, lateral_limits=lateral_limits,
+        if method == "path":
+            su = _turn_at_rest_as_raw(su, raw_u, dt)
+        return su, sg, verify(on, scenario, su, sg, lateral_limits=lateral_limits,
                               max_listed=n + 1)
 
     def done(su, sg, outcome, tries, count, reason):
         controls, objective = bridge.evaluate_states(world, scenario, su, sg,
                                                    lateral_limits=lateral_limits)
-        return SmoothResult(su, sg, controls, objective, outcome, tries, count, reason)
+        return SmoothResult(su, sg, controls, objective, outcome, tries, count, reason, method)
+
+    if method == "path":
+        su, sg, outcome, tries, reason = _smooth_path(world, raw_u, raw_g, params, judge)
+        if su is None:
+            return done(raw_u, raw_g, outcome, tries, 0, reason)
+        return done(su, sg, outcome, tries, 0, reason)
 
     pts = _initial_points(raw_u, raw_g, params.m_point)
     last = []
