@@ -28,17 +28,114 @@ def cheap_plan(world):
     return agplan.plan(experiment(1), world, options={"encoding": "controls"}, **CHEAP)
 
 
-def test_default_plan_is_feasible_and_smoothing_says_what_it_returned(world):
-    # The tracker's plans sit at the lateral limits; when the smoothed curve breaks one,
-    # the raw plan (an exact rollout of bounded controls) comes back, with the reason.
-    res = agplan.plan(experiment(1), world, **CHEAP)
-    assert res.feasible, [str(v) for v in res.violations]
-    assert res.smoothing["returned"] in ("smoothed", "raw")
-    if res.smoothing["returned"] == "raw":
-        assert res.smoothing["outcome"] == "fallback_raw" and res.smoothing["reason"]
-        np.testing.assert_array_equal(res.uav, res.raw["uav"])
+QUICK = dict(particles=60, iterations=40, seed=1)
+HEADINGS = ("heading_change_ugv_rad", "heading_change_uav_rad")
+
+
+@pytest.fixture(scope="module")
+def default_plans(world):
+    """The default planner's plans (tracker encoding) of Experiments 1-4 at a small budget."""
+    return {n: agplan.plan(experiment(n), world, progress=False, **QUICK) for n in (1, 2, 3, 4)}
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_default_plans_are_smoothed_within_every_limit(world, default_plans, n):
+    # The tracker's plans ride the lateral and bank limits: the path method smooths them
+    # without breaking one, and never raises either vehicle's heading change.
+    res = default_plans[n]
+    assert res.raw["feasible"], [str(v) for v in res.raw["violations"]]
+    assert res.smoothing["method"] == "path"
+    assert res.smoothing["returned"] == "smoothed", res.smoothing
+    assert verify(world, res.scenario, res.uav, res.ugv) == []
+    assert res.feasible and res.violations == []
+    assert not np.array_equal(res.uav, res.raw["uav"])   # something was smoothed
+    for k in HEADINGS:
+        assert res.metrics[k] <= res.raw["metrics"][k], (k, res.raw["metrics"][k], res.metrics[k])
+    assert sum(res.metrics[k] for k in HEADINGS) < sum(res.raw["metrics"][k] for k in HEADINGS)
+    # The objective and the metrics are those of the returned states.
     _, obj = reference.objective_from_states(world, res.scenario, res.uav, res.ugv, penalty=excess)
     assert obj["F"] == pytest.approx(res.objective["F"], rel=1e-9)
+    assert res.metrics == dict(metrics(world, res.scenario, res.uav, res.ugv),
+                               smoothing_outcome=res.smoothing["outcome"])
+
+
+def test_path_smoothing_keeps_the_raw_timing(default_plans):
+    # Every step covers the same fraction of the (shorter) smoothed path as of the raw one,
+    # so speeds and accelerations are the raw ones scaled by one factor close to 1.
+    from agplan.planners.smoothing import path_smooth
+    raw = default_plans[1].raw["ugv"][:, :2]
+    out, fade = path_smooth(raw, 20.0)
+    step_raw = np.hypot(*np.diff(raw, axis=0).T)
+    moving = step_raw > 1e-6
+    # Chords of the smoothed polyline, not its arc: equal to the raw step times the length
+    # ratio up to the curvature of the 0.5 m resampling.
+    ratio = np.hypot(*np.diff(out, axis=0).T)[moving] / step_raw[moving]
+    assert 0.99 < np.median(ratio) <= 1.0
+    np.testing.assert_allclose(ratio, np.median(ratio), rtol=2e-3)
+    np.testing.assert_array_equal(out[[0, -1]], raw[[0, -1]])
+    assert fade[0] == 0.0 and fade[-1] == 0.0 and fade.max() == 1.0
+    # A window of 0 m changes nothing.
+    same, none = path_smooth(raw, 0.0)
+    np.testing.assert_array_equal(same, raw)
+    assert not none.any()
+
+
+def test_path_smoothing_that_never_verifies_returns_the_raw_plan(world, default_plans):
+    # A 400 m window cuts the road's bends and one try leaves no pull-back: the raw plan
+    # comes back, feasible, and the result says so.
+    res = default_plans[1]
+    sc = res.scenario
+    s = smooth(world, sc, res.raw["uav"], res.raw["ugv"],
+               SmoothParams(path_window_m=400.0, t_max=0), encoding="tracker")
+    assert s.method == "path" and s.outcome == "fallback_raw" and not s.smoothed
+    assert "raw plan is returned" in s.reason and "1 tries" in s.reason
+    np.testing.assert_array_equal(s.uav, res.raw["uav"])
+    np.testing.assert_array_equal(s.ugv, res.raw["ugv"])
+    # And through plan(): the fallback is reported, the raw plan returned.
+    r2 = agplan.plan(experiment(1), world, progress=False, **QUICK,
+                     smooth_params=SmoothParams(path_window_m=400.0, t_max=0))
+    assert r2.smoothing["outcome"] == "fallback_raw" and r2.smoothing["returned"] == "raw"
+    assert r2.metrics["smoothing_outcome"] == "fallback_raw"
+    np.testing.assert_array_equal(r2.uav, r2.raw["uav"])
+    assert r2.objective == r2.raw["objective"] and r2.feasible
+
+
+def test_a_vehicle_whose_heading_change_would_rise_keeps_its_raw_path(world, default_plans,
+                                                                     monkeypatch):
+    # A smoothing that adds a gentle sideways weave (20 cm, 2 s) to the UAV's path (within
+    # its limits, but more turning): the UAV keeps its raw path, the UGV's is still
+    # smoothed, and the reason names the vehicle.
+    from agplan.planners import smoothing as sm
+    res = default_plans[2]
+    raw_uav_xy, yaw = res.raw["uav"][:, :2], res.raw["uav"][:, 6]
+    side = np.column_stack([-np.sin(yaw), np.cos(yaw)])
+    real = sm.path_smooth
+
+    def weaving(xy, window_m):
+        out, fade = real(xy, window_m)
+        if np.array_equal(xy, raw_uav_xy):
+            out = out + 1.0 * np.sin(np.arange(len(xy)) * 2 * np.pi / 20)[:, None] * side
+        return out, fade
+
+    monkeypatch.setattr(sm, "path_smooth", weaving)
+    s = smooth(world, res.scenario, res.raw["uav"], res.raw["ugv"], encoding="tracker")
+    assert s.smoothed, s.reason
+    assert "UAV kept its raw path" in s.reason
+    np.testing.assert_allclose(s.uav[:, :3], res.raw["uav"][:, :3], atol=1e-9)
+    assert not np.allclose(s.ugv[:, :2], res.raw["ugv"][:, :2], atol=1e-6)
+    assert verify(world, res.scenario, s.uav, s.ugv) == []
+    for k in HEADINGS:
+        assert metrics(world, res.scenario, s.uav, s.ugv)[k] <= res.raw["metrics"][k]
+
+
+def test_the_paper_encoding_keeps_pchip(world, cheap_plan):
+    # "auto" is PCHIP for the per-step encoding (agplan reproduce's set-up) and for
+    # planners that record no encoding; "path" only for the tracker's.
+    from agplan.planners.smoothing import resolve_method
+    assert cheap_plan.smoothing["method"] == "pchip"
+    assert cheap_plan.settings["encoding"] == "controls"
+    assert [resolve_method("auto", e) for e in ("tracker", "controls", None)] == ["path", "pchip", "pchip"]
+    assert resolve_method("pchip", "tracker") == "pchip"
 
 
 def test_guided_plan_is_smoothed_and_feasible(cheap_plan):
@@ -178,7 +275,8 @@ def test_metrics_report_energy_and_extremes(cheap_plan):
 @pytest.mark.parametrize("kw, field", [
     (dict(m_point=1), "m_point"), (dict(n_point=0), "n_point"), (dict(t_max=-1), "t_max"),
     (dict(window=-2), "window"), (dict(margin_m=float("nan")), "margin_m"),
-    (dict(m_point=2.5), "m_point"),
+    (dict(m_point=2.5), "m_point"), (dict(method="spline"), "method"),
+    (dict(path_window_m=-1.0), "path_window_m"), (dict(path_window_m=float("inf")), "path_window_m"),
 ])
 def test_bad_smooth_params_name_the_field(world, kw, field):
     with pytest.raises(ValueError, match=field):

@@ -241,15 +241,12 @@ def finish(ctx, planner: str, raw, world_source: dict, lateral_limits: bool,
         smoothing.update(outcome=s.outcome, tries=s.tries, control_points=s.control_points,
                          reason=s.reason, method=s.method)
         if s.smoothed:
-            # smooth() has verified it; the verdict that counts is this one.
-            s_viol = verify(world, sc, s.uav, s.ugv, lateral_limits=lateral_limits)
-            if not s_viol:
-                uav, ugv, controls, objective = s.uav, s.ugv, s.controls, s.objective
-                violations, smoothing["returned"] = [], "smoothed"
-                mets = compute_metrics(world, sc, uav, ugv)
-            else:
-                smoothing.update(outcome="fallback_raw",
-                                 reason=f"smoothed plan failed verification: {s_viol[0]}")
+            # smooth() returns a smoothed plan only when verify() on this world with these
+            # limits found nothing (the last thing it does): judging it twice would only
+            # repeat the no-fly polygons' exact distances, most of the stage's time.
+            uav, ugv, controls, objective = s.uav, s.ugv, s.controls, s.objective
+            violations, smoothing["returned"] = [], "smoothed"
+            mets = compute_metrics(world, sc, uav, ugv)
     if token is not None and token.requested and status is not Status.interrupted:
         # Cancelled after the planner had finished (e.g. while smoothing): the run as a
         # whole was cut short.

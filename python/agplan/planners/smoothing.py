@@ -481,7 +481,8 @@ def _nofly_screen(world, raw_u, su) -> list:
 
 def _smooth_path(world, raw_u, raw_g, params: SmoothParams, judge):
     """The "path" method; returns (uav, ugv, outcome, tries, reason), uav None when
-    nothing smoothed verified. judge(xyz, xy, world) -> (uav, ugv, violations)."""
+    nothing smoothed verified. judge(xyz, xy, world) -> (uav, ugv, violations), xyz or xy
+    None for that vehicle's raw states."""
     n = len(raw_u) - 1
     sm_u, fade_u = path_smooth(raw_u[:, :2], params.path_window_m)
     sm_g, fade_g = path_smooth(raw_g[:, :2], params.path_window_m)
@@ -490,13 +491,14 @@ def _smooth_path(world, raw_u, raw_g, params: SmoothParams, judge):
     alpha = {"uav": fade_u, "ugv": fade_g}
     heading_raw = {"uav": _heading_change(raw_u[:, 6]), "ugv": _heading_change(raw_g[:, 3])}
     screen = _WithoutZones(world) if world.nofly else world
-    kept_raw, last = [], []
+    kept_raw, last, tries = [], [], 0
     for attempt in range(params.t_max + 1):
         interrupts.check()
         if not (alpha["uav"].any() or alpha["ugv"].any()):
-            break
-        xyz = raw_u[:, :3] + alpha["uav"][:, None] * change["uav"]
-        xy = raw_g[:, :2] + alpha["ugv"][:, None] * change["ugv"]
+            break   # nothing left to smooth
+        tries += 1
+        xyz = raw_u[:, :3] + alpha["uav"][:, None] * change["uav"] if alpha["uav"].any() else None
+        xy = raw_g[:, :2] + alpha["ugv"][:, None] * change["ugv"] if alpha["ugv"].any() else None
         su, sg, viol = judge(xyz, xy, screen)
         if not viol:
             # A vehicle whose heading change would rise keeps its raw path.
@@ -526,9 +528,8 @@ def _smooth_path(world, raw_u, raw_g, params: SmoothParams, judge):
                                                             params.window))
     why = (", ".join(sorted({v.constraint for v in last})) if last else
            "the heading change would rise")
-    return None, None, "fallback_raw", attempt + 1, (
-        f"no smoothed path verified in {attempt + 1} tries (last: {why}); "
-        f"the raw plan is returned")
+    return None, None, "fallback_raw", tries, (
+        f"no smoothed path verified in {tries} tries (last: {why}); the raw plan is returned")
 
 
 def resolve_method(method: str, encoding: Optional[str]) -> str:
@@ -561,11 +562,15 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
     pitch0, steer0 = float(scenario.pitch_uav), float(scenario.steer_ugv)
 
     def judge(xyz, xy, on=world):
-        xyz, xy = leave_along_start(xyz, xy, yaw0, pitch0, heading0)
-        su, sg = states_from_positions(xyz, xy, dt, lim.wheelbase_m, yaw0=yaw0,
+        # None: that vehicle's raw states, as they are.
+        pu = raw_u[:, :3] if xyz is None else xyz
+        pg = raw_g[:, :2] if xy is None else xy
+        pu, pg = leave_along_start(pu, pg, yaw0, pitch0, heading0)
+        su, sg = states_from_positions(pu, pg, dt, lim.wheelbase_m, yaw0=yaw0,
                                        heading0=heading0, steer0=steer0, pitch0=pitch0)
         if method == "path":
-            su = _turn_at_rest_as_raw(su, raw_u, dt)
+            su = raw_u.copy() if xyz is None else _turn_at_rest_as_raw(su, raw_u, dt)
+            sg = raw_g.copy() if xy is None else sg
         return su, sg, verify(on, scenario, su, sg, lateral_limits=lateral_limits,
                               max_listed=n + 1)
 
