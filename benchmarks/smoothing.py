@@ -7,8 +7,9 @@ planned, the raw states, the run's settings and its optimisation time). Then it 
 every cached plan with agplan.smooth, has the verifier judge the result, and prints per
 experiment: how many seeds verified, the heading changes (UGV + UAV, the result's
 heading_change_ugv_rad + heading_change_uav_rad) and F before and after (medians over the
-seeds, the raw plan standing in where smoothing fell back), and the smoothing time against
-the optimisation time. A second run with the same CACHE only smooths.
+seeds, the raw plan standing in where smoothing fell back), the per-run change of each
+(median, min, max), and the smoothing time (agplan.smooth alone) against the optimisation
+time the cached run recorded. A second run with the same CACHE only smooths.
 
     python benchmarks/smoothing.py --experiments 1-4 --seeds 1-10 --cache /tmp/agplan-smooth
     python benchmarks/smoothing.py --method pchip      # the paper's fit on the same plans
@@ -86,9 +87,9 @@ def main(argv=None) -> int:
         return 0
     params = agplan.SmoothParams(method=a.method, path_window_m=a.window)
     print(f"method {a.method}, path window {a.window:g} m; medians over seeds; heading change = UGV + UAV (rad)")
-    print("| exp | verified | heading before | heading after | F before | F after | "
-          "smoothing time (s) | optimisation time (s) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| exp | verified | heading before | heading after | change (min, max) | F before | "
+          "F after | dF (min, max) | smoothing s (max) | optimisation s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for exp in parse_seeds(a.experiments):
         rows = []
         for seed in parse_seeds(a.seeds):
@@ -102,11 +103,14 @@ def main(argv=None) -> int:
         med = {k: float(np.median([r[k] for r in rows])) for k in rows[0]
                if isinstance(rows[0][k], float)}
         raised = sum(r["heading_after"] > r["heading_before"] + 1e-9 for r in rows)
+        dh = [100 * (r["heading_after"] / r["heading_before"] - 1) for r in rows]
+        df = [100 * (r["F_after"] / r["F_before"] - 1) for r in rows]
         print(f"| {exp} | {sum(r['verified'] for r in rows)}/{len(rows)} | "
               f"{med['heading_before']:.2f} | {med['heading_after']:.2f}"
-              f"{f' (raised on {raised})' if raised else ''} | {med['F_before']:.1f} | "
-              f"{med['F_after']:.1f} | {med['time_s']:.3f} (max "
-              f"{max(r['time_s'] for r in rows):.3f}) | {med['optimize_s']:.2f} |")
+              f"{f' (raised on {raised})' if raised else ''} | {np.median(dh):+.1f} % "
+              f"({min(dh):+.1f}, {max(dh):+.1f}) | {med['F_before']:.1f} | {med['F_after']:.1f} | "
+              f"{np.median(df):+.3f} % ({min(df):+.3f}, {max(df):+.3f}) | {med['time_s']:.3f} "
+              f"({max(r['time_s'] for r in rows):.3f}) | {med['optimize_s']:.2f} |")
     return 0
 
 
