@@ -215,7 +215,8 @@ def _row(planner="aiwpso", variant=("tracker", "guided"), seed=1, group=4, smoot
     row = {"job": f"{planner}-{variant}-{group}-{seed}-{smooth}", "dir": "", "experiment": experiment,
            "planner": planner, "encoding": variant[0] if variant else "-",
            "init": variant[1] if variant else "-", "group": group, "seed": seed, "smooth": smooth,
-           "status": "ok", "feasible": True, "smoothing": "smoothed", "runtime_s": 1.0,
+           "status": "ok", "feasible": True, "smoothing": "smoothed", "smoothing_method": None,
+           "runtime_s": 1.0,
            "optimize_s": 1.0, "history": [], "swarm_terms": None, "raw_F": None}
     for k in TERMS + ("F_no_terminal",):
         row[k] = 1000.0
@@ -446,6 +447,28 @@ def test_no_ratio_to_an_infeasible_ipopt_plan(tmp_path):
         with open(tmp_path / "summary.csv") as fh:
             v = [r["verdict"] for r in csv.DictReader(fh) if "ceiling" in r["claim"]]
         assert v and v[0].startswith("Measured" if feasible else "Not measured"), v
+
+
+def test_pchip_claim_is_judged_on_pchip_not_on_the_path_smoothing(tmp_path):
+    # The default (tracker) plans are smoothed by the path method: the Sec. 5.4 claim about
+    # PCHIP is judged on the paper's set-up, and the default's column says why it is not.
+    paper = ("controls", "random")
+    rows = []
+    for s in (1, 2, 3):
+        for v, method, after in ((("tracker", "guided"), "path", 9.8), (paper, "pchip", 4.0)):
+            rows += [_row(variant=v, seed=s, smoothing="smoothed_after_projection",
+                          smoothing_method=method, heading_change_ugv_rad=after + 0.01 * s,
+                          heading_change_uav_rad=after + 0.01 * s),
+                     _row(variant=v, seed=s, smooth=False, smoothing="off",
+                          heading_change_ugv_rad=10.0, heading_change_uav_rad=10.0)]
+    from agplan.reproduce.summary import build_report
+    build_report(rows, tmp_path, seeds=[1, 2, 3], budget=TINY, selection=["exp6"],
+                 quick=False, figures=False)
+    with open(tmp_path / "summary.csv") as fh:
+        claim = next(r for r in csv.DictReader(fh) if "PCHIP smoothing lowers Δθ_UGV" in r["claim"])
+    assert "controls/random" in claim["verdict"] and "path method" in claim["verdict"], claim
+    report = (tmp_path / "report.md").read_text()
+    assert "(path smoothing)" in report and "smoothed_after_projection (path)" in report
 
 
 def test_summary_holds_short_verdicts_that_agree_with_their_sentences(tmp_path):

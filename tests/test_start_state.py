@@ -10,12 +10,14 @@ from agplan import _core, planners
 from agplan.report.results import load_result
 
 
-@pytest.fixture(scope="module")
-def smoothed(world):
-    # The per-step encoding's plan, which the smoothing takes on the first tries.
+@pytest.fixture(scope="module", params=["controls", "tracker"])
+def smoothed(world, request):
+    # The per-step encoding's plan (PCHIP, which takes it on the first tries) and the
+    # tracker's (the path smoothing, whose UAV may turn at rest as the raw plan's does).
     res = agplan.plan(agplan.experiment(1), world, particles=40, iterations=30, seed=2,
-                      progress=False, options={"encoding": "controls"})
+                      progress=False, options={"encoding": request.param})
     assert res.smoothing["returned"] == "smoothed"
+    assert res.smoothing["method"] == {"controls": "pchip", "tracker": "path"}[request.param]
     return res
 
 

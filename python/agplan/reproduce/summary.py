@@ -59,6 +59,8 @@ def load_rows(runs: Path, jobs: Sequence[Job]) -> List[dict]:
             row["raw_" + k] = (raw.get("metrics") or {}).get(k)
         row["raw_F"] = (raw.get("objective") or {}).get("F")
         row["smoothing"] = (doc.get("smoothing") or {}).get("outcome")
+        # The method that ran (results written before there were two hold none: PCHIP).
+        row["smoothing_method"] = (doc.get("smoothing") or {}).get("method")
         rt = doc.get("runtime_s") or {}
         row["runtime_s"] = rt.get("total")
         row["optimize_s"] = rt.get("optimize")
@@ -66,6 +68,11 @@ def load_rows(runs: Path, jobs: Sequence[Job]) -> List[dict]:
         row["swarm_terms"] = doc.get("swarm_terms")   # the planner's extras sit at the top
         rows.append(row)
     return rows
+
+
+def _path_smoothed(row: dict) -> bool:
+    """Whether the row's smoothing ran the tracker encoding's path method (not PCHIP)."""
+    return row.get("smoothing_method") == "path"
 
 
 class Runs:
@@ -598,7 +605,8 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
         for v in VARIANTS:
             raw_rows = R.select(variant=v, smooth=False)
             sm_rows = R.select(variant=v)
-            outcomes = sorted({r["smoothing"] for r in sm_rows if r["smoothing"]})
+            outcomes = sorted({r["smoothing"] + (" (path)" if _path_smoothed(r) else "")
+                               for r in sm_rows if r["smoothing"]})
             for key, words in (("heading_change_ugv_rad", "Δθ_UGV (rad)"),
                                ("heading_change_uav_rad", "ΔΨ_UAV (rad)")):
                 a = describe(r[key] for r in Runs.judged(raw_rows))
@@ -619,18 +627,25 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
             c = Claim("5.4", f"PCHIP smoothing lowers {words}", _fmt_pct(pp))
             res = {}
             # Smoothing is kept only when the verifier accepts it: judge the claim on the
-            # first variant (default first) where a smoothed plan was returned.
-            applied = [v for v in VARIANTS if any((r["smoothing"] or "").startswith("smoothed")
-                                                  for r in R.select(variant=v))]
+            # first variant (default first) where a PCHIP-smoothed plan was returned (the
+            # tracker encoding's plans get the path smoothing instead, README "Smoothing").
+            applied = [v for v in VARIANTS if any(
+                (r["smoothing"] or "").startswith("smoothed") and not _path_smoothed(r)
+                for r in R.select(variant=v))]
+            path_variants = [v for v in VARIANTS if any(
+                (r["smoothing"] or "").startswith("smoothed") and _path_smoothed(r)
+                for r in R.select(variant=v))]
             for v in (DEFAULT, PAPER_SETUP):
                 res[v] = pct_change(R.median(key, variant=v), R.median(key, variant=v, smooth=False))
                 # A variant whose every run returned the raw plan shows why it has no change.
-                c.ours[VARIANT_LABEL[v]] = _fmt_pct(res[v]) + ("" if v in applied else " (raw returned)")
+                c.ours[VARIANT_LABEL[v]] = _fmt_pct(res[v]) + (
+                    "" if v in applied else " (path smoothing)" if v in path_variants
+                    else " (raw returned)")
             if not applied:
                 outs = sorted({r["smoothing"] for r in R.select(variant=DEFAULT) if r["smoothing"]})
-                c.verdict = ("Not testable: smoothing returned the raw plan on every run of every "
-                             f"variant (default: {', '.join(outs) or 'none'}); the PCHIP curve "
-                             "through these plans breaks a limit the verifier checks.")
+                c.verdict = ("Not testable: PCHIP smoothing returned the raw plan on every run of "
+                             f"every variant it ran on (default: {', '.join(outs) or 'none'}); the "
+                             "PCHIP curve through these plans breaks a limit the verifier checks.")
             else:
                 v = applied[0]
                 test, why = _compare(key, R.select(variant=v), R.select(variant=v, smooth=False),
@@ -639,7 +654,10 @@ def build_report(rows: List[dict], out: Path, *, seeds: Sequence[int], budget, s
                 c.ratio = _fmt_ratio(_ratio(ch, pp))
                 c.verdict = _direction_verdict(f"{words} after smoothing ({VARIANT_LABEL[v]})", pp,
                                                ch, test, why)
-                if v != DEFAULT:
+                if v != DEFAULT and DEFAULT in path_variants:
+                    c.verdict += (" The default's plans are smoothed by the path method, not "
+                                  f"PCHIP, so the claim is judged on {VARIANT_LABEL[v]}.")
+                elif v != DEFAULT:
                     c.verdict += (" The default's smoothing returned the raw plan (fallback_raw), "
                                   f"so the claim is judged on {VARIANT_LABEL[v]}.")
             claims.append(c)
