@@ -284,3 +284,30 @@ def test_bad_smooth_params_name_the_field(world, kw, field):
     with pytest.raises(ValueError, match=field):
         agplan.plan(experiment(1), world, particles=4, iterations=1, seed=1,
                     smooth_params=SmoothParams(**kw))
+
+
+def test_a_uav_that_turns_at_rest_keeps_its_turn():
+    # The tracker's UAV may stop, turn on the spot within its yaw-rate bound and leave in
+    # the new direction; states from positions alone would hold the heading while at rest
+    # and then jump. The path method takes the raw turn for the steps both stand still.
+    from agplan.model.constants import GRAVITY
+    from agplan.planners.smoothing import _turn_at_rest_as_raw
+    dt, n = 0.2, 40
+    v = np.r_[np.full(10, 5.0), 2.5, np.zeros(9), np.linspace(1.0, 8.0, 20)]
+    yaw = np.r_[np.zeros(12), -0.15 * np.arange(1, 9), np.full(20, -1.2)]
+    raw = np.zeros((n + 1, 7))
+    raw[:n, 3], raw[:n, 6] = v, yaw
+    raw[n, 3], raw[n, 6] = v[-1], yaw[-1]
+    for i in range(n):
+        raw[i + 1, :2] = raw[i, :2] + v[i] * dt * np.array([np.cos(yaw[i]), np.sin(yaw[i])])
+    raw[:, 2] = 20.0
+    su, _ = states_from_positions(raw[:, :3], raw[:, :2], dt, 2.5)
+    assert np.abs(np.diff(su[:, 6])).max() > 1.0          # held, then a jump of 1.2 rad
+    fixed = _turn_at_rest_as_raw(su, raw, dt)
+    np.testing.assert_allclose(fixed[:, 6], raw[:, 6], atol=1e-12)
+    assert np.abs(np.diff(fixed[:, 6])).max() <= 0.15 + 1e-12
+    # Roll is the coordinated turn of each segment: zero at rest, as the verifier wants.
+    rate = np.diff(fixed[:, 6]) / dt
+    np.testing.assert_allclose(fixed[:-1, 4], np.arctan(fixed[:-1, 3] * rate * np.cos(fixed[:-1, 5]) / GRAVITY),
+                               atol=1e-12)
+    np.testing.assert_array_equal(fixed[:, :4], su[:, :4])   # positions and speeds untouched
