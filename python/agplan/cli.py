@@ -209,7 +209,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--no-lateral-limits", action="store_true",
                     help="drop agplan's lateral-acceleration and bank limits (the paper's exact model)")
     pl.add_argument("--no-smooth", action="store_true",
-                    help="return the raw plan, without PCHIP smoothing (the paper's Experiment 6 ablation)")
+                    help="return the raw plan, unsmoothed (the paper's Experiment 6 ablation; "
+                         "smoothing is PCHIP, or the path smoothing for the tracker encoding)")
     pl.add_argument("--polish", action="store_true",
                     help="polish the plan with IPOPT (needs agplan[nlp]); kept only if verified and cheaper")
     pl.add_argument("--polish-time-limit", type=float, default=None, metavar="SECONDS",
