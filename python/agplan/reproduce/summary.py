@@ -59,6 +59,8 @@ def load_rows(runs: Path, jobs: Sequence[Job]) -> List[dict]:
             row["raw_" + k] = (raw.get("metrics") or {}).get(k)
         row["raw_F"] = (raw.get("objective") or {}).get("F")
         row["smoothing"] = (doc.get("smoothing") or {}).get("outcome")
+        # The method that ran (results written before there were two hold none: PCHIP).
+        row["smoothing_method"] = (doc.get("smoothing") or {}).get("method")
         rt = doc.get("runtime_s") or {}
         row["runtime_s"] = rt.get("total")
         row["optimize_s"] = rt.get("optimize")
@@ -678,7 +680,8 @@ def _exp6_table(rep: _Report) -> None:
     for v in VARIANTS:
         raw_rows = R.select(variant=v, smooth=False)
         sm_rows = R.select(variant=v)
-        outcomes = sorted({r["smoothing"] for r in sm_rows if r["smoothing"]})
+        outcomes = sorted({r["smoothing"] + (" (path)" if _path_smoothed(r) else "")
+                           for r in sm_rows if r["smoothing"]})
         for key, words in (("heading_change_ugv_rad", "Δθ_UGV (rad)"),
                            ("heading_change_uav_rad", "ΔΨ_UAV (rad)")):
             a = describe(r[key] for r in Runs.judged(raw_rows))
@@ -696,21 +699,38 @@ def _exp6_table(rep: _Report) -> None:
     rep.table(t6a)
 
 
-def _smoothing_claim(R: Runs, key: str, words: str, applied: Sequence) -> Claim:
+def _path_smoothed(row: dict) -> bool:
+    """Whether the row's smoothing ran the tracker encoding's path method (not PCHIP)."""
+    return row.get("smoothing_method") == "path"
+
+
+def _smoothed_variants(R: Runs, path: bool) -> list:
+    """The variants (default first) where some run returned a plan smoothed by PCHIP
+    (path False) or by the tracker encoding's path method (path True)."""
+    return [v for v in VARIANTS if any((r["smoothing"] or "").startswith("smoothed")
+                                       and _path_smoothed(r) == path
+                                       for r in R.select(variant=v))]
+
+
+def _smoothing_claim(R: Runs, key: str, words: str, applied: Sequence,
+                     path_variants: Sequence = ()) -> Claim:
     """Sec. 5.4's "PCHIP smoothing lowers" `key`. Smoothing is kept only when the verifier
     accepts it: the claim is judged on the first variant of `applied` (the variants where
-    a smoothed plan was returned, default first)."""
+    a PCHIP-smoothed plan was returned, default first); the tracker encoding's plans,
+    smoothed by the path method (`path_variants`), are not PCHIP's."""
     pp = pct_change(paper.EXP6["smoothed"][key], paper.EXP6["raw"][key])
     c = Claim("5.4", f"PCHIP smoothing lowers {words}", _fmt_pct(pp))
     for v in (DEFAULT, PAPER_SETUP):
         ch = pct_change(R.median(key, variant=v), R.median(key, variant=v, smooth=False))
         # A variant whose every run returned the raw plan shows why it has no change.
-        c.ours[VARIANT_LABEL[v]] = _fmt_pct(ch) + ("" if v in applied else " (raw returned)")
+        c.ours[VARIANT_LABEL[v]] = _fmt_pct(ch) + (
+            "" if v in applied else " (path smoothing)" if v in path_variants
+            else " (raw returned)")
     if not applied:
         outs = sorted({r["smoothing"] for r in R.select(variant=DEFAULT) if r["smoothing"]})
-        c.verdict = ("Not testable: smoothing returned the raw plan on every run of every "
-                     f"variant (default: {', '.join(outs) or 'none'}); the PCHIP curve "
-                     "through these plans breaks a limit the verifier checks.")
+        c.verdict = ("Not testable: PCHIP smoothing returned the raw plan on every run of "
+                     f"every variant it ran on (default: {', '.join(outs) or 'none'}); the "
+                     "PCHIP curve through these plans breaks a limit the verifier checks.")
         return c
     v = applied[0]
     test, why = _compare(key, R.select(variant=v), R.select(variant=v, smooth=False),
@@ -719,7 +739,10 @@ def _smoothing_claim(R: Runs, key: str, words: str, applied: Sequence) -> Claim:
     c.ratio = _fmt_ratio(_ratio(ch, pp))
     c.verdict = _direction_verdict(f"{words} after smoothing ({VARIANT_LABEL[v]})", pp,
                                    ch, test, why)
-    if v != DEFAULT:
+    if v != DEFAULT and DEFAULT in path_variants:
+        c.verdict += (" The default's plans are smoothed by the path method, not PCHIP, "
+                      f"so the claim is judged on {VARIANT_LABEL[v]}.")
+    elif v != DEFAULT:
         c.verdict += (" The default's smoothing returned the raw plan (fallback_raw), "
                       f"so the claim is judged on {VARIANT_LABEL[v]}.")
     return c
@@ -731,10 +754,9 @@ def _exp6(rep: _Report) -> None:
         return
     R = rep.R
     _exp6_table(rep)
-    applied = [v for v in VARIANTS if any((r["smoothing"] or "").startswith("smoothed")
-                                          for r in R.select(variant=v))]
+    applied, by_path = _smoothed_variants(R, path=False), _smoothed_variants(R, path=True)
     for key, words in (("heading_change_ugv_rad", "Δθ_UGV"), ("heading_change_uav_rad", "ΔΨ_UAV")):
-        rep.claims.append(_smoothing_claim(R, key, words, applied))
+        rep.claims.append(_smoothing_claim(R, key, words, applied, by_path))
     if rep.figures:
         # The variant where smoothing changed something, for a figure that can show it.
         shown = applied[0] if applied else DEFAULT
