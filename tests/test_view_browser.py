@@ -3,7 +3,6 @@ browser `make deps` installs at /usr/bin/chromium; playwright's own downloads ar
 used). The page must work from file:// alone, draw the paths, move the vehicles with the
 time control and list a violation."""
 import io
-import json
 import re
 import shutil
 from pathlib import Path
