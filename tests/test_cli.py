@@ -126,17 +126,22 @@ def test_option_reaches_the_swarm(tmp_path):
     assert settings["velocity_clamp"] == 0.05 and settings["c1"] == 1.5
 
 
-def test_figures_are_drawn_after_the_result_is_on_disk(tmp_path, monkeypatch):
+def test_figures_are_drawn_after_the_result_is_on_disk(tmp_path, monkeypatch, capsys):
     # A figure that fails costs no result, and the time it took is in runtime_s.figures.
+    # The figures may be shared with a forked process: what each saw goes to a file.
     import agplan.report.plots as plots
-    seen = {}
+    seen = tmp_path / "seen"
 
-    def failing(run_dir, world=None):
-        seen["result_there"] = (tmp_path / "out" / "result.json").is_file()
+    def failing(run_dir, world=None, names=None):
+        with open(seen, "a") as f:
+            f.write(f"{(tmp_path / 'out' / 'result.json').is_file()} {names}\n")
         raise RuntimeError("no figures today")
     monkeypatch.setattr(plots, "plot_run", failing)
     code = main(["plan", "--experiment", "1", "--particles", "30", "--iterations", "3",
                  "--seed", "4", "--out", str(tmp_path / "out"), "--quiet"])
-    assert code == 0 and seen == {"result_there": True}
+    assert code == 0
+    calls = seen.read_text().splitlines()
+    assert calls and all(c.startswith("True ") for c in calls), calls
+    assert "no figures today" in capsys.readouterr().err
     rt = json.loads((tmp_path / "out" / "result.json").read_text())["runtime_s"]
     assert rt["figures"] > 0 and rt["total"] >= rt["figures"]

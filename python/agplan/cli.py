@@ -498,18 +498,12 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
     # Figures come once the result is safely on disk: a figure that fails or a kill while
     # drawing costs no result.
     figures_note = ""
-    t_fig = time.perf_counter()
-    if args.no_plots:
-        pass
-    elif interrupted:
+    if interrupted and not args.no_plots:
         figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
-    else:
-        figures_note = _draw_figures(Path(args.out), world, fleet=fleet)
-    runtime["figures"] = time.perf_counter() - t_fig
-    t_view = time.perf_counter()
-    if not args.no_view and not interrupted:
-        figures_note = "; ".join(filter(None, [figures_note, _write_view(Path(args.out), world)]))
-    runtime["view"] = time.perf_counter() - t_view
+    notes, runtime["figures"], runtime["view"] = _figures_and_view(
+        Path(args.out), world, figures=not (args.no_plots or interrupted),
+        view=not (args.no_view or interrupted), fleet=fleet)
+    figures_note = "; ".join(filter(None, [figures_note, notes]))
     runtime["total"] = time.perf_counter() - t_origin
     res.runtime_s = runtime
     if not update_runtime(args.out, runtime, written):
@@ -575,15 +569,102 @@ def _plan_request(args, token, scenario, world, world_s: float):
     return res, world, world_s
 
 
-def _draw_figures(run_dir, world, fleet: bool = False) -> str:
-    """Draw the figures into run_dir (a fleet's with `fleet`); a figure that fails must not
-    cost the result."""
+# The figures a second process draws while this one draws the others and writes the page
+# (about half of the work each: the 3-D terrain and the top view are the dearest).
+_FORKED_FIGURES = ("terrain3d", "topview", "convergence")
+
+
+def _figures_and_view(run_dir, world, *, figures: bool, view: bool, fleet: bool):
+    """Draw the figures of run_dir and write its page: (what went wrong, '' when nothing,
+    seconds on the figures, seconds on the page). A pair's figures are shared with a
+    forked process where there is one (Linux) and the machine has a core for it; the
+    figure seconds are then those beyond the page, so that the phases still add up to the
+    command's time."""
+    t0 = time.perf_counter()
+    notes, wait = [], None
+    if figures and not fleet and _cores_free() > 1:
+        try:
+            from .report import plots  # before the fork: imported once, for both processes
+        except ImportError as e:
+            notes.append(f"figures not drawn ({e})")
+            figures = False
+        else:
+            wait = _in_child(lambda: _draw_figures(run_dir, world, names=_FORKED_FIGURES))
+    if figures:
+        own = None if wait is None else [n for n in plots.FIGURES if n not in _FORKED_FIGURES]
+        notes.append(_draw_figures(run_dir, world, fleet=fleet, names=own))
+    view_s = 0.0
+    if view:
+        t_view = time.perf_counter()
+        notes.append(_write_view(run_dir, world))
+        view_s = time.perf_counter() - t_view
+    if wait is not None:
+        notes.append(wait())
+    figures_s = time.perf_counter() - t0 - view_s
+    return "; ".join(dict.fromkeys(filter(None, notes))), figures_s, view_s
+
+
+def _cores_free() -> int:
+    """The CPUs this process may use (its affinity), where the system says."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _in_child(work):
+    """Run work() (-> a message, '' for success) in a forked process; return a function
+    that waits for it and returns its message, or None where no process can be forked
+    (then the caller does the work itself). The child leaves by os._exit: nothing of
+    this process's (buffers, exit handlers, the result folder's clean-up) runs twice."""
+    if not sys.platform.startswith("linux"):
+        return None   # fork is Linux's to trust with a threaded process and matplotlib
+    sys.stdout.flush()
+    sys.stderr.flush()
+    r, w = os.pipe()
+    try:
+        pid = os.fork()
+    except OSError:
+        os.close(r)
+        os.close(w)
+        return None
+    if pid == 0:   # the child
+        try:
+            os.close(r)
+            for sig in (signal.SIGINT, signal.SIGTERM):   # a Ctrl-C ends it at once
+                signal.signal(sig, signal.SIG_DFL)
+            message = work() or ""
+        except BaseException as e:  # noqa: BLE001 - handed to the parent, which reports it
+            message = f"warning: figures not drawn ({type(e).__name__}: {e})"
+        try:
+            os.write(w, message.encode("utf-8", "replace")[:8000])
+        finally:
+            os._exit(0)
+    os.close(w)
+
+    def wait() -> str:
+        with os.fdopen(r, "rb") as f:
+            message = f.read().decode("utf-8", "replace")
+        _, status = os.waitpid(pid, 0)
+        if status and not message:
+            message = (f"warning: figures not drawn (their process ended with status "
+                       f"{status}); `agplan plot DIR` retries")
+        return message
+    return wait
+
+
+def _draw_figures(run_dir, world, fleet: bool = False, names=None) -> str:
+    """Draw the figures into run_dir (a fleet's with `fleet`; only `names` of a pair's,
+    when given); a figure that fails must not cost the result."""
     try:
         from .report.plots import plot_fleet, plot_run
     except ImportError as e:
         return f"figures not drawn ({e})"
     try:
-        (plot_fleet if fleet else plot_run)(run_dir, world=world)
+        if fleet:
+            plot_fleet(run_dir, world=world)
+        else:
+            plot_run(run_dir, world=world, names=names)
     except Exception as e:  # noqa: BLE001 - reported, the result is written regardless
         return f"warning: figures not drawn ({type(e).__name__}: {e}); `agplan plot DIR` retries"
     return ""

@@ -48,7 +48,9 @@ from ..io.results import FIGURES, FLEET_FIGURES  # noqa: E402
 _RC = {
     "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 9.5,
     "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": False, "savefig.dpi": 150,
-    "figure.dpi": 100,
+    # The figure at the dpi it is saved at: the text laid out for tight_layout is then
+    # the text drawn (matplotlib caches its metrics per dpi and renderer).
+    "figure.dpi": 150,
 }
 
 
@@ -520,32 +522,79 @@ _BUILDERS = {
 }
 
 
+_PAD_INCHES = 0.15      # round the tight box of a figure
+PNG_COMPRESS_LEVEL = 2  # zlib: as fast as its fastest, 2-3x faster than the default 6 on the top view (a PNG 10-35 % larger)
+
+
 def _save(fig, base: Path, formats, tight=False) -> List[Path]:
     out = []
-    kw = {"bbox_inches": "tight", "pad_inches": 0.15} if tight else {}
+    kw = {"bbox_inches": "tight", "pad_inches": _PAD_INCHES} if tight else {}
     for fmt in formats:
-        p = base.with_suffix("." + fmt.lstrip("."))
-        fig.savefig(p, format=fmt.lstrip("."), **kw)
+        fmt = fmt.lstrip(".")
+        p = base.with_suffix("." + fmt)
+        if not (fmt == "png" and tight and _save_tight_png(fig, p)):
+            fig.savefig(p, format=fmt, **kw)
         out.append(p)
     plt.close(fig)
     return out
 
 
+def _save_tight_png(fig, path: Path) -> bool:
+    """Write `fig` as savefig(bbox_inches="tight") would, drawing it once instead of twice:
+    render the whole figure, then cut the tight box (padded) out of the pixels. False, and
+    nothing written, when the box reaches beyond the figure (savefig would enlarge the
+    canvas to hold what lies outside it; the caller then lets savefig do that)."""
+    import matplotlib.image
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    dpi = matplotlib.rcParams["savefig.dpi"]
+    dpi = fig.dpi if dpi == "figure" else float(dpi)
+    fig.dpi = dpi
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    box = fig.get_tightbbox(renderer)
+    width, height = canvas.get_width_height(physical=True)
+    x0, x1 = box.x0 * dpi, box.x1 * dpi
+    y0, y1 = box.y0 * dpi, box.y1 * dpi
+    if x0 < -0.5 or y0 < -0.5 or x1 > width + 0.5 or y1 > height + 0.5:
+        return False
+    pad = _PAD_INCHES * dpi
+    left, right = int(round(x0 - pad)), int(round(x1 + pad))
+    # Pixel rows run top down, figure coordinates bottom up.
+    top, bottom = int(round(height - y1 - pad)), int(round(height - y0 + pad))
+    pixels = np.asarray(renderer.buffer_rgba())
+    face = np.asarray(matplotlib.colors.to_rgba(fig.get_facecolor(), 1.0)) * 255
+    cut = np.empty((bottom - top, right - left, 4), dtype=np.uint8)
+    cut[...] = np.round(face).astype(np.uint8)    # the padding past the figure's edges
+    r0, c0 = max(top, 0), max(left, 0)
+    r1, c1 = min(bottom, height), min(right, width)
+    cut[r0 - top:r1 - top, c0 - left:c1 - left] = pixels[r0:r1, c0:c1]
+    matplotlib.image.imsave(path, cut, format="png", dpi=dpi,
+                            pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    return True
+
+
 # --------------------------------------------------------------------------- public
 def plot_run(run_dir, formats: Sequence[str] = ("png",), html: bool = False,
-             world=None) -> List[Path]:
+             world=None, names: Optional[Sequence[str]] = None) -> List[Path]:
     """Draw every figure of a saved run next to its result.json; return the paths written.
 
     `formats` are matplotlib file formats ("png", "pdf", "svg"); with `html` the
     interactive page view.html (agplan.report.view) is written too. `world` (a World or the path of a
     world .npz) overrides the world named in result.json: a run planned on a world built
-    in Python records none, and a world file may have moved."""
+    in Python records none, and a world file may have moved. `names` draws only those of
+    FIGURES (in FIGURES' order)."""
     if isinstance(formats, str):
         formats = (formats,)
+    if names is not None:
+        unknown = [n for n in names if n not in FIGURES]
+        if unknown:
+            raise ValueError(f"names: {unknown} are not figures of a run (FIGURES: "
+                             f"{', '.join(FIGURES)})")
     run = _Run(run_dir, world=world)
     written: List[Path] = []
     with plt.rc_context(_RC):
-        for name in FIGURES:
+        for name in FIGURES if names is None else [n for n in FIGURES if n in names]:
             fig = _BUILDERS[name](run)
             written += _save(fig, run.dir / name, formats, tight=True)
     if html:
