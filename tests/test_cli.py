@@ -145,3 +145,35 @@ def test_figures_are_drawn_after_the_result_is_on_disk(tmp_path, monkeypatch, ca
     assert "no figures today" in capsys.readouterr().err
     rt = json.loads((tmp_path / "out" / "result.json").read_text())["runtime_s"]
     assert rt["figures"] > 0 and rt["total"] >= rt["figures"]
+
+
+def test_the_figure_worker_starts_as_the_optimisation_ends_and_leaves_no_process(tmp_path):
+    # agplan plan's figures: a process forked at the phase "verifying" (not before: it
+    # must not take a core from the optimisation), told the folder once the result is on
+    # disk; one that is not told (a failed or interrupted run) ends when stopped.
+    import os
+    from agplan import cli, interrupts
+    from agplan.io.results import FIGURES
+    from agplan.world import World
+    from test_plots import fake_run
+    run_dir = fake_run(tmp_path)
+    world = World.load(tmp_path / "world.npz")
+    for draws in (True, False):
+        token = interrupts.CancelToken()
+        worker = cli._FigureWorker.hooked(token)
+        if worker is None:
+            pytest.skip("the worker needs Linux and two CPUs")
+        token.plan_world = world
+        token.enter("seeding")
+        token.enter("optimising")
+        assert not worker.started
+        token.enter("verifying")
+        assert worker.started
+        pid = worker.pid
+        if draws:
+            assert worker.draw(run_dir)() == ""
+            assert sorted(p.stem for p in run_dir.glob("*.png")) == sorted(FIGURES)
+        else:
+            worker.stop()
+        with pytest.raises(ChildProcessError):
+            os.waitpid(pid, 0)   # reaped: no process left behind

@@ -200,3 +200,53 @@ def test_link_distance_uses_height_over_the_ground_under_the_ugv(plotted):
     np.testing.assert_allclose(d, expect)
     np.testing.assert_allclose(run.t, np.arange(len(d)) * 0.2, atol=1e-12)
     assert "Fake scenario" in run.title and "AIWPSO" in run.title and "seed 7" in run.title
+
+
+def test_a_tight_png_cut_from_one_drawing_is_the_one_savefig_draws_twice(tmp_path):
+    # _save_tight_png draws once and cuts the tight box out of the pixels; savefig with
+    # bbox_inches="tight" draws twice. Same size (to a pixel) and the same picture.
+    import matplotlib.image as mimg
+    import matplotlib.pyplot as plt
+    from agplan.report import plots
+    run = plots._Run(fake_run(tmp_path))
+    with plt.rc_context(plots._RC):
+        fig = plots._fig_speed(run)
+        fig.savefig(tmp_path / "twice.png", bbox_inches="tight", pad_inches=plots._PAD_INCHES)
+        assert plots._save_tight_png(fig, tmp_path / "once.png")
+        plt.close(fig)
+    a, b = mimg.imread(tmp_path / "twice.png"), mimg.imread(tmp_path / "once.png")
+    assert abs(a.shape[0] - b.shape[0]) <= 1 and abs(a.shape[1] - b.shape[1]) <= 1
+    # A sub-pixel shift at most: in blocks of 8 x 8 pixels the ink is where it was.
+    h, w = min(a.shape[0], b.shape[0]) // 8 * 8, min(a.shape[1], b.shape[1]) // 8 * 8
+
+    def blocks(img):
+        ink = 1.0 - img[:h, :w, :3].mean(axis=2)
+        return ink.reshape(h // 8, 8, w // 8, 8).mean(axis=(1, 3))
+    diff = np.abs(blocks(a) - blocks(b)).mean()
+    assert diff < 0.1 * blocks(a).mean(), (diff, blocks(a).mean())
+
+
+def test_what_sticks_out_of_the_figure_is_left_to_savefig(tmp_path):
+    # A legend placed past the right edge: cutting the pixels would lose it, so
+    # _save_tight_png declines and _save's savefig enlarges the canvas to hold it.
+    import matplotlib.pyplot as plt
+    from agplan.report import plots
+    fig, ax = plt.subplots(figsize=(4, 3))
+    ax.plot([0, 1], [0, 1], label="a line with a long name")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.3, 1.0))
+    assert not plots._save_tight_png(fig, tmp_path / "out.png")
+    assert not (tmp_path / "out.png").exists()
+    (path,) = plots._save(fig, tmp_path / "out", ("png",), tight=True)
+    assert png_info(path)[0] > 4 * 100   # wider than the 4-inch figure at 100 dpi
+
+
+def test_plot_run_draws_the_figures_asked_for(tmp_path):
+    from agplan.report.plots import plot_run, prepare
+    run_dir = fake_run(tmp_path)
+    world = World.load(tmp_path / "world.npz")
+    prepare(world)
+    paths = plot_run(run_dir, world=world, names=["distance", "topview"])
+    assert [p.name for p in paths] == ["topview.png", "distance.png"]   # FIGURES' order
+    assert not (run_dir / "speed.png").exists()
+    with pytest.raises(ValueError, match="names.*'speeds'"):
+        plot_run(run_dir, world=world, names=["speeds"])

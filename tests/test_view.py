@@ -196,3 +196,24 @@ def test_plan_writes_the_page_unless_told_not_to(tmp_path):
     assert max(len(d["world"]["x"]), len(d["world"]["y"])) <= 200
     assert main(common + ["--no-view", "--out", str(tmp_path / "b")]) == 0
     assert not (tmp_path / "b" / VIEW_FILE).exists()
+
+
+def test_the_page_colours_are_the_figures_terrain_map():
+    from agplan.report.plots import terrain_cmap
+    from agplan.report.terrain import TERRAIN_RGB
+    cmap = terrain_cmap()
+    assert TERRAIN_RGB == tuple(tuple(int(c * 255) for c in cmap(k / 10)[:3]) for k in range(11))
+
+
+def test_the_page_is_written_without_matplotlib(tmp_path):
+    # `agplan plan` writes the page while another process draws the figures: the page
+    # must not pay for matplotlib's import.
+    import subprocess
+    import sys
+    run_dir = fake_run(tmp_path)
+    code = ("import sys; from agplan.report.page import view; from agplan.check.verify import "
+            f"verify; view({str(run_dir)!r}, verifier=verify); "
+            "print(sorted(m for m in sys.modules if m.startswith('matplotlib'))[:3])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
+    assert (run_dir / VIEW_FILE).is_file()

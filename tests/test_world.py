@@ -220,3 +220,50 @@ def test_paper_world_cache_can_be_switched_off(tmp_path, monkeypatch):
     monkeypatch.setenv("HOME", str(tmp_path))
     worldgen.paper_world()
     assert not list(tmp_path.rglob("*.npz"))
+
+
+def _road_world(kind="builtin"):
+    """A straight road 30 m wide across a 100 m x 60 m map of 2 m cells, of the `kind`
+    a world's source names (the road path cache keeps the built-in worlds' paths)."""
+    rows, cols = 30, 50
+    drivable = np.zeros((rows, cols), dtype=bool)
+    drivable[8:23, :] = True
+    world = World(np.where(drivable, 0.0, 5.0), drivable, 2.0, (0.0, 0.0), [])
+    world.source = {"kind": kind}
+    return world
+
+
+def test_a_road_path_is_found_once_and_kept_on_disk(tmp_path, monkeypatch):
+    # The same path whether found now, remembered, or read back from the cache folder;
+    # a damaged cache file is found again and replaced.
+    from agplan.world import roads
+    monkeypatch.setenv("AGPLAN_CACHE_DIR", str(tmp_path))
+    roads._PATHS.clear()
+    world = _road_world()
+    fresh = roads._road_path(world, (14.0, 30.0), (84.0, 30.0))
+    first = roads.road_path(world, (14.0, 30.0), (84.0, 30.0))
+    np.testing.assert_array_equal(first, fresh)
+    (stored,) = (tmp_path / "road-paths").glob("*.npy")
+    first[:] = -1.0   # a caller's copy: what is remembered stays the path
+    np.testing.assert_array_equal(roads.road_path(world, (14.0, 30.0), (84.0, 30.0)), fresh)
+    roads._PATHS.clear()
+    np.testing.assert_array_equal(roads.road_path(_road_world(), (14.0, 30.0), (84.0, 30.0)), fresh)
+    # Other arguments, another path and file.
+    roads.road_path(world, (14.0, 30.0), (60.0, 30.0))
+    assert len(list((tmp_path / "road-paths").glob("*.npy"))) == 2
+    stored.write_bytes(b"not a path")
+    roads._PATHS.clear()
+    np.testing.assert_array_equal(roads.road_path(world, (14.0, 30.0), (84.0, 30.0)), fresh)
+    np.testing.assert_array_equal(np.load(stored), fresh)
+
+
+def test_a_road_path_cache_can_be_switched_off(tmp_path, monkeypatch):
+    from agplan.world import roads
+    monkeypatch.setenv("AGPLAN_CACHE_DIR", "off")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    roads._PATHS.clear()
+    roads.road_path(_road_world(), (14.0, 30.0), (84.0, 30.0))
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setenv("AGPLAN_CACHE_DIR", str(tmp_path))   # and it is not for a DEM's
+    roads.road_path(_road_world("user"), (14.0, 30.0), (84.0, 30.0))
+    assert list(tmp_path.iterdir()) == []

@@ -475,7 +475,12 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
     # Everything the run needs is checked before it starts: a bad --out found after
     # minutes of planning would lose them. The hidden folder the result is written into
     # is made now, so a place that cannot be written to is found now too.
-    with result_dir(args.out, args.force, "--out") as tmp:
+    # A pair's figures are drawn by a process forked when the optimisation ends: it
+    # imports matplotlib meanwhile, while this one verifies, smooths and writes the plan.
+    worker = None
+    if not (fleet or args.no_plots):
+        worker = _FigureWorker.hooked(token)
+    with result_dir(args.out, args.force, "--out") as tmp, _ended(worker):
         res, world, world_s = make()
         interrupted = res.status is Status.interrupted or token.requested
         token.enter("writing")
@@ -502,7 +507,10 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
         figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
     notes, runtime["figures"], runtime["view"] = _figures_and_view(
         Path(args.out), world, figures=not (args.no_plots or interrupted),
-        view=not (args.no_view or interrupted), fleet=fleet)
+        view=not (args.no_view or interrupted), fleet=fleet,
+        worker=None if interrupted else worker)
+    if worker is not None:
+        worker.stop()   # one that was not asked to draw
     figures_note = "; ".join(filter(None, [figures_note, notes]))
     runtime["total"] = time.perf_counter() - t_origin
     res.runtime_s = runtime
@@ -561,6 +569,7 @@ def _plan_request(args, token, scenario, world, world_s: float):
     if world is None:
         world = _builtin_world()
     world_s += time.perf_counter() - t_world
+    token.plan_world = world   # what a _FigureWorker forked during plan() draws on
     res = plan(sc, world, planner=args.planner, seed=args.seed,
                lateral_limits=not args.no_lateral_limits,
                progress=None if not args.quiet else False, smooth=not args.no_smooth,
@@ -569,20 +578,25 @@ def _plan_request(args, token, scenario, world, world_s: float):
     return res, world, world_s
 
 
-# The figures a second process draws while this one draws the others and writes the page
-# (about half of the work each: the 3-D terrain and the top view are the dearest).
-_FORKED_FIGURES = ("terrain3d", "topview", "convergence")
+# The figures a second process draws while the first draws the others (about half of the
+# work each: the 3-D terrain and the top view are the dearest by far).
+_FORKED_FIGURES = ("terrain3d", "topview")
 
 
-def _figures_and_view(run_dir, world, *, figures: bool, view: bool, fleet: bool):
+def _figures_and_view(run_dir, world, *, figures: bool, view: bool, fleet: bool,
+                      worker=None):
     """Draw the figures of run_dir and write its page: (what went wrong, '' when nothing,
-    seconds on the figures, seconds on the page). A pair's figures are shared with a
-    forked process where there is one (Linux) and the machine has a core for it; the
-    figure seconds are then those beyond the page, so that the phases still add up to the
+    seconds on the figures, seconds on the page). A pair's figures are drawn by `worker`
+    (a started _FigureWorker) or shared with a process forked now, where there can be one
+    (Linux) and the machine has a core for it, while this one writes the page; the figure
+    seconds are then those beyond the page, so that the phases still add up to the
     command's time."""
     t0 = time.perf_counter()
     notes, wait = [], None
-    if figures and not fleet and _cores_free() > 1:
+    if figures and worker is not None and worker.started:
+        wait = worker.draw(run_dir)
+        figures = False
+    elif figures and not fleet and _cores_free() > 1:
         try:
             from .report import plots  # before the fork: imported once, for both processes
         except ImportError as e:
@@ -604,6 +618,117 @@ def _figures_and_view(run_dir, world, *, figures: bool, view: bool, fleet: bool)
     return "; ".join(dict.fromkeys(filter(None, notes))), figures_s, view_s
 
 
+class _FigureWorker:
+    """A forked process that draws a pair's figures once the result is on disk. Forked as
+    the optimisation ends (the plan's phase "verifying"), never during it, it imports
+    matplotlib and prepares the world's layers while this process verifies, smooths and
+    writes the plan; told the folder (draw()), it shares the figures with one more
+    process forked then from it, while this one writes the page."""
+
+    def __init__(self):
+        self.pid = None
+        self._go = self._result = None
+
+    @classmethod
+    def hooked(cls, token):
+        """A worker started by `token`'s phase "verifying" (None where none can be)."""
+        if not sys.platform.startswith("linux") or _cores_free() < 2:
+            return None
+        worker = cls()
+        earlier = token.on_phase
+
+        def on_phase(name: str) -> None:
+            if earlier is not None:
+                earlier(name)
+            if name == "verifying" and worker.pid is None and not token.requested:
+                worker.start(getattr(token, "plan_world", None))
+        token.on_phase = on_phase
+        return worker
+
+    @property
+    def started(self) -> bool:
+        return self.pid is not None
+
+    def start(self, world) -> None:
+        if world is None:
+            return
+        go_r, go_w = os.pipe()
+        forked = _fork(lambda: self._serve(go_r, world), close_in_child=(go_w,))
+        os.close(go_r)
+        if forked is None:
+            os.close(go_w)
+            return
+        (self.pid, self._result), self._go = forked, go_w
+
+    @staticmethod
+    def _serve(go_r, world) -> str:
+        """The worker's life: matplotlib and the world's layers, then the figures of the
+        folder it is told (nothing told: the run ended without a result)."""
+        try:
+            from .report import plots
+            plots.prepare(world)
+        except ImportError as e:
+            return f"figures not drawn ({e})"
+        with os.fdopen(go_r, "rb") as f:
+            folder = f.read().decode("utf-8", "surrogateescape")
+        return _draw_shared(Path(folder), world) if folder else ""
+
+    def draw(self, run_dir):
+        """Draw the figures of run_dir; returns a function that waits for them and returns
+        what went wrong ('' when nothing)."""
+        try:
+            os.write(self._go, os.fsencode(str(run_dir)))
+        finally:
+            os.close(self._go)
+            self._go = None
+        return self.wait
+
+    def wait(self) -> str:
+        message = _reap(self.pid, self._result)
+        self.pid = None
+        return message
+
+    def stop(self) -> None:
+        """End a worker that will not draw (the run failed or was interrupted) at once:
+        what it was preparing costs no more CPU time."""
+        if self.pid is None:
+            return
+        if self._go is not None:
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            os.close(self._go)
+            self._go = None
+        self.wait()
+
+
+class _ended:
+    """with _ended(worker): the worker stops when the block raises."""
+
+    def __init__(self, worker):
+        self.worker = worker
+
+    def __enter__(self):
+        return self.worker
+
+    def __exit__(self, kind, value, tb):
+        if kind is not None and self.worker is not None:
+            self.worker.stop()
+        return False
+
+
+def _draw_shared(run_dir, world) -> str:
+    """Draw run_dir's figures, _FORKED_FIGURES in a process forked for them, the rest here."""
+    wait = _in_child(lambda: _draw_figures(run_dir, world, names=_FORKED_FIGURES))
+    from .report.plots import FIGURES
+    own = None if wait is None else [n for n in FIGURES if n not in _FORKED_FIGURES]
+    notes = [_draw_figures(run_dir, world, names=own)]
+    if wait is not None:
+        notes.append(wait())
+    return "; ".join(dict.fromkeys(filter(None, notes)))
+
+
 def _cores_free() -> int:
     """The CPUs this process may use (its affinity), where the system says."""
     try:
@@ -613,12 +738,21 @@ def _cores_free() -> int:
 
 
 def _in_child(work):
-    """Run work() (-> a message, '' for success) in a forked process; return a function
-    that waits for it and returns its message, or None where no process can be forked
-    (then the caller does the work itself). The child leaves by os._exit: nothing of
-    this process's (buffers, exit handlers, the result folder's clean-up) runs twice."""
+    """Run work() in a forked process (see _fork); a function that waits for it and
+    returns its message, or None where no process can be forked (then the caller does the
+    work itself)."""
+    forked = _fork(work)
+    return None if forked is None else (lambda: _reap(*forked))
+
+
+def _fork(work, close_in_child=()):
+    """Fork a process that runs work() (-> a message, '' for success), hands the message
+    back through a pipe and leaves by os._exit: nothing of this process's (buffers, exit
+    handlers, the result folder's clean-up) runs twice. (its pid, the pipe's end to read
+    the message from), or None where no process can be forked: fork is trusted on Linux
+    only, with this process's threads and matplotlib."""
     if not sys.platform.startswith("linux"):
-        return None   # fork is Linux's to trust with a threaded process and matplotlib
+        return None
     sys.stdout.flush()
     sys.stderr.flush()
     r, w = os.pipe()
@@ -629,8 +763,11 @@ def _in_child(work):
         os.close(w)
         return None
     if pid == 0:   # the child
+        message = ""
         try:
             os.close(r)
+            for fd in close_in_child:
+                os.close(fd)
             for sig in (signal.SIGINT, signal.SIGTERM):   # a Ctrl-C ends it at once
                 signal.signal(sig, signal.SIG_DFL)
             message = work() or ""
@@ -641,16 +778,18 @@ def _in_child(work):
         finally:
             os._exit(0)
     os.close(w)
+    return pid, r
 
-    def wait() -> str:
-        with os.fdopen(r, "rb") as f:
-            message = f.read().decode("utf-8", "replace")
-        _, status = os.waitpid(pid, 0)
-        if status and not message:
-            message = (f"warning: figures not drawn (their process ended with status "
-                       f"{status}); `agplan plot DIR` retries")
-        return message
-    return wait
+
+def _reap(pid: int, fd: int) -> str:
+    """The message of a process _fork started, once it has ended."""
+    with os.fdopen(fd, "rb") as f:
+        message = f.read().decode("utf-8", "replace")
+    _, status = os.waitpid(pid, 0)
+    if status and not message:
+        message = (f"warning: figures not drawn (their process ended with status {status}); "
+                   f"`agplan plot DIR` retries")
+    return message
 
 
 def _draw_figures(run_dir, world, fleet: bool = False, names=None) -> str:

@@ -292,16 +292,14 @@ def _ceiling(vehicles: list, world) -> float:
 
 
 def _world_data(world, vehicles: list) -> dict:
-    from .plots import downsample, terrain_cmap
+    from .terrain import TERRAIN_RGB, downsample
     Xs, Ys, Zs, road_share = downsample(world, target=GRID_TARGET)
     zlo, zhi = float(np.min(Zs)), float(np.max(Zs))
     # Surface colour: elevation on [0.1, 1]; road faces pinned to 0, grey in the scale.
     colour = np.where(road_share > 0.35, 0.0, 0.1 + 0.9 * (Zs - zlo) / max(zhi - zlo, 1e-9))
-    cmap = terrain_cmap()
     scale = [[0.0, "rgb(96,96,102)"], [0.09, "rgb(96,96,102)"]]
-    for k in range(11):
-        r, g, b, _ = cmap(k / 10)
-        scale.append([0.1 + 0.09 * k, f"rgb({int(r * 255)},{int(g * 255)},{int(b * 255)})"])
+    for k, (r, g, b) in enumerate(TERRAIN_RGB):
+        scale.append([0.1 + 0.09 * k, f"rgb({r},{g},{b})"])
     top = _ceiling(vehicles, world)
     xmin, xmax, ymin, ymax = world.bounds
     return {"x": Xs[0], "y": Ys[:, 0], "z": Zs, "colour": colour, "colourscale": scale,

@@ -32,7 +32,6 @@ from matplotlib import patheffects  # noqa: E402
 from matplotlib.colors import LightSource, LinearSegmentedColormap  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch, Polygon  # noqa: E402
-from scipy import ndimage  # noqa: E402
 
 __all__ = ["plot_run", "plot_comparison", "UAV_COLOR", "UGV_COLOR", "NOFLY_COLOR",
            "FIGURES", "downsample", "terrain_cmap"]
@@ -44,6 +43,7 @@ GOAL_COLOR = "#2ca02c"     # green
 ROAD_GREY_3D = (0.42, 0.42, 0.44)
 # The names are the result folder's (io.results.RESULT_FILES): `--force` replaces these.
 from ..io.results import FIGURES, FLEET_FIGURES  # noqa: E402
+from .terrain import downsample  # noqa: E402,F401  (the page's too; kept here by name)
 
 _RC = {
     "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 9.5,
@@ -145,6 +145,43 @@ def _topview_rgb(world) -> np.ndarray:
     return np.repeat(grey[:, :, None], 3, axis=2)
 
 
+# The layers of a world the figures draw on, computed once per world (prepare() makes
+# them ahead, in the process that waits for a plan to draw): {id(world): (world, layers)}.
+_LAYERS: dict = {}
+
+
+def _layers(world) -> dict:
+    entry = _LAYERS.get(id(world))
+    if entry is None or entry[0] is not world:
+        _LAYERS.clear()   # one world at a time: a command draws on one
+        grey = np.round(_topview_rgb(world)[:, :, 0] * 255).astype(np.uint8)
+        rgba = np.empty(grey.shape + (4,), dtype=np.uint8)
+        rgba[..., :3] = grey[..., None]
+        rgba[..., 3] = 255
+        entry = _LAYERS[id(world)] = (world, {"topview": rgba, "terrain3d": downsample(world)})
+    return entry[1]
+
+
+def prepare(world) -> None:
+    """Compute the layers of `world` the figures draw on (the top view's image, the 3-D
+    terrain's grid) now, and draw a small figure with what theirs use the first time
+    (fonts, math text, a 3-D axes, the PNG writer), so that drawing a run's figures later,
+    here or in a process forked from here, costs only the drawing."""
+    import io
+    _layers(world)
+    with plt.rc_context(_RC):
+        fig = plt.figure(figsize=(2.0, 1.5))
+        ax = fig.add_subplot(121)
+        ax.plot([0, 1], [0, 1], label="$v_{max}$ = 1 m/s$^2$")
+        ax.set_title("(a) warm-up")
+        ax.set_yscale("log")
+        ax.legend()
+        fig.add_subplot(122, projection="3d").plot([0, 1], [0, 1], [0, 1])
+        fig.tight_layout()
+        _save_tight_png(fig, io.BytesIO())
+        plt.close(fig)
+
+
 def _extent(world):
     xmin, xmax, ymin, ymax = world.bounds
     h = world.cell_size / 2
@@ -152,7 +189,8 @@ def _extent(world):
 
 
 def _draw_topview_background(ax, world, nofly_label="no-fly zone"):
-    ax.imshow(_topview_rgb(world), origin="lower", extent=_extent(world),
+    # 8-bit RGBA, as matplotlib would turn the grey floats into for drawing anyway.
+    ax.imshow(_layers(world)["topview"], origin="lower", extent=_extent(world),
               interpolation="bilinear", zorder=0)
     for j, p in enumerate(world.nofly):
         ax.add_patch(Polygon(np.asarray(p), closed=True, facecolor=NOFLY_COLOR, alpha=0.45,
@@ -220,18 +258,6 @@ def terrain_cmap():
     return LinearSegmentedColormap.from_list("terrain_land", base(np.linspace(0.25, 1.0, 256)))
 
 
-def downsample(world, target=150):
-    rows, cols = world.shape
-    s = max(1, int(math.ceil(max(rows, cols) / float(target))))
-    X, Y = world.cell_centres()
-    Xs, Ys, Zs = X[::s, ::s], Y[::s, ::s], np.asarray(world.elevation)[::s, ::s]
-    # Road share of each face (the s x s block starting at its lower-left vertex).
-    frac = ndimage.uniform_filter(np.asarray(world.drivable, dtype=float), size=s,
-                                  mode="nearest", origin=-(s // 2) if s > 1 else 0)
-    fr = frac[::s, ::s]
-    return Xs, Ys, Zs, fr
-
-
 def _zone_top(world, poly, z_ref):
     """Top of a no-fly prism: above the UAV's flying height and the terrain under it."""
     p = np.asarray(poly)
@@ -265,7 +291,7 @@ def _terrain_faces(X, Y, Z, colors, box, span, elev, azim):
 def _fig_terrain3d(run: _Run):
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
     world = run.world
-    Xs, Ys, Zs, fr = downsample(world)
+    Xs, Ys, Zs, fr = _layers(world)["terrain3d"]
     zlo, zhi = float(np.min(world.elevation)), float(np.max(world.elevation))
     norm = (Zs - zlo) / (zhi - zlo) if zhi > zlo else np.zeros_like(Zs)
     cols = terrain_cmap()(norm)

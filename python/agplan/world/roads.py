@@ -94,9 +94,101 @@ def _graph(edt, allowed, cell_size, centre_weight):
     return ids, sparse.csr_matrix((W, (I, J)), shape=(n, n))
 
 
+# The last road paths found: {key: (world, path)}. A plan asks for its road path more than
+# once (its headings, its route, its seeds), and each search is a shortest path over every
+# road cell; the world's grids are read-only, so a path found on a world stays its path.
+_PATHS: dict = {}
+
+
 def road_path(world, start_xy, goal_xy, clearance: float = 5.0, margin: float = 1.5,
               centre_weight: float = 20.0, centre_band_m: float = 4.0,
               spacing: float = 1.0, smooth_m: float = 10.0) -> np.ndarray:
+    """Shortest road path (see _road_path), each found once per world and arguments."""
+    try:
+        key = (id(world), tuple(float(v) for v in np.asarray(start_xy, dtype=float)[:2]),
+               tuple(float(v) for v in np.asarray(goal_xy, dtype=float)[:2]),
+               float(clearance), float(margin), float(centre_weight), float(centre_band_m),
+               float(spacing), float(smooth_m))
+    except (TypeError, ValueError):
+        key = None   # not numbers: _road_path says which
+    hit = _PATHS.get(key)
+    if hit is not None and hit[0] is world:
+        return hit[1].copy()
+    stored = None if key is None else _stored_path(world, key[1:])
+    P = stored.load() if stored is not None and stored.is_file() else None
+    if P is None:
+        P = _road_path(world, start_xy, goal_xy, clearance, margin, centre_weight,
+                       centre_band_m, spacing, smooth_m)
+        if stored is not None:
+            stored.save(P)
+    if key is not None:
+        if len(_PATHS) >= 4:
+            _PATHS.clear()
+        _PATHS[key] = (world, P.copy())
+    return P
+
+
+class _StoredPath:
+    """A road path in the cache folder of the built-in worlds (worldgen.cache_dir()),
+    named by a hash of everything it is found from: the world's clearance grid and cell
+    layout, the arguments, and this file's source (a changed search never meets an old
+    path). The search imports scipy.sparse and walks every road cell: most of a plan's
+    preparation, the same for every run of an experiment."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def is_file(self) -> bool:
+        return self.path.is_file()
+
+    def load(self):
+        try:
+            P = np.load(self.path, allow_pickle=False)
+        except (OSError, ValueError):
+            return None   # damaged: found again, and stored anew
+        return P if P.ndim == 2 and P.shape[1:] == (2,) and np.isfinite(P).all() else None
+
+    def save(self, P) -> None:
+        import os
+        import tempfile
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=".road-", suffix=".npy")
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    np.save(f, np.asarray(P, dtype=float), allow_pickle=False)
+                os.replace(tmp, self.path)
+            finally:
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+        except OSError:
+            pass   # a cache that cannot be written is no error
+
+
+def _stored_path(world, args):
+    """The _StoredPath of a road path on `world` with `args`; None without a cache folder
+    (AGPLAN_CACHE_DIR=off) or for a world other than a built-in one (the cache holds what
+    the paper's experiments and their like ask for, not every DEM's)."""
+    import hashlib
+    from pathlib import Path
+    from .worldgen import cache_dir
+    source = getattr(world, "source", None)
+    if not (isinstance(source, dict) and source.get("kind") == "builtin"):
+        return None
+    folder = cache_dir()
+    edt = getattr(world, "edt_grid", None)
+    if folder is None or not isinstance(edt, np.ndarray):
+        return None
+    h = hashlib.sha256(Path(__file__).read_bytes())
+    h.update(repr((edt.shape, str(edt.dtype), float(world.cell_size),
+                   tuple(float(v) for v in world.origin), args)).encode())
+    h.update(np.ascontiguousarray(edt).tobytes())
+    return _StoredPath(Path(folder) / "road-paths" / f"{h.hexdigest()[:24]}.npy")
+
+
+def _road_path(world, start_xy, goal_xy, clearance: float = 5.0, margin: float = 1.5,
+               centre_weight: float = 20.0, centre_band_m: float = 4.0,
+               spacing: float = 1.0, smooth_m: float = 10.0) -> np.ndarray:
     """Shortest road path (k, 2) from start_xy to goal_xy over cells with
     EDT >= clearance + margin, smoothed and resampled every `spacing` m.
 
