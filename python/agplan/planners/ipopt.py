@@ -13,7 +13,6 @@ from contextlib import contextmanager, nullcontext
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Optional
 
-import casadi as ca
 import numpy as np
 
 from .. import planners
@@ -21,7 +20,8 @@ from ..check.verify import verify
 from ..model import bridge
 from ..model.scenario import Margins, Scenario
 from .. import interrupts
-from .nlp import NLP_MARGINS, Transcription, controls_of, states_from_core
+# CasADi (with .nlp, which builds on it) is imported where the NLP is built: registering
+# this planner must not cost every command its import.
 
 __all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "run", "polish",
            "solve_from", "HISTORY"]
@@ -102,6 +102,7 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
     none is lower than it), F of it and of the fallback,
     history (see HISTORY), status, ipopt_status, iterations, the per-iteration NLP
     objective and violation, runtime_s (building included), returned (which plan)."""
+    from .nlp import Transcription, controls_of, states_from_core
     t0 = time.perf_counter()
     cancel = cancel or threading.Event()
     fallback = np.asarray(controls if fallback is None else fallback, float)
@@ -173,6 +174,7 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
 
 
 def _settings(opts: IpoptOptions, margins: Margins) -> dict:
+    import casadi as ca
     return dict(asdict(opts), nlp=f"direct multiple shooting, CasADi {ca.__version__} + "
                 f"IPOPT (MUMPS)", hessian=opts.hessian, nlp_margins=asdict(margins),
                 history=HISTORY)
@@ -233,6 +235,7 @@ def run(ctx: planners.PlanContext) -> planners.RawPlan:
     """Planner "ipopt": the NLP from the guided plan (guided.guided_plan), retimed by
     default."""
     from .guided import guided_plan
+    from .nlp import NLP_MARGINS
     opts = _options(ctx.options)
     margins = NLP_MARGINS
     settings = dict(_settings(opts, margins),
@@ -283,6 +286,7 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
         uav, ugv = np.asarray(raw.uav, float), np.asarray(raw.ugv, float)
         controls, before = bridge.evaluate_states(world, sc, uav, ugv, lateral_limits=lateral_limits)
         feasible0 = not verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
+    from .nlp import NLP_MARGINS
     margins = NLP_MARGINS
     opts = _options({})
     remaining = time_limit_s - (time.perf_counter() - t0)
