@@ -144,3 +144,35 @@ def test_default_plan_returns_a_feasible_candidate_when_the_best_break_a_constra
     looks further down its personal bests and returns one the verifier accepts."""
     res = agplan.plan(experiment(4), world, seed=2, progress=False, smooth=False)
     assert res.feasible, res.violations
+
+
+def test_a_built_in_worlds_route_is_kept_on_disk_and_read_back_whole(world, exp1, route1,
+                                                                       tmp_path, monkeypatch):
+    # The same route, array for array, whether built or read back from the cache folder;
+    # another scenario is another file; a damaged file is built again; a world of the
+    # user's (a DEM's) is not kept.
+    from dataclasses import fields, replace
+    from agplan.planners import route as route_module
+    monkeypatch.setenv("AGPLAN_CACHE_DIR", str(tmp_path))
+    assert world.source["kind"] == "builtin"
+    built = route_module.stored_build_route(world, exp1)
+    (stored,) = (tmp_path / "routes").glob("*.npz")
+
+    def refuse(*a, **k):
+        raise AssertionError("built again instead of read back")
+    monkeypatch.setattr(route_module, "build_route", refuse)
+    read = route_module.stored_build_route(world, exp1)
+    for f in fields(route1):
+        np.testing.assert_array_equal(getattr(read, f.name), getattr(route1, f.name))
+        np.testing.assert_array_equal(getattr(built, f.name), getattr(route1, f.name))
+    monkeypatch.undo()
+    monkeypatch.setenv("AGPLAN_CACHE_DIR", str(tmp_path))
+    other = replace(exp1, limits=replace(exp1.limits, ugv_a_max=exp1.limits.ugv_a_max * 0.9))
+    route_module.stored_build_route(world, other)
+    assert len(list((tmp_path / "routes").glob("*.npz"))) == 2
+    stored.write_bytes(b"damaged")
+    again = route_module.stored_build_route(world, exp1)
+    np.testing.assert_array_equal(again.x, route1.x)
+    user = type(world)(world.elevation, world.drivable, world.cell_size, world.origin, world.nofly)
+    user.source = {"kind": "user"}
+    assert route_module._stored_route_path(user, exp1) is None

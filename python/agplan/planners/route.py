@@ -10,7 +10,7 @@ encoding and the baselines read it; the C++ core receives it as `_core.Route`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -171,6 +171,59 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
                  ground=np.asarray(ground, float), uav_x=Qs[:, 0], uav_y=Qs[:, 1],
                  uav_tx=TQ[:, 0], uav_ty=TQ[:, 1], uav_ratio=ratio,
                  uav_width_left=qwl, uav_width_right=qwr)
+
+
+def stored_build_route(world, scenario) -> Route:
+    """build_route(world, scenario), kept in the cache folder of the built-in worlds
+    (worldgen.cache_dir()) for a built-in world: an experiment's route is the same for
+    every run of it, and building it (SciPy's ndimage, the UAV's detours round the no-fly
+    zones) is most of a plan's preparation. The file is named by a hash of everything the
+    route is built from: the world's grids and zones, the whole scenario, and the source of
+    agplan's planners, world and model (a changed builder never meets an old route)."""
+    stored = _stored_route_path(world, scenario)
+    if stored is not None and stored.is_file():
+        try:
+            with np.load(stored, allow_pickle=False) as z:
+                route = Route(ds=float(z["ds"]), **{k: np.array(z[k]) for k in _ROUTE_ARRAYS})
+            if all(np.isfinite(getattr(route, k)).all() for k in _ROUTE_ARRAYS):
+                return route
+        except (OSError, ValueError, KeyError, TypeError):
+            pass   # damaged: built again, and stored anew
+    route = build_route(world, scenario)
+    if stored is not None:
+        _store_route(route, stored)
+    return route
+
+
+_ROUTE_ARRAYS = tuple(f.name for f in fields(Route) if f.name != "ds")
+
+
+def _stored_route_path(world, scenario):
+    import hashlib
+    from pathlib import Path
+    from ..world.worldgen import cache_dir
+    source = getattr(world, "source", None)
+    folder = cache_dir()
+    if folder is None or not (isinstance(source, dict) and source.get("kind") == "builtin"):
+        return None
+    h = hashlib.sha256()
+    package = Path(__file__).resolve().parent.parent
+    for part in ("planners", "world", "model"):
+        for f in sorted((package / part).glob("*.py")):
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
+    h.update(repr((scenario, np.__version__, world.shape, float(world.cell_size),
+                   tuple(float(v) for v in world.origin))).encode())
+    for a in (world.elevation, world.drivable, *world.nofly):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return Path(folder) / "routes" / f"{h.hexdigest()[:24]}.npz"
+
+
+def _store_route(route: Route, path) -> None:
+    from ..world.worldgen import store_in_cache
+    store_in_cache(path, lambda f: np.savez(
+        f, ds=np.float64(route.ds),
+        **{k: np.asarray(getattr(route, k), dtype=float) for k in _ROUTE_ARRAYS}))
 
 
 def core_route(route: Route) -> "_core.Route":

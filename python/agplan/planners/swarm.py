@@ -154,14 +154,14 @@ _ROUTE_CACHE: dict = {}
 
 def route_for(world, scenario):
     """The scenario's route and its core copy, built once per (world, start, goal, limits)."""
-    from .route import build_route, core_route
+    from .route import core_route, stored_build_route
     sc = scenario
     key = (id(world), tuple(np.round(sc.start_ugv, 9)), tuple(np.round(sc.goal_ugv, 9)),
            tuple(np.round(sc.start_uav, 9)), tuple(np.round(sc.goal_uav, 9)), repr(sc.limits))
     hit = _ROUTE_CACHE.get(key)
     if hit is not None and hit[0] is world:
         return hit[1], hit[2]
-    r = build_route(world, sc)
+    r = stored_build_route(world, sc)
     cr = core_route(r)
     _ROUTE_CACHE.clear()  # one scenario at a time is the common case
     _ROUTE_CACHE[key] = (world, r, cr)

@@ -273,14 +273,18 @@ class World:
     def save(self, path) -> None:
         """Write an .npz with the keys elevation, drivable, cell_size, origin, nofly_json
         (and crs_wkt when the world has a CRS)."""
+        with open(path, "wb") as f:   # a file object keeps numpy from appending ".npz"
+            self.save_to(f)
+
+    def save_to(self, f) -> None:
+        """save() into an open binary file."""
         nofly_json = json.dumps([p.tolist() for p in self.nofly])
         # A georeferenced world also keeps its CRS (WKT), which exports need for WGS84.
         extra = {"crs_wkt": np.array(self.crs)} if getattr(self, "crs", None) else {}
-        with open(path, "wb") as f:   # a file object keeps numpy from appending ".npz"
-            np.savez(f, elevation=self.elevation, drivable=self.drivable,
-                     cell_size=np.float64(self.cell_size),
-                     origin=np.array(self.origin, dtype=float),
-                     nofly_json=np.array(nofly_json), **extra)
+        np.savez(f, elevation=self.elevation, drivable=self.drivable,
+                 cell_size=np.float64(self.cell_size),
+                 origin=np.array(self.origin, dtype=float),
+                 nofly_json=np.array(nofly_json), **extra)
 
     @classmethod
     def load(cls, path) -> "World":

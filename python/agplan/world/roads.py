@@ -149,20 +149,9 @@ class _StoredPath:
         return P if P.ndim == 2 and P.shape[1:] == (2,) and np.isfinite(P).all() else None
 
     def save(self, P) -> None:
-        import os
-        import tempfile
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=".road-", suffix=".npy")
-            try:
-                with os.fdopen(fd, "wb") as f:
-                    np.save(f, np.asarray(P, dtype=float), allow_pickle=False)
-                os.replace(tmp, self.path)
-            finally:
-                if os.path.exists(tmp):
-                    os.unlink(tmp)
-        except OSError:
-            pass   # a cache that cannot be written is no error
+        from .worldgen import store_in_cache
+        store_in_cache(self.path, lambda f: np.save(f, np.asarray(P, dtype=float),
+                                                    allow_pickle=False))
 
 
 def _stored_path(world, args):

@@ -168,6 +168,23 @@ def cache_dir():
 _DERIVED = ("edt_grid", "sdf_grid", "nofly_mask")
 
 
+def store_in_cache(path: Path, write) -> None:
+    """Write a cache file atomically: write(binary file) fills a temporary file beside
+    `path`, which then replaces it. A cache that cannot be written is no error."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                write(f)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    except OSError:
+        pass
+
+
 def _generator_key(cell_size: float) -> str:
     from importlib.metadata import version
     h = hashlib.sha256()
@@ -191,23 +208,16 @@ def _adopt_derived(world: World, path: Path) -> None:
 
 def _store(world: World, path: Path) -> None:
     """Write the cache file atomically; a cache that cannot be written is no error."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".paper-world-", suffix=".npz")
-        os.close(fd)
-        try:
-            world.save(tmp)
-            with np.load(tmp, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-            arrays.update({f"derived_{k}": getattr(world, k) for k in _DERIVED})
-            with open(tmp, "wb") as f:
-                np.savez(f, **arrays)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-    except OSError:
-        pass
+    def write(f):
+        import io
+        saved = io.BytesIO()
+        world.save_to(saved)
+        saved.seek(0)
+        with np.load(saved, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        arrays.update({f"derived_{k}": getattr(world, k) for k in _DERIVED})
+        np.savez(f, **arrays)
+    store_in_cache(path, write)
 
 
 def _generate(cell_size: float) -> World:
