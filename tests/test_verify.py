@@ -487,3 +487,42 @@ def test_start_state_must_be_the_scenarios():
     uav[0, 3] = 5.0
     moving = dataclasses.replace(SC, speed_uav=5.0)
     assert "start_state" not in codes(check(uav, CLEAN_UGV, sc=moving, consistency_tol_m=None))
+
+
+def test_signed_distance_measures_only_the_zones_that_can_matter_and_agrees_exactly():
+    # signed_distance skips the polygons farther than the nearest boundary (by their
+    # bounding boxes); every value must still be the one the full matrix of
+    # polygon_distances gives, bit for bit: circles, boxes, self-crossing polygons,
+    # points on vertices and edges, inside and out, with and without the world's sign.
+    from agplan.world import circle
+    from agplan.world.polygons import polygon_distances, signed_distance
+    rng = np.random.default_rng(5)
+
+    def reference(P, polys, inside_world=None):
+        dist, inside = polygon_distances(P, polys)
+        if dist.shape[1] == 0:
+            return np.full(len(P), np.inf)
+        d_out = dist.min(axis=1)
+        d_in = np.where(inside, dist, -np.inf).max(axis=1)
+        d_in = np.where(np.isfinite(d_in), d_in, d_out)
+        return np.where(inside.any(axis=1) if inside_world is None else inside_world,
+                        -d_in, d_out)
+    for trial in range(60):
+        polys = []
+        for _ in range(int(rng.integers(0, 6))):
+            kind = rng.integers(0, 3)
+            if kind == 0:
+                polys.append(circle(*rng.uniform(0, 500, 2), rng.uniform(5, 60), int(rng.integers(8, 40))))
+            elif kind == 1:
+                polys.append(rng.uniform(0, 500, (int(rng.integers(3, 10)), 2)))
+            else:
+                c, w = rng.uniform(0, 500, 2), rng.uniform(5, 80, 2)
+                polys.append(np.array([c, c + [w[0], 0], c + w, c + [0, w[1]]]))
+        P = np.concatenate([rng.uniform(-50, 550, (800, 2)),
+                            np.round(rng.uniform(0, 500, (200, 2)) / 10) * 10])
+        if polys:
+            q = polys[0]
+            P = np.concatenate([P, q, 0.5 * (q + np.roll(q, -1, axis=0))])
+        world_sign = None if trial % 2 else rng.random(len(P)) < 0.1
+        np.testing.assert_array_equal(signed_distance(P, polys, world_sign),
+                                      reference(P, polys, world_sign))

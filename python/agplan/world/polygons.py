@@ -68,11 +68,62 @@ def polygon_distances(P, polys):
     return dist, inside
 
 
+def _near_distances(P, polys):
+    """polygon_distances(P, polys) where it can matter to signed_distance: the distance of
+    each point to the polygons that may be its nearest, and containment by the polygons
+    whose bounding box holds it; inf and False elsewhere. Each value computed is the one
+    polygon_distances computes (the same operations on the same numbers), at a fraction
+    of the cost when the zones lie apart: a polygon farther from a point than the nearest
+    zone's boundary is measured by its bounding box only."""
+    P = np.asarray(P, dtype=float).reshape(-1, 2)
+    ps = [q for q in (np.asarray(p, dtype=float).reshape(-1, 2) for p in polys) if len(q)]
+    M, Z = len(P), len(ps)
+    dist = np.full((M, Z), np.inf)
+    inside = np.zeros((M, Z), dtype=bool)
+    if Z == 0 or M == 0:
+        return dist, inside
+    lo = np.array([q.min(axis=0) for q in ps])
+    hi = np.array([q.max(axis=0) for q in ps])
+    # Each boundary point lies in its polygon's box: the distance to the box bounds the
+    # distance to the boundary from below (0 inside the box).
+    gap = np.maximum(lo[None] - P[:, None], 0.0) + np.maximum(P[:, None] - hi[None], 0.0)
+    below = np.hypot(gap[..., 0], gap[..., 1])
+    in_box = (gap == 0.0).all(axis=2)
+    first = np.argmin(below, axis=1)   # the likely nearest: measured first, for all points
+
+    def measure(j, rows):
+        q = ps[j]
+        A, B = q, np.roll(q, -1, axis=0)
+        idx = np.flatnonzero(rows)
+        for sl in _chunks(len(idx), len(A)):
+            r = idx[sl]
+            dist[r, j] = _point_segment_dist(P[r], A, B).min(axis=1)
+            boxed = r[in_box[r, j]]
+            if len(boxed):
+                px, py = P[boxed, 0:1], P[boxed, 1:2]
+                ax, ay, bx, by = A[:, 0], A[:, 1], B[:, 0], B[:, 1]
+                straddle = (ay > py) != (by > py)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    xcross = ax + (py - ay) * (bx - ax) / (by - ay)
+                inside[boxed, j] = (straddle & (px < xcross)).sum(axis=1) % 2 == 1
+
+    for j in range(Z):
+        measure(j, first == j)
+    bound = dist[np.arange(M), first]
+    # Every polygon whose box is within the nearest distance found (with room for
+    # rounding) may be nearer, or hold the point: measured too.
+    may = (below <= bound[:, None] * (1 + 1e-9) + 1e-9) & np.isinf(dist)
+    for j in range(Z):
+        if may[:, j].any():
+            measure(j, may[:, j])
+    return dist, inside
+
+
 def signed_distance(P, polys, inside_world=None):
     """Signed distance (m) of points to the no-fly zones, negative inside. Outside every
     zone it is the exact distance to the union; inside, the depth below the boundary of
     the deepest containing zone. `inside_world` (World.in_nofly) decides the sign."""
-    dist, inside = polygon_distances(P, polys)
+    dist, inside = _near_distances(P, polys)
     if dist.shape[1] == 0:
         return np.full(len(P), np.inf)
     d_out = dist.min(axis=1)
