@@ -215,6 +215,9 @@ def test_a_tight_png_cut_from_one_drawing_is_the_one_savefig_draws_twice(tmp_pat
         assert plots._save_tight_png(fig, tmp_path / "once.png")
         plt.close(fig)
     a, b = mimg.imread(tmp_path / "twice.png"), mimg.imread(tmp_path / "once.png")
+    from PIL import Image
+    with Image.open(tmp_path / "once.png") as im:   # opaque: RGB, at the dpi it was drawn at
+        assert im.mode == "RGB" and round(im.info["dpi"][0]) == 150
     assert abs(a.shape[0] - b.shape[0]) <= 1 and abs(a.shape[1] - b.shape[1]) <= 1
     # A sub-pixel shift at most: in blocks of 8 x 8 pixels the ink is where it was.
     h, w = min(a.shape[0], b.shape[0]) // 8 * 8, min(a.shape[1], b.shape[1]) // 8 * 8

@@ -549,7 +549,7 @@ _BUILDERS = {
 
 
 _PAD_INCHES = 0.15      # round the tight box of a figure
-PNG_COMPRESS_LEVEL = 2  # zlib: as fast as its fastest, 2-3x faster than the default 6 on the top view (a PNG 10-35 % larger)
+PNG_COMPRESS_LEVEL = 2  # zlib: as fast as its fastest, 2-3x faster than savefig's 6 on the top view
 
 
 def _save(fig, base: Path, formats, tight=False) -> List[Path]:
@@ -570,7 +570,6 @@ def _save_tight_png(fig, path: Path) -> bool:
     render the whole figure, then cut the tight box (padded) out of the pixels. False, and
     nothing written, when the box reaches beyond the figure (savefig would enlarge the
     canvas to hold what lies outside it; the caller then lets savefig do that)."""
-    import matplotlib.image
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     dpi = matplotlib.rcParams["savefig.dpi"]
     dpi = fig.dpi if dpi == "figure" else float(dpi)
@@ -595,8 +594,14 @@ def _save_tight_png(fig, path: Path) -> bool:
     r0, c0 = max(top, 0), max(left, 0)
     r1, c1 = min(bottom, height), min(right, width)
     cut[r0 - top:r1 - top, c0 - left:c1 - left] = pixels[r0:r1, c0:c1]
-    matplotlib.image.imsave(path, cut, format="png", dpi=dpi,
-                            pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    from PIL import Image, PngImagePlugin
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+    # An opaque figure (every pixel's alpha 255) is written as RGB: a quarter less to
+    # filter and compress than savefig's RGBA, the same picture.
+    opaque = bool((cut[..., 3] == 255).all())
+    Image.fromarray(cut[..., :3] if opaque else cut).save(
+        path, format="png", dpi=(dpi, dpi), pnginfo=info, compress_level=PNG_COMPRESS_LEVEL)
     return True
 
 
