@@ -35,7 +35,6 @@ from matplotlib import patheffects  # noqa: E402
 from matplotlib.colors import LightSource, LinearSegmentedColormap  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch, Polygon  # noqa: E402
-from scipy import ndimage  # noqa: E402
 
 __all__ = ["plot_run", "plot_comparison", "plot_simulation", "UAV_COLOR", "UGV_COLOR", "NOFLY_COLOR",
            "FIGURES", "downsample", "terrain_cmap"]
@@ -47,11 +46,14 @@ GOAL_COLOR = "#2ca02c"     # green
 ROAD_GREY_3D = (0.42, 0.42, 0.44)
 # The names are the result folder's (io.results.RESULT_FILES): `--force` replaces these.
 from ..io.results import FIGURES, FLEET_FIGURES  # noqa: E402
+from .terrain import downsample  # noqa: E402,F401  (the page's too; kept here by name)
 
 _RC = {
     "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 9.5,
     "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": False, "savefig.dpi": 150,
-    "figure.dpi": 100,
+    # The figure at the dpi it is saved at: the text laid out for tight_layout is then
+    # the text drawn (matplotlib caches its metrics per dpi and renderer).
+    "figure.dpi": 150,
 }
 
 
@@ -146,6 +148,43 @@ def _topview_rgb(world) -> np.ndarray:
     return np.repeat(grey[:, :, None], 3, axis=2)
 
 
+# The layers of a world the figures draw on, computed once per world (prepare() makes
+# them ahead, in the process that waits for a plan to draw): {id(world): (world, layers)}.
+_LAYERS: dict = {}
+
+
+def _layers(world) -> dict:
+    entry = _LAYERS.get(id(world))
+    if entry is None or entry[0] is not world:
+        _LAYERS.clear()   # one world at a time: a command draws on one
+        grey = np.round(_topview_rgb(world)[:, :, 0] * 255).astype(np.uint8)
+        rgba = np.empty(grey.shape + (4,), dtype=np.uint8)
+        rgba[..., :3] = grey[..., None]
+        rgba[..., 3] = 255
+        entry = _LAYERS[id(world)] = (world, {"topview": rgba, "terrain3d": downsample(world)})
+    return entry[1]
+
+
+def prepare(world) -> None:
+    """Compute the layers of `world` the figures draw on (the top view's image, the 3-D
+    terrain's grid) now, and draw a small figure with what theirs use the first time
+    (fonts, math text, a 3-D axes, the PNG writer), so that drawing a run's figures later,
+    here or in a process forked from here, costs only the drawing."""
+    import io
+    _layers(world)
+    with plt.rc_context(_RC):
+        fig = plt.figure(figsize=(2.0, 1.5))
+        ax = fig.add_subplot(121)
+        ax.plot([0, 1], [0, 1], label="$v_{max}$ = 1 m/s$^2$")
+        ax.set_title("(a) warm-up")
+        ax.set_yscale("log")
+        ax.legend()
+        fig.add_subplot(122, projection="3d").plot([0, 1], [0, 1], [0, 1])
+        fig.tight_layout()
+        _save_tight_png(fig, io.BytesIO())
+        plt.close(fig)
+
+
 def _extent(world):
     xmin, xmax, ymin, ymax = world.bounds
     h = world.cell_size / 2
@@ -153,7 +192,8 @@ def _extent(world):
 
 
 def _draw_topview_background(ax, world, nofly_label="no-fly zone"):
-    ax.imshow(_topview_rgb(world), origin="lower", extent=_extent(world),
+    # 8-bit RGBA, as matplotlib would turn the grey floats into for drawing anyway.
+    ax.imshow(_layers(world)["topview"], origin="lower", extent=_extent(world),
               interpolation="bilinear", zorder=0)
     for j, p in enumerate(world.nofly):
         ax.add_patch(Polygon(np.asarray(p), closed=True, facecolor=NOFLY_COLOR, alpha=0.45,
@@ -221,18 +261,6 @@ def terrain_cmap():
     return LinearSegmentedColormap.from_list("terrain_land", base(np.linspace(0.25, 1.0, 256)))
 
 
-def downsample(world, target=150):
-    rows, cols = world.shape
-    s = max(1, int(math.ceil(max(rows, cols) / float(target))))
-    X, Y = world.cell_centres()
-    Xs, Ys, Zs = X[::s, ::s], Y[::s, ::s], np.asarray(world.elevation)[::s, ::s]
-    # Road share of each face (the s x s block starting at its lower-left vertex).
-    frac = ndimage.uniform_filter(np.asarray(world.drivable, dtype=float), size=s,
-                                  mode="nearest", origin=-(s // 2) if s > 1 else 0)
-    fr = frac[::s, ::s]
-    return Xs, Ys, Zs, fr
-
-
 def _zone_top(world, poly, z_ref):
     """Top of a no-fly prism: above the UAV's flying height and the terrain under it."""
     p = np.asarray(poly)
@@ -266,7 +294,7 @@ def _terrain_faces(X, Y, Z, colors, box, span, elev, azim):
 def _fig_terrain3d(run: _Run):
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
     world = run.world
-    Xs, Ys, Zs, fr = downsample(world)
+    Xs, Ys, Zs, fr = _layers(world)["terrain3d"]
     zlo, zhi = float(np.min(world.elevation)), float(np.max(world.elevation))
     norm = (Zs - zlo) / (zhi - zlo) if zhi > zlo else np.zeros_like(Zs)
     cols = terrain_cmap()(norm)
@@ -523,32 +551,84 @@ _BUILDERS = {
 }
 
 
+_PAD_INCHES = 0.15      # round the tight box of a figure
+PNG_COMPRESS_LEVEL = 2  # zlib: as fast as its fastest, 2-3x faster than savefig's 6 on the top view
+
+
 def _save(fig, base: Path, formats, tight=False) -> List[Path]:
     out = []
-    kw = {"bbox_inches": "tight", "pad_inches": 0.15} if tight else {}
+    kw = {"bbox_inches": "tight", "pad_inches": _PAD_INCHES} if tight else {}
     for fmt in formats:
-        p = base.with_suffix("." + fmt.lstrip("."))
-        fig.savefig(p, format=fmt.lstrip("."), **kw)
+        fmt = fmt.lstrip(".")
+        p = base.with_suffix("." + fmt)
+        if not (fmt == "png" and tight and _save_tight_png(fig, p)):
+            fig.savefig(p, format=fmt, **kw)
         out.append(p)
     plt.close(fig)
     return out
 
 
+def _save_tight_png(fig, path: Path) -> bool:
+    """Write `fig` as savefig(bbox_inches="tight") would, drawing it once instead of twice:
+    render the whole figure, then cut the tight box (padded) out of the pixels. False, and
+    nothing written, when the box reaches beyond the figure (savefig would enlarge the
+    canvas to hold what lies outside it; the caller then lets savefig do that)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    dpi = matplotlib.rcParams["savefig.dpi"]
+    dpi = fig.dpi if dpi == "figure" else float(dpi)
+    fig.dpi = dpi
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    box = fig.get_tightbbox(renderer)
+    width, height = canvas.get_width_height(physical=True)
+    x0, x1 = box.x0 * dpi, box.x1 * dpi
+    y0, y1 = box.y0 * dpi, box.y1 * dpi
+    if x0 < -0.5 or y0 < -0.5 or x1 > width + 0.5 or y1 > height + 0.5:
+        return False
+    pad = _PAD_INCHES * dpi
+    left, right = int(round(x0 - pad)), int(round(x1 + pad))
+    # Pixel rows run top down, figure coordinates bottom up.
+    top, bottom = int(round(height - y1 - pad)), int(round(height - y0 + pad))
+    pixels = np.asarray(renderer.buffer_rgba())
+    face = np.asarray(matplotlib.colors.to_rgba(fig.get_facecolor(), 1.0)) * 255
+    cut = np.empty((bottom - top, right - left, 4), dtype=np.uint8)
+    cut[...] = np.round(face).astype(np.uint8)    # the padding past the figure's edges
+    r0, c0 = max(top, 0), max(left, 0)
+    r1, c1 = min(bottom, height), min(right, width)
+    cut[r0 - top:r1 - top, c0 - left:c1 - left] = pixels[r0:r1, c0:c1]
+    from PIL import Image, PngImagePlugin
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+    # An opaque figure (every pixel's alpha 255) is written as RGB: a quarter less to
+    # filter and compress than savefig's RGBA, the same picture.
+    opaque = bool((cut[..., 3] == 255).all())
+    Image.fromarray(cut[..., :3] if opaque else cut).save(
+        path, format="png", dpi=(dpi, dpi), pnginfo=info, compress_level=PNG_COMPRESS_LEVEL)
+    return True
+
+
 # --------------------------------------------------------------------------- public
 def plot_run(run_dir, formats: Sequence[str] = ("png",), html: bool = False,
-             world=None) -> List[Path]:
+             world=None, names: Optional[Sequence[str]] = None) -> List[Path]:
     """Draw every figure of a saved run next to its result.json; return the paths written.
 
     `formats` are matplotlib file formats ("png", "pdf", "svg"); with `html` the
     interactive page view.html (agplan.report.view) is written too. `world` (a World or the path of a
     world .npz) overrides the world named in result.json: a run planned on a world built
-    in Python records none, and a world file may have moved."""
+    in Python records none, and a world file may have moved. `names` draws only those of
+    FIGURES (in FIGURES' order)."""
     if isinstance(formats, str):
         formats = (formats,)
+    if names is not None:
+        unknown = [n for n in names if n not in FIGURES]
+        if unknown:
+            raise ValueError(f"names: {unknown} are not figures of a run (FIGURES: "
+                             f"{', '.join(FIGURES)})")
     run = _Run(run_dir, world=world)
     written: List[Path] = []
     with plt.rc_context(_RC):
-        for name in FIGURES:
+        for name in FIGURES if names is None else [n for n in FIGURES if n in names]:
             fig = _BUILDERS[name](run)
             written += _save(fig, run.dir / name, formats, tight=True)
     if html:
