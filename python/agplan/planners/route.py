@@ -10,7 +10,7 @@ encoding and the baselines read it; the C++ core receives it as `_core.Route`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -73,12 +73,22 @@ def _curvature(P, ds, smooth_pts):
     return ndimage.uniform_filter1d(k, 2 * smooth_pts + 1, mode="nearest")
 
 
-def _free_width(ok_fn, P, n, max_w, step=0.25):
-    """How far (m) each point of P may move along n before ok_fn fails (0 if at once)."""
+def _free_width(ok_fn, P, n, max_w, step=0.25, chunk=8):
+    """How far (m) each point of P may move along n before ok_fn fails (0 if at once).
+    The offsets are tried `chunk` at a time, outward, and only for the points that have
+    not failed yet (a replan builds its route within its budget)."""
     d = np.arange(step, max_w + step / 2, step)
-    pts = P[:, None, :] + d[None, :, None] * n[:, None, :]
-    ok = ok_fn(pts[..., 0].ravel(), pts[..., 1].ravel()).reshape(len(P), len(d))
-    first_bad = np.where(ok.all(axis=1), len(d), np.argmin(ok, axis=1))
+    first_bad = np.full(len(P), len(d))
+    live = np.arange(len(P))
+    for lo in range(0, len(d), chunk):
+        if not len(live):
+            break
+        dd = d[lo:lo + chunk]
+        pts = P[live, None, :] + dd[None, :, None] * n[live, None, :]
+        ok = ok_fn(pts[..., 0].ravel(), pts[..., 1].ravel()).reshape(len(live), len(dd))
+        failed = ~ok.all(axis=1)
+        first_bad[live[failed]] = lo + np.argmin(ok[failed], axis=1)
+        live = live[~failed]
     return np.where(first_bad > 0, d[np.maximum(first_bad - 1, 0)], 0.0)
 
 
@@ -99,10 +109,13 @@ def build_route(world, scenario, *, ds: float = 1.0, lat_fraction: float = 0.97,
 def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
                           lat_fraction: float = 0.97, bank_fraction: float = 1.0,
                           brake: float = 7.5, width_margin: float = 0.6,
-                          max_width: float = 12.0, uav_max_width: float = 25.0) -> Route:
+                          max_width: float = 12.0, uav_max_width: float = 25.0,
+                          uav_path=None) -> Route:
     """The route along the UGV polyline `road_xy` (k, 2) from the scenario's UGV start to
     its goal (any planner's geometric path: the road graph's, A*'s, RRT*'s). Raises
-    ValueError when the path is shorter than 2 m or the UAV cannot pass a no-fly zone."""
+    ValueError when the path is shorter than 2 m or the UAV cannot pass a no-fly zone.
+    `uav_path` (k, 2), the UAV's corridor at the same moments as road_xy, replaces the one
+    found round the no-fly zones (a replan's: the current plan's own UAV path)."""
     from scipy import ndimage  # lazily: start-up time
     from .guided import blend_ends, brake_profile, uav_reference_path  # the corridor
     lim = scenario.limits
@@ -113,7 +126,13 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
         raise ValueError(f"route: UGV start {tuple(scenario.start_ugv[:2])} and goal "
                          f"{tuple(scenario.goal_ugv[:2])} are less than 2 m apart along the road")
     z_mid = 0.5 * (lim.h_min_m + lim.h_max_m)
-    Q = uav_reference_path(world, road, z_mid)[0]
+    if uav_path is None:
+        Q = uav_reference_path(world, road, z_mid)[0]
+    else:
+        Q = np.asarray(uav_path, dtype=float)
+        if Q.shape != road.shape:
+            raise ValueError(f"route: uav_path must have the shape of road_xy {road.shape}, "
+                             f"got {Q.shape}")
     Q = blend_ends(Q, scenario.start_uav[:2], scenario.goal_uav[:2])
     # Resample both at the road's arc length: sample k of either is the same moment.
     s_road = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(road, axis=0).T))])
@@ -171,6 +190,59 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
                  ground=np.asarray(ground, float), uav_x=Qs[:, 0], uav_y=Qs[:, 1],
                  uav_tx=TQ[:, 0], uav_ty=TQ[:, 1], uav_ratio=ratio,
                  uav_width_left=qwl, uav_width_right=qwr)
+
+
+def stored_build_route(world, scenario) -> Route:
+    """build_route(world, scenario), kept in the cache folder of the built-in worlds
+    (worldgen.cache_dir()) for a built-in world: an experiment's route is the same for
+    every run of it, and building it (SciPy's ndimage, the UAV's detours round the no-fly
+    zones) is most of a plan's preparation. The file is named by a hash of everything the
+    route is built from: the world's grids and zones, the whole scenario, and the source of
+    agplan's planners, world and model (a changed builder never meets an old route)."""
+    stored = _stored_route_path(world, scenario)
+    if stored is not None and stored.is_file():
+        try:
+            with np.load(stored, allow_pickle=False) as z:
+                route = Route(ds=float(z["ds"]), **{k: np.array(z[k]) for k in _ROUTE_ARRAYS})
+            if all(np.isfinite(getattr(route, k)).all() for k in _ROUTE_ARRAYS):
+                return route
+        except (OSError, ValueError, KeyError, TypeError):
+            pass   # damaged: built again, and stored anew
+    route = build_route(world, scenario)
+    if stored is not None:
+        _store_route(route, stored)
+    return route
+
+
+_ROUTE_ARRAYS = tuple(f.name for f in fields(Route) if f.name != "ds")
+
+
+def _stored_route_path(world, scenario):
+    import hashlib
+    from pathlib import Path
+    from ..world.worldgen import cache_dir
+    source = getattr(world, "source", None)
+    folder = cache_dir()
+    if folder is None or not (isinstance(source, dict) and source.get("kind") == "builtin"):
+        return None
+    h = hashlib.sha256()
+    package = Path(__file__).resolve().parent.parent
+    for part in ("planners", "world", "model"):
+        for f in sorted((package / part).glob("*.py")):
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
+    h.update(repr((scenario, np.__version__, world.shape, float(world.cell_size),
+                   tuple(float(v) for v in world.origin))).encode())
+    for a in (world.elevation, world.drivable, *world.nofly):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return Path(folder) / "routes" / f"{h.hexdigest()[:24]}.npz"
+
+
+def _store_route(route: Route, path) -> None:
+    from ..world.worldgen import store_in_cache
+    store_in_cache(path, lambda f: np.savez(
+        f, ds=np.float64(route.ds),
+        **{k: np.asarray(getattr(route, k), dtype=float) for k in _ROUTE_ARRAYS}))
 
 
 def core_route(route: Route) -> "_core.Route":
