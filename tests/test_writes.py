@@ -24,11 +24,13 @@ PYTHON_DIR = str(Path(agplan.__file__).resolve().parent.parent)
 # writer at a point the test chooses, so the test can race two writers or kill one there.
 #   AGPLAN_TEST_HOLD=before-publish: copy its trajectory.csv to MARK.csv, touch MARK, wait for every file named in
 #     AGPLAN_TEST_WAIT to exist, then publish (two runs publish at once);
-#   AGPLAN_TEST_HOLD=before-rename: the same, at the rename that publishes (both past
-#     the last check of the folder);
+#   AGPLAN_TEST_HOLD=before-rename: the same, but the wait is at the rename that
+#     publishes (both past the last check of the folder, where nothing serialises them);
 #   AGPLAN_TEST_HOLD=csv: the CSV writer touches MARK and sleeps (killed while writing);
 #   AGPLAN_TEST_HOLD=after-exchange: touch MARK and sleep once the new result and the
 #     earlier one have swapped places (killed before the earlier one is removed).
+# With AGPLAN_TEST_FIGURES the figures and the page are stand-ins holding MARK's name;
+# the run that publishes first draws them after the other run has published and drawn.
 HOOK = r'''
 import os, time
 from pathlib import Path
@@ -36,33 +38,59 @@ hold, mark = os.environ.get("AGPLAN_TEST_HOLD"), os.environ.get("AGPLAN_TEST_MAR
 if hold:
     from agplan.io import results
 
-    def _wait_for_all(tmp):
+    def _ready(tmp):
         # What this run wrote, for the test to tell its result from the other's.
         Path(mark + ".csv").write_bytes((Path(tmp) / "trajectory.csv").read_bytes())
         Path(mark).touch()
+
+    def _wait_for_all():
         others = [Path(p) for p in os.environ.get("AGPLAN_TEST_WAIT", "").split(os.pathsep) if p]
         t_end = time.monotonic() + 60
         while not all(p.exists() for p in others) and time.monotonic() < t_end:
             time.sleep(0.01)
 
-    if hold == "before-publish":
+    if hold in ("before-publish", "before-rename"):
         real_publish = results._publish
         def _publish(*a, **kw):
-            _wait_for_all(a[0])
-            return real_publish(*a, **kw)
+            _ready(a[0])
+            if hold == "before-publish":
+                _wait_for_all()
+            real_publish(*a, **kw)
+            Path(mark + ".published").touch()
         results._publish = _publish
-    elif hold == "before-rename":      # past the last check, at the rename itself
+    if hold == "before-rename":      # past the last check, at the rename itself
         import re
         ours = re.compile(r"\..+\.tmp-\d+-[0-9a-f]+")
         def _held(real):
             def call(a, b, *rest, **kw):
                 if ours.fullmatch(Path(a).name):
-                    _wait_for_all(a)
+                    _wait_for_all()
                 return real(a, b, *rest, **kw)
             return call
         results.os.replace = _held(results.os.replace)
         results._exchange = _held(results._exchange)
-    elif hold == "csv":
+    if os.environ.get("AGPLAN_TEST_FIGURES"):
+        import agplan.report.page as page
+        import agplan.report.plots as plots
+        def _stand_in(names):
+            def draw(run_dir, *a, **kw):
+                # The first run to publish draws once the other has published too (and
+                # has drawn), so that its figures come last.
+                others = [Path(p + ".published") for p in
+                          os.environ.get("AGPLAN_TEST_WAIT", "").split(os.pathsep)
+                          if p and p != mark]
+                if not all(p.exists() for p in others):
+                    t_end = time.monotonic() + 60
+                    while not all(p.exists() for p in others) and time.monotonic() < t_end:
+                        time.sleep(0.01)
+                    time.sleep(0.3)
+                for n in names:
+                    (Path(run_dir) / n).write_text(Path(mark).name)
+                return [Path(run_dir) / n for n in names]
+            return draw
+        plots.plot_run = _stand_in([f + ".png" for f in results.FIGURES])
+        page.view = _stand_in([results.VIEW_FILE])
+    if hold == "csv":
         class _NP:
             def __getattr__(self, name):
                 return getattr(results.np_real, name)
@@ -92,13 +120,17 @@ def hook(tmp_path):
     return d
 
 
-def _start(out, seed, iterations, hook, hold=None, mark=None, wait=(), force=False):
+def _start(out, seed, iterations, hook, hold=None, mark=None, wait=(), force=False,
+           figures=False):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(hook), PYTHON_DIR]))
     if hold:
         env.update(AGPLAN_TEST_HOLD=hold, AGPLAN_TEST_MARK=str(mark),
                    AGPLAN_TEST_WAIT=os.pathsep.join(map(str, wait)))
     argv = [sys.executable, "-m", "agplan.cli", "plan", "--out", str(out), "--seed", str(seed)]
     argv += SMALL + ["--iterations", str(iterations)] + (["--force"] if force else [])
+    if figures:
+        env["AGPLAN_TEST_FIGURES"] = "1"
+        argv = [a for a in argv if a not in ("--no-plots", "--no-view")]
     return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
@@ -128,21 +160,27 @@ def _hidden(parent) -> list:
 RUNS = {11: 5, 12: 40}   # seed: iterations of the two racing runs
 
 
-def _start_both(out, hook, tmp_path, hold="before-publish", force=False, order=(11, 12)):
+def _start_both(out, hook, tmp_path, hold="before-publish", force=False, order=(11, 12),
+                figures=False):
     """Both runs at once; each records what it wrote in tmp_path/SEED.ready.csv."""
     marks = {seed: tmp_path / f"{seed}.ready" for seed in order}
     wait = list(marks.values()) if hold != "record" else []
     return [_start(out, seed, RUNS[seed], hook, "before-publish" if hold == "record" else hold,
-                   marks[seed], wait, force) for seed in order]
+                   marks[seed], wait, force, figures) for seed in order]
 
 
-def _check_one_whole(out, tmp_path, seeds):
+def _check_one_whole(out, tmp_path, seeds, figures=False):
     doc = _verified(out)
     assert doc["seed"] in seeds
     # The CSV is the same run's as result.json, not the other's.
     own = (tmp_path / f"{doc['seed']}.ready.csv").read_bytes()
     assert (out / "trajectory.csv").read_bytes() == own
     assert doc["settings"]["iterations"] == RUNS[doc["seed"]]
+    if figures:   # the stand-in figures and page name the run that drew them
+        drawn = {p.name: p.read_text() for p in out.iterdir()
+                 if results.is_result_file(p.name) and p.suffix in (".png", ".html")}
+        assert drawn == {n: f"{doc['seed']}.ready" for n in
+                         [f + ".png" for f in results.FIGURES] + [results.VIEW_FILE]}
     return doc["seed"]
 
 
@@ -164,18 +202,18 @@ def test_two_runs_started_together_one_wins_whole(tmp_path, hook, slow_first):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("hold", ["before-publish", "before-rename"])
-# force=True (two --force runs publishing at once) fails about one run in eight: one of the
-# two exits 2 (its folder swapped out under it while it updated runtime_s). Not yet found;
-# kept out of the suite until it is, see the closing note of this round.
-@pytest.mark.parametrize("force", [False])
+@pytest.mark.parametrize("force", [False, True])
 def test_two_runs_publishing_at_once(tmp_path, hook, force, hold):
     """Both have planned and written before either publishes: they publish at once (with
-    "before-rename", both have checked the folder and rename together)."""
+    "before-rename", both are at the rename together, unless publishing is serialised).
+    With --force both replace the earlier result in turn; the folder ends with the last
+    one's result and its figures and page (drawn, in either run, while the other
+    publishes), never the other's."""
     out = tmp_path / "run"
     if force:      # an earlier result and a file of the user's, both kept
         assert main(["plan", "--out", str(out), "--seed", "3"] + SMALL) == 0
         (out / "notes.txt").write_text("mine\n")
-    procs = _start_both(out, hook, tmp_path, hold, force)
+    procs = _start_both(out, hook, tmp_path, hold, force, figures=force)
     done = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
     for _, err, _ in done:
         assert "Traceback" not in err, err
@@ -183,7 +221,7 @@ def test_two_runs_publishing_at_once(tmp_path, hook, force, hold):
     assert codes == ([0, 0] if force else [0, 2]), done
     if not force:
         assert "--out" in next(err for _, err, rc in done if rc == 2)
-    _check_one_whole(out, tmp_path, set(RUNS))
+    _check_one_whole(out, tmp_path, set(RUNS), figures=force)
     if force:
         assert (out / "notes.txt").read_text() == "mine\n"
     assert _hidden(tmp_path) == []

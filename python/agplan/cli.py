@@ -470,51 +470,60 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
     run into --out atomically (write(res, folder)), then draw its figures (a fleet's with
     `fleet`), print its summary; the exit code of its verdict. runtime_s gains the
     command's own phases: startup, world, write, figures, view, total."""
+    import contextlib
+    import shutil
     from .model.status import Status
-    from .report.results import folder_id, kept_entries, result_dir, update_runtime
-    # Everything the run needs is checked before it starts: a bad --out found after
-    # minutes of planning would lose them. The hidden folder the result is written into
-    # is made now, so a place that cannot be written to is found now too.
-    with result_dir(args.out, args.force, "--out") as tmp:
-        res, world, world_s = make()
-        interrupted = res.status is Status.interrupted or token.requested
-        token.enter("writing")
-        kept = kept_entries(args.out)
-        # The command's own phases beside the plan's: runtime_s.total is the whole command.
-        runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s,
-                       world=world_s)
-        t_write = time.perf_counter()
-        res.runtime_s = dict(runtime, write=0.0, figures=0.0, view=0.0,
-                             total=time.perf_counter() - t_origin)
-        try:
-            write(res, tmp)
-        except OSError as e:   # a full disk, a read-only or failing file system
-            raise ValueError(f"--out {args.out}: writing the result failed "
-                             f"({e.strerror or e}: {e.filename or tmp}); "
-                             f"{'the earlier result is kept' if kept or Path(args.out).exists() else 'nothing was written'}"
-                             ) from None
-        written = folder_id(tmp)   # kept by the rename into --out
-    runtime["write"] = time.perf_counter() - t_write
-    # Figures come once the result is safely on disk: a figure that fails or a kill while
-    # drawing costs no result.
-    figures_note = ""
-    t_fig = time.perf_counter()
-    if args.no_plots:
-        pass
-    elif interrupted:
-        figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
-    else:
-        figures_note = _draw_figures(Path(args.out), world, fleet=fleet)
-    runtime["figures"] = time.perf_counter() - t_fig
-    t_view = time.perf_counter()
-    if not args.no_view and not interrupted:
-        figures_note = "; ".join(filter(None, [figures_note, _write_view(Path(args.out), world)]))
-    runtime["view"] = time.perf_counter() - t_view
-    runtime["total"] = time.perf_counter() - t_origin
-    res.runtime_s = runtime
-    if not update_runtime(args.out, runtime, written):
-        print(f"agplan: another run (with --force) replaced this result in {args.out} "
-              f"meanwhile; {args.out} holds that run's result", file=sys.stderr)
+    from .report.results import (figure_folder, folder_id, kept_entries, result_dir,
+                                 update_runtime)
+    with contextlib.ExitStack() as cleanup:
+        # Everything the run needs is checked before it starts: a bad --out found after
+        # minutes of planning would lose them. The hidden folder the result is written
+        # into is made now, so a place that cannot be written to is found now too.
+        with result_dir(args.out, args.force, "--out") as tmp:
+            res, world, world_s = make()
+            interrupted = res.status is Status.interrupted or token.requested
+            token.enter("writing")
+            kept = kept_entries(args.out)
+            # The command's own phases beside the plan's: runtime_s.total is the whole command.
+            runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s,
+                           world=world_s)
+            t_write = time.perf_counter()
+            res.runtime_s = dict(runtime, write=0.0, figures=0.0, view=0.0,
+                                 total=time.perf_counter() - t_origin)
+            try:
+                write(res, tmp)
+                # The figures are drawn beside it, not in --out: another run (--force) may
+                # put its result there meanwhile, and they are this run's.
+                drawing = figure_folder(tmp)
+            except OSError as e:   # a full disk, a read-only or failing file system
+                raise ValueError(f"--out {args.out}: writing the result failed "
+                                 f"({e.strerror or e}: {e.filename or tmp}); "
+                                 f"{'the earlier result is kept' if kept or Path(args.out).exists() else 'nothing was written'}"
+                                 ) from None
+            cleanup.callback(shutil.rmtree, drawing.parent, ignore_errors=True)
+            written = folder_id(tmp)   # kept by the rename into --out
+        runtime["write"] = time.perf_counter() - t_write
+        # Figures come once the result is safely on disk: a figure that fails or a kill while
+        # drawing costs no result.
+        figures_note = ""
+        t_fig = time.perf_counter()
+        if args.no_plots:
+            pass
+        elif interrupted:
+            figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
+        else:
+            figures_note = _draw_figures(drawing, world, fleet=fleet)
+        runtime["figures"] = time.perf_counter() - t_fig
+        t_view = time.perf_counter()
+        if not args.no_view and not interrupted:
+            figures_note = "; ".join(filter(None, [figures_note, _write_view(drawing, world)]))
+        runtime["view"] = time.perf_counter() - t_view
+        runtime["total"] = time.perf_counter() - t_origin
+        res.runtime_s = runtime
+        if not update_runtime(args.out, runtime, written, figures=drawing):
+            print(f"agplan: another run (with --force) replaced this result in {args.out} "
+                  f"meanwhile; {args.out} holds that run's result (with its figures)",
+                  file=sys.stderr)
     if figures_note:
         print(f"agplan: {figures_note}", file=sys.stderr)
     if kept and not args.quiet:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import ctypes
 import errno
+import fcntl
 import json
 import math
 import os
@@ -21,7 +22,8 @@ from ..model.scenario import Limits, Scenario, Weights
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
            "write_result_files", "update_runtime", "folder_id", "json_ready", "load_document",
-           "is_result_file", "kept_entries", "RESULT_FILES", "VIEW_FILE", "VEHICLES_DIR",
+           "is_result_file", "kept_entries", "figure_folder", "RESULT_FILES", "VIEW_FILE",
+           "VEHICLES_DIR",
            "FIGURES", "FLEET_FIGURES", "FIGURE_FORMATS"]
 
 STATE_COLUMNS = ["t", "uav_x", "uav_y", "uav_z", "uav_v", "uav_roll", "uav_pitch", "uav_yaw",
@@ -275,39 +277,70 @@ def _remove_stale(out: Path) -> None:
         m = pattern.fullmatch(e.name)
         if m and int(m.group(2)) > 0 and not _process_alive(int(m.group(2))):
             stale.append((m.group(1) != "old", e))   # the moved-aside result first
-    for is_tmp, e in sorted(stale):
-        if not is_tmp and not out.exists() and not out.is_symlink():
+    with _publishing(out.parent):
+        for is_tmp, e in sorted(stale):
+            if not is_tmp and not out.exists() and not out.is_symlink():
+                try:
+                    os.rename(e, out)
+                    continue
+                except OSError:
+                    pass
+            shutil.rmtree(e, ignore_errors=True)
+
+
+@contextmanager
+def _publishing(parent: Path):
+    """Hold the lock of the runs that publish into `parent` (flock on the folder itself,
+    which leaves no file behind and is let go when a writer dies): what one run checks
+    about the result folder, then does to it (swap it in, move its figures in, rewrite its
+    runtime_s), no other run's publishing comes in between. A file system without locks
+    publishes unserialised."""
+    try:
+        fd = os.open(parent, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError:
+        fd = None
+    try:
+        if fd is not None:
             try:
-                os.rename(e, out)
-                continue
+                fcntl.flock(fd, fcntl.LOCK_EX)
             except OSError:
                 pass
-        shutil.rmtree(e, ignore_errors=True)
+        yield
+    finally:
+        if fd is not None:
+            os.close(fd)
 
 
 def _publish(tmp: Path, out: Path, force: bool, name: str, shown) -> None:
+    with _publishing(out.parent):
+        earlier = _swap_in(tmp, out, force, name)
+        _fsync_dir(out.parent)
+    if earlier is not None:
+        # The earlier result, out of the way (or the next run removes it, should this one
+        # be killed now).
+        shutil.rmtree(earlier, ignore_errors=True)
+
+
+def _swap_in(tmp: Path, out: Path, force: bool, name: str):
+    """Put `tmp` in the place of `out`; the earlier result's folder (now hidden) or None."""
     check_out_dir(out, force, name)   # again: the folder may have changed meanwhile
-    if out.is_dir() and any(out.iterdir()):
-        # The user's entries go into the new result as hard links (copies where the file
-        # system has none): until the renames below, the earlier folder is whole.
-        for entry in kept_entries(out):
-            _link_tree(out / entry, tmp / entry)
-        if _exchange(tmp, out):
-            # One atomic step: `out` is the new result, `tmp` the earlier one (removed
-            # here, or by the next run should this one be killed now).
-            shutil.rmtree(tmp, ignore_errors=True)
-        else:
-            old = out.parent / f".{out.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
-            os.rename(out, old)
-            try:
-                os.rename(tmp, out)
-            except OSError:
-                _restore(old, out)
-                raise
-            shutil.rmtree(old, ignore_errors=True)
-    else:
+    if not (out.is_dir() and any(out.iterdir())):
         os.replace(tmp, out)   # onto nothing, or onto an empty folder
-    _fsync_dir(out.parent)
+        return None
+    # The user's entries go into the new result as hard links (copies where the file
+    # system has none): until the renames below, the earlier folder is whole.
+    for entry in kept_entries(out):
+        _link_tree(out / entry, tmp / entry)
+    if _exchange(tmp, out):
+        return tmp   # one atomic step: `out` is the new result, `tmp` the earlier one
+    old = out.parent / f".{out.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
+    os.rename(out, old)
+    try:
+        os.rename(tmp, out)
+    except OSError:
+        _restore(old, out)
+        raise
+    return old
 
 
 def _restore(old: Path, out: Path) -> None:
@@ -392,37 +425,66 @@ def folder_id(path) -> tuple:
     return st.st_dev, st.st_ino
 
 
-def update_runtime(out: Path, runtime_s: dict, written=None) -> bool:
+def figure_folder(tmp: Path) -> Path:
+    """A hidden folder beside the result being written in `tmp` (a result_dir block's
+    folder), holding its files as hard links under the result's own name, for drawing the
+    figures and the page of this run after it is published: update_runtime moves them into
+    the result folder only while that is still this run's. The caller removes it (a killed
+    run's is removed by the next run, as result_dir's own)."""
+    tmp = Path(tmp)
+    out_name = re.fullmatch(r"\.(.+)\.tmp-\d+-[0-9a-f]+", tmp.name).group(1)
+    outer = tmp.parent / f".{out_name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+    outer.mkdir()
+    inner = outer / out_name
+    shutil.copytree(tmp, inner, symlinks=True, copy_function=_link_file)
+    return inner
+
+
+def update_runtime(out: Path, runtime_s: dict, written=None, figures=None) -> bool:
     """Replace result.json's runtime_s in the published folder `out` (atomically: a new
     file renamed over the old one), for the phases that come after the result is safely
-    on disk (the figures) and the command's total. With `written` (the folder_id of the
-    folder the result was written in), only while `out` is still that folder: False, and
-    nothing changed, when another run's result has taken its place meanwhile."""
-    fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
-    try:   # through the folder's descriptor: a folder renamed into `out` now is not touched
-        st = os.fstat(fd)
-        if written is not None and (st.st_dev, st.st_ino) != tuple(written):
-            return False
-        with open(RESULT_FILE, opener=lambda p, fl: os.open(p, fl, dir_fd=fd)) as fh:
-            doc = json.loads(fh.read())
-        doc["runtime_s"] = runtime_s
-        tmp = f".{RESULT_FILE}.tmp-{secrets.token_hex(4)}"
+    on disk (the figures) and the command's total; with `figures` (a figure_folder), the
+    figures and pages drawn there are moved into `out` first. With `written` (the
+    folder_id of the folder the result was written in), only while `out` is still that
+    folder: False, and nothing changed, when another run's result has taken its place
+    meanwhile. Runs that publish beside each other wait for each other here (see
+    _publishing), so no other run swaps `out` between the check and the writes."""
+    out = Path(out).expanduser().resolve()
+    with _publishing(out.parent):
         try:
-            with open(tmp, "w", opener=lambda p, fl: os.open(p, fl, 0o666, dir_fd=fd)) as fh:
-                fh.write(json.dumps(json_ready(doc), indent=2) + "\n")
-            os.replace(tmp, RESULT_FILE, src_dir_fd=fd, dst_dir_fd=fd)
-        except FileNotFoundError:
-            # The folder was swapped out and is being removed by the run that replaced
-            # it (its rmtree took our file): this run's result is no longer there.
-            return False
+            fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+        except OSError:
+            return False   # gone or replaced by something that is not a folder
+        try:
+            st = os.fstat(fd)
+            if written is not None and (st.st_dev, st.st_ino) != tuple(written):
+                return False
+            if figures is not None:
+                for entry in sorted(os.listdir(figures)):
+                    if is_result_file(entry) and entry not in (RESULT_FILE, "trajectory.csv",
+                                                               VEHICLES_DIR):
+                        os.replace(Path(figures) / entry, entry, dst_dir_fd=fd)
+            _rewrite_runtime(fd, runtime_s)
+            return True
         finally:
-            try:
-                os.unlink(tmp, dir_fd=fd)
-            except FileNotFoundError:
-                pass
-        return True
+            os.close(fd)
+
+
+def _rewrite_runtime(fd: int, runtime_s: dict) -> None:
+    """result.json's runtime_s in the folder open as `fd`, by a new file renamed over it."""
+    with open(RESULT_FILE, opener=lambda p, fl: os.open(p, fl, dir_fd=fd)) as fh:
+        doc = json.loads(fh.read())
+    doc["runtime_s"] = runtime_s
+    tmp = f".{RESULT_FILE}.tmp-{secrets.token_hex(4)}"
+    try:
+        with open(tmp, "w", opener=lambda p, fl: os.open(p, fl, 0o666, dir_fd=fd)) as fh:
+            fh.write(json.dumps(json_ready(doc), indent=2) + "\n")
+        os.replace(tmp, RESULT_FILE, src_dir_fd=fd, dst_dir_fd=fd)
     finally:
-        os.close(fd)
+        try:
+            os.unlink(tmp, dir_fd=fd)
+        except FileNotFoundError:
+            pass
 
 
 def write_result_files(res, out: Path) -> None:

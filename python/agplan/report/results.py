@@ -6,14 +6,14 @@ import json
 from pathlib import Path
 
 from ..io.results import (CONTROL_COLUMNS, RESULT_FILE, RESULT_FILES, STATE_COLUMNS,
-                          TRAJECTORY_COLUMNS, check_out_dir, is_result_file, kept_entries,
-                          folder_id, load_result, load_world_for, result_dir, save_result,
+                          TRAJECTORY_COLUMNS, check_out_dir, figure_folder, is_result_file,
+                          kept_entries, folder_id, load_result, load_world_for, result_dir, save_result,
                           scenario_from_dict, scenario_to_dict, update_runtime,
                           write_result_files)
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
            "scenario_from_dict", "load_world_for", "check_out_dir", "result_dir",
-           "write_result_files", "update_runtime", "folder_id", "STATE_COLUMNS", "CONTROL_COLUMNS",
+           "write_result_files", "update_runtime", "folder_id", "figure_folder", "STATE_COLUMNS", "CONTROL_COLUMNS",
            "RESULT_FILE", "RESULT_FILES", "is_result_file", "kept_entries", "result_schema",
            "SCHEMA_FILE"]
 
