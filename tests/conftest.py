@@ -14,6 +14,20 @@ settings.load_profile("agplan")
 FUZZ_SCALE = float(os.environ.get("AGPLAN_FUZZ_SCALE", "1"))
 
 
+def pytest_terminal_summary(terminalreporter):
+    """The count of fuzz cases tried per reader (tests/fuzzing.py), whatever -s says."""
+    from fuzzing import COUNTS
+    if not COUNTS:
+        return
+    tr = terminalreporter
+    tr.section(f"fuzz cases (AGPLAN_FUZZ_SCALE={FUZZ_SCALE:g})")
+    for name in sorted(COUNTS):
+        c = COUNTS[name]
+        tr.write_line(f"{name:<24} {sum(c.values()):6d} cases: "
+                      + ", ".join(f"{c[k]} {k}" for k in sorted(c)))
+    tr.write_line(f"{'total':<24} {sum(sum(c.values()) for c in COUNTS.values()):6d} cases")
+
+
 def examples(n: int) -> int:
     """A test's case count, scaled by AGPLAN_FUZZ_SCALE."""
     return max(1, int(round(n * FUZZ_SCALE)))

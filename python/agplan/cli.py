@@ -618,10 +618,16 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_verify(args) -> int:
-    from .report.results import load_result, load_world_for, scenario_from_dict
-    from .check.verify import verify
+    from .model.fields import naming_file
     if _is_fleet_dir(args.dir):
         return _verify_fleet_dir(args.dir, _load_world(args.world) if args.world else None)
+    with naming_file(args.dir):
+        return _verify_pair_dir(args)
+
+
+def _verify_pair_dir(args) -> int:
+    from .report.results import load_result, load_world_for, scenario_from_dict
+    from .check.verify import verify
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc.get("scenario"))
@@ -705,9 +711,11 @@ def _verify_fleet_dir(run_dir, world=None) -> int:
     from .check.fleet_verify import verify_fleet
     from .io.fleet_results import load_fleet_result
     from .io.results import load_world_for
+    from .model.fields import naming_file
     doc, fleet, states = load_fleet_result(run_dir)
     if world is None:
-        world = load_world_for(doc)
+        with naming_file(run_dir):
+            world = load_world_for(doc)
     settings = doc.get("settings") or {}
     lateral = settings.get("lateral_limits", True) if isinstance(settings, dict) else True
     if not isinstance(lateral, bool):

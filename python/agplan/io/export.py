@@ -21,6 +21,8 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
+from ..model.fields import reads_file
+
 __all__ = ["FORMATS", "export", "Run", "load_run", "to_wgs84"]
 
 FORMATS = ("csv", "geojson", "qgc", "rosbag", "ompl-log")
@@ -36,13 +38,16 @@ class Run:
     """One saved run: result.json, the states, and the world it was planned on."""
 
     def __init__(self, out_dir):
-        from .results import load_result, load_world_for
+        from ..model.fields import naming_file
+        from .results import load_result, load_world_for, scenario_from_dict
         self.dir = Path(out_dir)
         if not (self.dir / "result.json").exists():
             raise ValueError(f"{self.dir} holds no result.json (write one with agplan plan --out)")
-        self.doc, self.uav, self.ugv = load_result(self.dir)
-        self.world = load_world_for(self.doc)
-        self.t = np.arange(self.uav.shape[0]) * float(self.doc["scenario"]["dt"])
+        with naming_file(self.dir):
+            self.doc, self.uav, self.ugv = load_result(self.dir)
+            dt = scenario_from_dict(self.doc.get("scenario")).dt
+            self.world = load_world_for(self.doc)
+        self.t = np.arange(self.uav.shape[0]) * dt
         self.ugv_z = np.asarray(self.world.height(self.ugv[:, 0], self.ugv[:, 1]), dtype=float)
 
 
@@ -66,7 +71,11 @@ def to_wgs84(world, origin: Optional[Sequence[float]] = None):
         if not (-90 <= lat <= 90 and -180 <= lon <= 180):
             raise ValueError(f"origin must be LAT,LON in degrees, got {lat!r},{lon!r}")
         src = f"+proj=aeqd +lat_0={lat!r} +lon_0={lon!r} +x_0=0 +y_0=0 +datum=WGS84 +units=m"
-    tr = Transformer.from_crs(src, "EPSG:4326", always_xy=True)
+    from pyproj.exceptions import ProjError
+    try:
+        tr = Transformer.from_crs(src, "EPSG:4326", always_xy=True)
+    except ProjError as e:
+        raise ValueError(f"the world's crs cannot be turned into WGS84 ({e})") from None
     return lambda x, y: tr.transform(np.asarray(x, float), np.asarray(y, float))
 
 
@@ -110,8 +119,8 @@ def _features(run: Run, fx=None):
 def _geojson(run: Run, origin=None) -> List[Path]:
     doc = {"type": "FeatureCollection", "features": _features(run)}
     if run.world.crs is not None:
-        from pyproj import CRS
-        crs = CRS.from_user_input(run.world.crs)
+        from .terrain import parse_crs
+        crs = parse_crs(run.world.crs, "the world's crs")
         code = crs.to_authority()
         # The 2008 form, which agplan.io.nofly reads back (RFC 7946 itself knows only WGS84).
         name = f"urn:ogc:def:crs:{code[0]}::{code[1]}" if code else crs.to_wkt()
@@ -293,7 +302,7 @@ def _ompl_log(root: Path) -> List[Path]:
     """The log format of ompl::tools::Benchmark, which ompl_benchmark_statistics turns into
     the database Planner Arena reads: one experiment (log file) per problem, one planner per
     planner configuration."""
-    docs = [json.loads((d / "result.json").read_text()) for d in _runs_below(root)]
+    docs = [_log_document(d) for d in _runs_below(root)]
     problems = {}
     for d in docs:
         problems.setdefault(_problem_key(d), []).append(d)
@@ -305,6 +314,44 @@ def _ompl_log(root: Path) -> List[Path]:
     for path, group in zip(paths, groups):
         path.write_text("\n".join(_ompl_experiment(group)) + "\n")
     return paths
+
+
+# What the log reads of a result.json: key path -> (kind, may be missing or null).
+_LOG_KEYS = {("planner",): ("text", False), ("seed",): ("integer", False),
+             ("status",): ("text", False), ("feasible",): ("bool", False),
+             ("runtime_s", "total"): ("number", False), ("objective", "F"): ("number", False),
+             ("objective", "F_plain_sum"): ("number", True),
+             ("metrics", "goal_deviation_ugv_m"): ("number", True),
+             ("metrics", "goal_deviation_uav_m"): ("number", True),
+             ("settings", "iterations_run"): ("integer", True),
+             ("settings", "time_limit_s"): ("number", True),
+             ("scenario", "name"): ("text", True)}
+
+
+def _log_document(run_dir: Path) -> dict:
+    """A run's result.json as the log reads it: ValueError naming the file and the key
+    when one the log needs is missing or not of its kind."""
+    from ..model.fields import checked
+    from .results import load_document
+    doc = load_document(run_dir)
+    where = run_dir / "result.json"
+    for keys, (kind, optional) in _LOG_KEYS.items():
+        value, name = doc, ""
+        for k in keys:
+            if not isinstance(value, dict):
+                raise ValueError(f"{where}: {name} must be an object, got {value!r:.60}")
+            name = f"{name}.{k}" if name else k
+            if k not in value and not optional:
+                raise ValueError(f"{where}: {name}: missing (the OMPL log needs it)")
+            value = value.get(k)
+        checked(f"{where}: {name}", value, kind, optional=optional)
+    try:   # and whatever else the log would trip over, alone first
+        _problem_key(doc)
+        "\n".join(_ompl_experiment([doc]))
+    except (KeyError, TypeError, AttributeError, ValueError, OverflowError) as e:
+        what = f"no key {e}" if isinstance(e, KeyError) else f"{type(e).__name__}: {e}"
+        raise ValueError(f"{run_dir / 'result.json'}: cannot be logged ({what})") from None
+    return doc
 
 
 def _ompl_experiment(docs) -> List[str]:
@@ -353,6 +400,7 @@ def _ompl_experiment(docs) -> List[str]:
 
 
 # ---------------------------------------------------------------------------- entry
+@reads_file
 def export(out_dir, to: str, *, origin: Optional[Sequence[float]] = None,
            every_s: float = 1.0, force: bool = False) -> List[Path]:
     """Write `to` (one of FORMATS) for the run in `out_dir`, inside it; the paths written.

@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..model.fleet import Fleet, Separation, Vehicle
-from ..model.fields import Problems, checked, unknown_keys
+from ..model.fields import Problems, checked, reads_file, unknown_keys
 from .scenario_file import limits_of, load_solver, read_document, weights_of, world_of
 
 __all__ = ["is_fleet_file", "load_fleet", "FLEET_KEYS", "VEHICLE_KEYS"]
@@ -105,6 +105,7 @@ def _over_ground(vehicles, ground):
     return tuple(out)
 
 
+@reads_file
 def load_fleet(path):
     """(Fleet with absolute z, World or None for the built-in one, solver settings dict,
     seed or None) from a fleet scenario file; ValueError naming the key or the vehicle."""

@@ -17,6 +17,7 @@ from typing import Dict
 
 import numpy as np
 
+from ..model.fields import reads_file
 from ..model.fleet import UAV_KEYS, UGV_KEYS, Fleet, Separation, Vehicle, strip_kind
 from ..model.scenario import Limits, Weights
 from .results import RESULT_FILE, VEHICLES_DIR, json_ready, result_dir
@@ -205,6 +206,7 @@ def is_fleet_result(doc: dict) -> bool:
     return isinstance(doc, dict) and isinstance(doc.get("fleet"), dict)
 
 
+@reads_file
 def load_fleet_result(out_dir):
     """(result.json as a dict, Fleet, states by name) of a fleet result folder, from
     vehicles/*.csv; ValueError naming the file and what is wrong with it."""

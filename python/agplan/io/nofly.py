@@ -16,6 +16,7 @@ from typing import List, Optional
 
 import numpy as np
 
+from ..model.fields import reads_file
 from ..world import World
 
 __all__ = ["read_nofly", "read_lines", "with_nofly", "file_crs"]
@@ -38,14 +39,25 @@ def file_crs(doc: dict) -> Optional[str]:
 
 def _geometries(doc, where: str):
     t = doc.get("type") if isinstance(doc, dict) else None
+    if t in ("FeatureCollection", "GeometryCollection"):
+        key = "features" if t == "FeatureCollection" else "geometries"
+        if not isinstance(doc.get(key) or [], list):
+            raise ValueError(f"{where}.{key} must be a list, got {str(doc[key])[:80]!r}")
     if t == "FeatureCollection":
         for i, f in enumerate(doc.get("features") or []):
             yield from _geometries(f, f"{where}.features[{i}]")
     elif t == "Feature":
-        if doc.get("geometry") is not None:
-            yield where + ".geometry", doc["geometry"]
+        g = doc.get("geometry")
+        if g is not None:
+            if not isinstance(g, dict):
+                raise ValueError(f"{where}.geometry must be a GeoJSON geometry (an object), "
+                                 f"got {str(g)[:80]!r}")
+            yield where + ".geometry", g
     elif t == "GeometryCollection":
         for i, g in enumerate(doc.get("geometries") or []):
+            if not isinstance(g, dict):
+                raise ValueError(f"{where}.geometries[{i}] must be a GeoJSON geometry (an "
+                                 f"object), got {str(g)[:80]!r}")
             yield f"{where}.geometries[{i}]", g
     elif t is not None:
         yield where, doc
@@ -75,12 +87,14 @@ def _read(path, dem_crs, what: str):
         src_crs = "OGC:CRS84"
     transform = None
     if src_crs is not None:
-        from pyproj import CRS, Transformer
+        from pyproj import Transformer
+        from .terrain import parse_crs
         if dem_crs is None:
             raise ValueError(f"{path}: the {what} are in {src_crs}, but the DEM has no CRS to "
                              f"reproject them into; give them in the DEM's coordinates")
-        if not CRS.from_user_input(src_crs).equals(CRS.from_user_input(dem_crs)):
-            transform = Transformer.from_crs(src_crs, dem_crs, always_xy=True).transform
+        src, dem = parse_crs(src_crs, f"{path}"), parse_crs(dem_crs, "the DEM")
+        if not src.equals(dem):
+            transform = Transformer.from_crs(src, dem, always_xy=True).transform
     return geoms, transform
 
 
@@ -113,7 +127,10 @@ def _parts(where, g, kinds):
 
 
 def _vertices(where, coords, transform, least: int) -> np.ndarray:
-    v = np.asarray(coords, dtype=float)[:, :2]
+    v = np.asarray(coords, dtype=float)
+    if v.ndim != 2 or v.shape[1] < 2:
+        raise ValueError(f"{where}: needs >= {least} vertices of [x, y], got {v.tolist()!r:.80}")
+    v = v[:, :2]
     if transform is not None:
         x, y = transform(v[:, 0], v[:, 1])
         v = np.column_stack([x, y])
@@ -122,6 +139,7 @@ def _vertices(where, coords, transform, least: int) -> np.ndarray:
     return v
 
 
+@reads_file
 def read_nofly(path, dem_crs: Optional[str] = None) -> List[np.ndarray]:
     """The exterior rings of every Polygon and MultiPolygon in a GeoJSON file, as (k, 2)
     vertex arrays in the DEM's CRS (`dem_crs`, WKT or any pyproj input; None: a local grid)."""
@@ -135,6 +153,7 @@ def read_nofly(path, dem_crs: Optional[str] = None) -> List[np.ndarray]:
     return polys
 
 
+@reads_file
 def read_lines(path, dem_crs: Optional[str] = None) -> List[np.ndarray]:
     """Every LineString and MultiLineString in a GeoJSON file (roads), as (k, 2) vertex
     arrays in the DEM's CRS, reprojected as read_nofly does."""

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.fields import reads_file
 from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
@@ -538,6 +539,7 @@ def load_document(out_dir) -> dict:
     return doc
 
 
+@reads_file
 def load_result(out_dir):
     """(result.json as a dict, UAV states (N+1, 7), UGV states (N+1, 5)). A folder that is
     not a readable result raises ValueError saying which file and what is wrong with it."""

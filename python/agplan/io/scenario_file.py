@@ -11,7 +11,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Optional
 
-from ..model.fields import Problems, checked, unknown_keys
+from ..model.fields import Problems, checked, reads_file, unknown_keys
 from ..model.scenario import EXPERIMENTS, Limits, Scenario, Weights
 
 __all__ = ["load_scenario", "scenario_document", "save_scenario", "SOLVER_KEYS"]
@@ -104,11 +104,38 @@ def read_document(path: Path):
         raise ValueError(f"scenario file {str(path)!r} does not exist")
     yaml = _yaml()
     try:
-        return yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise ValueError(f"{path}: not YAML ({e})") from None
+        doc = yaml.safe_load(path.read_text())
+        size = _expanded_size(doc, {})
+    except yaml.YAMLError as e:   # one line: the parser's message shows the place on three
+        raise ValueError(f"{path}: not YAML ({' '.join(str(e).split())})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: nested too deeply to read") from None
+    if size > MAX_VALUES:
+        # Aliases of aliases (&a, *a) multiply: a few lines can stand for billions of
+        # values, which every later step (a message showing one of them) would spell out.
+        raise ValueError(f"{path}: its aliases (*NAME) expand to more than {MAX_VALUES:,} "
+                         f"values; a scenario file is far smaller, write it without them")
+    return doc
 
 
+# More values than a scenario file holds (a fleet of a hundred vehicles has a few thousand).
+MAX_VALUES = 100_000
+
+
+def _expanded_size(node, seen: dict) -> int:
+    """The number of values in `node` with every alias spelt out, counted once per
+    distinct list or mapping (an alias is the same object again)."""
+    if not isinstance(node, (list, dict)):
+        return 1
+    key = id(node)
+    if key not in seen:
+        seen[key] = MAX_VALUES + 1   # a node inside itself (a recursive alias) is too big
+        items = node.values() if isinstance(node, dict) else node
+        seen[key] = 1 + sum(_expanded_size(v, seen) for v in items)
+    return seen[key]
+
+
+@reads_file
 def load_scenario(path):
     """(Scenario with absolute z, World or None for the built-in one, solver settings dict,
     seed or None) from a scenario file. Every part of the file is checked before any is

@@ -26,7 +26,9 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from ..model.fields import reads_file
 from ..world import World
+from ..world.grid import check_cells
 
 __all__ = ["Terrain", "read_terrain", "read_asc", "read_geotiff", "read_dem", "terrain_world",
            "road_mask_from_lines", "slope_deg", "DEFAULT_MAX_SLOPE_DEG", "NODATA_POLICIES", "load_source", "to_utm",
@@ -60,6 +62,7 @@ _ASC_KEYS = ("ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter
              "cellsize", "dx", "dy", "nodata_value")
 
 
+@reads_file
 def read_asc(path) -> Terrain:
     """An ESRI ASCII grid: header (ncols, nrows, xllcorner|xllcenter, yllcorner|yllcenter,
     cellsize, optional NODATA_value), then nrows rows of ncols values, northern row first."""
@@ -127,6 +130,7 @@ def read_asc(path) -> Terrain:
 
 
 # ---------------------------------------------------------------------------- GeoTIFF
+@reads_file
 def read_geotiff(path, band: int = 1) -> Terrain:
     """A single-band raster rasterio can open (GeoTIFF and the other GDAL formats), north-up
     with square cells."""
@@ -137,7 +141,7 @@ def read_geotiff(path, band: int = 1) -> Terrain:
     path = Path(path)
     try:
         src = rasterio.open(path)
-    except rasterio.errors.RasterioIOError as e:
+    except rasterio.errors.RasterioError as e:
         raise ValueError(f"{path}: cannot read it as a raster ({e})") from None
     with src:
         if not (1 <= band <= src.count):
@@ -149,10 +153,16 @@ def read_geotiff(path, band: int = 1) -> Terrain:
         if abs(t.a) != abs(t.e):
             raise ValueError(f"{path}: cells must be square, got {abs(t.a):g} x {abs(t.e):g}; "
                              f"resample it first (gdalwarp -tr SIZE SIZE)")
-        data = src.read(band, masked=True)
+        # Before reading it: a damaged header can claim any size.
+        check_cells((src.height, src.width), str(path))
+        try:
+            data = src.read(band, masked=True)
+            crs = src.crs.to_wkt() if src.crs else None
+        except rasterio.errors.RasterioError as e:
+            # A header that reads with data that does not (a damaged or cut-off file).
+            raise ValueError(f"{path}: the raster's data cannot be read ({e})") from None
         elev = np.asarray(data.data, dtype=float)
         valid = ~np.ma.getmaskarray(data) & np.isfinite(elev)
-        crs = src.crs.to_wkt() if src.crs else None
         nrows, ncols = elev.shape
     cs = abs(t.a)
     # Centres of the first and last columns/rows from the affine transform.
@@ -168,15 +178,26 @@ def read_geotiff(path, band: int = 1) -> Terrain:
                    (float(x0), float(y0)), crs, str(path))
 
 
+def parse_crs(text, where: str):
+    """The pyproj CRS of `text` (WKT, "EPSG:N", ...); ValueError naming `where` (the file
+    it comes from) when pyproj cannot read it."""
+    try:
+        from pyproj import CRS
+        from pyproj.exceptions import CRSError
+    except ImportError:
+        _need_geo("checking a CRS")
+    try:
+        return CRS.from_user_input(text)
+    except CRSError as e:
+        shown = str(text) if len(str(text)) <= 80 else str(text)[:77] + "..."
+        raise ValueError(f"{where}: crs {shown!r} is not a CRS pyproj can read ({e})") from None
+
+
 def _check_crs(terrain: Terrain) -> None:
     if terrain.crs is None:
         return   # a local grid: its coordinates are taken as metres
-    try:
-        from pyproj import CRS
-    except ImportError:
-        _need_geo("checking a DEM's CRS")
-    crs = CRS.from_user_input(terrain.crs)
     where = terrain.path or "the DEM"
+    crs = parse_crs(terrain.crs, where)
     if crs.is_geographic:
         raise ValueError(f"{where}: its CRS {crs.name!r} is geographic (degrees); planning "
                          f"needs metres: {_GEO_HINT}")
@@ -243,11 +264,7 @@ def terrain_world(terrain: Terrain, *, max_slope_deg: float = DEFAULT_MAX_SLOPE_
 def _is_geographic(terrain: Terrain) -> bool:
     if terrain.crs is None:
         return False
-    try:
-        from pyproj import CRS
-    except ImportError:
-        _need_geo("checking a DEM's CRS")
-    return CRS.from_user_input(terrain.crs).is_geographic
+    return parse_crs(terrain.crs, terrain.path or "the DEM").is_geographic
 
 
 def _reprojected(terrain: Terrain, utm_cell: float) -> Terrain:

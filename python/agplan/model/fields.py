@@ -12,13 +12,15 @@ what a value is before it is handed on.
 """
 from __future__ import annotations
 
+import functools
 import math
 import numbers
+from contextlib import contextmanager
 from typing import Iterable
 
 import numpy as np
 
-__all__ = ["KINDS", "unknown_keys", "checked", "Problems"]
+__all__ = ["KINDS", "unknown_keys", "checked", "Problems", "naming_file", "reads_file"]
 
 # What a value of each kind is, as the messages say it.
 KINDS = {"number": "a number", "integer": "an integer", "bool": "true or false",
@@ -107,3 +109,27 @@ def checked(name: str, value, kind: str, *, minimum=None, below=None, finite: bo
     if (minimum is not None and not value >= minimum) or (below is not None and not value < below):
         raise ValueError(f"{name} must be {what}, got {value!r}")
     return int(value) if kind == "integer" else float(value)
+
+
+@contextmanager
+def naming_file(path):
+    """Every refusal inside names the file it is about: a ValueError whose message does
+    not hold `path` gets it in front ("PATH: MESSAGE"), and a document nested too deeply
+    for the parser (RecursionError) is refused as one."""
+    try:
+        yield
+    except RecursionError:
+        raise ValueError(f"{path}: nested too deeply to read") from None
+    except ValueError as e:
+        if str(path) in str(e):
+            raise
+        raise ValueError(f"{path}: {e}") from None
+
+
+def reads_file(fn):
+    """A reader fn(path, ...) whose refusals name `path` (naming_file)."""
+    @functools.wraps(fn)
+    def read(path, *args, **kwargs):
+        with naming_file(path):
+            return fn(path, *args, **kwargs)
+    return read

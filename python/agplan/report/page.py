@@ -25,6 +25,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..model.fields import reads_file
 from ..io.fleet_results import is_fleet_result
 from ..io.results import (VIEW_FILE, load_document, load_result, load_world_for,
                           scenario_from_dict, write_result_files)
@@ -330,6 +331,7 @@ def _events(doc: dict, world, top: float) -> list:
 
 
 # --------------------------------------------------------------------------- the page
+@reads_file
 def view_data(run_dir, world=None, verifier=None) -> dict:
     """Everything the page draws, from a result folder (result.json with trajectory.csv,
     or a fleet's vehicles/*.csv). `world` (a World or a world .npz path) overrides the

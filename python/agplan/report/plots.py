@@ -57,6 +57,11 @@ class _Run:
     """A saved run: its document, time axis, states, world and derived series."""
 
     def __init__(self, run_dir, world=None):
+        from ..model.fields import naming_file
+        with naming_file(run_dir):
+            self._read(run_dir, world)
+
+    def _read(self, run_dir, world):
         from ..io.results import load_result, load_world_for, scenario_from_dict
         from ..world import World
         self.dir = Path(run_dir)
