@@ -22,33 +22,13 @@ from agplan.report.results import load_result, load_world_for, scenario_from_dic
 from agplan.world import World
 
 from conftest import examples
+from fuzzing import mutated
 
 CORPUS = Path(__file__).resolve().parent / "corpus"
 WORLDS = sorted((CORPUS / "worlds").glob("*.npz"))
 RESULT = CORPUS / "results" / "short"
 ARGV = [shlex.split(line) for line in (CORPUS / "cli_argv.txt").read_text().splitlines()
         if line.strip()]
-
-
-@st.composite
-def mutated(draw, data: bytes) -> bytes:
-    """`data` after a few byte-level edits: flips, overwrites, insertions, deletions,
-    truncation (what a damaged disk or a careless edit does)."""
-    buf = bytearray(data)
-    for _ in range(draw(st.integers(1, 6))):
-        op = draw(st.sampled_from(["flip", "set", "insert", "delete", "truncate"]))
-        at = draw(st.integers(0, max(0, len(buf) - 1)))
-        if op == "flip" and buf:
-            buf[at] ^= 1 << draw(st.integers(0, 7))
-        elif op == "set" and buf:
-            buf[at] = draw(st.integers(0, 255))
-        elif op == "insert":
-            buf[at:at] = draw(st.binary(min_size=1, max_size=16))
-        elif op == "delete":
-            del buf[at:at + draw(st.integers(1, 64))]
-        elif op == "truncate":
-            del buf[at:]
-    return bytes(buf)
 
 
 def _load_or_refuse(path):

@@ -398,12 +398,15 @@ def test_reader_refuses_malformed_input(name, seeds, tmp_path_factory, cli_in_pr
     one_case()
 
 
-def test_seeds_are_accepted(seeds, cli_in_process):
+def test_seeds_are_accepted(seeds, tmp_path_factory):
     """The seeds themselves are valid: a reader that refused everything would pass the
     fuzz test above without reading anything."""
     for r in READERS.values():
-        path = seeds / r.seed
+        tmp = tmp_path_factory.mktemp(r.name)
+        path = _place(r, seeds, tmp, (seeds / r.seed).read_bytes())   # exports go there
         assert refused_properly("seeds", lambda: r.read(path, seeds), [path.name]) == "accepted", r.name
+        if not r.folder:
+            path.unlink()
 
 
 # A few cases as a real process: a hang, a crash of the interpreter or a traceback printed
@@ -545,13 +548,13 @@ def _damaged_pair(seeds, tmp_path, edit):
 def test_found_ompl_log_of_a_damaged_result(seeds, tmp_path, edit, field):
     from agplan.io.export import export
     d = _damaged_pair(seeds, tmp_path, edit)
-    _refused(lambda: export(d, "ompl-log"), "result.json", field, d.name)
+    _refused(lambda: export(d, "ompl-log", force=True), "result.json", field, d.name)
 
 
 def test_found_export_of_a_result_without_dt(seeds, tmp_path):
     from agplan.io.export import export
     d = _damaged_pair(seeds, tmp_path, lambda doc: doc["scenario"].pop("dt"))
-    _refused(lambda: export(d, "csv"), d.name, "dt")
+    _refused(lambda: export(d, "csv", force=True), d.name, "dt")
 
 
 def test_found_verify_and_plot_name_the_folder(seeds, tmp_path, cli_in_process):

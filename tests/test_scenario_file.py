@@ -55,7 +55,7 @@ def test_dem_scenario_with_relative_paths(tmp_path):
 
 
 @pytest.mark.parametrize("text, match", [
-    ("start: [0, 0, 10]\ngoal: [1, 1, 10]\nspeed: 3\n", r"^speed: unknown key"),
+    ("start: [0, 0, 10]\ngoal: [1, 1, 10]\nspeed: 3\n", r"bad.yaml: speed: unknown key"),
     ("start: [0, 0]\ngoal: [1, 1, 10]\n", r"start must be \[x, y, Z\]"),
     ("start: [515, 75, 15]\n", "goal: missing"),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nlimits: {link: 70}\n", "limits.link: unknown key"),
