@@ -63,6 +63,24 @@ def damaged(data: bytes):
         st.just(b"\x00" * 64), st.just("\u00e9\u00e8 not what it should be\n".encode("latin-1")))
 
 
+# Words a text table (an ESRI ASCII grid) may hold in the place of one of its numbers.
+WRONG_WORDS = st.sampled_from(["nan", "inf", "-inf", "1e308", "-1e308", "1e999", "-9999",
+                               "0", "-1", "2.5", "1e-300", "x", "0x10", "1,5", "ncols",
+                               "100000", "-0"])
+
+
+@st.composite
+def reworded(draw, data: bytes) -> bytes:
+    """`data` (a text of whitespace-separated words) with one to four words replaced by
+    numbers out of every range or words that are not numbers."""
+    words = data.decode().split(" ")
+    for _ in range(draw(st.integers(1, 4))):
+        i = draw(st.integers(0, len(words) - 1))
+        head, sep, tail = words[i].partition("\n")
+        words[i] = (draw(WRONG_WORDS) + sep + tail) if draw(st.booleans()) else (head + sep + draw(WRONG_WORDS))
+    return " ".join(words).encode()
+
+
 def _deep(depth: int):
     v = 1.0
     for _ in range(depth):

@@ -21,7 +21,8 @@ Adding a reader (say the events files of `agplan simulate`) is one function:
 
 `seed` names a valid file that the `seeds` fixture writes into the seed folder (add it
 to `_write_seeds`); `kind` says how it is mutated ("yaml", "json": the parsed document is
-edited as well as its bytes; "bytes": bytes only); the function reads the file the way
+edited as well as its bytes; "words": a text's words replaced as well; "bytes": bytes
+only); the function reads the file the way
 the reader's users do, `path` being the damaged copy beside the seeds (so relative paths
 in it still resolve) and `seeds` the seed folder; `cli` (optional) gives the command line
 that reads it. A folder reader (`folder=True`) gets a copy of the seed's folder with one
@@ -49,7 +50,7 @@ from agplan.cli import main
 from agplan.world import World
 
 from conftest import examples
-from fuzzing import count, damaged, edited, refused_properly
+from fuzzing import count, damaged, edited, refused_properly, reworded
 
 CORPUS = Path(__file__).resolve().parent / "corpus"
 PYTHON_DIR = str(Path(agplan.__file__).resolve().parent.parent)
@@ -197,7 +198,7 @@ def _fleet(path, seeds):
         load_scenario(path)
 
 
-@reader("asc", seed="dem.asc", kind="bytes", cases=80,
+@reader("asc", seed="dem.asc", kind="words", cases=80,
         cli=lambda p, s: ["world", "--dem", str(p)])
 def _asc(path, seeds):
     from agplan.io.terrain import read_dem
@@ -311,6 +312,8 @@ def case(draw, r: Reader, seed_bytes: bytes):
             return _text(doc, r.kind), {k for k in keys if k}
         if how == "odd":
             return draw(st.sampled_from(ODD_TEXTS[r.kind])), set()
+    if r.kind == "words" and draw(st.booleans()):
+        return draw(reworded(seed_bytes)), set()
     return draw(damaged(seed_bytes)), set()
 
 
