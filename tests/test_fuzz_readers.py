@@ -12,12 +12,12 @@ The cases are the same on every run (hypothesis, derandomised); AGPLAN_FUZZ_SCAL
 multiplies their counts, e.g. AGPLAN_FUZZ_SCALE=10 pytest tests/test_fuzz_readers.py.
 The counts tried per reader are printed at the end of the run (tests/conftest.py).
 
-Adding a reader (say the events files of `agplan simulate`) is one function:
+Adding a reader is one function, as the events files of `agplan simulate` were added:
 
-    @reader("events", seed="events.yaml", kind="yaml", cases=40,
-            cli=lambda path, tmp: ["simulate", "--events", str(path), ...])
+    @reader("events", seed="events.yaml", kind="yaml", cases=60,
+            cli=lambda path, seeds: ["simulate", "--events", str(path), ...])
     def _events(path, seeds):
-        load_events(path)
+        load_events(path, World.load(seeds / "small.npz"), horizon_s)
 
 `seed` names a valid file that the `seeds` fixture writes into the seed folder (add it
 to `_write_seeds`); `kind` says how it is mutated ("yaml", "json": the parsed document is
@@ -133,6 +133,12 @@ FLEET = {
     "solver": {"particles": 8, "iterations": 2}, "seed": 1}
 
 
+EVENTS = {"events": [
+    {"t": 1.0, "nofly": [[50.0, 32.0], [56.0, 32.0], [56.0, 38.0]]},
+    {"t": 1.5, "block": [[60.0, 14.0], [64.0, 14.0], [64.0, 30.0], [60.0, 30.0]]},
+    {"t": 2.0, "delay": {"vehicle": "ugv", "s": 1.0}}]}
+
+
 def _write_seeds(d: Path) -> None:
     shutil.copy(CORPUS / "worlds" / "small.npz", d / "small.npz")
     elev = _valley()
@@ -147,6 +153,7 @@ def _write_seeds(d: Path) -> None:
         {"type": "LineString", "coordinates": [[X0 + 2, Y0 + 15], [X0 + 36, Y0 + 15]]},
         {"type": "MultiLineString", "coordinates": [[[X0 + 10, Y0 + 15], [X0 + 10, Y0 + 20]]]}])))
     (d / "scenario.yaml").write_text(yaml.safe_dump(SCENARIO, sort_keys=False))
+    (d / "events.yaml").write_text(yaml.safe_dump(EVENTS, sort_keys=False))
     (d / "fleet.yaml").write_text(yaml.safe_dump(FLEET, sort_keys=False))
     # A pair's result and a fleet's, planned on the small world file (recorded by path).
     from agplan.fleet_plan import plan_fleet
@@ -196,6 +203,14 @@ def _fleet(path, seeds):
     else:   # an edit took its vehicles: it is read as a pair's scenario, as the CLI does
         from agplan.io.scenario_file import load_scenario
         load_scenario(path)
+
+
+@reader("events", seed="events.yaml", kind="yaml", cases=60,
+        cli=lambda p, s: ["simulate", "--scenario", str(s / "scenario.yaml"), "--events",
+                          str(p), "--out", "OUT", "--quiet", "--no-plots", "--no-view"])
+def _events(path, seeds):
+    from agplan.io.events_file import load_events
+    load_events(path, World.load(seeds / "small.npz"), SCENARIO["N"] * SCENARIO["dt"])
 
 
 @reader("asc", seed="dem.asc", kind="words", cases=80,
@@ -340,12 +355,14 @@ def cli_in_process(monkeypatch, capsys):
     that gets that far has accepted its input)."""
     import agplan.api
     import agplan.fleet_plan
+    import agplan.mission
     import agplan.report.page as page
 
     def planned(*a, **k):
         raise _Planned
     monkeypatch.setattr(agplan.api, "plan", planned)
     monkeypatch.setattr(agplan.fleet_plan, "plan_fleet", planned)
+    monkeypatch.setattr(agplan.mission, "simulate", planned)
     monkeypatch.setattr(page, "_page", lambda data: "")
 
     def run(argv):
@@ -488,6 +505,13 @@ def test_found_one_problem_names_the_file(seeds, reader_name, text, field):
     # Several problems were reported as "FILE: 2 problems: ...", one alone without FILE.
     path = _scenario_text(seeds, f"one-{reader_name}.yaml", text)
     _refused(lambda: READERS[reader_name].read(path, seeds), path.name, field)
+
+
+@pytest.mark.parametrize("text", [b"\x80vents: []\n", b"events: []\nextra: 1\n"])
+def test_found_events_file_names_the_file(seeds, text):
+    path = seeds / "bad-events.yaml"
+    path.write_bytes(text)
+    _refused(lambda: _events(path, seeds), path.name)
 
 
 def test_found_asc_that_is_not_text_names_the_file(seeds):

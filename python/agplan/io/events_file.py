@@ -20,7 +20,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..model.events import KINDS, Event
-from ..model.fields import Problems, checked, unknown_keys
+from ..model.fields import Problems, checked, reads_file, unknown_keys
 
 __all__ = ["load_events", "events_of", "check_polygon", "PAIR_VEHICLES"]
 
@@ -138,6 +138,7 @@ def events_of(items: Iterable, world, horizon_s: float,
     return sorted(out, key=lambda e: e.t)
 
 
+@reads_file
 def load_events(path, world, horizon_s: float, vehicles: Sequence[str] = PAIR_VEHICLES) -> list:
     """The events of an events file (see the module's docstring); ValueError naming the
     file and every bad event."""
