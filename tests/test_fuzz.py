@@ -22,7 +22,7 @@ from agplan.report.results import load_result, load_world_for, scenario_from_dic
 from agplan.world import World
 
 from conftest import examples
-from fuzzing import mutated
+from fuzzing import count, mutated
 
 CORPUS = Path(__file__).resolve().parent / "corpus"
 WORLDS = sorted((CORPUS / "worlds").glob("*.npz"))
@@ -31,11 +31,13 @@ ARGV = [shlex.split(line) for line in (CORPUS / "cli_argv.txt").read_text().spli
         if line.strip()]
 
 
-def _load_or_refuse(path):
+def _load_or_refuse(path, reader="world .npz (corpus)"):
     try:
         w = World.load(path)
     except (ValueError, FileNotFoundError):
+        count(reader, "refused")
         return None
+    count(reader, "accepted")
     # A world that loads must be usable: its derived grids and lookups work.
     assert np.all(np.isfinite(w.edt_grid)) and w.sdf_grid.shape == w.shape
     assert np.isfinite(float(w.height(*w.origin)))
@@ -118,7 +120,9 @@ def _readers(d, world):
         doc, uav, ugv = load_result(d)
         scenario_from_dict(doc.get("scenario"))
     except ValueError:
+        count("result folder (corpus)", "refused")
         return
+    count("result folder (corpus)", "accepted")
     assert uav.shape[1] == 7 and ugv.shape[1] == 5 and len(uav) == len(ugv)
     assert main(["verify", str(d), "--world", str(world)]) in (0, 2, 3)
     try:
@@ -200,7 +204,9 @@ def test_fuzz_cli_arguments(data, tmp_path_factory, monkeypatch, capsys):
     try:
         code = main(argv)
     except _Planned:
+        count("command line arguments", "accepted")
         return
+    count("command line arguments", "refused" if code == 2 else "accepted")
     assert code in (0, 2, 3, 130), (argv, code)
     err = capsys.readouterr().err
     assert "Traceback" not in err
