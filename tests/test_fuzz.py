@@ -22,6 +22,7 @@ from agplan.report.results import load_result, load_world_for, scenario_from_dic
 from agplan.world import World
 
 from conftest import examples
+from fuzzing import count, mutated
 
 CORPUS = Path(__file__).resolve().parent / "corpus"
 WORLDS = sorted((CORPUS / "worlds").glob("*.npz"))
@@ -30,32 +31,13 @@ ARGV = [shlex.split(line) for line in (CORPUS / "cli_argv.txt").read_text().spli
         if line.strip()]
 
 
-@st.composite
-def mutated(draw, data: bytes) -> bytes:
-    """`data` after a few byte-level edits: flips, overwrites, insertions, deletions,
-    truncation (what a damaged disk or a careless edit does)."""
-    buf = bytearray(data)
-    for _ in range(draw(st.integers(1, 6))):
-        op = draw(st.sampled_from(["flip", "set", "insert", "delete", "truncate"]))
-        at = draw(st.integers(0, max(0, len(buf) - 1)))
-        if op == "flip" and buf:
-            buf[at] ^= 1 << draw(st.integers(0, 7))
-        elif op == "set" and buf:
-            buf[at] = draw(st.integers(0, 255))
-        elif op == "insert":
-            buf[at:at] = draw(st.binary(min_size=1, max_size=16))
-        elif op == "delete":
-            del buf[at:at + draw(st.integers(1, 64))]
-        elif op == "truncate":
-            del buf[at:]
-    return bytes(buf)
-
-
-def _load_or_refuse(path):
+def _load_or_refuse(path, reader="world .npz (corpus)"):
     try:
         w = World.load(path)
     except (ValueError, FileNotFoundError):
+        count(reader, "refused")
         return None
+    count(reader, "accepted")
     # A world that loads must be usable: its derived grids and lookups work.
     assert np.all(np.isfinite(w.edt_grid)) and w.sdf_grid.shape == w.shape
     assert np.isfinite(float(w.height(*w.origin)))
@@ -138,7 +120,9 @@ def _readers(d, world):
         doc, uav, ugv = load_result(d)
         scenario_from_dict(doc.get("scenario"))
     except ValueError:
+        count("result folder (corpus)", "refused")
         return
+    count("result folder (corpus)", "accepted")
     assert uav.shape[1] == 7 and ugv.shape[1] == 5 and len(uav) == len(ugv)
     assert main(["verify", str(d), "--world", str(world)]) in (0, 2, 3)
     try:
@@ -220,7 +204,9 @@ def test_fuzz_cli_arguments(data, tmp_path_factory, monkeypatch, capsys):
     try:
         code = main(argv)
     except _Planned:
+        count("command line arguments", "accepted")
         return
+    count("command line arguments", "refused" if code == 2 else "accepted")
     assert code in (0, 2, 3, 130), (argv, code)
     err = capsys.readouterr().err
     assert "Traceback" not in err

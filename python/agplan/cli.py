@@ -494,53 +494,62 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
     run into --out atomically (write(res, folder)), then draw its figures (a fleet's with
     `fleet`), print its summary; the exit code of its verdict. runtime_s gains the
     command's own phases: startup, world, write, figures, view, total."""
+    import contextlib
+    import shutil
     from .model.status import Status
-    from .report.results import folder_id, kept_entries, result_dir, update_runtime
-    # Everything the run needs is checked before it starts: a bad --out found after
-    # minutes of planning would lose them. The hidden folder the result is written into
-    # is made now, so a place that cannot be written to is found now too.
+    from .report.results import (figure_folder, folder_id, kept_entries, result_dir,
+                                 update_runtime)
     # A pair's figures are drawn by a process forked when the optimisation ends: it
     # imports matplotlib meanwhile, while this one verifies, smooths and writes the plan.
     worker = None
     if not (fleet or args.no_plots):
         worker = _FigureWorker.hooked(token)
-    with result_dir(args.out, args.force, "--out") as tmp, _ended(worker):
-        res, world, world_s = make()
-        interrupted = res.status is Status.interrupted or token.requested
-        token.enter("writing")
-        kept = kept_entries(args.out)
-        # The command's own phases beside the plan's: runtime_s.total is the whole command.
-        runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s,
-                       world=world_s)
-        t_write = time.perf_counter()
-        res.runtime_s = dict(runtime, write=0.0, figures=0.0, view=0.0,
-                             total=time.perf_counter() - t_origin)
-        try:
-            write(res, tmp)
-        except OSError as e:   # a full disk, a read-only or failing file system
-            raise ValueError(f"--out {args.out}: writing the result failed "
-                             f"({e.strerror or e}: {e.filename or tmp}); "
-                             f"{'the earlier result is kept' if kept or Path(args.out).exists() else 'nothing was written'}"
-                             ) from None
-        written = folder_id(tmp)   # kept by the rename into --out
-    runtime["write"] = time.perf_counter() - t_write
-    # Figures come once the result is safely on disk: a figure that fails or a kill while
-    # drawing costs no result.
-    figures_note = ""
-    if interrupted and not args.no_plots:
-        figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
-    notes, runtime["figures"], runtime["view"] = _figures_and_view(
-        Path(args.out), world, figures=not (args.no_plots or interrupted),
-        view=not (args.no_view or interrupted), fleet=fleet,
-        worker=None if interrupted else worker)
-    if worker is not None:
-        worker.stop()   # one that was not asked to draw
-    figures_note = "; ".join(filter(None, [figures_note, notes]))
-    runtime["total"] = time.perf_counter() - t_origin
-    res.runtime_s = runtime
-    if not update_runtime(args.out, runtime, written):
-        print(f"agplan: another run (with --force) replaced this result in {args.out} "
-              f"meanwhile; {args.out} holds that run's result", file=sys.stderr)
+    with contextlib.ExitStack() as cleanup:
+        # Everything the run needs is checked before it starts: a bad --out found after
+        # minutes of planning would lose them. The hidden folder the result is written
+        # into is made now, so a place that cannot be written to is found now too.
+        with result_dir(args.out, args.force, "--out") as tmp, _ended(worker):
+            res, world, world_s = make()
+            interrupted = res.status is Status.interrupted or token.requested
+            token.enter("writing")
+            kept = kept_entries(args.out)
+            # The command's own phases beside the plan's: runtime_s.total is the whole command.
+            runtime = dict(res.runtime_s, plan=res.runtime_s["total"], startup=startup_s,
+                           world=world_s)
+            t_write = time.perf_counter()
+            res.runtime_s = dict(runtime, write=0.0, figures=0.0, view=0.0,
+                                 total=time.perf_counter() - t_origin)
+            try:
+                write(res, tmp)
+                # The figures are drawn beside it, not in --out: another run (--force) may
+                # put its result there meanwhile, and they are this run's.
+                drawing = figure_folder(tmp)
+            except OSError as e:   # a full disk, a read-only or failing file system
+                raise ValueError(f"--out {args.out}: writing the result failed "
+                                 f"({e.strerror or e}: {e.filename or tmp}); "
+                                 f"{'the earlier result is kept' if kept or Path(args.out).exists() else 'nothing was written'}"
+                                 ) from None
+            cleanup.callback(shutil.rmtree, drawing.parent, ignore_errors=True)
+            written = folder_id(tmp)   # kept by the rename into --out
+        runtime["write"] = time.perf_counter() - t_write
+        # Figures come once the result is safely on disk: a figure that fails or a kill while
+        # drawing costs no result.
+        figures_note = ""
+        if interrupted and not args.no_plots:
+            figures_note = "figures not drawn (interrupted); `agplan plot DIR` draws them"
+        notes, runtime["figures"], runtime["view"] = _figures_and_view(
+            drawing, world, figures=not (args.no_plots or interrupted),
+            view=not (args.no_view or interrupted), fleet=fleet,
+            worker=None if interrupted else worker)
+        if worker is not None:
+            worker.stop()   # one that was not asked to draw
+        figures_note = "; ".join(filter(None, [figures_note, notes]))
+        runtime["total"] = time.perf_counter() - t_origin
+        res.runtime_s = runtime
+        if not update_runtime(args.out, runtime, written, figures=drawing):
+            print(f"agplan: another run (with --force) replaced this result in {args.out} "
+                  f"meanwhile; {args.out} holds that run's result (with its figures)",
+                  file=sys.stderr)
     if figures_note:
         print(f"agplan: {figures_note}", file=sys.stderr)
     if kept and not args.quiet:
@@ -853,10 +862,16 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_verify(args) -> int:
-    from .report.results import load_result, load_world_for, scenario_from_dict
-    from .check.verify import verify
+    from .model.fields import naming_file
     if _is_fleet_dir(args.dir):
         return _verify_fleet_dir(args.dir, _load_world(args.world) if args.world else None)
+    with naming_file(args.dir):
+        return _verify_pair_dir(args)
+
+
+def _verify_pair_dir(args) -> int:
+    from .report.results import load_result, load_world_for, scenario_from_dict
+    from .check.verify import verify
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc.get("scenario"))
@@ -1029,9 +1044,11 @@ def _verify_fleet_dir(run_dir, world=None) -> int:
     from .check.fleet_verify import verify_fleet
     from .io.fleet_results import load_fleet_result
     from .io.results import load_world_for
+    from .model.fields import naming_file
     doc, fleet, states = load_fleet_result(run_dir)
     if world is None:
-        world = load_world_for(doc)
+        with naming_file(run_dir):
+            world = load_world_for(doc)
     settings = doc.get("settings") or {}
     lateral = settings.get("lateral_limits", True) if isinstance(settings, dict) else True
     if not isinstance(lateral, bool):
