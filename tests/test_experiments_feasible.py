@@ -50,10 +50,11 @@ def check_guided(world, sc):
     assert m["goal_deviation_ugv_m"] < 0.3 and m["goal_deviation_uav_m"] < 0.3
     assert m["max_link_m"] <= sc.limits.link_max_m
     assert m["min_ugv_clearance_m"] >= sc.limits.ugv_clearance_m
-    # Both park at their goals and the controls are zero from then on.
+    # Both park at their goals and the controls are zero from then on (to the rounding of
+    # the tracker's last steering correction, -steer / dt applied over dt).
     assert plan.arrival_ugv is not None and plan.arrival_uav is not None
     hold = max(plan.arrival_ugv, plan.arrival_uav)
-    assert np.all(u[hold:] == 0.0)
+    assert np.all(np.abs(u[hold:]) <= 1e-12)
     return plan, m
 
 

@@ -99,10 +99,15 @@ def build_route(world, scenario, *, ds: float = 1.0, lat_fraction: float = 0.97,
 def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
                           lat_fraction: float = 0.97, bank_fraction: float = 1.0,
                           brake: float = 7.5, width_margin: float = 0.6,
-                          max_width: float = 12.0, uav_max_width: float = 25.0) -> Route:
+                          max_width: float = 12.0, uav_max_width: float = 25.0,
+                          uav_path=None) -> Route:
     """The route along the UGV polyline `road_xy` (k, 2) from the scenario's UGV start to
-    its goal (any planner's geometric path: the road graph's, A*'s, RRT*'s). Raises
-    ValueError when the path is shorter than 2 m or the UAV cannot pass a no-fly zone."""
+    its goal (any planner's geometric path: the road graph's, A*'s, RRT*'s). The UAV's
+    corridor is `uav_path` (k, 2; the same index is the same moment, its ends already on
+    the UAV's start and goal) or, by default, the road's detour round the no-fly zones
+    (guided.uav_reference_path) with its ends blended onto the UAV's start and goal.
+    Raises ValueError when the path is shorter than 2 m or the UAV cannot pass a no-fly
+    zone."""
     from scipy import ndimage  # lazily: start-up time
     from .guided import blend_ends, brake_profile, uav_reference_path  # the corridor
     lim = scenario.limits
@@ -113,8 +118,14 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
         raise ValueError(f"route: UGV start {tuple(scenario.start_ugv[:2])} and goal "
                          f"{tuple(scenario.goal_ugv[:2])} are less than 2 m apart along the road")
     z_mid = 0.5 * (lim.h_min_m + lim.h_max_m)
-    Q = uav_reference_path(world, road, z_mid)[0]
-    Q = blend_ends(Q, scenario.start_uav[:2], scenario.goal_uav[:2])
+    if uav_path is None:
+        Q = uav_reference_path(world, road, z_mid)[0]
+        Q = blend_ends(Q, scenario.start_uav[:2], scenario.goal_uav[:2])
+    else:
+        Q = np.asarray(uav_path, dtype=float)
+        if Q.shape != road.shape or not np.all(np.isfinite(Q)):
+            raise ValueError(f"route: uav_path must be a finite {road.shape} array like road_xy, "
+                             f"got shape {Q.shape}")
     # Resample both at the road's arc length: sample k of either is the same moment.
     s_road = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(road, axis=0).T))])
     length = float(s_road[-1])
