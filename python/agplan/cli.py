@@ -209,7 +209,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--no-lateral-limits", action="store_true",
                     help="drop agplan's lateral-acceleration and bank limits (the paper's exact model)")
     pl.add_argument("--no-smooth", action="store_true",
-                    help="return the raw plan, without PCHIP smoothing (the paper's Experiment 6 ablation)")
+                    help="return the raw plan, unsmoothed (the paper's Experiment 6 ablation; "
+                         "smoothing is PCHIP, or the path smoothing for the tracker encoding)")
     pl.add_argument("--polish", action="store_true",
                     help="polish the plan with IPOPT (needs agplan[nlp]); kept only if verified and cheaper")
     pl.add_argument("--polish-time-limit", type=float, default=None, metavar="SECONDS",
@@ -295,13 +296,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _positive_int(flag: str, text: str) -> int:
+    from .model.fields import checked
     try:
-        v = int(text)
+        value = int(text)
     except (TypeError, ValueError):
-        v = None
-    if v is None or v < 1:
-        raise ValueError(f"{flag} must be an integer >= 1, got {text!r}")
-    return v
+        value = text     # refused as not an integer, in the scheme's words
+    return checked(flag, value, "integer", minimum=1)
 
 
 def _cmd_reproduce(args) -> int:
@@ -312,11 +312,7 @@ def _cmd_reproduce(args) -> int:
     workers = _positive_int("--workers", args.workers)
     only = None
     if args.only is not None:
-        only = [s.strip() for s in args.only.split(",") if s.strip()]
-        unknown = [s for s in only if s not in rp.SELECTIONS]
-        if unknown or not only:
-            raise ValueError(f"--only {args.only!r}: unknown part(s) {', '.join(unknown) or '(none given)'}; "
-                             f"choose from {', '.join(rp.SELECTIONS)}")
+        only = rp.check_parts([s.strip() for s in args.only.split(",") if s.strip()])
     rp.check_out(args.out)
 
     class _Handler(logging.Handler):
