@@ -269,7 +269,10 @@ _TRACKER = {"knots": 64, "speed_min": 0.01,
             "lat_fraction": 0.92,           # of ugv_lat_acc_max, the steering clamp
             # a calmer UAV loop (the swarm's: 0.5 and 2 /s), which turns about as much as
             # the road's bends need: the swarm's wobble shows as heading change
-            "uav_gain": 0.4, "yaw_gain": 0.7}
+            "uav_gain": 0.4, "yaw_gain": 0.7,
+            # a seed drives on where its UGV grazes the road's edge (APSO's segments start
+            # where the last one ended): the swarm repairs that, not a plan at rest
+            "lost_clearance": 0.0}
 # The route's speed limit: 2/3 of the lateral acceleration limit, 65 % of the UAV's bank,
 # braking at 2.5 m/s^2 ahead of every slow stretch.
 _ROUTE = {"lat_fraction": 2.0 / 3.0, "bank_fraction": 0.65, "brake": 2.5}
