@@ -343,8 +343,12 @@ def plan_apso(ctx) -> planners.RawPlan:
             elif ctx.init == "guided" and not prog.cancelled:
                 last = k == len(steps) - 1
                 a, b = bounds[k], bounds[min(k + 2, len(bounds) - 1)]
-                piece = np.vstack([ugv[:2], road[a + 1:b + 1]])
-                qpiece = np.vstack([uav[:2], qpath[a + 1:b + 1]])
+                # From the road point after the one nearest the UGV: the last segment may
+                # have ended past its key point, and a piece that first runs back to it
+                # starts the tracker's route with a U-turn.
+                j = a + 1 + int(np.argmin(np.hypot(*(road[a + 1:b + 1] - ugv[:2]).T)))
+                piece = np.vstack([ugv[:2], road[j + 1:b + 1]])
+                qpiece = np.vstack([uav[:2], qpath[j + 1:b + 1]])
                 j = min(k + 1, len(steps) - 1)
                 track = seg.with_(goal_uav=tuple(map(float, keys_uav[j])),
                                   goal_ugv=tuple(map(float, keys_ugv[j])))
