@@ -112,10 +112,12 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
                           max_width: float = 12.0, uav_max_width: float = 25.0,
                           uav_path=None) -> Route:
     """The route along the UGV polyline `road_xy` (k, 2) from the scenario's UGV start to
-    its goal (any planner's geometric path: the road graph's, A*'s, RRT*'s). Raises
-    ValueError when the path is shorter than 2 m or the UAV cannot pass a no-fly zone.
-    `uav_path` (k, 2), the UAV's corridor at the same moments as road_xy, replaces the one
-    found round the no-fly zones (a replan's: the current plan's own UAV path)."""
+    its goal (any planner's geometric path: the road graph's, A*'s, RRT*'s). The UAV's
+    corridor is `uav_path` (k, 2; the same index is the same moment: a replan's current
+    UAV path, APSO's segment path) or, by default, the road's detour round the no-fly
+    zones (guided.uav_reference_path); either way its ends are blended onto the UAV's
+    start and goal (a no-op where they are there already). Raises ValueError when the path
+    is shorter than 2 m or the UAV cannot pass a no-fly zone."""
     from scipy import ndimage  # lazily: start-up time
     from .guided import blend_ends, brake_profile, uav_reference_path  # the corridor
     lim = scenario.limits
@@ -130,9 +132,9 @@ def build_route_from_path(world, scenario, road_xy, *, ds: float = 1.0,
         Q = uav_reference_path(world, road, z_mid)[0]
     else:
         Q = np.asarray(uav_path, dtype=float)
-        if Q.shape != road.shape:
-            raise ValueError(f"route: uav_path must have the shape of road_xy {road.shape}, "
-                             f"got {Q.shape}")
+        if Q.shape != road.shape or not np.all(np.isfinite(Q)):
+            raise ValueError(f"route: uav_path must be a finite {road.shape} array like road_xy, "
+                             f"got shape {Q.shape}")
     Q = blend_ends(Q, scenario.start_uav[:2], scenario.goal_uav[:2])
     # Resample both at the road's arc length: sample k of either is the same moment.
     s_road = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(road, axis=0).T))])
