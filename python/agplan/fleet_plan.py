@@ -343,6 +343,8 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
     t_coord = time.perf_counter()
     table, blame = ConflictTable(world, fleet), {}
     conflicts = _coordinate(world, fleet, groups, planned, delays, table, blame)
+    conflicts = _raw_where_smoothing_conflicts(world, fleet, groups, planned, delays, table,
+                                               blame, conflicts)
     coordination_s = time.perf_counter() - t_coord
     for attempt in range(1, replans + 1):
         # A plan that no delay clears is planned again from another seed: its lateral
@@ -361,6 +363,8 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
             coordination_s += time.perf_counter() - t_coord
         t_coord = time.perf_counter()
         conflicts = _coordinate(world, fleet, groups, planned, delays, table, blame)
+        conflicts = _raw_where_smoothing_conflicts(world, fleet, groups, planned, delays,
+                                                   table, blame, conflicts)
         coordination_s += time.perf_counter() - t_coord
     refined = None
     if refine and any(c > 0 for c in conflicts.values()) and not token.requested:
@@ -496,6 +500,39 @@ def _plan_joint_nlp(fleet: Fleet, world, *, seed, lateral_limits, smooth, replan
                             f"{out['F']:.6g} ({out['returned']}).")
 
 
+def _unsmoothed(res: PlanResult, why: str) -> PlanResult:
+    """The plan as the planner returned it, before smoothing (res.raw)."""
+    from dataclasses import replace as _replace
+    raw = res.raw
+    return _replace(res, uav=raw["uav"], ugv=raw["ugv"], controls=raw["controls"],
+                    objective=raw["objective"], metrics=raw["metrics"],
+                    feasible=raw["feasible"], violations=raw["violations"],
+                    smoothing=dict(res.smoothing, returned="raw", reason=why))
+
+
+def _raw_where_smoothing_conflicts(world, fleet, groups, planned, delays, table, blame,
+                                   conflicts) -> dict:
+    """Smoothing judges a pair alone: it may pull a UGV off the side of the road its plan
+    kept to pass another (head-on on one road). Where the coordination leaves a conflict,
+    a smoothed pair goes back to its raw plan and the delays are found again; the raw
+    plans are kept only if that leaves fewer conflicting steps."""
+    swap = {g.ugv: planned[g.ugv] for g in groups
+            if conflicts[g.ugv] > 0 and planned[g.ugv].smoothing.get("returned") == "smoothed"
+            and planned[g.ugv].raw}
+    if not swap:
+        return conflicts
+    before = (dict(planned), dict(delays), dict(blame))
+    for u, res in swap.items():
+        planned[u] = _unsmoothed(res, "smoothed, but the fleet's coordination needs the raw "
+                                      "plan (the smoothed one conflicts with another pair)")
+    again = _coordinate(world, fleet, groups, planned, delays, table, blame)
+    if sum(again.values()) < sum(conflicts.values()):
+        return again
+    planned.update(before[0]), delays.update(before[1])
+    blame.clear(), blame.update(before[2])
+    return conflicts
+
+
 def _refine(world, fleet, groups, planned, delays, judged, seed, lateral_limits, token) -> dict:
     """The joint refinement of every pair's knots at their delays (planners.fleet_refine),
     seeded from the coordinated plan. It replaces the pairs' plans (by the knots'
@@ -520,16 +557,22 @@ def _refine(world, fleet, groups, planned, delays, judged, seed, lateral_limits,
     doc.update(particles=fleet_refine.PARTICLES, iterations=fleet_refine.ITERATIONS)
     if not out["metres"] < out["start_metres"]:
         return dict(doc, accepted=False, reason="no fewer metres of conflict")
+    refined = {}
     for g, sc, t, kn in zip(groups, scs, trackers, out["knots"]):
         res = planned[g.ugv]
         uav, ugv = rollout_knots(world, sc, t, kn)
+        vio = verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
+        if vio and res.feasible:
+            # Fewer metres of conflict bought with a pair's own constraint: not a better plan.
+            return dict(doc, accepted=False,
+                        reason=f"{g.uav}/{g.ugv} would break {vio[0].constraint}")
         controls, objective = bridge.evaluate_states(world, sc, uav, ugv,
                                                      lateral_limits=lateral_limits)
-        vio = verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
-        planned[g.ugv] = _replace(
+        refined[g.ugv] = _replace(
             res, uav=uav, ugv=ugv, controls=np.asarray(controls, float), objective=objective,
             feasible=not vio, violations=vio, extra=dict(res.extra, knots=kn.tolist()),
             smoothing=dict(res.smoothing, returned="raw", outcome="refined_jointly"))
+    planned.update(refined)
     return dict(doc, accepted=True, reason="fewer metres of conflict")
 
 
