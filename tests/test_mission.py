@@ -133,6 +133,18 @@ def test_the_oracle_sees_a_zone_from_its_time_and_a_control_that_does_not_replay
     assert any("replay" in f for f in mission_oracle.check(tmp_path / "run", world_npz))
 
 
+def test_an_event_after_the_pair_has_arrived_keeps_the_plan(world, plans):
+    # Nothing is left to plan once both are on their goals: the plan that holds is kept
+    # (not a safe stop, status no_solution, exit 3).
+    first = plans[1]
+    t_late = first.scenario.dt * (first.scenario.N - 20)
+    far = Event.nofly(t_late, [(100.0, 1000.0), (140.0, 1000.0), (140.0, 1040.0), (100.0, 1040.0)])
+    sim = agplan.simulate(first.scenario, world, [far], first=first, **REPLAN)
+    assert sim.status == "solved" and sim.feasible, sim.replans
+    assert not sim.replans[0].get("safe_stop")
+    assert sim.replans[0]["status"] == "solved"
+
+
 def test_a_road_cut_on_the_only_route_ends_in_a_safe_stop(world, plans, world_npz, tmp_path,
                                                           capsys):
     r = plans[1]

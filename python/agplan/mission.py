@@ -421,6 +421,11 @@ def _chosen(w, sc_k, hold, raw, reason, uav_plan, ugv_plan, kept=None):
     (the hold to the end of the horizon), status no_solution with the reason, unless the
     stop is no safer than the plan found."""
     cand = None
+    # No plan found (e.g. the pair is already on its goals, so no route is left to plan):
+    # the current plan's remainder is still kept where it holds in the world known now.
+    if (raw is None or raw.controls is None) and kept is not None and _holds(kept[1], sc_k):
+        return kept[0], Status.solved, (f"the current plan is kept: it holds in the world as "
+                                        f"known now ({reason or 'no replan was needed'})")
     if raw is not None and raw.controls is not None:
         cand = np.vstack([hold, np.asarray(raw.controls, float)])
         obj = bridge.exact_rollout(w, sc_k, cand)[3]
