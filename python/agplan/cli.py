@@ -543,6 +543,10 @@ def _plan_into_out(args, token, make, write, summary, *, t_origin, startup_s,
             worker=None if interrupted else worker)
         if worker is not None:
             worker.stop()   # one that was not asked to draw
+        if token.requested and not interrupted:
+            # Ctrl-C while the figures were drawn: the result is whole, the run was cut short.
+            interrupted = True
+            notes = "figures not drawn (interrupted); `agplan plot DIR` draws them"
         figures_note = "; ".join(filter(None, [figures_note, notes]))
         runtime["total"] = time.perf_counter() - t_origin
         res.runtime_s = runtime
@@ -801,8 +805,9 @@ def _fork(work, close_in_child=()):
             os.close(r)
             for fd in close_in_child:
                 os.close(fd)
+            _CHILDREN.clear()   # the parent's, not this one's
             for sig in (signal.SIGINT, signal.SIGTERM):   # a Ctrl-C ends it at once
-                signal.signal(sig, signal.SIG_DFL)
+                signal.signal(sig, _end_child)
             message = work() or ""
         except BaseException as e:  # noqa: BLE001 - handed to the parent, which reports it
             message = f"warning: figures not drawn ({type(e).__name__}: {e})"
@@ -811,7 +816,23 @@ def _fork(work, close_in_child=()):
         finally:
             os._exit(0)
     os.close(w)
+    _CHILDREN.append(pid)
     return pid, r
+
+
+# The processes this one forked and has not reaped yet: a forked process that is stopped
+# (Ctrl-C) takes its own with it, or they would be left to an init that may never reap.
+_CHILDREN: list = []
+
+
+def _end_child(signum, frame):
+    for pid in _CHILDREN:
+        try:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except OSError:
+            pass
+    os._exit(128 + signum)
 
 
 def _reap(pid: int, fd: int) -> str:
@@ -819,6 +840,8 @@ def _reap(pid: int, fd: int) -> str:
     with os.fdopen(fd, "rb") as f:
         message = f.read().decode("utf-8", "replace")
     _, status = os.waitpid(pid, 0)
+    if pid in _CHILDREN:
+        _CHILDREN.remove(pid)
     if status and not message:
         message = (f"warning: figures not drawn (their process ended with status {status}); "
                    f"`agplan plot DIR` retries")
