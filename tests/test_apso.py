@@ -42,3 +42,29 @@ def test_bad_segment_option_is_named(world, options, field):
     with pytest.raises(ValueError, match=field):
         agplan.plan(agplan.experiment(1), world, planner="apso", seed=1, particles=12,
                     iterations=3, progress=False, options=options)
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("turn_deg", "x", "turn_deg must be a number, got 'x'"),
+    ("turn_deg", float("nan"), "turn_deg must be a number in (0, 180), got nan"),
+    ("turn_deg", 180.5, "turn_deg must be a number in (0, 180), got 180.5"),
+    ("key_spacing_m", float("inf"), "key_spacing_m must be finite, got inf"),
+    ("min_gap_m", -1.5, "min_gap_m must be a number > 0, got -1.5"),
+    ("min_steps", 2.5, "min_steps must be an integer, got 2.5"),
+    ("min_steps", 0, "min_steps must be an integer >= 1, got 0"),
+    ("astar_margin_m", float("nan"), "astar_margin_m must be finite, got nan"),
+])
+def test_apso_options_refuse_bad_values_naming_key_and_value(key, value, message):
+    from agplan.planners.apso import OPTIONS, ApsoOptions
+    with pytest.raises(ValueError) as e:
+        planners.apply_options("apso", {key: value}, ApsoOptions(), OPTIONS)
+    assert str(e.value) == f"apso option {message}"
+
+
+def test_an_unknown_apso_option_is_refused_with_the_options_and_a_guess(world):
+    with pytest.raises(ValueError) as e:
+        agplan.plan(agplan.experiment(1), world, planner="apso", seed=1, particles=12,
+                    iterations=3, progress=False, options={"turn_dg": 30})
+    msg = str(e.value)
+    assert msg.startswith("apso option turn_dg: unknown key (allowed: key_spacing_m, turn_deg,")
+    assert "encoding" in msg and "knots" in msg and msg.endswith("; did you mean turn_deg?")

@@ -132,3 +132,12 @@ def test_reproduce_flags_go_through_the_scheme(tmp_path, capsys, argv, message):
     from agplan.cli import main
     assert main(["reproduce", "--out", str(tmp_path / "r"), *argv]) == 2
     assert re.search(message, capsys.readouterr().err)
+
+
+def test_an_unknown_key_close_to_an_allowed_one_gets_a_guess():
+    with pytest.raises(ValueError, match=r"^aiwpso option w_mx: unknown key \(allowed: w_max, "
+                                         r"w_min\); did you mean w_max\?$"):
+        unknown_keys({"w_mx": 1}, ("w_max", "w_min"), "aiwpso option ")
+    with pytest.raises(ValueError, match=r"unknown keys \(allowed: knots, c1\); "
+                                         r"did you mean knots for knot\?$"):
+        unknown_keys({"knot": 1, "zzz": 2}, ("knots", "c1"))

@@ -12,6 +12,7 @@ what a value is before it is handed on.
 """
 from __future__ import annotations
 
+import difflib
 import functools
 import math
 import numbers
@@ -30,12 +31,21 @@ KINDS = {"number": "a number", "integer": "an integer", "bool": "true or false",
 
 def unknown_keys(given: Iterable[str], allowed: Iterable[str], where: str = "") -> None:
     """ValueError naming every key of `given` not in `allowed`, in one message (`where`
-    is the keys' prefix, e.g. "limits.")."""
+    is the keys' prefix, e.g. "limits."), with a guess for a key close to an allowed one
+    ("w_mx: unknown key (allowed: w_max, w_min); did you mean w_max?")."""
     allowed = tuple(allowed)
     bad = [key for key in given if key not in allowed]
-    if bad:
-        raise ValueError(f"{', '.join(f'{where}{key}' for key in bad)}: unknown "
-                         f"key{'s' if len(bad) > 1 else ''} (allowed: {', '.join(allowed)})")
+    if not bad:
+        return
+    guesses = {key: close[0] for key in bad
+               if (close := difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.75))}
+    if len(bad) == 1:
+        hints = [f"did you mean {guess}?" for guess in guesses.values()]
+    else:
+        hints = [f"did you mean {guess} for {key}?" for key, guess in guesses.items()]
+    raise ValueError(f"{', '.join(f'{where}{key}' for key in bad)}: unknown "
+                     f"key{'s' if len(bad) > 1 else ''} (allowed: {', '.join(allowed)})"
+                     + "".join(f"; {hint}" for hint in hints))
 
 
 class Problems:

@@ -42,6 +42,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import numpy as np
 
 from .. import _core, planners
+from ..model.fields import checked, unknown_keys
 from ..model.scenario import Scenario
 from ..model.status import Status
 from ..world.roads import resample, smooth_within
@@ -62,16 +63,11 @@ class ApsoOptions:
 
     def validate(self) -> None:
         # A bad value is bad input, not an infeasible problem.
-        for key in ("key_spacing_m", "min_gap_m"):
-            if not (math.isfinite(getattr(self, key)) and getattr(self, key) > 0):
-                raise ValueError(f"{key} must be finite and > 0, got {getattr(self, key)!r}")
-        if not 0 < self.turn_deg < 180:
-            raise ValueError(f"turn_deg must be in (0, 180), got {self.turn_deg!r}")
-        if self.min_steps < 1:
-            raise ValueError(f"min_steps must be an integer >= 1, got {self.min_steps!r}")
-        if not (math.isfinite(self.astar_margin_m) and self.astar_margin_m >= 0):
-            raise ValueError(f"astar_margin_m must be finite and >= 0, got {self.astar_margin_m!r}")
-
+        checked("key_spacing_m", self.key_spacing_m, "number", above=0, finite=True)
+        checked("turn_deg", self.turn_deg, "number", above=0, below=180)
+        checked("min_gap_m", self.min_gap_m, "number", above=0, finite=True)
+        checked("min_steps", self.min_steps, "integer", minimum=1)
+        checked("astar_margin_m", self.astar_margin_m, "number", minimum=0, finite=True)
 
 OPTIONS = tuple(f.name for f in fields(ApsoOptions))
 _TURN_HALF_M = 15
@@ -87,10 +83,7 @@ SEGMENT_OPTIONS = ("encoding",) + SWARM_OPTIONS + TRACKER_OPTIONS
 
 def _options(ctx):
     """(APSO's own options as a dict, the segments' swarm options)."""
-    unknown = sorted(set(ctx.options) - set(OPTIONS) - set(SEGMENT_OPTIONS))
-    if unknown:
-        raise ValueError(f"apso has no option {', '.join(map(repr, unknown))}; "
-                         f"its options: {', '.join(OPTIONS + SEGMENT_OPTIONS)}")
+    unknown_keys(ctx.options, OPTIONS + SEGMENT_OPTIONS, "apso option ")
     own = {k: v for k, v in ctx.options.items() if k in OPTIONS}
     rest = {k: v for k, v in ctx.options.items() if k not in OPTIONS}
     return asdict(planners.apply_options("apso", own, ApsoOptions(), OPTIONS)), rest

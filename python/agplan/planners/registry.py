@@ -14,6 +14,7 @@ from typing import Callable, Dict, Optional
 import numpy as np
 
 from ..model.bridge import core_value
+from ..model.fields import unknown_keys
 from ..model.scenario import Margins, Scenario
 from ..model.status import Status
 
@@ -125,10 +126,7 @@ def apply_options(planner: str, options: dict, target, known):
     The one scheme every planner uses: a key not in `known` is refused, each value must
     be of the kind of the target's current value (number, integer), then
     target.validate() checks the bounds; every message names the planner and the key."""
-    unknown = sorted(set(options) - set(known))
-    if unknown:
-        raise ValueError(f"{planner} has no option {', '.join(map(repr, unknown))}; "
-                         f"its options: {', '.join(known)}")
+    unknown_keys(options, known, f"{planner} option ")
     for key, value in options.items():
         setattr(target, key, core_value(f"{planner} option {key}", value, getattr(target, key)))
     try:
