@@ -287,3 +287,17 @@ def test_ompl_log_keeps_problems_and_configurations_apart(tmp_path, georun, caps
     assert "agplan.ompl-1.log" in capsys.readouterr().err
     assert main(["export", str(root), "--to", "ompl-log", "--force"]) == 0
     assert [p.name for p in root.glob("agplan.ompl*.log")] == ["agplan.ompl.log"]
+
+
+@pytest.mark.parametrize("every", [0, -1.0, math.nan, math.inf, "2", True])
+def test_every_s_refuses_a_bad_value_naming_it(tmp_path, every):
+    from agplan.io.export import export
+    with pytest.raises(ValueError) as e:
+        export(tmp_path, "qgc", every_s=every)
+    assert "every_s must be" in str(e.value) and f"got {every!r}" in str(e.value)
+
+
+def test_an_unknown_format_is_refused_naming_the_formats(tmp_path):
+    from agplan.io.export import export
+    with pytest.raises(ValueError, match=r"to must be one of csv, geojson, .*got 'kml'"):
+        export(tmp_path, "kml")

@@ -2,6 +2,7 @@
 written by hand in both corner conventions) come back with exact elevations and cell
 coordinates; slope drivability, nodata policy and CRS checks."""
 import json
+import math
 
 import numpy as np
 import pytest
@@ -129,8 +130,10 @@ def test_slope_threshold_and_road_mask(rng):
     road[2:4] = True
     w2 = terrain_world(t, max_slope_deg=20, road_mask=road)
     np.testing.assert_array_equal(w2.drivable, road)
-    with pytest.raises(ValueError, match="max_slope_deg"):
-        terrain_world(t, max_slope_deg=90)
+    for bad in (90, 0, -5, math.nan, "steep", True, None):
+        with pytest.raises(ValueError) as e:
+            terrain_world(t, max_slope_deg=bad)
+        assert str(e.value) == f"max_slope_deg must be a number in (0, 90), got {bad!r}"
     with pytest.raises(ValueError, match="road_mask must have the DEM's shape"):
         terrain_world(t, road_mask=road[:3])
 

@@ -21,7 +21,7 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from ..model.fields import reads_file
+from ..model.fields import checked, one_of, reads_file
 
 __all__ = ["FORMATS", "export", "Run", "load_run", "to_wgs84"]
 
@@ -407,10 +407,8 @@ def export(out_dir, to: str, *, origin: Optional[Sequence[float]] = None,
     "ompl-log" takes every run in out_dir and its subdirectories. A file of the format
     (OUTPUTS) that is there already is replaced only with `force` (ValueError naming it
     otherwise), as `agplan plan --out` treats an earlier result."""
-    if to not in FORMATS:
-        raise ValueError(f"to must be one of {', '.join(FORMATS)}, got {to!r}")
-    if not (isinstance(every_s, (int, float)) and math.isfinite(every_s) and every_s > 0):
-        raise ValueError(f"every_s must be finite and > 0, got {every_s!r}")
+    one_of("to", to, FORMATS)
+    every_s = checked("every_s", every_s, "number", above=0, finite=True)
     folder = Path(out_dir)
     there = sorted({p.name for pattern in OUTPUTS[to] for p in folder.glob(pattern)})
     if there and not force:

@@ -26,7 +26,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from ..model.fields import reads_file
+from ..model.fields import checked, one_of, reads_file
 from ..world import World
 from ..world.grid import check_cells
 
@@ -229,11 +229,8 @@ def terrain_world(terrain: Terrain, *, max_slope_deg: float = DEFAULT_MAX_SLOPE_
     """The World on `terrain`: drivable where the slope is below `max_slope_deg` (and, with
     `road_mask`, a boolean grid of the terrain's shape and row order, where it is True),
     nodata handled by `nodata` (module docstring)."""
-    if nodata not in NODATA_POLICIES:
-        raise ValueError(f"nodata must be one of {', '.join(NODATA_POLICIES)}, got {nodata!r}")
-    if isinstance(max_slope_deg, bool) or not isinstance(max_slope_deg, (int, float)) \
-            or not (0 < max_slope_deg < 90):
-        raise ValueError(f"max_slope_deg must be in (0, 90), got {max_slope_deg!r}")
+    one_of("nodata", nodata, NODATA_POLICIES)
+    max_slope_deg = checked("max_slope_deg", max_slope_deg, "number", above=0, below=90)
     _check_crs(terrain)
     elev = np.array(terrain.elevation, dtype=float)
     valid = np.asarray(terrain.valid, dtype=bool)
@@ -285,8 +282,7 @@ def _reprojected(terrain: Terrain, utm_cell: float) -> Terrain:
 def road_mask_from_lines(world: World, lines, width_m: float) -> np.ndarray:
     """Cells whose centre lies within width_m / 2 of any of the lines ((k, 2) arrays)."""
     import shapely
-    if not (isinstance(width_m, (int, float)) and math.isfinite(width_m) and width_m > 0):
-        raise ValueError(f"road_width_m must be finite and > 0, got {width_m!r}")
+    width_m = checked("road_width_m", width_m, "number", above=0, finite=True)
     roads = shapely.MultiLineString([np.asarray(v, dtype=float) for v in lines])
     X, Y = world.cell_centres()
     near = shapely.dwithin(shapely.points(X.ravel(), Y.ravel()), roads, width_m / 2)
@@ -304,7 +300,10 @@ def read_dem(path, *, max_slope_deg: float = DEFAULT_MAX_SLOPE_DEG, road_mask=No
     `utm_cell` (metres) resamples a WGS84 DEM onto that grid in its UTM zone instead of
     refusing it."""
     path = Path(path)
-    src = {"kind": "dem", "path": str(path.resolve()), "max_slope_deg": float(max_slope_deg),
+    max_slope_deg = checked("max_slope_deg", max_slope_deg, "number", above=0, below=90)
+    road_width_m = checked("road_width_m", road_width_m, "number", above=0, finite=True)
+    utm_cell = checked("utm_cell", utm_cell, "number", above=0, finite=True, optional=True)
+    src = {"kind": "dem", "path": str(path.resolve()), "max_slope_deg": max_slope_deg,
            "nodata": nodata}
     if path.suffix.lower() == ".npz":
         if not path.exists():
@@ -380,8 +379,7 @@ def to_utm(elevation, lon, lat, cell_size: float, epsg: Optional[int] = None) ->
     if elev.shape != (lat.size, lon.size):
         raise ValueError(f"elevation must have shape (len(lat), len(lon)) = {(lat.size, lon.size)}, "
                          f"got {elev.shape}")
-    if not (math.isfinite(cell_size) and cell_size > 0):
-        raise ValueError(f"cell_size must be finite and > 0, got {cell_size!r}")
+    cell_size = checked("cell_size", cell_size, "number", above=0, finite=True)
     if lat[0] > lat[-1]:
         lat, elev = lat[::-1], elev[::-1]
     if epsg is None:
