@@ -18,6 +18,7 @@ import numpy as np
 from .. import planners
 from ..check.verify import verify
 from ..model import bridge
+from ..model.fields import checked
 from ..model.scenario import Margins, Scenario
 from .. import interrupts
 # CasADi (with .nlp, which builds on it) is imported where the NLP is built: registering
@@ -52,14 +53,11 @@ class IpoptOptions:
 
     def validate(self) -> None:
         for name in ("max_iter", "stall_iter"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+            checked(name, getattr(self, name), "integer", minimum=0)
         for name in ("tol", "stall_rtol"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)!r}")
+            checked(name, getattr(self, name), "number", above=0, finite=True)
         for name in ("limited_memory", "retime"):
-            if getattr(self, name) not in (0, 1):
-                raise ValueError(f"{name} must be 0 or 1, got {getattr(self, name)!r}")
+            checked(name, getattr(self, name), "integer", minimum=0, maximum=1)
 
     @property
     def hessian(self) -> str:

@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from .. import _core, planners
+from ..model.fields import checked
 from ..model.status import Status
 from .. import interrupts
 from ..world.roads import resample, smooth_within
@@ -60,12 +61,9 @@ def follow_options(ctx) -> dict:
     for key in FOLLOW_OPTIONS:
         if key not in ctx.options:
             continue
-        v = ctx.options[key]
-        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-        if not ok or not (v > 0 if key == "speed_scale" else v >= 0):
-            need = "> 0" if key == "speed_scale" else ">= 0"
-            raise ValueError(f"rrtstar option {key} must be a finite number {need}, got {v!r}")
-        out[key] = float(v)
+        bound = {"above": 0} if key == "speed_scale" else {"minimum": 0}
+        out[key] = checked(f"rrtstar option {key}", ctx.options[key], "number", finite=True,
+                           **bound)
     return out
 
 

@@ -27,7 +27,7 @@ its raw path. The same states_from_positions turns the positions into states.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -35,6 +35,7 @@ import numpy as np
 from .._core import GRAVITY as G
 from ..check.verify import Violation, verify
 from ..model import bridge
+from ..model.fields import checked, one_of
 from ..model.scenario import Margins, Scenario
 from .. import interrupts
 
@@ -74,27 +75,13 @@ class SmoothParams:
     path_window_m: float = 20.0
 
     def validate(self) -> None:
-        if self.method not in METHODS:
-            raise ValueError(f"smooth_params.method must be one of {', '.join(METHODS)}, "
-                             f"got {self.method!r}")
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "method":
-                continue
-            if f.name in ("margin_m", "path_window_m"):
-                if isinstance(v, bool) or not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
-                    raise ValueError(f"smooth_params.{f.name} must be finite and >= 0, got {v!r}")
-                continue
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-                raise ValueError(f"smooth_params.{f.name} must be an integer, got {v!r}")
-        if self.m_point < 2:
-            raise ValueError(f"smooth_params.m_point must be >= 2 (the two ends), got {self.m_point!r}")
-        if self.n_point < 1:
-            raise ValueError(f"smooth_params.n_point must be >= 1, got {self.n_point!r}")
-        if self.t_max < 0:
-            raise ValueError(f"smooth_params.t_max must be >= 0, got {self.t_max!r}")
-        if self.window < 0:
-            raise ValueError(f"smooth_params.window must be >= 0, got {self.window!r}")
+        one_of("smooth_params.method", self.method, METHODS)
+        for name in ("margin_m", "path_window_m"):
+            checked(f"smooth_params.{name}", getattr(self, name), "number", minimum=0, finite=True)
+        least = {"m_point": 2, "n_point": 1, "t_max": 0, "window": 0}
+        for name, minimum in least.items():
+            checked(f"smooth_params.{name}", getattr(self, name), "integer", minimum=minimum,
+                    note="(the two ends)" if name == "m_point" else "")
 
 
 @dataclass(frozen=True)
