@@ -244,3 +244,16 @@ def test_bad_options_name_the_field(valley):
     with pytest.raises(ValueError, match="polish_time_limit_s"):
         agplan.plan(_valley_scenario(), valley, polish=True, polish_time_limit_s=0.0)
     assert math.isfinite(ipopt.DEFAULT_POLISH_TIME_S)
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("max_iter", -1, "max_iter must be an integer >= 0, got -1"),
+    ("max_iter", 2.5, "max_iter must be an integer, got 2.5"),
+    ("tol", float("nan"), "tol must be finite, got nan"),
+    ("stall_rtol", 0.0, "stall_rtol must be a number > 0, got 0.0"),
+    ("retime", 2, "retime must be an integer in [0, 1], got 2"),
+])
+def test_ipopt_options_refuse_bad_values_naming_key_and_value(key, value, message):
+    with pytest.raises(ValueError) as e:
+        planners.apply_options("ipopt", {key: value}, ipopt.IpoptOptions(), ipopt.OPTIONS)
+    assert str(e.value) == f"ipopt option {message}"

@@ -54,7 +54,10 @@ def test_same_seed_same_path():
 @pytest.mark.parametrize("key,value", [("range", -1.0), ("goal_bias", 2.0), ("nonsense", 1),
                                        ("max_iterations", -1),
                                        ("speed_scale", 0.0), ("smooth_m", -1.0),
-                                       ("smooth_m", "x")])
+                                       ("smooth_m", "x"), ("smooth_m", float("nan")),
+                                       ("speed_scale", True)])
 def test_bad_option_names_it(key, value):
-    with pytest.raises(ValueError, match=key):
+    with pytest.raises(ValueError, match=key) as e:
         agplan.plan(agplan.experiment(1), planner="rrtstar", seed=1, options={key: value})
+    if key in ("speed_scale", "smooth_m"):     # checked in Python (fields), not the core
+        assert f"got {value!r}" in str(e.value)

@@ -311,3 +311,17 @@ def test_a_uav_that_turns_at_rest_keeps_its_turn():
     np.testing.assert_allclose(fixed[:-1, 4], np.arctan(fixed[:-1, 3] * rate * np.cos(fixed[:-1, 5]) / GRAVITY),
                                atol=1e-12)
     np.testing.assert_array_equal(fixed[:, :4], su[:, :4])   # positions and speeds untouched
+
+
+@pytest.mark.parametrize("kw, message", [
+    (dict(margin_m="x"), "smooth_params.margin_m must be a number >= 0, got 'x'"),
+    (dict(path_window_m=math.nan), "smooth_params.path_window_m must be finite, got nan"),
+    (dict(m_point=1), "smooth_params.m_point must be an integer >= 2 (the two ends), got 1"),
+    (dict(window=True), "smooth_params.window must be an integer >= 0, got True"),
+    (dict(method="spline"), "smooth_params.method must be one of"),
+])
+def test_bad_smooth_params_name_the_value(kw, message):
+    with pytest.raises(ValueError) as e:
+        SmoothParams(**kw).validate()
+    assert str(e.value).startswith(message)
+    assert repr(next(iter(kw.values()))) in str(e.value)
