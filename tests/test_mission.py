@@ -4,6 +4,8 @@ UAV, a delayed UGV, a road cut on the only route): every executed trajectory pas
 verifier with the events and an independent NumPy check (tests/mission_oracle.py), is
 continuous at every replan, and the cut road ends in a safe stop (no_solution, exit 3)."""
 import json
+import math
+import re
 import time
 
 import numpy as np
@@ -60,8 +62,9 @@ def test_replan_starts_exactly_at_the_reached_state(world, plans):
     assert info["F_before"] > 1e6 > info["F_after"]     # the old plan flew into the zone
     with pytest.raises(ValueError, match="t must be within"):
         agplan.replan(r, 100.0, events=[zone])
-    with pytest.raises(ValueError, match="budget_s"):
-        agplan.replan(r, 20.0, events=[zone], budget_s=0)
+    for bad in (0, math.nan, "1s", True):
+        with pytest.raises(ValueError, match=f"^budget_s must be .*, got {re.escape(repr(bad))}$"):
+            agplan.replan(r, 20.0, events=[zone], budget_s=bad)
     with pytest.raises(ValueError, match=r"events\[0\]\.delay\.vehicle"):
         agplan.replan(r, 20.0, events=[Event.delay(20.0, "truck", 2.0)])
 

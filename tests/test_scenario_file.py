@@ -64,6 +64,8 @@ def test_dem_scenario_with_relative_paths(tmp_path):
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nworld: {builtin: paper, dem: a.asc}\n", "exactly one of builtin, npz, dem"),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nworld: {builtin: paper, max_slope_deg: 9}\n", "world.max_slope_deg: only for world.dem"),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nworld: {dem: none.asc}\n", "does not exist"),
+    ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nworld: {builtin: moon}\n",
+     "world.builtin must be one of paper, got 'moon'"),
     ("start: [515, 75, 15]\ngoal: [875, 1092, 18]\nweights: [1, 0]\n", "weights must have 5 values"),
     ("- a\n- b\n", "a scenario file is a mapping"),
     ("start: [515, 75\n", "not YAML"),

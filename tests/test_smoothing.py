@@ -325,3 +325,12 @@ def test_bad_smooth_params_name_the_value(kw, message):
         SmoothParams(**kw).validate()
     assert str(e.value).startswith(message)
     assert repr(next(iter(kw.values()))) in str(e.value)
+
+
+@pytest.mark.parametrize("scale, message", [(math.nan, "speed_scale must be finite, got nan"),
+                                            (0.0, "speed_scale must be a number > 0, got 0.0"),
+                                            ("fast", "speed_scale must be a number > 0, got 'fast'")])
+def test_guided_speed_scale_is_checked(world, exp1, scale, message):
+    with pytest.raises(ValueError) as e:
+        guided_plan(world, exp1, speed_scale=scale)
+    assert str(e.value) == message

@@ -43,6 +43,7 @@ from .model import bridge
 from .model.angles import wrap
 from .model.constants import GRAVITY
 from .model.events import ZONE_KINDS, Event
+from .model.fields import checked
 from .model.scenario import Margins, Scenario
 from .model.status import Status
 
@@ -337,10 +338,8 @@ def replan(result: PlanResult, t: float, events: Sequence = (), budget_s: float 
     starts the swarm without the current plan's knots: a cold plan from the same state
     and world, on the same route, the benchmarks' reference."""
     t_world = time.perf_counter()
-    if budget_s is not None and not (isinstance(budget_s, (int, float))
-                                     and not isinstance(budget_s, bool)
-                                     and math.isfinite(budget_s) and budget_s > 0):
-        raise ValueError(f"budget_s must be a finite number of seconds > 0, got {budget_s!r}")
+    budget_s = checked("budget_s", budget_s, "number", above=0, finite=True, optional=True,
+                       note="(seconds)")
     base = world if world is not None else result.world
     if base is None:
         raise ValueError("replan needs the world: pass world= (the result does not hold one)")

@@ -11,7 +11,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Optional
 
-from ..model.fields import Problems, checked, reads_file, unknown_keys
+from ..model.fields import Problems, checked, one_of, reads_file, unknown_keys
 from ..model.scenario import EXPERIMENTS, Limits, Scenario, Weights
 
 __all__ = ["load_scenario", "scenario_document", "save_scenario", "SOLVER_KEYS"]
@@ -86,8 +86,7 @@ def world_of(d, base: Path):
         w = World.load(p)
         w.source = {"kind": "npz", "path": str(p)}
     else:
-        if d["builtin"] != "paper":
-            raise ValueError(f"world.builtin must be 'paper', got {d['builtin']!r}")
+        one_of("world.builtin", d["builtin"], ("paper",))
         from ..world import paper_world
         w = paper_world()
         w.source = {"kind": "builtin", "name": "paper", "cell_size": float(w.cell_size)}

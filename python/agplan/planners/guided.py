@@ -22,6 +22,7 @@ from typing import Optional
 import numpy as np
 
 from .. import _core
+from ..model.fields import checked
 from ..model.scenario import Scenario
 from ..world.grid import points_in_polygon
 from ..world.roads import path_heading, road_path
@@ -206,8 +207,7 @@ def guided_plan(world, scenario: Scenario, speed_scale: float = 1.0,
     `road` (k, 2) and `uav_path` (k, 2, the same moment at the same index) replace the
     road-graph path and its no-fly detour, e.g. for a piece of a longer journey; the UAV
     path's ends are moved onto the UAV's start and goal over `blend_m` m either way."""
-    if not (math.isfinite(speed_scale) and speed_scale > 0):
-        raise ValueError(f"speed_scale must be finite and > 0, got {speed_scale!r}")
+    speed_scale = checked("speed_scale", speed_scale, "number", above=0, finite=True)
     sc = resolve_headings(world, scenario)
     lim = sc.limits
     if road is None:
