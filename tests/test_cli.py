@@ -67,6 +67,13 @@ def test_verify_accepts_and_rejects(planned, tmp_path, capsys):
     (bad / "trajectory.csv").write_text("\n".join(lines) + "\n")
     assert main(["verify", str(bad)]) == 3
     assert "INFEASIBLE" in capsys.readouterr().out
+    # A saved setting of the wrong kind is bad input, named with its file and value.
+    doc = json.loads((out / "result.json").read_text())
+    doc["settings"]["lateral_limits"] = "yes"
+    (bad / "result.json").write_text(json.dumps(doc))
+    assert main(["verify", str(bad)]) == 2
+    assert "result.json: settings.lateral_limits must be true or false, got 'yes'" in \
+        capsys.readouterr().err
 
 
 def test_world_save_has_the_npz_keys(tmp_path):

@@ -872,16 +872,15 @@ def _cmd_verify(args) -> int:
 def _verify_pair_dir(args) -> int:
     from .report.results import load_result, load_world_for, scenario_from_dict
     from .check.verify import verify
+    from .model.fields import checked
     doc, uav, ugv = load_result(args.dir)
     world = _load_world(args.world) if args.world else load_world_for(doc)
     sc = scenario_from_dict(doc.get("scenario"))
     settings = doc.get("settings", {})
     if not isinstance(settings, dict):
         raise ValueError(f"{args.dir}/result.json: settings must be an object, got {settings!r}")
-    lateral = settings.get("lateral_limits", True)
-    if not isinstance(lateral, bool):
-        raise ValueError(f"{args.dir}/result.json: settings.lateral_limits must be true or "
-                         f"false, got {lateral!r}")
+    lateral = checked(f"{args.dir}/result.json: settings.lateral_limits",
+                      settings.get("lateral_limits", True), "bool")
     events, t0 = _saved_events(args.dir, doc)
     violations = verify(world, sc, uav, ugv, lateral_limits=lateral, events=events, t0=t0)
     if violations:
@@ -1044,16 +1043,15 @@ def _verify_fleet_dir(run_dir, world=None) -> int:
     from .check.fleet_verify import verify_fleet
     from .io.fleet_results import load_fleet_result
     from .io.results import load_world_for
-    from .model.fields import naming_file
+    from .model.fields import checked, naming_file
     doc, fleet, states = load_fleet_result(run_dir)
     if world is None:
         with naming_file(run_dir):
             world = load_world_for(doc)
     settings = doc.get("settings") or {}
-    lateral = settings.get("lateral_limits", True) if isinstance(settings, dict) else True
-    if not isinstance(lateral, bool):
-        raise ValueError(f"{run_dir}/result.json: settings.lateral_limits must be true or "
-                         f"false, got {lateral!r}")
+    lateral = checked(f"{run_dir}/result.json: settings.lateral_limits",
+                      settings.get("lateral_limits", True) if isinstance(settings, dict) else True,
+                      "bool")
     violations = verify_fleet(world, fleet, states, lateral_limits=lateral)
     if violations:
         print(f"{run_dir}: INFEASIBLE, {len(violations)} violation(s)")
