@@ -279,3 +279,17 @@ def test_the_page_is_written_without_matplotlib(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
     assert (run_dir / VIEW_FILE).is_file()
+
+
+def test_a_run_named_like_a_placeholder_stays_text(tmp_path):
+    # The template is filled in one pass: "{{SCRIPT}}" in the scenario's name must not
+    # pull the script into the title and the data.
+    run_dir = fake_run(tmp_path)
+    doc = json.loads((run_dir / "result.json").read_text())
+    doc["scenario"]["name"] = "run {{SCRIPT}} {{DATA}}"
+    (run_dir / "result.json").write_text(json.dumps(doc))
+    page = view(run_dir)
+    data = page_data(page)
+    assert data["title"].startswith("run {{SCRIPT}} {{DATA}}")
+    # The script is in the page once, where its placeholder was.
+    assert page.read_text().count("agplan:ready") == 1

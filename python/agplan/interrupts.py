@@ -30,7 +30,9 @@ class CancelToken:
     """A cancel request shared by the phases of one run (thread-safe, set once)."""
 
     def __init__(self, on_phase: Optional[Callable[[str], None]] = None) -> None:
-        self._lock = threading.Lock()
+        # Re-entrant: the signal handler calls request() on the main thread, which may be
+        # inside request() or progress() already (a second Ctrl-C) and would wait forever.
+        self._lock = threading.RLock()
         self._event = threading.Event()
         self._signal: Optional[int] = None
         self._progress: list = []

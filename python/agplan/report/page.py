@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import os
 import tempfile
 from pathlib import Path
@@ -447,7 +448,9 @@ def _jsonable(obj, digits: int = 2):
     if isinstance(obj, np.ndarray):
         if obj.dtype.kind in "iub":
             return obj.tolist()
-        return np.where(np.isfinite(obj), np.round(obj.astype(float), digits), np.nan).tolist()
+        a = np.round(obj.astype(float), digits).astype(object)
+        a[~np.isfinite(obj)] = None   # JSON has no NaN
+        return a.tolist()
     if isinstance(obj, (float, np.floating)):
         return round(float(obj), 6) if math.isfinite(obj) else None
     if isinstance(obj, np.integer):
@@ -461,11 +464,12 @@ def _page(data: dict) -> str:
     # Inside <script>, "</" could end the element: JSON allows writing it "<\/".
     text = text.replace("</", "<\\/")
     title = data["title"].replace("&", "&amp;").replace("<", "&lt;")
-    return ((here / "view.html").read_text()
-            .replace("{{TITLE}}", title)
-            .replace("{{STYLE}}", (here / "view.css").read_text())
-            .replace("{{DATA}}", text)
-            .replace("{{SCRIPT}}", (here / "view.js").read_text()))
+    parts = {"TITLE": title, "STYLE": (here / "view.css").read_text(), "DATA": text,
+             "SCRIPT": (here / "view.js").read_text()}
+    # One pass over the template: a placeholder inside a filled part (a run named
+    # "{{SCRIPT}}") stays text.
+    return re.sub(r"\{\{(TITLE|STYLE|DATA|SCRIPT)\}\}", lambda m: parts[m.group(1)],
+                  (here / "view.html").read_text())
 
 
 def view(result_or_dir, path=None, world=None, verifier=None) -> Path:
