@@ -51,6 +51,8 @@ __all__ = ["replan", "simulate", "SimulationResult", "world_with", "state_scenar
            "hold_controls", "DEFAULT_BUDGET_S", "REPLAN_PARTICLES"]
 
 DEFAULT_BUDGET_S = 0.2
+# The share of a replan's budget kept for what follows the swarm (see _search).
+_CHOICE_RESERVE = 0.125
 # The swarm of a budgeted replan: small enough for many iterations within 0.2 s.
 REPLAN_PARTICLES = 40
 REPLAN_ITERATIONS = 400
@@ -469,8 +471,11 @@ def _search(result, k, w, new_zones, sc, uav_plan, ugv_plan, budget_s, t_start, 
         if own:
             initial.append(_seed_on_route(w, route, tracker, sc, margins, uav_plan, ugv_plan))
         initial += _shifted_knots(result, k, tracker)
-    # The swarm stops at the deadline, with a little left for the exact rollout after it.
-    limit = None if budget_s is None else max(0.01, budget_s - (time.perf_counter() - t_start) - 0.01)
+    # The swarm stops at the deadline, with what the choice after it takes left over: the
+    # iteration running at the deadline and the exact rollouts of the plan found and of the
+    # kept one (about 25 ms of a 0.2 s budget, measured in benchmarks/replan.py).
+    limit = None if budget_s is None else max(
+        0.01, budget_s - (time.perf_counter() - t_start) - _CHOICE_RESERVE * budget_s)
     ctx = _context(w, sc, particles, iterations,
                    result.seed + k + 1 if seed is None else seed,
                    limit, margins, initial=initial, route=route)
