@@ -286,3 +286,22 @@ def test_kill_9_while_writing(tmp_path, hook, where):
     assert main(["plan", "--out", str(out), "--seed", "3", "--force"] + SMALL) == 0
     assert _verified(out)["seed"] == 3 and (out / "notes.txt").read_text() == "mine\n"
     assert _hidden(tmp_path) == []
+
+
+def test_a_folder_that_cannot_be_locked_is_said_once(tmp_path, monkeypatch, capsys):
+    # NFS's flock emulation refuses a read-only descriptor: the runs there are not
+    # serialised, and the user is told so (once per folder), not left to find out.
+    import errno
+    import fcntl
+    from agplan.io import results
+
+    def refuse(fd, op):
+        raise OSError(errno.EBADF, "Bad file descriptor")
+
+    monkeypatch.setattr(fcntl, "flock", refuse)
+    monkeypatch.setattr(results, "_UNLOCKED", set())
+    for _ in range(2):
+        with results._publishing(tmp_path):
+            pass
+    err = capsys.readouterr().err
+    assert err.count("cannot be locked") == 1 and str(tmp_path) in err

@@ -10,6 +10,7 @@ import os
 import re
 import secrets
 import shutil
+import sys
 import warnings
 from contextlib import contextmanager
 from dataclasses import asdict, fields
@@ -293,6 +294,9 @@ def _remove_stale(out: Path) -> None:
             shutil.rmtree(e, ignore_errors=True)
 
 
+_UNLOCKED: set = set()   # folders already warned about (see _publishing)
+
+
 @contextmanager
 def _publishing(parent: Path):
     """Hold the lock of the runs that publish into `parent` (flock on the folder itself,
@@ -308,8 +312,14 @@ def _publishing(parent: Path):
         if fd is not None:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX)
-            except OSError:
-                pass
+            except OSError as e:
+                # e.g. NFS, whose flock emulation refuses a read-only descriptor: said once,
+                # not silently, since two runs into one --out there are not serialised.
+                if str(parent) not in _UNLOCKED:
+                    _UNLOCKED.add(str(parent))
+                    print(f"agplan: warning: {parent} cannot be locked ({e.strerror or e}); "
+                          f"runs that publish into it at once are not serialised",
+                          file=sys.stderr)
         yield
     finally:
         if fd is not None:
