@@ -56,6 +56,19 @@ def test_verify_catches_an_edited_csv_naming_the_vehicles(convoy, tmp_path, caps
     assert "lead/middle: ugv_separation" in text
 
 
+def test_verify_refuses_a_cut_vehicle_csv_as_bad_input(convoy, tmp_path, capsys):
+    import shutil
+    _, out = convoy
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    csv = copy / "vehicles" / "middle.csv"
+    csv.write_text("\n".join(csv.read_text().splitlines()[:3]) + "\n")
+    capsys.readouterr()
+    assert main(["verify", str(copy)]) == 2      # not 3: no plan was judged
+    err = capsys.readouterr().err
+    assert "middle.csv" in err and "2 rows" in err and "501" in err
+
+
 def test_read_vehicle_csv_round_trips(convoy):
     _, out = convoy
     s = read_vehicle_csv(out / "vehicles" / "lead_eye.csv", "uav")

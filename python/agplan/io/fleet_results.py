@@ -221,6 +221,12 @@ def load_fleet_result(out_dir):
     if not is_fleet_result(doc):
         raise ValueError(f"{path}: holds no fleet")
     fleet = fleet_from_dict(doc["fleet"])
-    states = {v.name: read_vehicle_csv(out / VEHICLES_DIR / f"{v.name}.csv", v.kind)
-              for v in fleet.vehicles}
+    states = {}
+    for v in fleet.vehicles:
+        csv = out / VEHICLES_DIR / f"{v.name}.csv"
+        states[v.name] = read_vehicle_csv(csv, v.kind)
+        if len(states[v.name]) != fleet.N + 1:
+            # A cut file is bad input (exit 2), not a plan that misses its goal (exit 3).
+            raise ValueError(f"{csv}: has {len(states[v.name])} rows, the fleet's N = "
+                             f"{fleet.N} needs {fleet.N + 1}")
     return doc, fleet, states
