@@ -933,7 +933,9 @@ def _cmd_simulate(args, token) -> int:
     of the executed trajectory's verdict (3 also for a safe stop)."""
     from .io.events_file import load_events
     from .io.fleet_file import is_fleet_file
-    from .io.results import result_dir, write_simulation_files
+    import shutil
+    from .io.results import (figure_folder, folder_id, result_dir, update_runtime,
+                             write_simulation_files)
     from .model.fields import checked
     from .model.scenario import experiment
     from .model.status import Status
@@ -971,9 +973,19 @@ def _cmd_simulate(args, token) -> int:
                        lateral_limits=solver.get("lateral_limits", True),
                        progress=None if not args.quiet else False, **run)
         write_simulation_files(sim, tmp)
-    note = "" if args.no_plots else _draw_simulation(Path(args.out), world)
-    if not args.no_view:
-        note = "; ".join(filter(None, [note, _write_view(Path(args.out), world)]))
+        # Figures and page drawn beside it and moved in while --out is still this run's, as
+        # agplan plan's (another run with --force may publish there meanwhile).
+        drawing = figure_folder(tmp)
+        written = folder_id(tmp)
+    try:
+        note = "" if args.no_plots else _draw_simulation(drawing, world)
+        if not args.no_view:
+            note = "; ".join(filter(None, [note, _write_view(drawing, world)]))
+        if not update_runtime(args.out, None, written, figures=drawing):
+            note = "; ".join(filter(None, [note, f"another run (with --force) replaced this "
+                                                 f"result in {args.out} meanwhile"]))
+    finally:
+        shutil.rmtree(drawing.parent, ignore_errors=True)
     if note:
         print(f"agplan: {note}", file=sys.stderr)
     if not args.quiet:

@@ -476,8 +476,8 @@ def figure_folder(tmp: Path) -> Path:
 def update_runtime(out: Path, runtime_s: dict, written=None, figures=None) -> bool:
     """Replace result.json's runtime_s in the published folder `out` (atomically: a new
     file renamed over the old one), for the phases that come after the result is safely
-    on disk (the figures) and the command's total; with `figures` (a figure_folder), the
-    figures and pages drawn there are moved into `out` first. With `written` (the
+    on disk (the figures) and the command's total (None: left as written); with `figures`
+    (a figure_folder), the figures and pages drawn there are moved into `out` first. With `written` (the
     folder_id of the folder the result was written in), only while `out` is still that
     folder: False, and nothing changed, when another run's result has taken its place
     meanwhile. Runs that publish beside each other wait for each other here (see
@@ -495,9 +495,10 @@ def update_runtime(out: Path, runtime_s: dict, written=None, figures=None) -> bo
             if figures is not None:
                 for entry in sorted(os.listdir(figures)):
                     if is_result_file(entry) and entry not in (RESULT_FILE, "trajectory.csv",
-                                                               VEHICLES_DIR):
+                                                               VEHICLES_DIR, PLANS_DIR):
                         os.replace(Path(figures) / entry, entry, dst_dir_fd=fd)
-            _rewrite_runtime(fd, runtime_s)
+            if runtime_s is not None:
+                _rewrite_runtime(fd, runtime_s)
             return True
         finally:
             os.close(fd)
