@@ -100,9 +100,8 @@ def _event(item, where: str, bounds, horizon_s: float, vehicles: Sequence[str]) 
     kind = kinds[0]
     if "t" not in item:
         raise ValueError(f"{where}.t: missing (the time, s, the event becomes known)")
-    t = checked(f"{where}.t", item["t"], "number", finite=True)
-    if not 0.0 <= t < horizon_s:
-        raise ValueError(f"{where}.t must be within the horizon [0, {horizon_s:g}) s, got {t!r}")
+    t = checked(f"{where}.t", item["t"], "number", finite=True, minimum=0, below=horizon_s,
+                note="(the horizon, s)")
     if kind != "delay":
         return Event(t, kind, check_polygon(item[kind], f"{where}.{kind}", bounds))
     d = item["delay"]
@@ -116,9 +115,7 @@ def _event(item, where: str, bounds, horizon_s: float, vehicles: Sequence[str]) 
     if who not in vehicles:
         raise ValueError(f"{where}.delay.vehicle: unknown vehicle {who!r} (this run's: "
                          f"{', '.join(vehicles)})")
-    s = checked(f"{where}.delay.s", d["s"], "number", finite=True)
-    if not s > 0:
-        raise ValueError(f"{where}.delay.s must be > 0 (seconds), got {s!r}")
+    s = checked(f"{where}.delay.s", d["s"], "number", finite=True, above=0, note="(seconds)")
     return Event(t, "delay", vehicle=who, s=s)
 
 
