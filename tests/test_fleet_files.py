@@ -133,3 +133,18 @@ def test_bad_fleet_files_exit_2_naming_the_vehicle(tmp_path, capsys, extra, word
     for w in words:
         assert w in err, err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("sep, words", [
+    ("{uav_m: -3}", ["separation.uav_m", ">= 0", "-3"]),
+    ("{ugv_m: .nan}", ["separation.ugv_m", "finite", "nan"]),
+    ("{ugv_m: far}", ["separation.ugv_m", "a number", "'far'"]),
+])
+def test_a_bad_separation_in_a_fleet_file_is_named(tmp_path, sep, words):
+    from agplan.io.fleet_file import load_fleet
+    f = tmp_path / "sep.yaml"
+    f.write_text(BASE + f"separation: {sep}\n")
+    with pytest.raises(ValueError) as e:
+        load_fleet(f)
+    for w in words + [str(f)]:
+        assert w in str(e.value), (w, str(e.value))

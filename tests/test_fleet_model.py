@@ -98,3 +98,16 @@ def test_from_scenario_refuses_a_moving_start():
     with pytest.raises(ValueError, match="speed_ugv"):
         Fleet.from_scenario(experiment(1).with_(speed_ugv=3.0))
     assert math.isclose(Fleet.from_scenario(experiment(2)).vehicle("uav").start[2], 18.0)
+
+
+@pytest.mark.parametrize("sep, words", [
+    (Separation(uav_m=-1.0), ["separation.uav_m", ">= 0", "-1.0"]),
+    (Separation(ugv_m=math.nan), ["separation.ugv_m", "finite", "nan"]),
+    (Separation(ugv_m="ten"), ["separation.ugv_m", "a number", "'ten'"]),
+    (Separation(uav_m=True), ["separation.uav_m", "a number", "True"]),
+])
+def test_a_bad_separation_names_the_key_and_the_value(sep, words):
+    with pytest.raises(ValueError) as e:
+        two_pairs(separation=sep).validate()
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))

@@ -140,8 +140,7 @@ def load_fleet(path):
     if not isinstance(sep, dict):
         raise ValueError(f"separation must be a mapping of uav_m, ugv_m, got {sep!r}")
     unknown_keys(sep, ("uav_m", "ugv_m"), "separation.")
-    separation = Separation(**{k: float(checked(f"separation.{k}", v, "number", finite=True))
-                               for k, v in sep.items()})
+    separation = Separation(**{k: Separation.metres(k, v) for k, v in sep.items()})
     fleet = Fleet(vehicles=vehicles, links=tuple(tuple(link) for link in links),
                   separation=separation, name=str(doc.get("name", path.stem)), **kw)
     fleet.validate(ground)

@@ -15,6 +15,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .constants import SCENARIO
+from .fields import checked
 from .scenario import Limits, Scenario, Weights
 
 __all__ = ["Vehicle", "Fleet", "Separation", "EscortPair", "KINDS", "UAV_LIMIT_FIELDS",
@@ -100,12 +101,14 @@ class Separation:
     uav_m: float = 10.0
     ugv_m: float = 10.0
 
+    @staticmethod
+    def metres(key: str, value) -> float:
+        """`value` as separation.`key` (m), or ValueError naming the key and the value."""
+        return checked(f"separation.{key}", value, "number", finite=True, minimum=0)
+
     def validate(self) -> None:
         for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
-                    math.isfinite(v) and v >= 0):
-                raise ValueError(f"separation.{f.name} must be a finite number >= 0, got {v!r}")
+            self.metres(f.name, getattr(self, f.name))
 
     def of(self, kind: str) -> float:
         return self.uav_m if kind == "uav" else self.ugv_m
