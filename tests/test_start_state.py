@@ -61,7 +61,9 @@ def test_status_is_the_cores_enum_as_words(smoothed, tmp_path):
     assert f"{smoothed.status}" == "solved" and str(smoothed.status) == "solved"
     assert [s.has_plan for s in agplan.Status] == [_core.has_plan(s.core) for s in agplan.Status]
     assert agplan.Status.of(_core.Status.timeout) is agplan.Status.timeout
-    with pytest.raises(ValueError, match="status must be one of"):
-        agplan.Status.of("done")
+    for bad in ("done", 3, None):
+        with pytest.raises(ValueError, match="status must be one of") as e:
+            agplan.Status.of(bad)
+        assert f"got {bad!r}" in str(e.value) and "solved, timeout" in str(e.value)
     smoothed.save(tmp_path / "s")
     assert json.loads((tmp_path / "s" / "result.json").read_text())["status"] == "solved"

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from enum import Enum
 
+from .fields import one_of
+
 __all__ = ["Status"]
 
 
@@ -30,12 +32,7 @@ class Status(str, Enum):
     @classmethod
     def of(cls, status) -> "Status":
         """A Status from the core's enum, a Status, or its name."""
-        name = getattr(status, "name", status)
-        try:
-            return cls(str(name))
-        except ValueError:
-            raise ValueError(f"status must be one of {', '.join(s.value for s in cls)}, "
-                             f"got {status!r}") from None
+        return cls(one_of("status", getattr(status, "name", status), (s.value for s in cls)))
 
     @property
     def has_plan(self) -> bool:
