@@ -130,6 +130,25 @@ def test_initial_state_round_trips_through_result_files():
     assert scenario_from_dict(old).speed_ugv == 0.0
 
 
+@pytest.mark.parametrize("edit, words", [
+    (lambda d: d.update(N=0), ["scenario.N", ">= 1", "got 0"]),
+    (lambda d: d.update(N=2.5), ["scenario.N", "an integer", "2.5"]),
+    (lambda d: d.update(dt="0.1"), ["scenario.dt", "a number", "'0.1'"]),
+    (lambda d: d.update(heading_uav=True), ["scenario.heading_uav", "a number or null", "True"]),
+    (lambda d: d["start_ugv"].__setitem__(1, "y"), ["scenario.start_ugv[1]", "'y'"]),
+    (lambda d: d["limits"].update(h_max_m=[3]), ["scenario.limits.h_max_m", "[3]"]),
+    (lambda d: d.update(speed_uav={}), ["scenario.speed_uav", "{}"]),
+])
+def test_a_damaged_scenario_in_a_result_names_the_key_and_the_value(edit, words):
+    from agplan.report.results import scenario_from_dict, scenario_to_dict
+    d = scenario_to_dict(experiment(1))
+    edit(d)
+    with pytest.raises(ValueError) as e:
+        scenario_from_dict(d)
+    for w in ["result.json"] + words:
+        assert w in str(e.value), (w, str(e.value))
+
+
 def test_angle_limits_must_stay_below_a_right_angle():
     from agplan.scenario import Limits
     with pytest.raises(ValueError, match="uav_pitch_max"):
@@ -149,3 +168,12 @@ def test_same_bits_whether_the_pool_shares_passes_or_not(world, monkeypatch, poo
     assert b.extra["threads"]["used"] == 2
     if pool == "shared":
         assert b.extra["threads"]["solo_passes"] == 0
+
+
+@pytest.mark.parametrize("cell", ["two", True, None])
+def test_a_damaged_cell_size_in_a_result_names_the_key_and_the_value(cell):
+    from agplan.io.results import load_world_for
+    with pytest.raises(ValueError) as e:
+        load_world_for({"world": {"kind": "builtin", "name": "paper", "cell_size": cell}})
+    assert "result.json: world.cell_size must be a number" in str(e.value)
+    assert f"got {cell!r}" in str(e.value)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.fields import reads_file
+from ..model.fields import checked, reads_file
 from ..model.scenario import Limits, Scenario, Weights
 
 __all__ = ["save_result", "load_result", "TRAJECTORY_COLUMNS", "scenario_to_dict",
@@ -85,26 +85,29 @@ def scenario_from_dict(d: dict) -> Scenario:
 def _scenario_from_dict(d: dict) -> Scenario:
     if not isinstance(d, dict) or not isinstance(d.get("limits"), dict):
         raise ValueError("scenario and scenario.limits must be objects")
-    lim = {f.name: (math.inf if d["limits"].get(f.name, 0) is None else float(d["limits"][f.name]))
+
+    def number(key, value, **bounds):
+        return checked(f"scenario.{key}", value, "number", **bounds)
+
+    lim = {f.name: (math.inf if d["limits"][f.name] is None
+                    else number(f"limits.{f.name}", d["limits"][f.name]))
            for f in fields(Limits) if f.name in d["limits"]}
     for key in ("start_uav", "goal_uav", "start_ugv", "goal_ugv", "weights"):
-        if not isinstance(d[key], list) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in d[key]):
+        if not isinstance(d[key], list):
             raise ValueError(f"scenario.{key} must be a list of numbers, got {d[key]!r}")
-    for key in ("heading_uav", "heading_ugv"):
-        v = d.get(key)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
-            raise ValueError(f"scenario.{key} must be a number or null, got {v!r}")
-    if isinstance(d["N"], bool) or not isinstance(d["N"], int) or d["N"] < 1:
-        raise ValueError(f"scenario.N must be a positive integer, got {d['N']!r}")
+        for i, v in enumerate(d[key]):
+            number(f"{key}[{i}]", v)
+    heading = {key: number(key, d.get(key), optional=True, note="or null")
+               for key in ("heading_uav", "heading_ugv")}
     return Scenario(start_uav=tuple(d["start_uav"]), goal_uav=tuple(d["goal_uav"]),
                     start_ugv=tuple(d["start_ugv"]), goal_ugv=tuple(d["goal_ugv"]),
-                    N=int(d["N"]), dt=float(d["dt"]), heading_uav=d.get("heading_uav"),
-                    heading_ugv=d.get("heading_ugv"), limits=Limits(**lim),
-                    **{k: float(d.get(k, 0.0)) for k in ("speed_uav", "pitch_uav", "speed_ugv", "steer_ugv")},
+                    N=checked("scenario.N", d["N"], "integer", minimum=1), dt=number("dt", d["dt"]),
+                    **heading, limits=Limits(**lim),
+                    **{k: number(k, d.get(k, 0.0)) for k in ("speed_uav", "pitch_uav", "speed_ugv", "steer_ugv")},
                     weights=Weights.from_sequence(d["weights"]),
-                    penalty_weight=float(d.get("penalty_weight", 1e6)),
-                    terminal_weight=float(d.get("terminal_weight", 1e7)), name=d.get("name", ""))
+                    penalty_weight=number("penalty_weight", d.get("penalty_weight", 1e6)),
+                    terminal_weight=number("terminal_weight", d.get("terminal_weight", 1e7)),
+                    name=d.get("name", ""))
 
 
 def _violation_dicts(violations) -> list:
@@ -626,9 +629,7 @@ def load_world_for(doc: dict):
         return load_source(src)
     if kind == "builtin" and src.get("name", "paper") == "paper":
         cell = src.get("cell_size", 2.0)
-        if isinstance(cell, bool) or not isinstance(cell, (int, float)):
-            raise ValueError(f"result.json: world.cell_size must be a number, got {cell!r}")
-        return paper_world(cell_size=float(cell))
+        return paper_world(cell_size=checked("result.json: world.cell_size", cell, "number"))
     raise ValueError(f"the result was planned on a world it does not record (world = {src!r}); "
                      f"save that world (World.save) and pass it with --world FILE.npz "
                      f"(Python: world=)")
