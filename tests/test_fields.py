@@ -35,6 +35,14 @@ def test_values_outside_their_kind_or_bounds_are_named(value, kind, kw, message)
         checked("key", value, kind, **kw)
 
 
+def test_a_class_as_kind_takes_its_instances_and_names_the_class():
+    m = agplan.Margins()
+    assert checked("margins", m, agplan.Margins) is m
+    with pytest.raises(ValueError, match=re.escape("margins must be an agplan.Margins, got 0.5")):
+        checked("margins", 0.5, agplan.Margins)
+    assert checked("margins", None, agplan.Margins, optional=True) is None
+
+
 def test_optional_lets_none_through_and_an_unknown_kind_is_refused():
     assert checked("key", None, "number", optional=True) is None
     with pytest.raises(ValueError, match="kind must be one of"):

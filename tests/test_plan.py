@@ -120,6 +120,15 @@ def test_bad_settings_name_the_field(world, kw, field):
         agplan.plan(experiment(1), world, **args)
 
 
+@pytest.mark.parametrize("margins", [0, {"band": 1.0}, "tight"])
+def test_margins_that_are_not_margins_are_named_with_the_value(world, margins):
+    # 0 was taken for "no margins given" and planned with the defaults.
+    with pytest.raises(ValueError) as e:
+        agplan.plan(experiment(1), world, seed=1, particles=4, iterations=1, margins=margins)
+    assert "margins must be an agplan.Margins" in str(e.value)
+    assert f"got {margins!r}" in str(e.value)
+
+
 def test_initial_state_round_trips_through_result_files():
     from agplan.report.results import scenario_from_dict, scenario_to_dict
     sc = experiment(1).with_(speed_uav=3.0, pitch_uav=0.1, speed_ugv=4.0, steer_ugv=-0.2)

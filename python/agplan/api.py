@@ -128,9 +128,7 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
         world_source = {"kind": "builtin", "name": "paper", "cell_size": float(world.cell_size)}
     else:
         world_source = getattr(world, "source", None) or {"kind": "user"}
-    margins = margins or Margins()
-    if not isinstance(margins, Margins):
-        raise ValueError(f"margins must be an agplan.Margins, got {margins!r}")
+    margins = Margins() if margins is None else checked("margins", margins, Margins)
     margins.validate()
     if not lateral_limits:
         scenario = scenario.with_(limits=bridge.without_lateral(scenario.limits))

@@ -73,7 +73,9 @@ class Problems:
             raise ValueError(f"{self.what}: {len(self.found)} problems: " + "; ".join(self.found))
 
 
-def _is_kind(value, kind: str) -> bool:
+def _is_kind(value, kind) -> bool:
+    if isinstance(kind, type):
+        return isinstance(value, kind)
     if kind == "bool":
         return isinstance(value, (bool, np.bool_))
     if isinstance(value, (bool, np.bool_)):
@@ -110,9 +112,10 @@ def _bounds_text(minimum, above, below, maximum) -> str:
     return ""
 
 
-def checked(name: str, value, kind: str, *, minimum=None, above=None, below=None, maximum=None,
+def checked(name: str, value, kind, *, minimum=None, above=None, below=None, maximum=None,
             finite: bool = False, optional: bool = False, note: str = ""):
-    """`value` if it is of `kind` (one of KINDS) and within the bounds, else ValueError
+    """`value` if it is of `kind` (one of KINDS, or a class such as Margins: an instance
+    of it) and within the bounds, else ValueError
     naming `name`: `minimum` and `above` bound a number or an integer from below
     (inclusive, exclusive), `below` and `maximum` from above (exclusive, inclusive),
     `finite` refuses inf and nan, `optional` lets None through, and `note` is added to
@@ -121,7 +124,8 @@ def checked(name: str, value, kind: str, *, minimum=None, above=None, below=None
     if value is None and optional:
         return None
     bounds = _bounds_text(minimum, above, below, maximum)
-    what = KINDS.get(kind, kind) + bounds + (f" {note}" if note else "")
+    what = ((f"an agplan.{kind.__name__}" if isinstance(kind, type) else KINDS.get(kind, kind))
+            + bounds + (f" {note}" if note else ""))
     if not _is_kind(value, kind):
         raise ValueError(f"{name} must be {what}, got {value!r}")
     if kind == "bool":
