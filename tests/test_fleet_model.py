@@ -1,5 +1,6 @@
 """The fleet as data: Vehicle, Fleet, validation naming the vehicle, the 1 + 1 case."""
 import math
+import re
 
 import pytest
 
@@ -111,3 +112,28 @@ def test_a_bad_separation_names_the_key_and_the_value(sep, words):
         two_pairs(separation=sep).validate()
     for w in words:
         assert w in str(e.value), (w, str(e.value))
+
+
+def _with_first(**kw):
+    vs = list(two_pairs().vehicles)
+    vs[1] = Vehicle(**{**vars(vs[1]), **kw})
+    return Fleet(vehicles=tuple(vs))
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(heading=math.nan), ["vehicle 'a1': heading", "finite", "nan"]),
+    (dict(heading="north"), ["vehicle 'a1': heading", "a number", "or None", "'north'"]),
+    (dict(heading=True), ["vehicle 'a1': heading", "True"]),
+    (dict(limits={"h_max_m": 5}), ["vehicle 'a1': limits", "agplan.Limits", "{'h_max_m': 5}"]),
+    (dict(kind="boat"), ["vehicle 'a1': kind", "uav, ugv", "'boat'"]),
+])
+def test_a_bad_vehicle_field_names_the_vehicle_the_key_and_the_value(kw, words):
+    with pytest.raises(ValueError) as e:
+        _with_first(**kw).validate()
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_a_separation_that_is_not_one_is_named():
+    with pytest.raises(ValueError, match=re.escape("separation must be an agplan.Separation, got 10")):
+        two_pairs(separation=10).validate()

@@ -15,7 +15,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .constants import SCENARIO
-from .fields import checked
+from .fields import checked, one_of
 from .scenario import Limits, Scenario, Weights
 
 __all__ = ["Vehicle", "Fleet", "Separation", "EscortPair", "KINDS", "UAV_LIMIT_FIELDS",
@@ -73,8 +73,7 @@ class Vehicle:
         if not isinstance(self.name, str) or not self.name or "/" in self.name:
             raise ValueError(f"vehicle name must be a non-empty string without '/', "
                              f"got {self.name!r}")
-        if self.kind not in KINDS:
-            raise ValueError(f"{who}: kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        one_of(f"{who}: kind", self.kind, KINDS)
         _finite_point(f"{who}: start", self.start, self.dim)
         _finite_point(f"{who}: goal", self.goal, self.dim)
         if self.kind == "uav" and not (isinstance(self.escorts, str) and self.escorts):
@@ -83,12 +82,9 @@ class Vehicle:
         if self.kind == "ugv" and self.escorts is not None:
             raise ValueError(f"{who}: escorts is for a UAV; a UGV escorts nothing "
                              f"(got {self.escorts!r})")
-        if self.heading is not None and not (isinstance(self.heading, (int, float))
-                                             and math.isfinite(self.heading)):
-            raise ValueError(f"{who}: heading must be a finite number or None, "
-                             f"got {self.heading!r}")
-        if not isinstance(self.limits, Limits):
-            raise ValueError(f"{who}: limits must be an agplan.Limits, got {self.limits!r}")
+        checked(f"{who}: heading", self.heading, "number", finite=True, optional=True,
+                note="or None")
+        checked(f"{who}: limits", self.limits, Limits)
         try:
             self.limits.validate()
         except ValueError as e:
@@ -197,9 +193,7 @@ class Fleet:
                                      f"({', '.join(seen)})")
             if link[0] == link[1]:
                 raise ValueError(f"links[{i}]: vehicle {link[0]!r} linked to itself")
-        if not isinstance(self.separation, Separation):
-            raise ValueError(f"separation must be an agplan Separation, got {self.separation!r}")
-        self.separation.validate()
+        checked("separation", self.separation, Separation).validate()
         for sc in (p.scenario for p in self.pairs()):
             try:
                 sc.validate()
