@@ -96,14 +96,15 @@ WRONG = st.sampled_from([
 KEY = st.sampled_from(["extra", "Start", "limts", "x", "", "nofly", "0"])
 
 
-def _paths(obj, prefix=()):
+def paths(obj, prefix=(), items=8):
+    """Every key path into a parsed document (the first `items` of each list)."""
     yield prefix
     if isinstance(obj, dict):
         for k, v in obj.items():
-            yield from _paths(v, prefix + (k,))
+            yield from paths(v, prefix + (k,), items)
     elif isinstance(obj, list):
-        for i, v in enumerate(obj[:8]):
-            yield from _paths(v, prefix + (i,))
+        for i, v in enumerate(obj[:items]):
+            yield from paths(v, prefix + (i,), items)
 
 
 def _at(obj, path):
@@ -119,7 +120,7 @@ def edited(draw, doc, max_edits: int = 3):
     doc = copy.deepcopy(doc)
     keys = set()
     for _ in range(draw(st.integers(1, max_edits))):
-        path = draw(st.sampled_from(list(_paths(doc))))
+        path = draw(st.sampled_from(list(paths(doc))))
         op = draw(st.sampled_from(["replace", "replace", "replace", "delete", "add"]))
         if not path and op != "add":
             keys = set()   # the whole document replaced: no field of it is left to name

@@ -22,7 +22,7 @@ from agplan.report.results import load_result, load_world_for, scenario_from_dic
 from agplan.world import World
 
 from conftest import examples
-from fuzzing import count, mutated
+from fuzzing import count, mutated, paths
 
 CORPUS = Path(__file__).resolve().parent / "corpus"
 WORLDS = sorted((CORPUS / "worlds").glob("*.npz"))
@@ -91,16 +91,6 @@ JSON_VALUES = st.recursive(
     max_leaves=10)
 
 
-def _paths(obj, prefix=()):
-    yield prefix
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            yield from _paths(v, prefix + (k,))
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj[:6]):
-            yield from _paths(v, prefix + (i,))
-
-
 def _replace(obj, path, value):
     if not path:
         return value
@@ -142,7 +132,7 @@ def test_fuzz_result_json(data, tmp_path_factory):
     d = _copy_result(tmp_path_factory)
     doc = json.loads((d / "result.json").read_text())
     for _ in range(data.draw(st.integers(1, 3))):
-        path = data.draw(st.sampled_from(list(_paths(doc))))
+        path = data.draw(st.sampled_from(list(paths(doc, items=6))))
         doc = _replace(doc, path, data.draw(JSON_VALUES))
     (d / "result.json").write_text(json.dumps(doc))
     _readers(d, WORLDS[0])
