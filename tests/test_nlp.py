@@ -81,6 +81,115 @@ def test_nlp_is_the_core_model(seed):
     assert T.violation(w) == pytest.approx(pen, rel=1e-8)
 
 
+def _stopping_case(rng, world, N=30, M=20, free=12):
+    """A scenario of N steps whose plan moves for `free` random steps, brakes evenly to
+    rest at step M (turning as it brakes, so that the roll before the stop is not 0) and
+    stands still after it; its goals are where it stops. Returns (scenario, commanded
+    controls (N, 5), the core's rollout)."""
+    sc, commanded = _random_case(rng, world, N=N)
+    L, dt = sc.limits, sc.dt
+    box = np.array([L.uav_a_max, 1.0, 1.0, L.ugv_a_max, 1.6])
+    U = np.zeros((N, 5))
+    U[:free] = commanded[:free]
+    def run():
+        return _core.simulate(planners.core_world(world), planners.core_scenario(sc), U,
+                              _core.Margins.zero())
+    for k in range(free, M):
+        r = run()
+        left = (M - k) * dt
+        U[k, 0] = -r["uav"][k, 3] / left - (1e-9 if k == M - 1 else 0.0)
+        U[k, 3] = -r["ugv"][k, 2] / left - (1e-9 if k == M - 1 else 0.0)
+        U[k, 2] = 0.3 * (-1) ** k
+    assert np.all(np.abs(U) <= box), "the braking fits the control box"
+    r = run()
+    # At rest from M on (the clamp of the speed at 0 is exact to rounding).
+    assert abs(r["uav"][M, 3]) < 1e-12 and abs(r["ugv"][M, 2]) < 1e-12
+    assert r["uav"][M - 1, 3] > 0.1 and abs(r["uav"][M - 1, 4]) > 1e-3
+    sc = sc.with_(goal_uav=tuple(r["uav"][M, :3]), goal_ugv=tuple(r["ugv"][M, :2]))
+    r = run()
+    return sc, U, r
+
+
+def test_active_horizon_pads_the_tail_at_the_goal_and_keeps_F():
+    """An NLP over the first M of N steps: its tail is at rest exactly on the goals, its
+    objective (tail included) is the core's on the full horizon of the padded controls,
+    and the full-horizon NLP agrees on the padded vector."""
+    rng = np.random.default_rng(5)
+    world = _hills(rng)
+    N, M = 30, 20
+    sc, U, r = _stopping_case(rng, world, N, M)
+    T = nlp.Transcription(world, sc, Margins.zero(), lookups="bilinear", eps=0.0, horizon=M)
+    full = nlp.Transcription(world, sc, Margins.zero(), lookups="bilinear", eps=0.0)
+    assert (T.N, T.N_full, T.rest) == (M, N, True) and T.n_w == 11 * (M + 1) + 5 * M
+    X = nlp.states_from_core(r["uav"], r["ugv"])
+    w = T.pack(X[:M + 1], r["controls"][:M])
+    Xp, Up = T.padded(w)
+    # The tail is the goal at rest, exactly what the core's rollout does there.
+    assert np.array_equal(Xp[M + 1:, [nlp.UX, nlp.UY, nlp.UZ]], np.tile(sc.goal_uav, (N - M, 1)))
+    assert np.array_equal(Xp[M + 1:, [nlp.GX, nlp.GY]], np.tile(sc.goal_ugv, (N - M, 1)))
+    assert np.all(Xp[M + 1:, [nlp.UV, nlp.GV]] == 0.0) and np.all(Up[M:] == 0.0)
+    np.testing.assert_allclose(Xp, X, rtol=0, atol=1e-9)
+    # F on the full horizon: the core's terms of the padded controls.
+    core = _core.simulate(planners.core_world(world), planners.core_scenario(sc), Up,
+                          _core.Margins.zero())["optimiser_terms"]
+    weights = np.array(sc.weights.as_tuple())
+    ours, theirs = T.terms(w), full.terms(full.pack(Xp, Up))
+    keys = ("F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")
+    for k in keys:
+        assert ours[k] == pytest.approx(core[k], rel=1e-6, abs=1e-9), k
+        assert theirs[k] == pytest.approx(core[k], rel=1e-6, abs=1e-9), k
+    F = weights @ [ours[k] for k in keys]
+    assert F == pytest.approx(weights @ [core[k] for k in keys], rel=1e-6)
+    # The tail's terms are in it: the goal's height term and the roll rate of the stop.
+    short = nlp.Transcription(world, sc.with_(N=M), Margins.zero(), lookups="bilinear", eps=0.0)
+    cut = short.terms(short.pack(X[:M + 1], r["controls"][:M]))
+    assert ours["F_UAV_H"] > cut["F_UAV_H"] and ours["F_UAV_E"] > cut["F_UAV_E"]
+    # The bounds fix the goal and rest at step M, and leave step M-1 free.
+    lo, hi = T.unpack(T.lbx)[0], T.unpack(T.ubx)[0]
+    for c in (nlp.UV, nlp.GV):
+        assert lo[M, c] == hi[M, c] == 0.0 and lo[M - 1, c] < hi[M - 1, c]
+
+
+def test_reach_goals_of_an_active_horizon_stops_on_the_goals():
+    """Perturbed controls of an NLP over M of N steps, repaired: the full horizon's
+    re-simulation stands on both goals from step M on, the tail's controls zero."""
+    rng = np.random.default_rng(6)
+    world = _hills(rng)
+    N, M = 30, 20
+    sc, U, r = _stopping_case(rng, world, N, M)
+    T = nlp.Transcription(world, sc, Margins.zero(), horizon=M)
+
+    def simulate(V):
+        o = _core.simulate(planners.core_world(world), planners.core_scenario(sc), V,
+                           _core.Margins.zero())
+        return o["uav"], o["ugv"], o["controls"]
+    moved = r["controls"][:M] + rng.normal(0.0, 0.05, (M, 5)) * [1, 0, 0, 1, 0]
+    uav0 = simulate(T.pad_controls(moved))[0]
+    assert np.linalg.norm(uav0[N, :3] - sc.goal_uav) > 1e-3    # off the goal before
+    V = T.reach_goals(moved, simulate, iterations=5)
+    assert V.shape == (N, 5) and np.all(V[M:] == 0.0)
+    uav, ugv, _ = simulate(V)
+    for k in (M, N):
+        assert np.linalg.norm(uav[k, :3] - sc.goal_uav) < 1e-7
+        assert np.linalg.norm(ugv[k, :2] - sc.goal_ugv) < 1e-7
+    assert abs(uav[M, 3]) < 1e-9 and abs(ugv[M, 2]) < 1e-9
+
+
+def test_active_horizon_of_a_plan():
+    sc = Scenario.from_points((0.0, 0.0, 20.0), (100.0, 0.0, 20.0), N=100, heading_uav=0.0,
+                              heading_ugv=0.0)
+    uav, ugv = np.zeros((101, 7)), np.zeros((101, 5))
+    uav[:, :3], ugv[:, :2] = (100.0, 0.0, 20.0), (100.0, 0.0)
+    ugv[:40, 0] = np.linspace(0.0, 99.0, 40)          # the UGV is off its goal until 39
+    assert ipopt.active_horizon(sc, uav, ugv, slack=0.1, least=2) == 40 + 4
+    assert ipopt.active_horizon(sc, uav, ugv, slack=0.0, least=10) == 50
+    uav[60, 3] = 0.5                                   # the UAV moving at 60, on its goal
+    assert ipopt.active_horizon(sc, uav, ugv, slack=0.5, least=0) == 92
+    assert ipopt.active_horizon(sc, uav, ugv, slack=1.0) == 100      # at most N
+    with pytest.raises(ValueError, match="horizon must be an integer in \\[1, 5\\]"):
+        nlp.Transcription(_hills(np.random.default_rng(0)), sc.with_(N=5), horizon=6)
+
+
 def test_smoothed_distance_is_within_eps():
     rng = np.random.default_rng(7)
     world = _hills(rng)

@@ -24,10 +24,21 @@ from .. import interrupts
 # CasADi (with .nlp, which builds on it) is imported where the NLP is built: registering
 # this planner must not cost every command its import.
 
-__all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "run", "polish",
-           "solve_from", "HISTORY", "stalled", "show_best"]
+__all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "POLISH_HORIZON_SLACK",
+           "POLISH_OBJECTIVE_SCALE", "POLISH_IPOPT_OPTIONS", "run", "polish", "solve_from",
+           "active_horizon", "HISTORY", "stalled", "show_best"]
 
 DEFAULT_POLISH_TIME_S = 15.0
+# The polish's NLP (benchmarks/polish.py measured each choice on Experiment 1, docs/results.md
+# "Polish"): over the plan's active horizon only (active_horizon: the steps until both
+# vehicles stand on their goals, plus POLISH_HORIZON_SLACK of them), at rest on the goals
+# after it; the objective scaled by POLISH_OBJECTIVE_SCALE; IPOPT's barrier monotone from
+# mu 1e-2 with the warm start pushed 1e-2 into its bounds (the default adaptive barrier
+# of limited-memory IPOPT jumped back to mu 0.4 after 40 iterations and lost 40 more).
+POLISH_HORIZON_SLACK = 0.1
+POLISH_OBJECTIVE_SCALE = 1e-3
+POLISH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2,
+                        "ipopt.bound_push": 1e-2, "ipopt.bound_frac": 1e-2}
 HISTORY = ("best exact F (the core's re-simulation of the controls, zero margins) of the "
            "plan IPOPT starts from and of every IPOPT iterate so far, one entry per iteration")
 
@@ -107,8 +118,11 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
                hessian: str = "limited-memory", stall_iter: int = 200, stall_rtol: float = 1e-4,
                margins: Optional[Margins] = None, fallback: Optional[np.ndarray] = None,
                progress: Optional[bool] = None, desc: str = "ipopt",
-               cancel: Optional[threading.Event] = None) -> dict:
+               cancel: Optional[threading.Event] = None, horizon: Optional[int] = None,
+               objective_scale: float = 0.01, ipopt_options: Optional[dict] = None) -> dict:
     """IPOPT from the warm start (uav (N+1, 7), ugv (N+1, 5), controls (N, 5)).
+    horizon: the NLP's steps (nlp.Transcription; None: all N, else at rest on the goals
+    after them), objective_scale: the NLP's, ipopt_options: over IpoptProblem.solve's.
 
     Returns a dict: controls (N, 5) of the returned plan (the IPOPT iterate that
     re-simulates to the lowest F, or `fallback` (default: the warm start's controls) if
@@ -120,8 +134,9 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
     cancel = cancel or threading.Event()
     fallback = np.asarray(controls if fallback is None else fallback, float)
     f_warm = bridge.exact_rollout(world, sc, fallback)[3]["F"]
-    nlp = Transcription(world, sc, margins)
-    w0 = nlp.pack(states_from_core(uav, ugv), controls)
+    nlp = Transcription(world, sc, margins, horizon=horizon, objective_scale=objective_scale)
+    M = nlp.N
+    w0 = nlp.pack(states_from_core(uav, ugv)[:M + 1], np.asarray(controls, float)[:M])
     best = {"F": f_warm, "controls": None, "k": -1}
 
     def simulate(U):
@@ -130,9 +145,10 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
     def candidate(w):
         # The iterate's controls, brought onto the goals and re-simulated: what plan()
         # would report for it.
-        U = nlp.reach_goals(controls_of(w, sc.N), simulate)
+        U = nlp.reach_goals(controls_of(w, M), simulate)
         return U, bridge.exact_rollout(world, sc, U)[3]["F"]
     history = [f_warm]
+    times = [time.perf_counter() - t0]
 
     bar = None
     if progress is None:
@@ -142,10 +158,16 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
         bar = tqdm(total=max_iter, unit="it", desc=desc, leave=False)
 
     def on_iteration(k, w):
-        U, f = candidate(w)
-        if f < best["F"]:
-            best.update(F=f, controls=U, k=k)
+        # The NLP's objective is F without the terminal and penalty terms, |.| smoothed
+        # (below it by at most N eps per distance term): an iterate whose objective is
+        # not below the best F does not re-simulate lower unless its repair (reach_goals)
+        # happens to save more than that, so it is not re-simulated (about 8 ms each).
+        if nlp.iterate_objective < best["F"]:
+            U, f = candidate(w)
+            if f < best["F"]:
+                best.update(F=f, controls=U, k=k)
         history.append(best["F"])
+        times.append(time.perf_counter() - t0)
         show_best(bar, k, best["F"])
         return best["controls"] is not None and stalled(history, stall_iter, stall_rtol)
 
@@ -161,7 +183,7 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
         with guard:
             res = nlp.solve(w0, max_iter=max_iter, time_limit_s=max(remaining, 1e-3),
                             hessian=hessian, tol=tol, cancelled=cancelled,
-                            on_iteration=on_iteration)
+                            on_iteration=on_iteration, ipopt_options=ipopt_options)
     finally:
         if bar is not None:
             bar.close()
@@ -179,7 +201,23 @@ def solve_from(world, sc: Scenario, uav, ugv, controls, *, time_limit_s: float =
             "iterations": res.iterations, "nlp_objective": res.objective,
             "nlp_infeasibility": res.infeasibility, "returned": returned,
             "runtime_s": time.perf_counter() - t0, "build_s": nlp.build_s,
-            "message": res.message, "margins": asdict(nlp.margins)}
+            "message": res.message, "margins": asdict(nlp.margins), "horizon": M,
+            "history_s": times}
+
+
+def active_horizon(sc: Scenario, uav, ugv, slack: float = 0.1, least: int = 10,
+                   tol_m: float = 1e-6) -> int:
+    """The steps a plan (uav (N+1, 7), ugv (N+1, 5)) needs: up to the last state in
+    which either vehicle is more than tol_m from its goal or moving, plus `slack` of that
+    (at least `least` steps), at most the scenario's N. An NLP over these steps, at rest
+    on the goals after them, has the plan (nearly) as a point and room to arrive later."""
+    N = int(sc.N)
+    uav, ugv = np.asarray(uav, float), np.asarray(ugv, float)
+    away = ((np.linalg.norm(uav[:, :3] - np.asarray(sc.goal_uav, float)[:3], axis=1) > tol_m)
+            | (np.linalg.norm(ugv[:, :2] - np.asarray(sc.goal_ugv, float)[:2], axis=1) > tol_m)
+            | (np.abs(uav[:, 3]) > tol_m) | (np.abs(ugv[:, 2]) > tol_m))
+    last = int(np.flatnonzero(away).max()) + 1 if away.any() else 1
+    return int(min(N, last + max(least, math.ceil(slack * last))))
 
 
 def _settings(opts: IpoptOptions, margins: Margins) -> dict:
@@ -299,10 +337,15 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
     margins = NLP_MARGINS
     opts = _options({})
     remaining = time_limit_s - (time.perf_counter() - t0)
+    horizon = active_horizon(sc, uav, ugv, slack=POLISH_HORIZON_SLACK)
     out = solve_from(world, sc, uav, ugv, controls, time_limit_s=remaining,
                      max_iter=opts.max_iter, tol=opts.tol, stall_iter=opts.stall_iter,
-                     stall_rtol=opts.stall_rtol, margins=margins, progress=ctx.progress, desc="polish")
+                     stall_rtol=opts.stall_rtol, margins=margins, progress=ctx.progress, desc="polish",
+                     horizon=horizon, objective_scale=POLISH_OBJECTIVE_SCALE,
+                     ipopt_options=POLISH_IPOPT_OPTIONS)
     doc.update(_settings(opts, margins))
+    doc.update(horizon=horizon, objective_scale=POLISH_OBJECTIVE_SCALE,
+               ipopt_options=dict(POLISH_IPOPT_OPTIONS))
     doc.update({k: out[k] for k in ("status", "ipopt_status", "iterations", "returned",
                                     "history", "nlp_objective", "nlp_infeasibility")})
     doc["objective_before"], doc["feasible_before"] = before, feasible0

@@ -205,8 +205,9 @@ class IpoptProblem:
         """IPOPT from w0. Stops when it converges, after max_iter iterations, when
         time_limit_s has passed (checked every iteration, and IPOPT's own wall-time limit)
         or when cancelled() turns true (polled every iteration). on_iteration(k, w) sees
-        every iterate; returning True stops IPOPT as converged (the caller's own test,
-        e.g. on the re-simulated objective). Returns the last iterate."""
+        every iterate (its NLP objective, unscaled, is self.iterate_objective then);
+        returning True stops IPOPT as converged (the caller's own test, e.g. on the
+        re-simulated objective). Returns the last iterate."""
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {', '.join(HESSIANS)}, got {hessian!r}")
         t0 = time.perf_counter()
@@ -215,6 +216,7 @@ class IpoptProblem:
 
         def watch(f, x, g):
             rec["obj"].append(f / self.scale)
+            self.iterate_objective = rec["obj"][-1]   # for on_iteration
             rec["inf"].append(self._max_violation(x, g))
             if on_iteration is not None and on_iteration(len(rec["obj"]) - 1, x):
                 rec["why"] = "solved"
@@ -272,14 +274,23 @@ class Transcription(IpoptProblem):
 
     def __init__(self, world, scenario: Scenario, margins: Optional[Margins] = None, *,
                  lookups: str = "spline", eps: float = 1e-3,
-                 objective_scale: float = 0.01):
+                 objective_scale: float = 0.01, horizon: Optional[int] = None):
         if lookups not in ("spline", "bilinear"):
             raise ValueError(f"lookups must be 'spline' or 'bilinear', got {lookups!r}")
         if scenario.heading_uav is None or scenario.heading_ugv is None:
             raise ValueError("the scenario's headings must be resolved (guided.resolve_headings)")
         self.margins = NLP_MARGINS if margins is None else margins
         self.margins.validate()
-        self.world, self.scenario, self.N = world, scenario, int(scenario.N)
+        self.world, self.scenario = world, scenario
+        self.N_full = int(scenario.N)
+        if horizon is not None and not (isinstance(horizon, (int, np.integer))
+                                        and 1 <= horizon <= self.N_full):
+            raise ValueError(f"horizon must be an integer in [1, {self.N_full}] (the scenario's "
+                             f"N), got {horizon!r}")
+        # The NLP's steps: the scenario's N, or its first `horizon` steps, after which both
+        # vehicles stand at rest on their goals (the tail: see padded()).
+        self.N = self.N_full if horizon is None else int(horizon)
+        self.rest = self.N < self.N_full
         self.eps, self.scale = float(eps), float(objective_scale)
         t0 = time.perf_counter()
         make = bspline if lookups == "spline" else bilinear
@@ -393,9 +404,17 @@ class Transcription(IpoptProblem):
         h_mid = 0.5 * (L.h_min_m + L.h_max_m)
         dist = lambda D: ca.sqrt(ca.sum1(D ** 2) + eps ** 2) - eps  # noqa: E731
         roll_rate = ca.horzcat(roll[:, 0], roll[:, 1:] - roll[:, :N - 1]) / sc.dt
+        tail_h, tail_roll = 0.0, 0.0
+        if self.rest:
+            # The tail, steps N..N_full-1 at rest on the goals with zero controls: its
+            # roll is 0 (speed 0), so its first step's roll rate is -roll_{N-1} / dt, and
+            # each of its states adds the goal's height term; the distances are 0.
+            h_goal = float(gu[2, 0]) - float(self._H(ca.DM(gg)))
+            tail_h = (self.N_full - N) * (h_goal - h_mid) ** 2
+            tail_roll = ca.sumsqr(roll[:, N - 1] / sc.dt)
         terms = ca.vertcat(
-            ca.sumsqr(Pu[2, :] - hg - h_mid),
-            ca.sumsqr(U[0:3, :]) + ca.sumsqr(roll_rate),
+            ca.sumsqr(Pu[2, :] - hg - h_mid) + tail_h,
+            ca.sumsqr(U[0:3, :]) + ca.sumsqr(roll_rate) + tail_roll,
             ca.sum2(dist(Pu - gu)),
             ca.sumsqr(U[3:5, :]),
             ca.sum2(dist(Pg - gg)))
@@ -425,6 +444,8 @@ class Transcription(IpoptProblem):
         goal = [UX, UY, UZ, GX, GY]
         gv = np.concatenate([np.asarray(sc.goal_uav, float)[:3], np.asarray(sc.goal_ugv, float)[:2]])
         lo[N, goal], hi[N, goal] = gv, gv
+        if self.rest:
+            lo[N, [UV, GV]], hi[N, [UV, GV]] = 0.0, 0.0
         box = control_box(L)
         ulo, uhi = np.tile(-box, N), np.tile(box, N)
         return np.concatenate([lo.ravel(), ulo]), np.concatenate([hi.ravel(), uhi])
@@ -442,27 +463,35 @@ class Transcription(IpoptProblem):
     def reach_goals(self, controls, simulate: Callable, iterations: int = 3,
                     tol_m: float = 1e-10) -> np.ndarray:
         """The controls changed by the least amount (weighted by the control box) that
-        makes the exact re-simulation end on both goals. An iterate of a solve that
-        stopped early has defects, so its controls drift off the goals, and every metre
-        there costs terminal_weight in F. Gauss-Newton on the end positions of the
+        makes the exact re-simulation end on both goals (at rest there, for an NLP over
+        the first N of N_full steps). An iterate of a solve that stopped early has
+        defects, so its controls drift off the goals, and every metre there costs
+        terminal_weight in F. Gauss-Newton on the end positions (and speeds) of the
         unclamped step; entries whose clamp is active, or nearly, are left alone.
 
-        simulate(controls) -> (uav (N+1, 7), ugv (N+1, 5), effective controls (N, 5))."""
+        controls: the NLP's (N, 5), or the full horizon's (N_full, 5);
+        simulate(controls (N_full, 5)) -> (uav (N_full+1, 7), ugv (N_full+1, 5), effective
+        controls (N_full, 5)). Returns controls of the full horizon, its tail zero."""
         sc, L, N = self.scenario, self.scenario.limits, self.N
+        ends = [UX, UY, UZ, GX, GY] + ([UV, GV] if self.rest else [])
         if self._ends is None:
             U = ca.MX.sym("U", NU, N)
             X = self._step().mapaccum("rollout", N)(ca.DM(self.start_state()), U)
-            e = X[[UX, UY, UZ, GX, GY], N - 1]
-            self._ends = ca.Function("ends", [U], [ca.jacobian(e, ca.vec(U))])
-        goal = np.concatenate([np.asarray(sc.goal_uav, float)[:3], np.asarray(sc.goal_ugv, float)[:2]])
+            e = X[ends, N - 1]
+            self._ends = ca.Function("ends", [U], [ca.jacobian(e, ca.vec(U))]).expand()
+        goal = np.concatenate([np.asarray(sc.goal_uav, float)[:3], np.asarray(sc.goal_ugv, float)[:2],
+                               np.zeros(len(ends) - 5)])
         box = control_box(L)
-        U = np.asarray(controls, float)
+        U = self.pad_controls(controls)
+        tail = U[N:]
         for _ in range(iterations):
             uav, ugv, eff = simulate(U)
-            miss = np.concatenate([uav[N, :3], ugv[N, :2]]) - goal
+            end = np.concatenate([uav[N, :3], ugv[N, :2], [uav[N, 3], ugv[N, 2]][:len(ends) - 5]])
+            miss = end - goal
             if np.linalg.norm(miss) <= tol_m:
                 break
             near = 1e-6
+            eff = eff[:N]
             free = np.ones((N, NU), dtype=bool)
             free[:, 0] = (uav[:N, 3] > near) & (uav[:N, 3] < L.uav_v_max - near)
             free[:, 1] = np.abs(uav[:N, 5]) < L.uav_pitch_max - near
@@ -476,13 +505,35 @@ class Transcription(IpoptProblem):
                 step = -weight * (J.T @ np.linalg.solve(A, miss))
             except np.linalg.LinAlgError:
                 break
-            U = np.clip(eff + step.reshape(N, NU), -box, box)
+            U = np.vstack([np.clip(eff + step.reshape(N, NU), -box, box), tail])
         return U
 
     # ----------------------------------------------------------------- vectors
     def pack(self, states: np.ndarray, controls: np.ndarray) -> np.ndarray:
         """w of NLP states (N+1, 11) and controls (N, 5)."""
         return np.concatenate([np.asarray(states, float).ravel(), np.asarray(controls, float).ravel()])
+
+    def pad_controls(self, controls) -> np.ndarray:
+        """Controls of the NLP's horizon (N, 5), or already of the full one, on the full
+        horizon (N_full, 5): the tail's are zero."""
+        U = np.asarray(controls, float).reshape(-1, NU)
+        if len(U) not in (self.N, self.N_full):
+            raise ValueError(f"controls must have {self.N} or {self.N_full} rows, got {len(U)}")
+        return np.vstack([U, np.zeros((self.N_full - len(U), NU))])
+
+    def padded(self, w):
+        """(states (N_full+1, 11), controls (N_full, 5)) of w on the full horizon: the
+        tail's states are state N with the goal positions and zero speeds exactly (what
+        the bounds fix it to), its controls zero."""
+        X, U = self.unpack(w)
+        end = X[-1].copy()
+        if self.rest:
+            end[[UX, UY, UZ, GX, GY]] = np.concatenate(
+                [np.asarray(self.scenario.goal_uav, float)[:3],
+                 np.asarray(self.scenario.goal_ugv, float)[:2]])
+            end[[UV, GV]] = 0.0
+        tail = np.tile(end, (self.N_full - self.N, 1))
+        return np.vstack([X, tail]), self.pad_controls(U)
 
     def unpack(self, w):
         w = np.asarray(w, float).ravel()
