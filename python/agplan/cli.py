@@ -214,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--polish", action="store_true",
                     help="polish the plan with IPOPT (needs agplan[nlp]); kept only if verified and cheaper")
     pl.add_argument("--polish-time-limit", type=float, default=None, metavar="SECONDS",
-                    help="time budget of --polish (default 15 s)")
+                    help="time budget of --polish (default 8 s)")
     pl.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                     help="a planner option, repeatable (e.g. velocity_clamp=0.001 for the "
                          "swarms, iterations=8000 for rrtstar)")

@@ -24,21 +24,57 @@ from .. import interrupts
 # CasADi (with .nlp, which builds on it) is imported where the NLP is built: registering
 # this planner must not cost every command its import.
 
-__all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "POLISH_HORIZON_SLACK",
-           "POLISH_OBJECTIVE_SCALE", "POLISH_IPOPT_OPTIONS", "run", "polish", "solve_from",
-           "active_horizon", "HISTORY", "stalled", "show_best"]
+__all__ = ["OPTIONS", "DEFAULT_MAX_ITER", "DEFAULT_POLISH_TIME_S", "PolishSettings",
+           "DEFAULT_POLISH", "FULL_HORIZON_POLISH", "run", "polish", "solve_from",
+           "active_horizon", "coarse_warm_start", "HISTORY", "stalled", "show_best"]
 
-DEFAULT_POLISH_TIME_S = 15.0
-# The polish's NLP (benchmarks/polish.py measured each choice on Experiment 1, docs/results.md
-# "Polish"): over the plan's active horizon only (active_horizon: the steps until both
-# vehicles stand on their goals, plus POLISH_HORIZON_SLACK of them), at rest on the goals
-# after it; the objective scaled by POLISH_OBJECTIVE_SCALE; IPOPT's barrier monotone from
-# mu 1e-2 with the warm start pushed 1e-2 into its bounds (the default adaptive barrier
-# of limited-memory IPOPT jumped back to mu 0.4 after 40 iterations and lost 40 more).
-POLISH_HORIZON_SLACK = 0.1
-POLISH_OBJECTIVE_SCALE = 1e-3
-POLISH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2,
-                        "ipopt.bound_push": 1e-2, "ipopt.bound_frac": 1e-2}
+DEFAULT_POLISH_TIME_S = 8.0
+
+
+@dataclass(frozen=True)
+class PolishSettings:
+    """How polish() sets up its NLP (benchmarks/polish.py measures each choice,
+    docs/results.md "Polish"). horizon_slack: the NLP covers the plan's active horizon
+    (active_horizon: the steps until both vehicles stand on their goals, plus this
+    fraction of them), at rest on the goals after it; None: all N steps.
+    objective_scale: the NLP's (nlp.Transcription). ipopt_options: over
+    IpoptProblem.solve's defaults. hessian: "limited-memory" or "exact"."""
+    horizon_slack: Optional[float] = 0.1
+    objective_scale: float = 1e-3
+    # IPOPT's barrier monotone from mu 1e-2, the warm start pushed 1e-2 into its bounds:
+    # limited-memory IPOPT's default adaptive barrier went back up to mu 0.4 after about
+    # 40 iterations on Experiment 1 and spent 40 more coming down again.
+    ipopt_options: tuple = (("ipopt.mu_strategy", "monotone"), ("ipopt.mu_init", 1e-2),
+                            ("ipopt.bound_push", 1e-2), ("ipopt.bound_frac", 1e-2))
+    hessian: str = "limited-memory"
+    # coarse_iter > 0: first the same NLP at twice the step (half the steps) for at most
+    # this many iterations, its solution interpolated back to the model's step as the
+    # warm start (coarse_warm_start). The coarse NLP costs half per iteration and moves
+    # the plan's timing and the UAV's line as far as the fine one does; from it the fine
+    # NLP comes within 0.1 % of its best in about 25 iterations.
+    coarse_iter: int = 150
+    # The NLP's margins (nlp.NLP_MARGINS) with this clearance (m): the coarse stage's lines
+    # ride the road's edge, where 0.3 m let the UGV dip under its clearance between two
+    # checks of a segment (no iterate verified, on 1 of 4 plans); each 0.15 m more cost
+    # Experiment 1 about 0.4 % of F.
+    clearance_margin: float = 0.45
+    # The fine stage stops, as converged, when its best F has improved by less than
+    # stall_rtol over stall_iter iterations.
+    stall_iter: int = 20
+    stall_rtol: float = 1e-4
+
+    def describe(self) -> dict:
+        return {"horizon_slack": self.horizon_slack, "objective_scale": self.objective_scale,
+                "ipopt_options": dict(self.ipopt_options), "hessian": self.hessian,
+                "coarse_iter": self.coarse_iter, "clearance_margin": self.clearance_margin,
+                "stall_iter": self.stall_iter, "stall_rtol": self.stall_rtol}
+
+
+DEFAULT_POLISH = PolishSettings()
+# What --polish did before issue 22 (for benchmarks/polish.py): the full horizon, the
+# planner's scale and IPOPT's own barrier.
+FULL_HORIZON_POLISH = PolishSettings(horizon_slack=None, objective_scale=0.01, ipopt_options=(),
+                                     coarse_iter=0, clearance_margin=0.3, stall_iter=200)
 HISTORY = ("best exact F (the core's re-simulation of the controls, zero margins) of the "
            "plan IPOPT starts from and of every IPOPT iterate so far, one entry per iteration")
 
@@ -220,6 +256,42 @@ def active_horizon(sc: Scenario, uav, ugv, slack: float = 0.1, least: int = 10,
     return int(min(N, last + max(least, math.ceil(slack * last))))
 
 
+def coarse_warm_start(world, sc: Scenario, uav, ugv, controls, horizon: int, *,
+                      max_iter: int, time_limit_s: float, margins: Margins,
+                      objective_scale: float, hessian: str, ipopt_options: dict,
+                      cancelled=lambda: False):
+    """The NLP over the first `horizon` steps (rounded up to even) at twice the step:
+    every other state of the warm start (uav (N+1, 7), ugv (N+1, 5)), the mean of each
+    pair of controls, solved by IPOPT for at most max_iter iterations. Returns
+    (uav, ugv, controls, horizon, IPOPT's NlpResult): of the model's step and horizon, the
+    coarse states with their midpoints between them and each coarse control held for both
+    steps (not a rollout: a warm start for the multiple-shooting NLP, which accepts the
+    defects), and the horizon used; None when the horizon cannot be halved (all N steps,
+    or fewer than 4)."""
+    from .nlp import NX, Transcription, states_from_core
+    N = int(sc.N)
+    M = horizon + horizon % 2
+    if M >= N or M < 4:
+        return None
+    half = Transcription(world, sc.with_(N=N // 2, dt=2.0 * float(sc.dt)), margins,
+                         horizon=M // 2, objective_scale=objective_scale)
+    X = states_from_core(uav, ugv)
+    U = np.asarray(controls, float)
+    w0 = half.pack(X[0:M + 1:2], 0.5 * (U[0:M:2] + U[1:M:2]))
+    res = half.solve(w0, max_iter=max_iter, time_limit_s=time_limit_s, hessian=hessian,
+                     cancelled=cancelled, ipopt_options=ipopt_options)
+    Xc, Uc = half.unpack(res.w)
+    Xf = np.empty((N + 1, NX))
+    Xf[0:M + 1:2] = Xc
+    Xf[1:M:2] = 0.5 * (Xc[:-1] + Xc[1:])
+    Xf[M + 1:] = Xf[M]
+    Uf = np.zeros((N, U.shape[1]))
+    Uf[:M] = np.repeat(Uc, 2, axis=0)
+    uav_f = np.zeros((N + 1, 7))
+    uav_f[:, [0, 1, 2, 3, 5, 6]] = Xf[:, :6]     # roll (column 4) is not an NLP state
+    return uav_f, Xf[:, 6:], Uf, M, res
+
+
 def _settings(opts: IpoptOptions, margins: Margins) -> dict:
     import casadi as ca
     return dict(asdict(opts), nlp=f"direct multiple shooting, CasADi {ca.__version__} + "
@@ -317,10 +389,10 @@ def _judge(world, sc, controls, lateral_limits):
 
 
 def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float,
-           lateral_limits: bool = True) -> planners.RawPlan:
+           lateral_limits: bool = True, settings: PolishSettings = DEFAULT_POLISH) -> planners.RawPlan:
     """The NLP warm-started from a planner's plan, under time_limit_s (building the NLP
-    included). The polished plan replaces the planner's only if the verifier accepts it
-    and its F is lower; raw.extra["polish"] records both."""
+    included), set up as `settings` say. The polished plan replaces the planner's only if
+    the verifier accepts it and its F is lower; raw.extra["polish"] records both."""
     t0 = time.perf_counter()
     sc, world = ctx.scenario, ctx.world
     doc = {"time_limit_s": time_limit_s, "accepted": False}
@@ -337,17 +409,35 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
     margins = NLP_MARGINS
     opts = _options({})
     remaining = time_limit_s - (time.perf_counter() - t0)
-    horizon = active_horizon(sc, uav, ugv, slack=POLISH_HORIZON_SLACK)
-    out = solve_from(world, sc, uav, ugv, controls, time_limit_s=remaining,
-                     max_iter=opts.max_iter, tol=opts.tol, stall_iter=opts.stall_iter,
-                     stall_rtol=opts.stall_rtol, margins=margins, progress=ctx.progress, desc="polish",
-                     horizon=horizon, objective_scale=POLISH_OBJECTIVE_SCALE,
-                     ipopt_options=POLISH_IPOPT_OPTIONS)
+    margins = replace(margins, clearance=settings.clearance_margin)
+    horizon = (None if settings.horizon_slack is None
+               else active_horizon(sc, uav, ugv, slack=settings.horizon_slack))
+    warm = (uav, ugv, controls)
+    if settings.coarse_iter > 0 and horizon is not None:
+        token = interrupts.current()
+        coarse = coarse_warm_start(
+            world, sc, uav, ugv, controls, horizon, max_iter=settings.coarse_iter,
+            time_limit_s=max(remaining, 1e-3), margins=margins,
+            objective_scale=settings.objective_scale, hessian=settings.hessian,
+            ipopt_options=dict(settings.ipopt_options),
+            cancelled=(lambda: token.requested) if token is not None else (lambda: False))
+        if coarse is not None:
+            *warm, horizon, cres = coarse
+            doc["coarse"] = {"iterations": cres.iterations, "ipopt_status": cres.ipopt_status,
+                             "runtime_s": cres.runtime_s, "horizon": horizon}
+        remaining = time_limit_s - (time.perf_counter() - t0)
+    t_fine = time.perf_counter() - t0
+    out = solve_from(world, sc, *warm, time_limit_s=max(remaining, 1e-3),
+                     max_iter=opts.max_iter, tol=opts.tol, stall_iter=settings.stall_iter,
+                     stall_rtol=settings.stall_rtol, margins=margins, progress=ctx.progress,
+                     desc="polish", horizon=horizon, objective_scale=settings.objective_scale,
+                     hessian=settings.hessian, ipopt_options=dict(settings.ipopt_options),
+                     fallback=controls)
     doc.update(_settings(opts, margins))
-    doc.update(horizon=horizon, objective_scale=POLISH_OBJECTIVE_SCALE,
-               ipopt_options=dict(POLISH_IPOPT_OPTIONS))
+    doc.update(settings.describe(), hessian=settings.hessian, horizon=out["horizon"])
     doc.update({k: out[k] for k in ("status", "ipopt_status", "iterations", "returned",
-                                    "history", "nlp_objective", "nlp_infeasibility")})
+                                    "history", "build_s", "nlp_objective", "nlp_infeasibility")})
+    doc["history_s"] = [t_fine + t for t in out["history_s"]]   # since the polish began
     doc["objective_before"], doc["feasible_before"] = before, feasible0
     if out["returned"] == "warm start":
         doc["reason"] = "no IPOPT iterate re-simulated to a lower F"
