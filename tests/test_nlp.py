@@ -190,6 +190,43 @@ def test_active_horizon_of_a_plan():
         nlp.Transcription(_hills(np.random.default_rng(0)), sc.with_(N=5), horizon=6)
 
 
+def test_coarse_warm_start_interpolates_the_half_step_nlp():
+    """The coarse stage of the polish: an NLP at twice the step over half the steps. With
+    no iteration its solution is its warm start (every other state, the mean of each pair
+    of controls) moved into its bounds; back on the model's step, the even states are the
+    coarse ones, the odd ones their midpoints, each coarse control holds for two steps,
+    and the tail stands still after the (even) horizon."""
+    rng = np.random.default_rng(8)
+    world = _hills(rng)
+    N, M = 30, 19
+    sc, U, r = _stopping_case(rng, world, N, M)
+    out = ipopt.coarse_warm_start(world, sc, r["uav"], r["ugv"], r["controls"], M, max_iter=0,
+                                  time_limit_s=10.0, margins=nlp.NLP_MARGINS,
+                                  objective_scale=1e-3, hessian="limited-memory",
+                                  ipopt_options={})
+    uav, ugv, V, horizon, res = out
+    assert horizon == 20 and uav.shape == (N + 1, 7) and ugv.shape == (N + 1, 5)
+    half = nlp.Transcription(world, sc.with_(N=N // 2, dt=2 * sc.dt), horizon=10)
+    Xc, Uc = half.unpack(res.w)
+    X = nlp.states_from_core(uav, ugv)
+    np.testing.assert_array_equal(X[0:21:2], Xc)
+    np.testing.assert_allclose(X[1:20:2], 0.5 * (Xc[:-1] + Xc[1:]), rtol=0, atol=1e-12)
+    assert np.all(X[21:] == X[20]) and np.all(V[20:] == 0.0)
+    np.testing.assert_array_equal(V[0:20:2], Uc)
+    np.testing.assert_array_equal(V[1:20:2], Uc)
+    # Unmoved except where a bound pushed it: the warm start's even states and mean controls.
+    X0 = nlp.states_from_core(r["uav"], r["ugv"])
+    lo, hi = half.unpack(half.lbx)[0], half.unpack(half.ubx)[0]
+    np.testing.assert_allclose(Xc[:10], np.clip(X0[0:20:2], lo[:10], hi[:10]), atol=1e-6)
+    np.testing.assert_allclose(Uc, 0.5 * (r["controls"][0:20:2] + r["controls"][1:20:2]),
+                               atol=1e-6)
+    # A horizon that cannot be halved: no coarse stage.
+    assert ipopt.coarse_warm_start(world, sc, r["uav"], r["ugv"], r["controls"], N, max_iter=0,
+                                   time_limit_s=1.0, margins=nlp.NLP_MARGINS,
+                                   objective_scale=1e-3, hessian="limited-memory",
+                                   ipopt_options={}) is None
+
+
 def test_smoothed_distance_is_within_eps():
     rng = np.random.default_rng(7)
     world = _hills(rng)
