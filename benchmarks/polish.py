@@ -38,7 +38,7 @@ from agplan.reproduce.stats import parse_seeds
 BEST_KNOWN = {1: 59_576.0, 4: 47_947.0}
 
 D = ipopt.DEFAULT_POLISH
-ONE_STAGE = replace(D, coarse_iter=0, clearance_margin=0.3)
+ONE_STAGE = replace(D, coarse_iter=0, clearance_margin=0.3, stall_iter=200)
 VARIANTS = {
     # name: (settings, budget s); each adds to the one before it unless it says otherwise
     "full horizon (before)": (ipopt.FULL_HORIZON_POLISH, 15.0),

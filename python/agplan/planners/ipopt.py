@@ -60,7 +60,7 @@ class PolishSettings:
     clearance_margin: float = 0.45
     # The fine stage stops, as converged, when its best F has improved by less than
     # stall_rtol over stall_iter iterations.
-    stall_iter: int = 20
+    stall_iter: int = 50
     stall_rtol: float = 1e-4
 
     def describe(self) -> dict:
