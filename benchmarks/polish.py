@@ -91,6 +91,8 @@ def main(argv=None):
     ap.add_argument("--variants", default=",".join(VARIANTS),
                     help="comma-separated names of VARIANTS")
     ap.add_argument("--swarms", default=",".join(SWARMS), help="comma-separated names of SWARMS")
+    ap.add_argument("--budget", type=float, default=None,
+                    help="every variant's polish budget, s (default: each variant's own)")
     ap.add_argument("--best", type=float, default=None,
                     help="F of the best plan known (default: BEST_KNOWN of the experiment)")
     ap.add_argument("--no-end-to-end", action="store_true",
@@ -122,6 +124,7 @@ def main(argv=None):
             res, swarm_s = swarm_plan(a.experiment, seed, particles, iterations)
             for n in names:
                 settings, budget = VARIANTS[n]
+                budget = budget if a.budget is None else a.budget
                 doc, polish_s = polish_once(world, sc, res, settings, budget, seed)
                 F = doc["F_after"] if doc["accepted"] else doc["F_before"]
                 feasible = doc["feasible_after"] if doc["accepted"] else doc["feasible_before"]

@@ -53,6 +53,8 @@ class PolishSettings:
     # the plan's timing and the UAV's line as far as the fine one does; from it the fine
     # NLP comes within 0.1 % of its best in about 25 iterations.
     coarse_iter: int = 150
+    # ... and for at most this share of the budget (the fine stage needs the rest).
+    coarse_share: float = 0.5
     # The NLP's margins (nlp.NLP_MARGINS) with this clearance (m): the coarse stage's lines
     # ride the road's edge, where 0.3 m let the UGV dip under its clearance between two
     # checks of a segment (no iterate verified, on 1 of 4 plans); each 0.15 m more cost
@@ -66,7 +68,8 @@ class PolishSettings:
     def describe(self) -> dict:
         return {"horizon_slack": self.horizon_slack, "objective_scale": self.objective_scale,
                 "ipopt_options": dict(self.ipopt_options), "hessian": self.hessian,
-                "coarse_iter": self.coarse_iter, "clearance_margin": self.clearance_margin,
+                "coarse_iter": self.coarse_iter, "coarse_share": self.coarse_share,
+                "clearance_margin": self.clearance_margin,
                 "stall_iter": self.stall_iter, "stall_rtol": self.stall_rtol}
 
 
@@ -417,7 +420,7 @@ def polish(ctx: planners.PlanContext, raw: planners.RawPlan, time_limit_s: float
         token = interrupts.current()
         coarse = coarse_warm_start(
             world, sc, uav, ugv, controls, horizon, max_iter=settings.coarse_iter,
-            time_limit_s=max(remaining, 1e-3), margins=margins,
+            time_limit_s=max(settings.coarse_share * remaining, 1e-3), margins=margins,
             objective_scale=settings.objective_scale, hessian=settings.hessian,
             ipopt_options=dict(settings.ipopt_options),
             cancelled=(lambda: token.requested) if token is not None else (lambda: False))
