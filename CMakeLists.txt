@@ -123,6 +123,7 @@ if(AGPLAN_BUILD_TESTS)
     cpp/tests/test_model.cpp
     cpp/tests/test_planner.cpp
     cpp/tests/test_tracker.cpp
+    cpp/tests/test_fleet.cpp
     cpp/tests/test_work_pool.cpp
     ${AGPLAN_BASELINE_TESTS})
   target_link_libraries(agplan_tests PRIVATE agplan_baselines agplan::core GTest::gtest

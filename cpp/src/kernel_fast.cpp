@@ -7,6 +7,7 @@
 #include <xmmintrin.h>
 #endif
 
+#include <type_traits>
 #include <vector>
 
 #ifndef AGPLAN_ISA
@@ -161,17 +162,48 @@ void move(const SwarmView& s, std::size_t p0) {
   for (int p = 0; p < kBlock; ++p) s.rng[p0 + p] = st[p];
 }
 
-int tracker_pass(const ModelParams<float>& m, const TrackerParams<float>& t, const SwarmView& s,
-                 const LaneStore& store, const std::uint32_t* slots, int count, int i0,
-                 int i1) {
-  // Lanes past `count` repeat the last slot and are not saved.
-  std::uint32_t slot[kBlock];
-  for (int p = 0; p < kBlock; ++p) slot[p] = slots[p < count ? p : count - 1];
-  thread_local std::vector<float> kn;
-  kn.resize(s.D * kBlock);
-  for (std::size_t d = 0; d < s.D; ++d)
-    for (int p = 0; p < kBlock; ++p) kn[d * kBlock + p] = s.X[s.at(d, slot[p])];
-  TrackerControls<float, kBlock> src(m, t, kn.data(), kBlock);
+// The tracker's controls, which also write each state's positions into a LaneStore's
+// trace as the rollout reaches it (step i is asked for with state i).
+class TracedTracker : public TrackerControls<float, kBlock> {
+ public:
+  TracedTracker(const ModelParams<float>& m, const TrackerParams<float>& t, const float* knots,
+                const LaneStore& store, const std::uint32_t* slot, int count)
+      : TrackerControls<float, kBlock>(m, t, knots, kBlock), store_(store), slot_(slot),
+        count_(count), states_(std::size_t(m.N) + 1) {}
+  template <class State>
+  AGPLAN_KINLINE const float* step(int i, const State& st) {
+    record(i, st);
+    return TrackerControls<float, kBlock>::step(i, st);
+  }
+  template <class State>
+  void record(int i, const State& st) const {
+    const float* comp[LaneStore::kTraceComps] = {st.ux, st.uy, st.uz, st.gx, st.gy};
+    for (int c = 0; c < LaneStore::kTraceComps; ++c) {
+      float* row = store_.trace + (std::size_t(c) * states_ + std::size_t(i)) * store_.ld;
+      for (int p = 0; p < count_; ++p) row[slot_[p]] = comp[c][p];
+    }
+  }
+  // Lane p stood still from state s on (its terms count states s+1 .. N as state s).
+  void hold(int p, int s) const {
+    for (int c = 0; c < LaneStore::kTraceComps; ++c) {
+      float* col = store_.trace + std::size_t(c) * states_ * store_.ld + slot_[p];
+      const float v = col[std::size_t(s) * store_.ld];
+      for (std::size_t j = std::size_t(s) + 1; j < states_; ++j) col[j * store_.ld] = v;
+    }
+  }
+
+ private:
+  const LaneStore& store_;
+  const std::uint32_t* slot_;
+  int count_;
+  std::size_t states_;
+};
+
+// Steps i0 .. i1-1 of the lanes listed in `slot` (their knots already in `src`), resumed
+// from `store` unless i0 == 0, and saved back to it.
+template <class Source>
+int run_pass(const ModelParams<float>& m, Source& src, const LaneStore& store,
+             const std::uint32_t* slot, int count, int i0, int i1) {
   Lanes<float, kBlock> L;
   float* const comps[LaneStore::kComps] = {
       L.st.ux, L.st.uy, L.st.uz, L.st.uv, L.st.uroll, L.st.upitch, L.st.uyaw,
@@ -190,8 +222,8 @@ int tracker_pass(const ModelParams<float>& m, const TrackerParams<float>& t, con
   const FlushDenormals ftz;
   const int steps =
       m.circles
-          ? advance<float, kBlock, false, decltype(src), true>(m, src, L, i0, i1, terms, {})
-          : advance<float, kBlock, false, decltype(src), false>(m, src, L, i0, i1, terms, {});
+          ? advance<float, kBlock, false, Source, true>(m, src, L, i0, i1, terms, {})
+          : advance<float, kBlock, false, Source, false>(m, src, L, i0, i1, terms, {});
   for (int p = 0; p < count; ++p) {
     const std::size_t j = slot[p];
     store.done[j] = L.done[p];
@@ -201,7 +233,33 @@ int tracker_pass(const ModelParams<float>& m, const TrackerParams<float>& t, con
       for (int c = 0; c < LaneStore::kComps; ++c) store.lanes[c * ld + j] = comps[c][p];
     }
   }
+  if constexpr (std::is_same_v<Source, TracedTracker>) {
+    // The state the pass ended on (state N of a rollout that ran to the end), then the
+    // rest of the horizon of every lane that stood still.
+    if (i0 + steps == m.N) src.record(m.N, L.st);
+    for (int p = 0; p < count; ++p)
+      if (L.done[p] && terms[kSettled * kBlock + p] < float(m.N))
+        src.hold(p, int(terms[kSettled * kBlock + p]));
+  }
   return steps;
+}
+
+int tracker_pass(const ModelParams<float>& m, const TrackerParams<float>& t, const SwarmView& s,
+                 const LaneStore& store, const std::uint32_t* slots, int count, int i0,
+                 int i1) {
+  // Lanes past `count` repeat the last slot and are not saved.
+  std::uint32_t slot[kBlock];
+  for (int p = 0; p < kBlock; ++p) slot[p] = slots[p < count ? p : count - 1];
+  thread_local std::vector<float> kn;
+  kn.resize(s.D * kBlock);
+  for (std::size_t d = 0; d < s.D; ++d)
+    for (int p = 0; p < kBlock; ++p) kn[d * kBlock + p] = s.X[s.at(d, slot[p])];
+  if (store.trace) {
+    TracedTracker src(m, t, kn.data(), store, slot, count);
+    return run_pass(m, src, store, slot, count, i0, i1);
+  }
+  TrackerControls<float, kBlock> src(m, t, kn.data(), kBlock);
+  return run_pass(m, src, store, slot, count, i0, i1);
 }
 
 void keep_best(const SwarmView& s, std::size_t p0, const std::uint8_t* improved) {

@@ -12,6 +12,10 @@ namespace agplan::detail {
 
 // Particles per block: a multiple of every vector width, small enough for L1.
 constexpr int kBlock = 32;
+// Box channels a swarm may have: the tracker's 5 per escort pair, for up to 16 pairs of a
+// fleet (agplan/fleet.hpp); a single plan uses the first 5.
+constexpr int kMaxFleetPairs = 16;
+constexpr int kMaxBoxChannels = 5 * kMaxFleetPairs;
 
 // X, V and P are stored block by block, [block][d][lane]: the data of one block is
 // contiguous, so the once-per-iteration pass over it streams through memory and the
@@ -23,11 +27,11 @@ struct SwarmView {
   const float* G = nullptr;   // global best [d]
   const float* w = nullptr;   // inertia per particle [ld]
   std::uint32_t* rng = nullptr;  // stream per particle [ld]
-  float lo[5] = {}, hi[5] = {}, vmax[5] = {};
+  float lo[kMaxBoxChannels] = {}, hi[kMaxBoxChannels] = {}, vmax[kMaxBoxChannels] = {};
   float c1 = 2, c2 = 2;
   std::size_t D = 0, ld = 0;  // dimensions; particles padded to whole blocks
   // Dimension d belongs to box channel d % 5 in the controls encoding (knots == 0), to
-  // channel d / knots in the tracker encoding.
+  // channel d / knots in the tracker encoding (a fleet's pair k has channels 5k .. 5k+4).
   int knots = 0;
   int channel(std::size_t d) const { return knots ? int(d / std::size_t(knots)) : int(d % 5); }
 
@@ -51,6 +55,12 @@ struct LaneStore {
   float* terms = nullptr;         // [kNumTerms][ld], final once done
   std::uint8_t* done = nullptr;   // [ld]
   std::size_t ld = 0;
+  // Optional (a fleet's joint objective): every state's positions, in the kernel's frame,
+  // trace[(c * (N+1) + i) * ld + slot] for c = 0 .. 4: UAV x, y, z, UGV x, y. A rollout
+  // that stood still from state s on has its states s+1 .. N set to state s, as its terms
+  // count them.
+  float* trace = nullptr;
+  static constexpr int kTraceComps = 5;
 };
 
 // Whether the rollout saved in slot p needs the tracker's final laws on its next step
