@@ -103,6 +103,7 @@ if(AGPLAN_BUILD_PYTHON)
     cpp/bindings/bind_model.cpp
     cpp/bindings/bind_route.cpp
     cpp/bindings/bind_planner.cpp
+    cpp/bindings/bind_fleet.cpp
     ${AGPLAN_BASELINE_BINDINGS}
     WITH_SOABI)
   target_include_directories(_core PRIVATE cpp/bindings)

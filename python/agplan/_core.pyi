@@ -8,7 +8,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AstarResult', 'Encoding', 'GRAVITY', 'Limits', 'Margins', 'PlanOutput', 'Progress', 'PsoConfig', 'Route', 'RrtStarConfig', 'RrtStarOutput', 'RrtStarPlanner', 'Scenario', 'Status', 'SwarmPlanner', 'TERM_KEYS', 'Tolerances', 'TrackerConfig', 'Weights', 'World', 'astar_ugv', 'evaluate_fast', 'evaluate_states', 'evaluate_tracker_fast', 'has_plan', 'kernel_isa', 'simulate', 'simulate_tracker', 'status_name', 'tracker_box']
+__all__: list[str] = ['AstarResult', 'Encoding', 'FleetPlanOutput', 'FleetSwarmPlanner', 'GRAVITY', 'Limits', 'Margins', 'PlanOutput', 'Progress', 'PsoConfig', 'Route', 'RrtStarConfig', 'RrtStarOutput', 'RrtStarPlanner', 'Scenario', 'Status', 'SwarmPlanner', 'TERM_KEYS', 'Tolerances', 'TrackerConfig', 'Weights', 'World', 'astar_ugv', 'evaluate_fast', 'evaluate_states', 'evaluate_tracker_fast', 'has_plan', 'kernel_isa', 'simulate', 'simulate_tracker', 'status_name', 'tracker_box']
 class World:
     """
     Elevation grid, drivable mask and no-fly polygons with their distance fields (docs/discretisation.md).
@@ -801,6 +801,66 @@ class SwarmPlanner:
         ...
     @property
     def name(self) -> str:
+        ...
+class FleetPlanOutput:
+    """
+    A fleet swarm's plan: the knots (K x 5P), each pair's controls and reported terms, and the metres charged between the pairs.
+    """
+    @property
+    def best_cost(self) -> float:
+        ...
+    @property
+    def controls(self) -> list[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]]:
+        ...
+    @property
+    def evaluations(self) -> int:
+        ...
+    @property
+    def history(self) -> list[float]:
+        ...
+    @property
+    def iterations(self) -> int:
+        ...
+    @property
+    def knots(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def metres(self) -> dict:
+        ...
+    @property
+    def pair_terms(self) -> list:
+        ...
+    @property
+    def profile(self) -> dict:
+        ...
+    @property
+    def reported(self) -> dict:
+        ...
+    @property
+    def runtime_s(self) -> float:
+        ...
+    @property
+    def start_cost(self) -> float:
+        ...
+    @property
+    def start_metres(self) -> dict:
+        ...
+    @property
+    def start_reported(self) -> dict:
+        ...
+    @property
+    def status(self) -> Status:
+        ...
+class FleetSwarmPlanner:
+    """
+    One swarm over every escort pair's tracker knots (pair k: the UAV, vehicle 2k, and its UGV, vehicle 2k + 1): the pairs' F plus penalty_weight per metre of separation shortfall, link excess and motion cut by a delay.
+    """
+    def __init__(self) -> None:
+        ...
+    def plan(self, world: World, scenarios: collections.abc.Sequence[Scenario], routes: collections.abc.Sequence[Route], trackers: collections.abc.Sequence[TrackerConfig], delays: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], config: PsoConfig, margins: Margins, links: collections.abc.Sequence[tuple[typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex]] = [], uav_separation_m: typing.SupportsFloat | typing.SupportsIndex = 10.0, ugv_separation_m: typing.SupportsFloat | typing.SupportsIndex = 10.0, separation_margin_m: typing.SupportsFloat | typing.SupportsIndex = 0.5, link_margin_m: typing.SupportsFloat | typing.SupportsIndex = 0.2, penalty_weight: typing.SupportsFloat | typing.SupportsIndex = 1000000.0, initial: collections.abc.Sequence[typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"]] = [], jitter: typing.SupportsFloat | typing.SupportsIndex = 0.0, time_limit_s: typing.SupportsFloat | typing.SupportsIndex = ..., progress: Progress = None) -> FleetPlanOutput:
         ...
 class AstarResult:
     """

@@ -292,7 +292,8 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
     ...)`, then delays by priority, siblings, as the module says; a pair that no delay
     clears is planned again from another seed, at most `replans` times, and its plan with
     the fewest conflicting steps kept; when conflicts remain (and `refine`), the pairs'
-    tracker knots are refined jointly (planners.fleet_refine); then the fleet verifier's
+    tracker knots are refined jointly by the core's fleet swarm (planners.fleet_refine);
+    then the fleet verifier's
     verdict. `plan_kw` go to
     every plan() (particles, iterations, options, polish, ...). Raises ValueError on bad
     input (naming the vehicle)."""
@@ -533,11 +534,22 @@ def _raw_where_smoothing_conflicts(world, fleet, groups, planned, delays, table,
     return conflicts
 
 
+def _conflict_steps(world, fleet: Fleet, states: dict) -> tuple:
+    """(steps the fleet verifier rejects between vehicles, steps within
+    SEPARATION_MARGIN_M of a separation): how a plan of the whole fleet ranks."""
+    sep = fleet.separation
+    widened = fleet.with_(separation=Separation(sep.uav_m + SEPARATION_MARGIN_M,
+                                                sep.ugv_m + SEPARATION_MARGIN_M))
+    return tuple(sum(v.count for v in verify_between(world, f, states, max_listed=1))
+                 for f in (fleet, widened))
+
+
 def _refine(world, fleet, groups, planned, delays, judged, seed, lateral_limits, token) -> dict:
-    """The joint refinement of every pair's knots at their delays (planners.fleet_refine),
-    seeded from the coordinated plan. It replaces the pairs' plans (by the knots'
-    rollouts, unsmoothed) when it leaves fewer metres of conflict. What it did, for
-    settings["refinement"]."""
+    """The joint refinement of every pair's knots at their delays, in the core
+    (planners.fleet_refine), seeded from the coordinated plan. Its plans (the knots'
+    rollouts, unsmoothed) replace the pairs' only if the fleet verifier finds fewer
+    conflicting steps between the vehicles (then fewer within the margin) and no pair
+    loses its own feasibility. What it did, for settings["refinement"]."""
     from dataclasses import replace as _replace
     from .check.verify import verify
     from .planners import fleet_refine
@@ -547,33 +559,43 @@ def _refine(world, fleet, groups, planned, delays, judged, seed, lateral_limits,
     if any(planned[g.ugv].extra.get("knots") is None for g in groups):
         return {"accepted": False, "reason": "a pair has no tracker knots"}
     trackers = [tracker_config(planned[g.ugv].settings) for g in groups]
+    if len({t.knots for t in trackers}) > 1:
+        return {"accepted": False, "reason": "the pairs' trackers have different knot counts"}
     scs = [judged[g.uav] for g in groups]
-    cost = fleet_refine.FleetKnots(world, fleet, groups, scs, trackers,
-                                   [delays[g.ugv] for g in groups])
-    out = fleet_refine.refine_knots(cost, [planned[g.ugv].extra["knots"] for g in groups],
-                                    seed=seed, cancelled=lambda: token.requested)
+    out = fleet_refine.refine_knots(world, fleet, groups, scs, trackers,
+                                    [delays[g.ugv] for g in groups],
+                                    [planned[g.ugv].extra["knots"] for g in groups],
+                                    seed=seed, token=token)
     doc = {k: out[k] for k in ("cost", "F", "metres", "start_cost", "start_F",
-                               "start_metres", "evaluations")}
-    doc.update(particles=fleet_refine.PARTICLES, iterations=fleet_refine.ITERATIONS)
-    if not out["metres"] < out["start_metres"]:
-        return dict(doc, accepted=False, reason="no fewer metres of conflict")
+                               "start_metres", "evaluations", "status", "runtime_core_s")}
+    doc.update(particles=fleet_refine.PARTICLES, iterations=fleet_refine.ITERATIONS,
+               core="FleetSwarmPlanner")
+    before = _conflict_steps(world, fleet, _placed(groups, planned, delays))
     refined = {}
     for g, sc, t, kn in zip(groups, scs, trackers, out["knots"]):
         res = planned[g.ugv]
         uav, ugv = rollout_knots(world, sc, t, kn)
         vio = verify(world, sc, uav, ugv, lateral_limits=lateral_limits)
         if vio and res.feasible:
-            # Fewer metres of conflict bought with a pair's own constraint: not a better plan.
+            # Fewer conflicts bought with a pair's own constraint: not a better plan.
             return dict(doc, accepted=False,
                         reason=f"{g.uav}/{g.ugv} would break {vio[0].constraint}")
+        if (delayed_states(uav, delays[g.ugv]) is None
+                or delayed_states(ugv, delays[g.ugv]) is None):
+            return dict(doc, accepted=False,
+                        reason=f"{g.uav}/{g.ugv} no longer stands still for its delay")
         controls, objective = bridge.evaluate_states(world, sc, uav, ugv,
                                                      lateral_limits=lateral_limits)
         refined[g.ugv] = _replace(
             res, uav=uav, ugv=ugv, controls=np.asarray(controls, float), objective=objective,
             feasible=not vio, violations=vio, extra=dict(res.extra, knots=kn.tolist()),
             smoothing=dict(res.smoothing, returned="raw", outcome="refined_jointly"))
+    after = _conflict_steps(world, fleet, _placed(groups, dict(planned, **refined), delays))
+    doc["conflict_steps"] = {"before": list(before), "after": list(after)}
+    if not after < before:
+        return dict(doc, accepted=False, reason="no fewer conflicting steps")
     planned.update(refined)
-    return dict(doc, accepted=True, reason="fewer metres of conflict")
+    return dict(doc, accepted=True, reason="fewer conflicting steps")
 
 
 def _without(d: dict, key: str) -> dict:
