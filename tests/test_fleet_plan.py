@@ -84,12 +84,16 @@ def test_a_conflict_nothing_clears_is_replanned_then_reported(world):
 def test_a_pass_that_delays_cannot_clear_is_refined_jointly(world):
     """Head-on with 14 m between the UGVs on a road 20 m wide: the pairs must take lanes.
     The coordination (delays, a replan) leaves a conflict; the joint refinement of both
-    pairs' knots (planners.fleet_refine) clears it, and the verifier agrees."""
+    pairs' knots (planners.fleet_refine: the core's FleetSwarmPlanner) clears it, and the
+    verifier agrees."""
     from agplan.model.fleet import Separation
     fleet = load_fleet(EXAMPLES / "head_on.yaml")[0].with_(separation=Separation(ugv_m=14.0))
     res = plan_fleet(fleet, world, seed=1, replans=1, **SMALL)
     ref = res.settings["refinement"]
     assert ref["start_metres"] > 0 and ref["accepted"] and ref["metres"] == 0.0
+    assert ref["core"] == "FleetSwarmPlanner" and ref["status"] == "solved"
+    assert ref["conflict_steps"]["before"] > ref["conflict_steps"]["after"] == [0, 0]
+    assert ref["evaluations"] == ref["particles"] * (ref["iterations"] + 1)
     assert res.feasible and verify_fleet(world, fleet, res.states) == []
     assert res.fleet_metrics["min_ugv_separation_m"] >= 14.0
     assert all(c["how"].endswith("refined jointly with the other pairs") for c in res.coordination)
@@ -100,6 +104,25 @@ def test_a_pass_that_delays_cannot_clear_is_refined_jointly(world):
         uav, ugv = rollout_knots(world, resolve_headings(world, p.scenario),
                                  tracker_config(pr.settings), np.asarray(pr.extra["knots"]))
         assert np.array_equal(uav, pr.uav) and np.array_equal(ugv, pr.ugv)
+
+
+def test_the_core_fleet_swarm_names_a_bad_field(world):
+    """The joint refinement's request is checked by the core, field by field."""
+    from agplan import _core
+    from agplan.model.scenario import Margins
+    from agplan.planners import fleet_refine
+    from agplan.planners.guided import resolve_headings
+    from agplan.planners.swarm import centreline_knots
+    fleet = Fleet.from_scenario(agplan.experiment(1))
+    pairs = fleet.pairs()
+    sc = resolve_headings(world, pairs[0].scenario)
+    tracker = _core.TrackerConfig()
+    knots = [centreline_knots(tracker, sc, Margins())]
+    with pytest.raises(ValueError, match=r"pairs\[0\]\.delay must be in \[0, N\), got 500"):
+        fleet_refine.refine_knots(world, fleet, pairs, [sc], [tracker], [sc.N], knots, seed=1)
+    with pytest.raises(ValueError, match=r"initial\[0\] must be K x 5P = 16 x 5"):
+        fleet_refine.refine_knots(world, fleet, pairs, [sc], [tracker], [0], [knots[0][:4]],
+                                  seed=1)
 
 
 def test_priority_order_lets_the_front_pair_go_first(world):
