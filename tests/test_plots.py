@@ -203,8 +203,10 @@ def test_link_distance_uses_height_over_the_ground_under_the_ugv(plotted):
 
 
 def test_a_tight_png_cut_from_one_drawing_is_the_one_savefig_draws_twice(tmp_path):
-    # _save_tight_png draws once and cuts the tight box out of the pixels; savefig with
-    # bbox_inches="tight" draws twice. Same size (to a pixel) and the same picture.
+    # _save_tight_png draws once and cuts the box of what is drawn out of the pixels;
+    # savefig with bbox_inches="tight" draws twice and boxes the texts' full heights. The
+    # same size to a few pixels (a text's box is a little taller than its ink), the same
+    # picture.
     import matplotlib.image as mimg
     import matplotlib.pyplot as plt
     from agplan.report import plots
@@ -218,7 +220,18 @@ def test_a_tight_png_cut_from_one_drawing_is_the_one_savefig_draws_twice(tmp_pat
     from PIL import Image
     with Image.open(tmp_path / "once.png") as im:   # opaque: RGB, at the dpi it was drawn at
         assert im.mode == "RGB" and round(im.info["dpi"][0]) == 150
+    assert abs(a.shape[0] - b.shape[0]) <= 12 and abs(a.shape[1] - b.shape[1]) <= 12, \
+        (a.shape, b.shape)
+
+    def inked(img):   # the picture cut to its ink (what differs from white)
+        ink = (img[..., :3] < 0.999).any(axis=2)
+        r, c = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+        return img[r[0]:r[-1] + 1, c[0]:c[-1] + 1, :3]
+    a, b = inked(a), inked(b)
     assert abs(a.shape[0] - b.shape[0]) <= 1 and abs(a.shape[1] - b.shape[1]) <= 1
+    # Padded by _PAD_INCHES on every side: the ink starts that far in.
+    assert abs(mimg.imread(tmp_path / "once.png").shape[0] - b.shape[0]
+               - 2 * plots._PAD_INCHES * 150) <= 2
     # A sub-pixel shift at most: in blocks of 8 x 8 pixels the ink is where it was.
     h, w = min(a.shape[0], b.shape[0]) // 8 * 8, min(a.shape[1], b.shape[1]) // 8 * 8
 

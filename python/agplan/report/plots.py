@@ -256,7 +256,7 @@ def _fig_topview(run: _Run):
         Patch(facecolor=(0.92, 0.92, 0.92), edgecolor="0.5", label="mountain")])
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0,
               framealpha=0.95)
-    fig.tight_layout()
+    _fixed_margins(fig, right=2.3)
     return fig
 
 
@@ -419,7 +419,7 @@ def _finish_time_panels(fig, axes, run: _Run, title: str):
     axes[-1].set_xlabel("time (s)")
     axes[-1].set_xlim(run.t[0], run.t[-1] if run.t[-1] > run.t[0] else run.t[0] + 1)
     fig.suptitle(title)
-    fig.tight_layout()
+    _fixed_margins(fig, top=0.75, hspace=0.32)
     return fig
 
 
@@ -489,7 +489,7 @@ def _fig_distance(run: _Run):
              "z$_{UAV}$ - H(x$_{UGV}$, y$_{UGV}$)|: the UAV's height over the ground "
              "under the UGV is the vertical part", ha="center", va="bottom", fontsize=8.5,
              color="0.3")
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    _fixed_margins(fig, bottom=0.8)
     return fig
 
 
@@ -545,7 +545,7 @@ def _fig_convergence(run: _Run):
     if pw and not metres:
         note += f" + constraint penalties ({pw:.0e} x violation)"
     fig.text(0.5, 0.005, note, ha="center", va="bottom", fontsize=8.5, color="0.3")
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    _fixed_margins(fig, bottom=0.8)
     return fig
 
 
@@ -573,11 +573,22 @@ def _save(fig, base: Path, formats, tight=False) -> List[Path]:
     return out
 
 
+def _fixed_margins(fig, left=1.0, right=0.35, bottom=0.75, top=0.7, hspace=None):
+    """Margins in inches that hold any axis labels, titles and legends the run figures
+    have, in place of tight_layout, which lays every text out once more only to place
+    the axes. The whitespace this leaves is cut off when the figure is saved
+    (_save_tight_png), so the picture is as tight as tight_layout's."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h,
+                        top=1 - top / h, hspace=hspace)
+
+
 def _save_tight_png(fig, path: Path) -> bool:
-    """Write `fig` as savefig(bbox_inches="tight") would, drawing it once instead of twice:
-    render the whole figure, then cut the tight box (padded) out of the pixels. False, and
-    nothing written, when the box reaches beyond the figure (savefig would enlarge the
-    canvas to hold what lies outside it; the caller then lets savefig do that)."""
+    """Write `fig` cut to what is drawn on it, padded, drawing it once: savefig with
+    bbox_inches="tight" draws it twice and lays every text out a third time to find the
+    box. The box is where the pixels differ from the figure's face colour. False, and
+    nothing written, when something is drawn on the figure's edge, which may be cut
+    (savefig would enlarge the canvas to hold it; the caller then lets savefig do that)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     dpi = matplotlib.rcParams["savefig.dpi"]
     dpi = fig.dpi if dpi == "figure" else float(dpi)
@@ -585,20 +596,31 @@ def _save_tight_png(fig, path: Path) -> bool:
     canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
     canvas.draw()
     renderer = canvas.get_renderer()
-    box = fig.get_tightbbox(renderer)
-    width, height = canvas.get_width_height(physical=True)
-    x0, x1 = box.x0 * dpi, box.x1 * dpi
-    y0, y1 = box.y0 * dpi, box.y1 * dpi
-    if x0 < -0.5 or y0 < -0.5 or x1 > width + 0.5 or y1 > height + 0.5:
-        return False
-    pad = _PAD_INCHES * dpi
-    left, right = int(round(x0 - pad)), int(round(x1 + pad))
-    # Pixel rows run top down, figure coordinates bottom up.
-    top, bottom = int(round(height - y1 - pad)), int(round(height - y0 + pad))
     pixels = np.asarray(renderer.buffer_rgba())
-    face = np.asarray(matplotlib.colors.to_rgba(fig.get_facecolor(), 1.0)) * 255
+    height, width = pixels.shape[:2]
+    # What may lie wholly outside the canvas, where no pixel shows it: legends and texts
+    # (their boxes are known once drawn).
+    placed = [*fig.legends, *fig.texts, *(a.get_legend() for a in fig.axes),
+              *(t for a in fig.axes for t in (a.title, a._left_title, a._right_title))]
+    for artist in placed:
+        if artist is not None and artist.get_visible() and (artist.get_text() if hasattr(
+                artist, "get_text") else True):
+            box = artist.get_window_extent(renderer)
+            if box.x0 < 0 or box.y0 < 0 or box.x1 > width or box.y1 > height:
+                return False
+    face = np.round(np.asarray(matplotlib.colors.to_rgba(fig.get_facecolor(), 1.0)) * 255)
+    face = face.astype(np.uint8)
+    ink = (pixels != face).any(axis=2)
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    if rows.size == 0:
+        rows, cols = np.array([0, height - 1]), np.array([0, width - 1])
+    elif rows[0] == 0 or cols[0] == 0 or rows[-1] == height - 1 or cols[-1] == width - 1:
+        return False
+    pad = int(round(_PAD_INCHES * dpi))
+    top, bottom = int(rows[0]) - pad, int(rows[-1]) + 1 + pad
+    left, right = int(cols[0]) - pad, int(cols[-1]) + 1 + pad
     cut = np.empty((bottom - top, right - left, 4), dtype=np.uint8)
-    cut[...] = np.round(face).astype(np.uint8)    # the padding past the figure's edges
+    cut[...] = face    # the padding past the figure's edges
     r0, c0 = max(top, 0), max(left, 0)
     r1, c1 = min(bottom, height), min(right, width)
     cut[r0 - top:r1 - top, c0 - left:c1 - left] = pixels[r0:r1, c0:c1]
