@@ -338,10 +338,14 @@ def _fig_terrain3d(run: _Run):
     n = len(z_ugv)
     every = max(1, int(round(5.0 / run.dt))) if run.dt > 0 else max(1, n // 20)
     every = max(every, int(math.ceil(n / 30.0)))
-    for k, i in enumerate(range(0, n, every)):
-        ax.plot([run.ugv[i, 0], run.uav[i, 0]], [run.ugv[i, 1], run.uav[i, 1]],
-                [z_ugv[i], z_uav[i]], color="0.15", lw=0.9, alpha=0.7, zorder=3,
-                label=f"UAV-UGV link every {every * run.dt:g} s" if k == 0 else None)
+    idx = np.arange(0, n, every)
+    if idx.size:   # one collection: a plot() per link costs as much as the terrain
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection
+        segs = np.stack([np.column_stack([run.ugv[idx, 0], run.ugv[idx, 1], z_ugv[idx]]),
+                         np.column_stack([run.uav[idx, 0], run.uav[idx, 1], z_uav[idx]])], axis=1)
+        ax.add_collection3d(Line3DCollection(segs, colors="0.15", linewidths=0.9, alpha=0.7,
+                                             zorder=3,
+                                             label=f"UAV-UGV link every {every * run.dt:g} s"))
     ax.plot(run.ugv[:, 0], run.ugv[:, 1], z_ugv, color=UGV_COLOR, lw=2.6, zorder=4,
             label="UGV")
     ax.plot(run.uav[:, 0], run.uav[:, 1], z_uav, color=UAV_COLOR, lw=2.0, zorder=5,
