@@ -78,10 +78,12 @@ def check_history_ends_at_the_returned_plans_cost(name, world):
 
 
 def check_tiny_time_budget_returns_promptly_with_a_status(name, world):
-    t = time.perf_counter()
+    # CPU seconds of this process, not wall time: a busy machine stretches the wall clock
+    # (16 s once at a load of 15) but not the work done after the budget ran out.
+    t = time.process_time()
     res = agplan.plan(experiment(1), world, planner=name, seed=1, particles=40,
                       iterations=100000, time_limit_s=0.01, progress=False)
-    assert time.perf_counter() - t < 10
+    assert time.process_time() - t < 10
     assert res.status in {"timeout", "no_solution"}
     if res.status == "timeout":
         assert res.uav.shape == (experiment(1).N + 1, 7)

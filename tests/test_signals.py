@@ -33,8 +33,12 @@ HANG_S = 30.0
 
 def _cpu_bound() -> float:
     # AGPLAN_TIME_SCALE: how much slower this build runs (the sanitizer build: make
-    # test-sanitize sets 4).
-    return float(os.environ.get("AGPLAN_TIME_SCALE", "1")) * STOP_CPU_S
+    # test-sanitize sets 4). On a machine busier than its cores, the thread that handles
+    # the signal waits for a core while the core's threads, already running, keep
+    # computing until they next look at the request: that CPU time grows with the load
+    # (missed twice at a load of 12 on 2 cores), so the bound does too.
+    busy = max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+    return float(os.environ.get("AGPLAN_TIME_SCALE", "1")) * STOP_CPU_S * busy
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -58,25 +62,47 @@ PHASES = {
 }
 
 
+# Smoothing takes a few tenths of a second, so a signal sent once its phase is announced
+# can arrive after it has ended. The child of the "smoothing" case loads this (a
+# sitecustomize on PYTHONPATH): smoothing first waits, up to 10 s, for the stop to be
+# asked for, then runs and meets the request at its first check, as a longer one would.
+SLOW_SMOOTHING_HOOK = r'''
+import time
+import agplan.api as _api
+from agplan import interrupts as _interrupts
+_real = _api.smooth_plan
+def _after_a_wait(*args, **kwargs):
+    token, t0 = _interrupts.current(), time.monotonic()
+    while token is not None and not token.requested and time.monotonic() - t0 < 10.0:
+        time.sleep(0.005)
+    return _real(*args, **kwargs)
+_api.smooth_plan = _after_a_wait
+'''
+
+
 class _Child:
     """`agplan plan ...` in a subprocess whose output is collected as it comes, either
     through a pipe or on a pseudo-terminal that is the child's controlling terminal."""
 
-    def __init__(self, argv, terminal: bool, columns: int = 80):
+    def __init__(self, argv, terminal: bool, columns: int = 80, hook_dir=None):
         cmd = [sys.executable, "-m", "agplan.cli", "plan", *argv]
+        env = None
+        if hook_dir is not None:
+            env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+                [str(hook_dir), *filter(None, [os.environ.get("PYTHONPATH")])]))
         self.terminal = terminal
         self.out = b""
         self._lock = threading.Lock()
         if terminal:
             master, slave = pty.openpty()
             fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, columns, 0, 0))
-            self.proc = subprocess.Popen(cmd, stdin=slave, stdout=slave, stderr=slave,
+            self.proc = subprocess.Popen(cmd, stdin=slave, stdout=slave, stderr=slave, env=env,
                                          start_new_session=True, preexec_fn=_take_terminal)
             os.close(slave)
             self._fd = master
         else:
             self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                         stderr=subprocess.STDOUT)
+                                         stderr=subprocess.STDOUT, env=env)
             self._fd = self.proc.stdout.fileno()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -170,7 +196,12 @@ def test_signal_stops_every_phase(phase, sig, terminal, tmp_path, world_file):
     # A terminal that reports 0 columns once (tqdm must cope), a normal one otherwise.
     columns = 0 if sig == signal.SIGTERM else 80
     argv = [*args, "--seed", "1", "--world", str(world_file), "--verbose", "--out", str(out)]
-    child = _Child(argv if terminal else argv + ["--quiet"], terminal, columns)
+    hook_dir = None
+    if phase == "smoothing":
+        hook_dir = tmp_path / "hook"
+        hook_dir.mkdir()
+        (hook_dir / "sitecustomize.py").write_text(SLOW_SMOOTHING_HOOK)
+    child = _Child(argv if terminal else argv + ["--quiet"], terminal, columns, hook_dir)
     child.wait_for(rf"\] {phase}\b")
     time.sleep(delay)
     cpu, elapsed = child.interrupt(sig)
@@ -185,7 +216,8 @@ def test_signal_stops_every_phase(phase, sig, terminal, tmp_path, world_file):
     assert doc["status"] == "interrupted", doc["message"]
     table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
     assert table.shape[0] == doc["scenario"]["N"] + 1 and np.all(np.isfinite(table))
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]   # no temporary folder left
+    # No temporary folder left.
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "hook") == ["run"]
     if phase == "smoothing":
         assert doc["smoothing"]["outcome"] == "interrupted"
         assert doc["feasible"] is True        # the raw plan, verified, is what comes back
