@@ -103,6 +103,7 @@ if(AGPLAN_BUILD_PYTHON)
     cpp/bindings/bind_model.cpp
     cpp/bindings/bind_route.cpp
     cpp/bindings/bind_planner.cpp
+    cpp/bindings/bind_fleet.cpp
     ${AGPLAN_BASELINE_BINDINGS}
     WITH_SOABI)
   target_include_directories(_core PRIVATE cpp/bindings)
@@ -123,6 +124,7 @@ if(AGPLAN_BUILD_TESTS)
     cpp/tests/test_model.cpp
     cpp/tests/test_planner.cpp
     cpp/tests/test_tracker.cpp
+    cpp/tests/test_fleet.cpp
     cpp/tests/test_work_pool.cpp
     ${AGPLAN_BASELINE_TESTS})
   target_link_libraries(agplan_tests PRIVATE agplan_baselines agplan::core GTest::gtest
