@@ -34,6 +34,7 @@ __getattr__ = _lazy_attributes(__name__, {
     ".model.fleet": ("Fleet", "Separation", "Vehicle"),
     ".model.status": ("Status",),
     ".planners.smoothing": ("SmoothParams", "SmoothResult", "smooth"),
+    ".planners.classes": ("ClassSearch",),
     ".world": ("World", "paper_world"),
 }, submodules=("_core", "api", "check", "cli", "fleet_plan", "interrupts", "io", "mission", "model", "planners",
                "report", "reproduce", "world"))
@@ -43,7 +44,7 @@ __all__ = [
     "SmoothResult", "Status", "Violation", "Weights", "World", "experiment", "kernel_isa", "metrics", "paper_world",
     "plan", "smooth", "verify",
     "Fleet", "FleetResult", "FleetViolation", "Separation", "Vehicle", "plan_fleet", "verify_fleet",
-    "Event", "SimulationResult", "replan", "simulate",
+    "Event", "SimulationResult", "replan", "simulate", "ClassSearch",
 ]
 
 

@@ -16,6 +16,7 @@ from .model.validation import validate_problem, validate_settings
 from .model.scenario import Margins, Scenario
 from .model.status import Status
 from . import interrupts
+from .planners import classes as classes_module
 from .planners.smoothing import SmoothParams, smooth as smooth_plan
 from .planners.swarm import PSO_DEFAULTS
 from .check.verify import Violation, metrics as compute_metrics, verify
@@ -78,7 +79,7 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
          progress: Optional[bool] = None, options: Optional[dict] = None,
          smooth: bool = True, smooth_params: Optional[SmoothParams] = None,
          polish: bool = False, polish_time_limit_s: Optional[float] = None,
-         cancel: Optional[interrupts.CancelToken] = None) -> PlanResult:
+         classes=None, cancel: Optional[interrupts.CancelToken] = None) -> PlanResult:
     """Plan both vehicles' trajectories for `scenario` on `world` (default: the built-in
     paper world). Raises ValueError on bad input; a well-formed but infeasible problem
     comes back with `feasible=False` and the violations named.
@@ -93,6 +94,14 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
     only if the verifier accepts it and its F is lower. `res.extra["polish"]` records
     both.
 
+    `classes` (default None: on for aiwpso and pso in the tracker encoding) plans the
+    scenario's route classes (agplan.planners.classes: each road path and each side of
+    every no-fly zone within the UAV's reach) within the same budget and keeps the best;
+    True asks for them (ValueError where the planner cannot take them), False plans the
+    scenario's one route, and a `ClassSearch` sets how (screening share, finalists,
+    workers, a Dask scheduler). `res.extra["alternatives"]` lists every class's F and
+    verdict.
+
     Ctrl-C (SIGINT) during the run, or `cancel.request()` from another thread, stops
     whichever phase is running (seeding, the core, smoothing) within a fraction of a
     second; the best plan so far comes back with status interrupted."""
@@ -103,12 +112,12 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
                      time_limit_s=time_limit_s, margins=margins, lateral_limits=lateral_limits,
                      progress=progress, options=options, smooth=smooth,
                      smooth_params=smooth_params, polish=polish,
-                     polish_time_limit_s=polish_time_limit_s, token=token)
+                     polish_time_limit_s=polish_time_limit_s, classes=classes, token=token)
 
 
 def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided_fraction,
           threads, time_limit_s, margins, lateral_limits, progress, options, smooth,
-          smooth_params, polish, polish_time_limit_s, token) -> PlanResult:
+          smooth_params, polish, polish_time_limit_s, classes, token) -> PlanResult:
     t_start = time.perf_counter()
     smooth_params = smooth_params or SmoothParams()
     smooth_params.validate()
@@ -121,6 +130,7 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
             optional=True)
     if polish and not planners.has_nlp():
         raise ValueError("polish needs the extra 'nlp': pip install 'agplan[nlp]'")
+    search = _class_search(classes, planner, options)
     if world is None:
         from .world import paper_world
         interrupts.phase("world")
@@ -152,7 +162,10 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
                                        "standing still is the plan (nothing searched)")
     else:
         try:
-            raw = run(ctx)
+            if search is not None and classes_module.uses_classes(planner, ctx):
+                raw = classes_module.plan_classes(planner, ctx, search)
+            else:
+                raw = run(ctx)
         except interrupts.Interrupted as e:   # a Python phase stopped before any plan
             raw = planners.RawPlan(status=Status.interrupted, message=f"{e} before a plan")
     if Status.of(raw.status) is Status.invalid_input:
@@ -164,6 +177,26 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
                           else float(polish_time_limit_s), lateral_limits=lateral_limits)
     return finish(ctx, planner, raw, world_source, lateral_limits, t_start,
                   smooth=smooth, smooth_params=smooth_params)
+
+
+def _class_search(classes, planner: str, options):
+    """The ClassSearch of plan()'s `classes` argument, or None (classes off)."""
+    from .planners.classes import CLASS_PLANNERS, ClassSearch
+    if classes is None or classes is False:
+        search = ClassSearch() if classes is None and planner in CLASS_PLANNERS else None
+    elif classes is True:
+        search = ClassSearch()
+    else:
+        search = checked("classes", classes, ClassSearch)
+    if search is None:
+        return None
+    search.validate()
+    if classes is not None and (planner not in CLASS_PLANNERS
+                                or (options or {}).get("encoding", "tracker") != "tracker"):
+        raise ValueError(f"classes: planner {planner!r} does not plan route classes (only "
+                         f"{', '.join(CLASS_PLANNERS)} in the tracker encoding), got "
+                         f"classes={classes!r}")
+    return search
 
 
 def _at_goal(sc: Scenario) -> bool:

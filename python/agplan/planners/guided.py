@@ -29,7 +29,7 @@ from ..world.roads import path_heading, road_path
 from .. import interrupts
 
 __all__ = ["guided_controls", "guided_plan", "resolve_headings", "GuidedPlan",
-           "uav_reference_path", "path_curvature", "brake_profile", "blend_ends"]
+           "uav_reference_path", "zone_passages", "detour_path", "Passage", "path_curvature", "brake_profile", "blend_ends"]
 
 
 @dataclass(frozen=True)
@@ -126,25 +126,44 @@ def _runs(mask):
     return list(zip(e[::2], e[1::2]))
 
 
-def uav_reference_path(world, road, z_mid: float, margin: float = _ZONE_MARGIN,
-                       half: int = _OFFSET_HALF, max_offset: float = 100.0):
-    """The UAV's path: the road path (k, 2) pushed sideways, by a smooth offset along its
-    left normal, at least `margin` m outside every no-fly polygon. Each passage near a
-    zone goes round on the side with the smaller detour among those where the offset path
-    keeps a gentle curvature and low terrain (the UAV flies at about z_mid).
+@dataclass(frozen=True)
+class Passage:
+    """One stretch of the road within `margin` of a no-fly zone: road samples [a, b) near
+    zone `zone`, and for each side the UAV may pass it on (+1: the road's left, -1: its
+    right) the offset it needs at each road sample (`required`, (k,), 0 away from the
+    stretch), whether the detour can be flown (`flyable`: gentle curvature, low terrain)
+    and its `score` (the detour's largest offset plus 1000 m per 1/m of curvature)."""
+    zone: int
+    a: int
+    b: int
+    required: dict
+    flyable: dict
+    score: dict
 
-    Returns (path (k, 2), offset (k,)); the same index k on the road and on this path is
-    the same moment of the journey. Raises ValueError when a zone cannot be avoided
-    within max_offset on either side.
-    """
+    @property
+    def sides(self) -> tuple:
+        """The sides the UAV can pass on, in the order of the default rule's preference."""
+        return tuple(sorted(self.required, key=lambda s: (not self.flyable[s], self.score[s])))
+
+    def reach(self, side: int, half: int = _OFFSET_HALF) -> float:
+        """The largest lateral offset (m) of the UAV from the road on `side`."""
+        return float(_envelope(self.required[side], half).max())
+
+
+def zone_passages(world, road, z_mid: float, margin: float = _ZONE_MARGIN,
+                  half: int = _OFFSET_HALF, max_offset: float = 100.0) -> list:
+    """The road's passages near the no-fly zones (Passage), in the order of the zones and
+    along the road; a side appears where the UAV clears the zone by `margin` within
+    `max_offset` of the road. Raises ValueError when a zone cannot be avoided on either
+    side."""
     P = np.asarray(road, dtype=float)
     n = _normals(P)
     grid = np.arange(0.0, max_offset + 0.25, 0.5)
-    side_req = {+1: np.zeros(len(P)), -1: np.zeros(len(P))}
+    out = []
     for zi, poly in enumerate(world.nofly):
         near = _polygon_sdf(P, poly) < margin
         for a, b in _runs(near):
-            cands = {}
+            required, flyable, score = {}, {}, {}
             for side in (+1, -1):
                 interrupts.check()
                 pts = P[a:b, None, :] + side * n[a:b, None, :] * grid[None, :, None]
@@ -164,13 +183,49 @@ def uav_reference_path(world, road, z_mid: float, margin: float = _ZONE_MARGIN,
                 hmax = world.height(Q[on, 0], Q[on, 1]).max() if on.any() else 0.0
                 # Prefer a side whose offset path can be flown (curvature, terrain), then
                 # the smaller detour; 1/m of curvature weighs like 1000 m of offset.
-                ok = kap < 1.0 / 30.0 and hmax < z_mid - 8.0
-                cands[side] = (0 if ok else 1, float(req.max()) + 1000.0 * kap, req)
-            if not cands:
+                required[side] = req
+                flyable[side] = bool(kap < 1.0 / 30.0 and hmax < z_mid - 8.0)
+                score[side] = float(req.max()) + 1000.0 * kap
+            if not required:
                 raise ValueError(f"no-fly zone {zi} cannot be passed within {max_offset:g} m "
                                  f"of the road near {P[(a + b) // 2].round(1).tolist()}")
-            side = min(cands, key=lambda s: cands[s][:2])
-            side_req[side] = np.maximum(side_req[side], cands[side][2])
+            out.append(Passage(zi, int(a), int(b), required, flyable, score))
+    return out
+
+
+def uav_reference_path(world, road, z_mid: float, margin: float = _ZONE_MARGIN,
+                       half: int = _OFFSET_HALF, max_offset: float = 100.0, sides=None):
+    """The UAV's path: the road path (k, 2) pushed sideways, by a smooth offset along its
+    left normal, at least `margin` m outside every no-fly polygon. Each passage near a
+    zone (zone_passages) goes round on the side `sides[i]` (+1 left of the road, -1 right;
+    i the passage's index) where `sides` names one, else on the side with the smaller
+    detour among those where the offset path keeps a gentle curvature and low terrain
+    (the UAV flies at about z_mid).
+
+    Returns (path (k, 2), offset (k,)); the same index k on the road and on this path is
+    the same moment of the journey. Raises ValueError when a zone cannot be avoided
+    within max_offset on either side (or on the side `sides` asks for), or when a detour
+    leads into another zone.
+    """
+    P = np.asarray(road, dtype=float)
+    return detour_path(world, P, zone_passages(world, P, z_mid, margin, half, max_offset),
+                       sides, margin, half, max_offset)
+
+
+def detour_path(world, road, passages, sides=None, margin: float = _ZONE_MARGIN,
+                half: int = _OFFSET_HALF, max_offset: float = 100.0):
+    """uav_reference_path from the road's passages (zone_passages(world, road, ...)), found
+    once for every choice of `sides`."""
+    P = np.asarray(road, dtype=float)
+    n = _normals(P)
+    side_req = {+1: np.zeros(len(P)), -1: np.zeros(len(P))}
+    for i, p in enumerate(passages):
+        side = p.sides[0] if sides is None or i not in sides else sides[i]
+        if side not in p.required:
+            raise ValueError(f"no-fly zone {p.zone} cannot be passed on the road's "
+                             f"{'left' if side > 0 else 'right'} within {max_offset:g} m "
+                             f"near {P[(p.a + p.b) // 2].round(1).tolist()}")
+        side_req[side] = np.maximum(side_req[side], p.required[side])
     off = _envelope(side_req[+1], half) - _envelope(side_req[-1], half)
     Q = P + off[:, None] * n
     # A detour round one zone may lead into another: say so rather than fly into it.

@@ -17,7 +17,8 @@ import numpy as np
 from .. import _core
 from ..world.roads import road_path
 
-__all__ = ["Route", "build_route", "build_route_from_path", "core_route"]
+__all__ = ["Route", "build_route", "build_route_from_path", "core_route", "stored_file",
+           "ROUTE_ARRAYS"]
 
 G = 9.81
 
@@ -205,8 +206,8 @@ def stored_build_route(world, scenario) -> Route:
     if stored is not None and stored.is_file():
         try:
             with np.load(stored, allow_pickle=False) as z:
-                route = Route(ds=float(z["ds"]), **{k: np.array(z[k]) for k in _ROUTE_ARRAYS})
-            if all(np.isfinite(getattr(route, k)).all() for k in _ROUTE_ARRAYS):
+                route = Route(ds=float(z["ds"]), **{k: np.array(z[k]) for k in ROUTE_ARRAYS})
+            if all(np.isfinite(getattr(route, k)).all() for k in ROUTE_ARRAYS):
                 return route
         except (OSError, ValueError, KeyError, TypeError):
             pass   # damaged: built again, and stored anew
@@ -216,16 +217,25 @@ def stored_build_route(world, scenario) -> Route:
     return route
 
 
-_ROUTE_ARRAYS = tuple(f.name for f in fields(Route) if f.name != "ds")
+ROUTE_ARRAYS = tuple(f.name for f in fields(Route) if f.name != "ds")
 
 
 def _stored_route_path(world, scenario):
+    return stored_file(world, scenario, "routes", ".npz")
+
+
+def stored_file(world, scenario, folder: str, suffix: str, extra: str = ""):
+    """The file in `folder` of the built-in worlds' cache folder (worldgen.cache_dir())
+    that holds what is built from `world` and `scenario` (and `extra`, a description of
+    anything else it depends on), or None: no cache folder, or not a built-in world. Its
+    name is a hash of the world's grids and zones, the whole scenario, `extra` and the
+    source of agplan's planners, world and model."""
     import hashlib
     from pathlib import Path
     from ..world.worldgen import cache_dir
     source = getattr(world, "source", None)
-    folder = cache_dir()
-    if folder is None or not (isinstance(source, dict) and source.get("kind") == "builtin"):
+    base = cache_dir()
+    if base is None or not (isinstance(source, dict) and source.get("kind") == "builtin"):
         return None
     h = hashlib.sha256()
     package = Path(__file__).resolve().parent.parent
@@ -235,16 +245,17 @@ def _stored_route_path(world, scenario):
             h.update(f.read_bytes())
     h.update(repr((scenario, np.__version__, world.shape, float(world.cell_size),
                    tuple(float(v) for v in world.origin))).encode())
+    h.update(extra.encode())
     for a in (world.elevation, world.drivable, *world.nofly):
         h.update(np.ascontiguousarray(a).tobytes())
-    return Path(folder) / "routes" / f"{h.hexdigest()[:24]}.npz"
+    return Path(base) / folder / f"{h.hexdigest()[:24]}{suffix}"
 
 
 def _store_route(route: Route, path) -> None:
     from ..world.worldgen import store_in_cache
     store_in_cache(path, lambda f: np.savez(
         f, ds=np.float64(route.ds),
-        **{k: np.asarray(getattr(route, k), dtype=float) for k in _ROUTE_ARRAYS}))
+        **{k: np.asarray(getattr(route, k), dtype=float) for k in ROUTE_ARRAYS}))
 
 
 def core_route(route: Route) -> "_core.Route":

@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-__all__ = ["road_path", "road_heading", "path_heading", "resample", "moving_average", "smooth_within"]
+__all__ = ["road_path", "road_paths", "road_heading", "path_heading", "resample", "moving_average",
+           "smooth_within"]
 
 # Neighbour offsets (d_row, d_col) of half the 8-neighbourhood; the graph is undirected.
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -286,3 +287,123 @@ def road_heading(world, start_xy, goal_xy, clearance: float = 5.0, margin: float
         raise ValueError(f"road_heading: start {_fmt(start_xy)} and goal {_fmt(goal_xy)} "
                          f"coincide, the road has no direction there")
     return path_heading(P, lookahead_m)
+
+
+
+def road_paths(world, start_xy, goal_xy, clearance: float = 5.0, length_factor: float = 1.3,
+               max_paths: int = 3, margin: float = 1.5, centre_weight: float = 20.0,
+               centre_band_m: float = 4.0, spacing: float = 1.0,
+               smooth_m: float = 10.0) -> list:
+    """Road paths from start_xy to goal_xy that go different ways round the obstacles (the
+    shortest, road_path's exactly, first), each of a cost at most `length_factor` times
+    the shortest's, cheapest first, at most `max_paths` in all; smoothed and resampled as
+    road_path's.
+
+    Two paths go the same way when the loop they close encloses no island of ground the
+    UGV cannot drive (an undrivable area that does not reach the map's edge): their
+    signature, the parity of the loop round each island, is the same. With no island
+    (a road network that is a tree) there is one path. An alternative is a via path, the
+    shortest path to a cell and on from it to the goal, through a plateau: a stretch on
+    both shortest-path trees (the start's and the goal's), which leaves out the via paths
+    that run into a dead end and back. Raises ValueError as road_path does."""
+    factor = float(length_factor)
+    if not (math.isfinite(factor) and factor >= 1.0):
+        raise ValueError(f"road_paths: length_factor must be a number >= 1, got {length_factor!r}")
+    if int(max_paths) < 1:
+        raise ValueError(f"road_paths: max_paths must be >= 1, got {max_paths!r}")
+    first = road_path(world, start_xy, goal_xy, clearance, margin, centre_weight,
+                      centre_band_m, spacing, smooth_m)
+    need = float(clearance) + float(margin)
+    allowed = world.edt_grid >= need
+    islands = _islands(world, allowed) if int(max_paths) > 1 and len(first) >= 3 else None
+    if islands is None or not len(islands):
+        return [first]
+    ids, graph = _graph(np.minimum(world.edt_grid, need + centre_band_m), allowed,
+                        world.cell_size, centre_weight)
+    s_id = ids[_cell_of(world, start_xy)]
+    g_id = ids[_cell_of(world, goal_xy)]
+    from scipy import sparse
+    from scipy.sparse import csgraph
+    dist, pred = csgraph.dijkstra(graph, directed=False, indices=[s_id, g_id],
+                                  return_predecessors=True)
+    via = dist[0] + dist[1]
+    # Plateau edges u - v: v is u's parent towards the start and u is v's towards the goal.
+    u = np.flatnonzero(pred[0] >= 0)
+    v = pred[0, u]
+    on = pred[1, v] == u
+    u, v = u[on], v[on]
+    n = graph.shape[0]
+    _, label = csgraph.connected_components(
+        sparse.csr_matrix((np.ones(len(u)), (u, v)), shape=(n, n)), directed=False)
+    cand = np.unique(np.concatenate([u, v]))
+    cand = cand[via[cand] <= factor * dist[0, g_id] + 1e-9]
+    # One cell per plateau (each of its cells has the same via path), cheapest first.
+    order = cand[np.argsort(via[cand], kind="stable")]
+    _, first_of = np.unique(label[order], return_index=True)
+    reps = order[np.sort(first_of)]
+    rr, cc = np.nonzero(allowed)            # node k is the k-th allowed cell, row-major
+    start = np.asarray(start_xy, dtype=float)[:2]
+    goal = np.asarray(goal_xy, dtype=float)[:2]
+    paths, seen = [first], {_signature(first, first, islands)}
+    for r in reps[:_MAX_PLATEAUS]:
+        if len(paths) >= int(max_paths):
+            break
+        to_start, to_goal = _chain(pred[0], r, s_id), _chain(pred[1], r, g_id)
+        if len(set(to_start) & set(to_goal)) > 1:
+            continue   # into a dead end and back out
+        idx = np.asarray(to_start[::-1] + to_goal[1:])
+        cells = np.column_stack([world.origin[0] + cc[idx] * world.cell_size,
+                                 world.origin[1] + rr[idx] * world.cell_size])
+        sig = _signature(np.vstack([start, cells, goal]), first, islands)
+        if sig in seen:
+            continue
+        seen.add(sig)
+        raw = resample(np.vstack([start, cells, goal]), spacing)
+        paths.append(smooth_within(world, raw, allowed, clearance + 0.5 * margin,
+                                   max(1, int(round(smooth_m / spacing))), spacing))
+    return paths
+
+
+# How many plateaus road_paths tries, cheapest first, before it stops looking.
+_MAX_PLATEAUS = 400
+
+
+def _islands(world, allowed) -> np.ndarray:
+    """(k, 2): a point in each island of cells the road graph leaves out that does not
+    reach the map's edge (8-connected: a diagonal step of a path cannot pass through one)."""
+    from scipy import ndimage
+    lab, count = ndimage.label(~allowed, structure=np.ones((3, 3), dtype=int))
+    if count == 0:
+        return np.zeros((0, 2))
+    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    inner = np.setdiff1d(np.arange(1, count + 1), edge)
+    if not len(inner):
+        return np.zeros((0, 2))
+    flat = lab.ravel()
+    order = np.argsort(flat, kind="stable")
+    first = order[np.searchsorted(flat[order], inner)]
+    r, c = np.unravel_index(first, lab.shape)
+    return np.column_stack([world.origin[0] + c * world.cell_size,
+                            world.origin[1] + r * world.cell_size])
+
+
+def _signature(path, reference, islands) -> bytes:
+    """Which islands the loop of `path` and `reference` (same ends) goes round an odd
+    number of times (the even-odd rule, all the loop's edges at once per island)."""
+    A = np.vstack([np.asarray(path, float), np.asarray(reference, float)[::-1]])
+    B = np.roll(A, -1, axis=0)
+    inside = np.zeros(len(islands), dtype=bool)
+    for k, (x, y) in enumerate(islands):
+        straddle = (A[:, 1] > y) != (B[:, 1] > y)
+        a, b = A[straddle], B[straddle]
+        xc = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+        inside[k] = np.count_nonzero(x < xc) % 2 == 1
+    return np.packbits(inside).tobytes()
+
+
+def _chain(pred_row, frm: int, to: int) -> list:
+    """Node ids from `frm` along the predecessor tree `pred_row` to its root `to`."""
+    out = [int(frm)]
+    while out[-1] != to:
+        out.append(int(pred_row[out[-1]]))
+    return out
