@@ -46,7 +46,8 @@ class RouteClass:
     side of each passage near a zone (`sides`: passage index -> +1 left of the road, -1
     right; only the passages where both sides are within reach), the UAV's corridor
     `uav_path` (k, 2), the route built along both, `description` in words and `seed_F`,
-    the lowest F of the guided seeds on it (inf when none is finite)."""
+    the lowest F of the guided seeds on it (inf when none is finite); `default` marks
+    the class of the scenario's one route (the one planned without classes)."""
     road_index: int
     sides: tuple            # ((passage index, side), ...)
     road: np.ndarray
@@ -54,6 +55,8 @@ class RouteClass:
     route: Route
     description: str
     seed_F: float
+    default: bool = False   # the scenario's one route (road 0, each zone on the side
+                            # guided.uav_reference_path takes)
 
     @property
     def key(self) -> tuple:
@@ -162,7 +165,8 @@ def enumerate_classes(world, scenario, margins, tracker: Optional["_core.Tracker
                 route=route,
                 description=_describe(world, ri, road, len(roads), length, passages,
                                       chosen, off),
-                seed_F=_seed_F(world, scenario, core_route(route), tracker, knots)))
+                seed_F=_seed_F(world, scenario, core_route(route), tracker, knots),
+                default=ri == 0 and not any(combo)))
     order = sorted(range(len(found)), key=lambda k: (found[k].seed_F, k))
     return [found[k] for k in order]
 
@@ -188,7 +192,8 @@ def stored_classes(world, scenario, margins, tracker, *, length_factor: float = 
                                   **{a: np.array(z[f"{k}_{a}"]) for a in ROUTE_ARRAYS})
                     out.append(RouteClass(m["road_index"], tuple(tuple(x) for x in m["sides"]),
                                           np.array(z[f"{k}_road"]), np.array(z[f"{k}_uav_path"]),
-                                          route, m["description"], float(m["seed_F"])))
+                                          route, m["description"], float(m["seed_F"]),
+                                          bool(m["default"])))
             return out
         except (OSError, ValueError, KeyError, TypeError):
             pass   # damaged: found again, and stored anew
@@ -202,7 +207,8 @@ def stored_classes(world, scenario, margins, tracker, *, length_factor: float = 
             arrays[f"{k}_road"], arrays[f"{k}_uav_path"] = c.road, c.uav_path
             arrays.update({f"{k}_{a}": np.asarray(getattr(c.route, a), float) for a in ROUTE_ARRAYS})
         meta = [{"road_index": c.road_index, "sides": [list(x) for x in c.sides],
-                 "description": c.description, "seed_F": c.seed_F} for c in out]
+                 "description": c.description, "seed_F": c.seed_F, "default": c.default}
+                for c in out]
         store_in_cache(path, lambda f: np.savez(f, meta=np.array(json.dumps(meta)), **arrays))
     return out
 
@@ -273,7 +279,7 @@ class _Run:
 def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
     """Run `planner` (a name of CLASS_PLANNERS) on the classes of ctx's scenario and
     return the best plan as a RawPlan, with `extra["alternatives"]` (each class: `class`,
-    `F`, `feasible`, `stage`, `seed_F`, `chosen`) and `settings["classes"]`. The best is
+    `F`, `feasible`, `stage`, `seed_F`, `default`, `chosen`) and `settings["classes"]`. The best is
     the finalist the verifier accepts with the lowest F (else the lowest F); the same seed
     gives the same choice with any number of workers (each run is reproducible whatever
     its threads, and runs are compared by F, ties by class order). A scenario with a
@@ -385,7 +391,8 @@ def _settings(search, n, sp, si, fi, m) -> dict:
 
 def _entry(r: _Run, chosen: bool) -> dict:
     return {"class": r.cls.description, "F": r.F, "feasible": bool(r.feasible),
-            "stage": r.stage, "seed_F": r.cls.seed_F, "chosen": bool(chosen)}
+            "stage": r.stage, "seed_F": r.cls.seed_F, "default": r.cls.default,
+            "chosen": bool(chosen)}
 
 
 def _judge(ctx, r: _Run) -> None:
