@@ -19,7 +19,9 @@ from conftest import validate_result_file
 
 ROAD_Y = 60.0
 # Small swarms: what is checked is the bookkeeping, not the quality of the plans.
-SMALL = {"particles": 40, "iterations": 16, "progress": False}
+# Classes asked for: unasked, plan() screens them only from 160 particles and 100,000
+# particle-iterations.
+SMALL = {"particles": 40, "iterations": 16, "progress": False, "classes": True}
 
 
 def _segments_distance(X, Y, polyline):
@@ -154,25 +156,35 @@ def test_the_schema_refuses_an_alternative_without_its_verdict(zone_world, tmp_p
 
 
 def test_the_same_seed_makes_the_same_choice_with_one_or_two_workers(zone_world):
+    small = {k: v for k, v in SMALL.items() if k != "classes"}
     runs = [agplan.plan(straight_scenario(), zone_world, seed=5, smooth=False,
-                        classes=ClassSearch(workers=w), **SMALL) for w in (1, 2)]
+                        classes=ClassSearch(workers=w), **small) for w in (1, 2)]
     assert runs[0].extra["alternatives"] == runs[1].extra["alternatives"]
     assert np.array_equal(runs[0].controls, runs[1].controls)
 
 
 def test_classes_off_plans_the_one_route(zone_world):
+    small = {k: v for k, v in SMALL.items() if k != "classes"}
     off = agplan.plan(straight_scenario(), zone_world, seed=5, smooth=False, classes=False,
-                      **SMALL)
+                      **small)
     assert "alternatives" not in off.extra and "classes" not in off.settings
-    on = agplan.plan(straight_scenario(), zone_world, seed=5, smooth=False, **SMALL)
+    on = agplan.plan(straight_scenario(), zone_world, seed=5, smooth=False, classes=True,
+                     **small)
     assert "alternatives" in on.extra
+    # Unasked, a budget this small goes to the one route: the same plan as classes off.
+    auto = agplan.plan(straight_scenario(), zone_world, seed=5, smooth=False, **small)
+    assert "alternatives" not in auto.extra
+    assert np.array_equal(auto.controls, off.controls)
 
 
 def test_the_per_step_encoding_and_other_planners_take_no_classes(zone_world):
     res = agplan.plan(straight_scenario(), zone_world, seed=5, smooth=False,
-                      options={"encoding": "controls"}, particles=10, iterations=3,
+                      options={"encoding": "controls"}, particles=200, iterations=1,
                       progress=False)
     assert "alternatives" not in res.extra
+    with pytest.raises(ValueError, match="classes"):
+        agplan.plan(straight_scenario(), zone_world, options={"encoding": "controls"},
+                    classes=True)
     with pytest.raises(ValueError, match="classes"):
         agplan.plan(straight_scenario(), zone_world, planner="apso", classes=True)
     with pytest.raises(ValueError, match="classes.finalists"):

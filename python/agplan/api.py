@@ -94,8 +94,8 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
     only if the verifier accepts it and its F is lower. `res.extra["polish"]` records
     both.
 
-    `classes` (default None: on for aiwpso and pso in the tracker encoding) plans the
-    scenario's route classes (agplan.planners.classes: each road path and each side of
+    `classes` (default None: on for aiwpso and pso in the tracker encoding, from 160
+    particles and 100,000 particle-iterations) plans the scenario's route classes (agplan.planners.classes: each road path and each side of
     every no-fly zone within the UAV's reach) within the same budget and keeps the best;
     True asks for them (ValueError where the planner cannot take them), False plans the
     scenario's one route, and a `ClassSearch` sets how (screening share, finalists,
@@ -162,7 +162,8 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
                                        "standing still is the plan (nothing searched)")
     else:
         try:
-            if search is not None and classes_module.uses_classes(planner, ctx):
+            if search is not None and classes_module.uses_classes(planner, ctx,
+                                                                  asked=classes is not None):
                 raw = classes_module.plan_classes(planner, ctx, search)
             else:
                 raw = run(ctx)

@@ -215,6 +215,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="polish the plan with IPOPT (needs agplan[nlp]); kept only if verified and cheaper")
     pl.add_argument("--polish-time-limit", type=float, default=None, metavar="SECONDS",
                     help="time budget of --polish (default 15 s)")
+    pl.add_argument("--no-classes", action="store_true",
+                    help="plan the scenario's one route, not its route classes (aiwpso, pso: "
+                         "each road path and each side of every no-fly zone within reach)")
+    pl.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="plan the route classes on this Dask scheduler (tcp://host:8786; "
+                         "needs agplan[dask])")
     pl.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                     help="a planner option, repeatable (e.g. velocity_clamp=0.001 for the "
                          "swarms, iterations=8000 for rrtstar)")
@@ -458,6 +464,21 @@ def _check_planner_flags(args) -> dict:
     return run
 
 
+def _classes_flags(args, options):
+    """plan()'s `classes` from --no-classes and --scheduler (refused together, and where
+    the planner or its encoding plans no classes)."""
+    from .planners.classes import CLASS_PLANNERS, ClassSearch
+    if args.scheduler is None:
+        return False if args.no_classes else None
+    if args.no_classes:
+        raise ValueError("--scheduler plans the route classes: drop --no-classes")
+    if args.planner not in CLASS_PLANNERS or options.get("encoding", "tracker") != "tracker":
+        raise ValueError(f"--scheduler {args.scheduler}: --planner {args.planner} with the "
+                         f"{options.get('encoding', 'tracker')} encoding plans no route classes "
+                         f"(only {', '.join(CLASS_PLANNERS)} with the tracker encoding)")
+    return ClassSearch(scheduler=args.scheduler)
+
+
 def _parse_options(items) -> dict:
     options = {}
     for item in items:
@@ -611,7 +632,7 @@ def _plan_request(args, token, scenario, world, world_s: float):
                lateral_limits=not args.no_lateral_limits,
                progress=None if not args.quiet else False, smooth=not args.no_smooth,
                options=options, polish=args.polish, polish_time_limit_s=args.polish_time_limit,
-               cancel=token, **run)
+               classes=_classes_flags(args, options), cancel=token, **run)
     return res, world, world_s
 
 
@@ -1035,6 +1056,9 @@ def _plan_fleet_command(args, token, fleet, world, *, t_origin, startup_s, world
         from .fleet_plan import plan_fleet
         nonlocal fleet
         run = _check_planner_flags(args)
+        if args.scheduler is not None:
+            raise ValueError(f"--scheduler {args.scheduler}: a fleet's pairs are planned on "
+                             f"their one route each (no route classes)")
         options = _parse_options(args.option)
         if args.encoding is not None:
             options["encoding"] = args.encoding

@@ -331,9 +331,11 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
         shares = len(fleet.escorts_of(g.ugv)) > 1
         sc, layer[g.ugv] = _layered(world, fleet, g) if shares else (g.scenario, "")
         n_plans[g.ugv] = n_plans.get(g.ugv, 0) + 1
+        # Each pair on its one route: the fleet's coordination works on those, and route
+        # classes would multiply each pair's planning.
         res = plan(sc, world, planner, seed=seed + index[g.ugv] + REPLAN_SEED * attempt,
                    lateral_limits=lateral_limits, smooth=smooth and not shares,
-                   cancel=token, **plan_kw)
+                   cancel=token, **{"classes": False, **plan_kw})
         results_tried.append(res)
         return res
 

@@ -255,11 +255,22 @@ class ClassSearch:
                              f"got {self.scheduler!r}")
 
 
-def uses_classes(planner: str, ctx) -> bool:
+# The smallest budget at which plan() screens the classes unasked (classes=None): below
+# it a screening swarm is too small to tell classes apart, and its share of the budget
+# is better spent on the one route.
+AUTO_MIN_PARTICLES = 160
+AUTO_MIN_BUDGET = 100_000     # particles x iterations
+
+
+def uses_classes(planner: str, ctx, asked: bool = False) -> bool:
     """Whether plan() searches the classes for this run: a planner of CLASS_PLANNERS in
-    the tracker encoding, on the scenario's own route (not a replan's warm start)."""
+    the tracker encoding, on the scenario's own route (not a replan's warm start), and,
+    unless `asked`, a budget of at least AUTO_MIN_PARTICLES particles and AUTO_MIN_BUDGET
+    particle-iterations."""
     return (planner in CLASS_PLANNERS and ctx.options.get("encoding", "tracker") == "tracker"
-            and ctx.route is None and not ctx.initial)
+            and ctx.route is None and not ctx.initial
+            and (asked or (ctx.particles >= AUTO_MIN_PARTICLES
+                           and ctx.particles * ctx.iterations >= AUTO_MIN_BUDGET)))
 
 
 def class_seed(seed: int, k: int) -> int:
