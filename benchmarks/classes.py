@@ -15,8 +15,8 @@ classes"). Runs one plan at a time; nice it on a shared machine.
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
-import time
 
 import agplan
 
@@ -38,6 +38,10 @@ def main(argv=None) -> int:
     ap.add_argument("--finalists", type=int, default=None, help="classes planned in full")
     ap.add_argument("--screen-fraction", type=float, default=None,
                     help="share of the budget the screening takes")
+    ap.add_argument("--warm-start", action="store_true",
+                    help="start each finalist from its screening's best plan")
+    ap.add_argument("--no-baseline", action="store_true",
+                    help="skip the runs without classes")
     ap.add_argument("--threads", type=int, default=0)
     args = ap.parse_args(argv)
     world = agplan.paper_world()
@@ -45,33 +49,34 @@ def main(argv=None) -> int:
               if v is not None}
     search = {k: v for k, v in (("finalists", args.finalists),
                                 ("screen_fraction", args.screen_fraction)) if v is not None}
+    if args.warm_start:
+        search["warm_start"] = True
     classes = agplan.ClassSearch(**search)
     rows = []
     for n in _range(args.experiments):
         sc = agplan.experiment(n)
         for seed in _range(args.seeds):
-            t = time.perf_counter()
             res = agplan.plan(sc, world, seed=seed, progress=False, smooth=False,
                               threads=args.threads, classes=classes, **budget)
-            wall_c = time.perf_counter() - t
-            t = time.perf_counter()
-            one = agplan.plan(sc, world, seed=seed, progress=False, smooth=False,
-                              threads=args.threads, classes=False, **budget)
-            wall_1 = time.perf_counter() - t
+            one = None
+            if not args.no_baseline:
+                one = agplan.plan(sc, world, seed=seed, progress=False, smooth=False,
+                                  threads=args.threads, classes=False, **budget)
             alts = res.extra.get("alternatives", [])
             chosen = next((a["class"] for a in alts if a["chosen"]), "-")
+            F1 = one.objective["F"] if one else math.nan
+            t1 = one.runtime_s["optimize"] if one else math.nan
             print(f"exp {n} seed {seed}: F {res.objective['F']:,.0f} with classes "
                   f"({res.runtime_s['optimize']:.2f} s, feasible {res.feasible}), "
-                  f"{one.objective['F']:,.0f} without ({one.runtime_s['optimize']:.2f} s, "
-                  f"feasible {one.feasible})", flush=True)
+                  f"{F1:,.0f} without ({t1:.2f} s, feasible {one and one.feasible})", flush=True)
             for a in alts:
                 mark = ("*" if a["chosen"] else " ") + ("d" if a["default"] else " ")
                 print(f"   {mark} {a['stage']:6s} F {a['F']:>10,.0f}  seed F {a['seed_F']:>10,.0f}"
                       f"  {a['class']}", flush=True)
-            rows.append({"exp": n, "seed": seed, "F": res.objective["F"], "F1": one.objective["F"],
-                         "t": res.runtime_s["optimize"], "t1": one.runtime_s["optimize"],
-                         "wall": wall_c, "wall1": wall_1, "feasible": res.feasible,
-                         "feasible1": one.feasible, "chosen": chosen, "count": len(alts)})
+            rows.append({"exp": n, "seed": seed, "F": res.objective["F"], "F1": F1,
+                         "t": res.runtime_s["optimize"], "t1": t1, "feasible": res.feasible,
+                         "feasible1": bool(one and one.feasible), "chosen": chosen,
+                         "count": len(alts)})
     print()
     print("| exp | seed | classes | chosen | F with classes | F without | ratio | "
           "optimise s (with / without) |")

@@ -189,3 +189,56 @@ def test_the_per_step_encoding_and_other_planners_take_no_classes(zone_world):
         agplan.plan(straight_scenario(), zone_world, planner="apso", classes=True)
     with pytest.raises(ValueError, match="classes.finalists"):
         agplan.plan(straight_scenario(), zone_world, classes=ClassSearch(finalists=0))
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--planner", "apso", "--scheduler", "tcp://127.0.0.1:1"], ["--scheduler", "apso"]),
+    (["--encoding", "controls", "--scheduler", "tcp://127.0.0.1:1"], ["--scheduler", "controls"]),
+    (["--no-classes", "--scheduler", "tcp://127.0.0.1:1"], ["--scheduler", "--no-classes"]),
+])
+def test_the_command_line_refuses_classes_where_there_are_none(tmp_path, capsys, argv, words,
+                                                              no_planning):
+    from agplan.cli import main
+    assert main(["plan", "--experiment", "1", "--out", str(tmp_path / "r"), "--quiet",
+                 *argv]) == 2
+    err = capsys.readouterr().err
+    assert all(w in err for w in words), err
+    assert "Traceback" not in err
+
+
+def test_no_classes_on_the_command_line_plans_the_one_route(tmp_path):
+    from agplan.cli import main
+    for flags, name in (([], "on"), (["--no-classes"], "off")):
+        assert main(["plan", "--experiment", "4", "--particles", "40", "--iterations", "3",
+                     "--seed", "2", "--out", str(tmp_path / name), "--quiet", "--no-plots",
+                     "--no-view", "--no-smooth", *flags]) in (0, 3)
+    on = json.loads((tmp_path / "on" / "result.json").read_text())
+    off = json.loads((tmp_path / "off" / "result.json").read_text())
+    # Unasked, 40 x 3 is below the budget that screens classes: the same plan either way.
+    assert "alternatives" not in on and "alternatives" not in off
+    assert on["objective"]["F"] == off["objective"]["F"]
+
+
+@pytest.mark.slow
+def test_a_dask_cluster_makes_the_local_choice(zone_world):
+    distributed = pytest.importorskip("distributed")
+    small = {k: v for k, v in SMALL.items() if k != "classes"}
+    local = agplan.plan(straight_scenario(), zone_world, seed=7, smooth=False,
+                        classes=ClassSearch(workers=2), **small)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        remote = agplan.plan(straight_scenario(), zone_world, seed=7, smooth=False,
+                             classes=ClassSearch(scheduler=cluster.scheduler_address), **small)
+    assert remote.extra["alternatives"] == local.extra["alternatives"]
+    assert remote.settings["classes"]["scheduler"] == cluster.scheduler_address
+    assert np.array_equal(remote.controls, local.controls)
+
+
+@pytest.mark.slow   # the client waits its 10 s timeout
+def test_an_unreachable_scheduler_is_named():
+    pytest.importorskip("distributed")
+    w = road_world(STRAIGHT, zones=[(200.0, ROAD_Y + 10.0, 15.0)])
+    small = {k: v for k, v in SMALL.items() if k != "classes"}
+    with pytest.raises(ValueError, match="tcp://127.0.0.1:9"):
+        agplan.plan(straight_scenario(), w, seed=1,
+                    classes=ClassSearch(scheduler="tcp://127.0.0.1:9"), **small)

@@ -233,7 +233,8 @@ class ClassSearch:
     run's particle-iterations, then the `finalists` best screened classes are planned
     with the run's particles and the rest of its iterations, shared among them. `workers`
     class runs at a time (0: as many as the run's threads, each run's threads divided
-    among them), on the Dask cluster at `scheduler` when one is given."""
+    among them), on the Dask cluster at `scheduler` when one is given. With `warm_start`
+    a finalist's swarm starts with its screening's best plan among its seeds."""
     max_classes: int = MAX_CLASSES
     screen_fraction: float = 0.15
     finalists: int = 1
@@ -241,6 +242,7 @@ class ClassSearch:
     scheduler: Optional[str] = None
     length_factor: float = LENGTH_FACTOR
     max_roads: int = MAX_ROADS
+    warm_start: bool = False
 
     def validate(self) -> None:
         from ..model.fields import checked
@@ -250,6 +252,7 @@ class ClassSearch:
         checked("classes.workers", self.workers, "integer", minimum=0)
         checked("classes.length_factor", self.length_factor, "number", minimum=1, finite=True)
         checked("classes.max_roads", self.max_roads, "integer", minimum=1)
+        checked("classes.warm_start", self.warm_start, "bool")
         if self.scheduler is not None and not isinstance(self.scheduler, str):
             raise ValueError(f"classes.scheduler must be an address like tcp://host:8786, "
                              f"got {self.scheduler!r}")
@@ -330,11 +333,11 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
     si = max(5, int(round(search.screen_fraction * budget / (n * sp))))
     limit = ctx.time_limit_s
 
-    def context(cls, particles, iterations, seed, share, time_limit, progress):
+    def context(cls, particles, iterations, seed, share, time_limit, progress, initial=()):
         return dataclasses.replace(ctx, route=cls.route, particles=particles,
                                    iterations=iterations, seed=seed,
                                    threads=max(1, threads // share), time_limit_s=time_limit,
-                                   progress=progress)
+                                   progress=progress, initial=list(initial))
 
     screen = [_Run(c, "screen") for c in found]
     waves = -(-n // min(workers, n))
@@ -352,10 +355,14 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
         m = min(search.finalists, n)
         fi = max(1, int(round((1.0 - search.screen_fraction) * ctx.iterations / m)))
         finals = [_Run(screen[k].cls, "final") for k in ranked[:m]]
+        warm = [[np.asarray(screen[k].raw.extra["knots"], float)]
+                if search.warm_start and _has_plan(screen[k].raw) and "knots" in screen[k].raw.extra
+                else [] for k in ranked[:m]]
         left = None if limit is None else max(0.0, limit - (_time.perf_counter() - t0))
         _execute(planner, run, [context(r.cls, ctx.particles, fi,
                                         ctx.seed if j == 0 else class_seed(ctx.seed, n + j),
-                                        min(workers, m), left, ctx.progress if m == 1 else False)
+                                        min(workers, m), left, ctx.progress if m == 1 else False,
+                                        warm[j])
                                 for j, r in enumerate(finals)],
                  finals, min(workers, m), search.scheduler)
         for r in finals:
