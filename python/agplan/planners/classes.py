@@ -231,18 +231,26 @@ class ClassSearch:
     """How plan() shares its budget among the classes: every class (at most `max_classes`)
     is screened by a swarm of particles/4 for its share of `screen_fraction` of the
     run's particle-iterations, then the `finalists` best screened classes are planned
-    with the run's particles and the rest of its iterations, shared among them. `workers`
-    class runs at a time (0: as many as the run's threads, each run's threads divided
-    among them), on the Dask cluster at `scheduler` when one is given. With `warm_start`
-    a finalist's swarm starts with its screening's best plan among its seeds."""
+    with the run's particles and the rest of its iterations, shared among them (so the
+    run costs about the particle-iterations of one plan). `workers` class runs at a time
+    (0: as many as the run's threads, each run's threads divided among them), on the Dask
+    cluster at `scheduler` when one is given. With `warm_start` a finalist's swarm starts
+    with its screening's best plan among its seeds.
+
+    The defaults are measured (benchmarks/classes.py, docs/results.md "Route classes"):
+    a screening this short tells the sides of a zone apart where they differ by a few per
+    cent (Experiment 4's second zone) but not where they differ by less than the swarm's
+    spread over seeds (Experiment 1's first zone, 0.5 % at the optimum): two finalists
+    keep both such sides, and starting them from their screening makes up for their half
+    budgets."""
     max_classes: int = MAX_CLASSES
     screen_fraction: float = 0.15
-    finalists: int = 1
+    finalists: int = 2
     workers: int = 0
     scheduler: Optional[str] = None
     length_factor: float = LENGTH_FACTOR
     max_roads: int = MAX_ROADS
-    warm_start: bool = False
+    warm_start: bool = True
 
     def validate(self) -> None:
         from ..model.fields import checked
