@@ -43,6 +43,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-baseline", action="store_true",
                     help="skip the runs without classes")
     ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--timing", type=int, default=0, metavar="R",
+                    help="only time the first experiment and seed: R runs with and R without "
+                         "classes, alternating; wall and CPU seconds of the optimisation")
     args = ap.parse_args(argv)
     world = agplan.paper_world()
     budget = {k: v for k, v in (("particles", args.particles), ("iterations", args.iterations))
@@ -52,6 +55,9 @@ def main(argv=None) -> int:
     if args.warm_start:
         search["warm_start"] = True
     classes = agplan.ClassSearch(**search)
+    if args.timing:
+        return _timing(world, agplan.experiment(_range(args.experiments)[0]),
+                       _range(args.seeds)[0], args, budget, classes)
     rows = []
     for n in _range(args.experiments):
         sc = agplan.experiment(n)
@@ -71,8 +77,8 @@ def main(argv=None) -> int:
                   f"{F1:,.0f} without ({t1:.2f} s, feasible {one and one.feasible})", flush=True)
             for a in alts:
                 mark = ("*" if a["chosen"] else " ") + ("d" if a["default"] else " ")
-                print(f"   {mark} {a['stage']:6s} F {a['F']:>10,.0f}  seed F {a['seed_F']:>10,.0f}"
-                      f"  {a['class']}", flush=True)
+                print(f"   {mark} {a['stage']:6s} F {a['F']:>10,.0f}  screened {a['screen_F'] or 0:>10,.0f}"
+                      f"  seed F {a['seed_F']:>10,.0f}  {a['class']}", flush=True)
             rows.append({"exp": n, "seed": seed, "F": res.objective["F"], "F1": F1,
                          "t": res.runtime_s["optimize"], "t1": t1, "feasible": res.feasible,
                          "feasible1": bool(one and one.feasible), "chosen": chosen,
@@ -96,6 +102,27 @@ def main(argv=None) -> int:
         print(f"| {n} | {med('F'):,.0f} | {med('F1'):,.0f} | "
               f"{statistics.median(r['F'] / r['F1'] for r in rs):.3f} | "
               f"{med('t'):.2f} / {med('t1'):.2f} |")
+    return 0
+
+
+def _timing(world, sc, seed, args, budget, classes) -> int:
+    import os
+    times = {"with": [], "without": []}
+    for _ in range(args.timing):
+        for name, c in (("with", classes), ("without", False)):
+            cpu = os.times()
+            res = agplan.plan(sc, world, seed=seed, progress=False, smooth=False,
+                              threads=args.threads, classes=c, **budget)
+            after = os.times()
+            times[name].append((res.runtime_s["optimize"],
+                                after.user + after.system - cpu.user - cpu.system,
+                                res.settings["evaluations"]))
+    print(f"load average before/after: {os.getloadavg()[0]:.1f}")
+    for name, ts in times.items():
+        walls, cpus = sorted(t[0] for t in ts), sorted(t[1] for t in ts)
+        print(f"{name} classes: optimise wall min {walls[0]:.2f} s, median "
+              f"{statistics.median(walls):.2f} s; CPU (plan(), every thread) min {cpus[0]:.2f} s,"
+              f" median {statistics.median(cpus):.2f} s; evaluations {ts[0][2]:,}")
     return 0
 
 

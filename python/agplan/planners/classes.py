@@ -301,7 +301,8 @@ class _Run:
 def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
     """Run `planner` (a name of CLASS_PLANNERS) on the classes of ctx's scenario and
     return the best plan as a RawPlan, with `extra["alternatives"]` (each class: `class`,
-    `F`, `feasible`, `stage`, `seed_F`, `default`, `chosen`) and `settings["classes"]`. The best is
+    `F`, `feasible`, `stage`, `seed_F`, `screen_F`, `default`, `chosen`) and
+    `settings["classes"]`. The best is
     the finalist the verifier accepts with the lowest F (else the lowest F); the same seed
     gives the same choice with any number of workers (each run is reproducible whatever
     its threads, and runs are compared by F, ties by class order). A scenario with a
@@ -329,7 +330,7 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
         if found:
             one = _Run(found[0], "final", raw)
             _judge(ctx, one)
-            raw.extra = dict(raw.extra, alternatives=[_entry(one, True)])
+            raw.extra = dict(raw.extra, alternatives=[dict(_entry(one, True), screen_F=None)])
             raw.settings = dict(raw.settings, classes=_settings(search, 1, 0, 0, ctx.iterations, 1))
         return raw
     t_enum = _time.perf_counter() - t0
@@ -383,7 +384,9 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
     raw = best.raw
     done = {id(r.cls): r for r in screen}
     done.update({id(r.cls): r for r in finals})
-    entries = [_entry(done[id(c)], done[id(c)] is best) for c in found]
+    screened = {id(r.cls): r.F for r in screen}
+    entries = [dict(_entry(done[id(c)], done[id(c)] is best), screen_F=screened[id(c)])
+               for c in found]
     raw = dataclasses.replace(
         raw, evaluations=sum(int(r.raw.evaluations) for r in screen + finals if r.raw is not None),
         runtime_s=_time.perf_counter() - t0,
