@@ -242,3 +242,22 @@ def test_an_unreachable_scheduler_is_named():
     with pytest.raises(ValueError, match="tcp://127.0.0.1:9"):
         agplan.plan(straight_scenario(), w, seed=1,
                     classes=ClassSearch(scheduler="tcp://127.0.0.1:9"), **small)
+
+
+def test_a_run_cancelled_while_screening_returns_the_best_screened_plan(zone_world, monkeypatch):
+    from agplan import interrupts
+    from agplan.planners import classes
+    token = interrupts.CancelToken()
+    judge = classes._judge
+
+    def judge_then_cancel(ctx, r):
+        judge(ctx, r)
+        token.request()   # as Ctrl-C would, once the first screening is in
+    monkeypatch.setattr(classes, "_judge", judge_then_cancel)
+    res = agplan.plan(straight_scenario(), zone_world, seed=2, smooth=False, cancel=token,
+                      **SMALL)
+    assert res.status == "interrupted"
+    alts = res.extra["alternatives"]
+    assert all(a["stage"] == "screen" for a in alts)
+    chosen = next(a for a in alts if a["chosen"])
+    assert chosen["F"] == pytest.approx(res.raw["objective"]["F"], rel=1e-12)

@@ -418,6 +418,10 @@ def _print_summary(res) -> None:
         ("min clearance UAV / UGV", f"{m['min_uav_clearance_m']:.2f} m / {m['min_ugv_clearance_m']:.2f} m"),
         ("smoothing", f"{res.smoothing.get('outcome')} ({res.smoothing.get('reason', '')})"),
     ]
+    alts = res.extra.get("alternatives") or []
+    if len(alts) > 1:
+        chosen = next((a for a in alts if a["chosen"]), alts[0])
+        rows.append(("route classes", f"{len(alts)}, chose {chosen['class']}"))
     pol = res.extra.get("polish")
     if pol:
         rows.append(("polish", f"{'accepted' if pol['accepted'] else 'rejected'} ({pol['reason']}): "
