@@ -326,7 +326,9 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
     except ValueError:
         found = []   # no road: the planner says so in its own words
     if len(found) <= 1:
-        raw = run(ctx)
+        # The one class's route is the scenario's (or, where the default side of a zone
+        # is out of the link's reach, the side within it): built already.
+        raw = run(dataclasses.replace(ctx, route=found[0].route) if found else ctx)
         if found:
             one = _Run(found[0], "final", raw)
             _judge(ctx, one)
@@ -370,7 +372,7 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
         left = None if limit is None else max(0.0, limit - (_time.perf_counter() - t0))
         _execute(planner, run, [context(r.cls, ctx.particles, fi,
                                         ctx.seed if j == 0 else class_seed(ctx.seed, n + j),
-                                        min(workers, m), left, ctx.progress if m == 1 else False,
+                                        min(workers, m), left, ctx.progress if j == 0 else False,
                                         warm[j])
                                 for j, r in enumerate(finals)],
                  finals, min(workers, m), search.scheduler)
