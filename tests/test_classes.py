@@ -96,6 +96,11 @@ def test_a_zone_whose_far_side_is_out_of_the_links_reach_gives_one_class():
     _, found = _classes(w, straight_scenario())
     assert len(found) == 1 and found[0].default
     assert "zone" not in found[0].description   # no choice to describe
+    res = agplan.plan(straight_scenario(), w, seed=1, smooth=False, **SMALL)
+    (alt,) = res.extra["alternatives"]
+    assert alt["chosen"] and alt["screen_F"] is None and alt["stage"] == "final"
+    assert alt["F"] == pytest.approx(res.objective["F"], rel=1e-12)
+    assert res.settings["classes"]["count"] == 1
 
 
 def test_a_fork_gives_two_road_paths_and_two_classes():

@@ -302,11 +302,10 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
     """Run `planner` (a name of CLASS_PLANNERS) on the classes of ctx's scenario and
     return the best plan as a RawPlan, with `extra["alternatives"]` (each class: `class`,
     `F`, `feasible`, `stage`, `seed_F`, `screen_F`, `default`, `chosen`) and
-    `settings["classes"]`. The best is
-    the finalist the verifier accepts with the lowest F (else the lowest F); the same seed
-    gives the same choice with any number of workers (each run is reproducible whatever
-    its threads, and runs are compared by F, ties by class order). A scenario with a
-    single class runs the planner once as it is."""
+    `settings["classes"]`. The best is the finalist the verifier accepts with the lowest F
+    (else the lowest F); the same seed gives the same choice with any number of workers
+    (each run is reproducible whatever its threads, and runs are compared by F, ties by
+    class order). A scenario with a single class runs the planner once, on its route."""
     import dataclasses
     import time as _time
     from .. import interrupts
@@ -325,6 +324,7 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
                                max_roads=search.max_roads, max_classes=search.max_classes)
     except ValueError:
         found = []   # no road: the planner says so in its own words
+    t_enum = _time.perf_counter() - t0
     if len(found) <= 1:
         # The one class's route is the scenario's (or, where the default side of a zone
         # is out of the link's reach, the side within it): built already.
@@ -333,9 +333,9 @@ def plan_classes(planner: str, ctx, search: ClassSearch = ClassSearch()):
             one = _Run(found[0], "final", raw)
             _judge(ctx, one)
             raw.extra = dict(raw.extra, alternatives=[dict(_entry(one, True), screen_F=None)])
-            raw.settings = dict(raw.settings, classes=_settings(search, 1, 0, 0, ctx.iterations, 1))
+            raw.settings = dict(raw.settings, classes=dict(
+                _settings(search, 1, 0, 0, ctx.iterations, 1), workers=1, enumerate_s=t_enum))
         return raw
-    t_enum = _time.perf_counter() - t0
     threads = ctx.threads if ctx.threads > 0 else (_cpu_count())
     workers = search.workers if search.workers > 0 else threads
     n = len(found)
