@@ -15,6 +15,8 @@ from .registry import (RUN_SETTINGS, PlanContext, RawPlan, apply_options, get, n
 from .runner import run_interruptible
 from .swarm import PSO_DEFAULTS, SWARM_OPTIONS, guided_seeds, jittered_seeds, swarm_config
 
+from . import cmaes  # noqa: F401  (registers "cmaes")
+
 if hasattr(_core, "astar_ugv"):
     from . import apso  # noqa: F401  (registers "apso")
 else:

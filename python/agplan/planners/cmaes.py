@@ -1,0 +1,205 @@
+"""CMA-ES on the tracker encoding (`--planner cmaes`), and the local stage after a swarm
+(aiwpso/pso option `refine`): the same knots, box and route as the swarm planners
+(docs/tracker.md), each generation's samples rolled out by the core's float tracker kernel
+(`evaluate_tracker_fast`, two fixed halves of the batch on up to two threads, so that a
+seed gives the same plan on one thread or two) and every new best re-simulated exactly in
+double, as the swarm's incumbent is.
+
+The strategy is the (mu/mu_w, lambda)-CMA-ES of Hansen's tutorial (2016) with a diagonal
+covariance (sep-CMA-ES), in the box scaled to [0, 1] per dimension; a sample outside the
+box is repaired onto it and the repaired point is what the update sees."""
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _core
+from ..model.bridge import core_margins, core_scenario, core_world
+from ..model.status import Status
+from .registry import PlanContext, RawPlan, apply_options, register
+from .route import core_route
+from .runner import run_interruptible
+
+__all__ = ["CmaOptions", "KnotObjective", "cma_search", "CMA_OPTIONS"]
+
+
+@dataclass
+class CmaOptions:
+    """The strategy's own options (plan(options=...), --option KEY=VALUE)."""
+    popsize: int = 100     # lambda, samples per generation
+    sigma: float = 0.2     # initial step, a fraction of each knot's range
+
+    def validate(self):
+        if not 4 <= self.popsize <= 100000:
+            raise ValueError(f"popsize must be in [4, 100000], got {self.popsize}")
+        if not (math.isfinite(self.sigma) and 1e-6 <= self.sigma <= 1.0):
+            raise ValueError(f"sigma must be in [1e-6, 1], got {self.sigma}")
+
+
+CMA_OPTIONS = ("popsize", "sigma")
+
+
+class KnotObjective:
+    """F of knot sets (n, K*5) by the float tracker kernel, and exactly (double)."""
+
+    def __init__(self, ctx: PlanContext, route, tracker: "_core.TrackerConfig"):
+        self.cw, self.csc = core_world(ctx.world), core_scenario(ctx.scenario)
+        self.cm, self.route, self.tracker = core_margins(ctx.margins), route, tracker
+        self.K = int(tracker.knots)
+        lo, hi = (np.asarray(b, float) for b in _core.tracker_box(
+            tracker, self.csc.limits, self.cm))
+        self.lo, self.hi = np.tile(lo, self.K), np.tile(hi, self.K)
+        threads = ctx.threads if ctx.threads > 0 else len(_affinity())
+        self.pool = ThreadPoolExecutor(2) if threads >= 2 else None
+        self.evaluations = 0
+
+    def _fast(self, X):
+        return np.asarray(_core.evaluate_tracker_fast(self.cw, self.csc, self.route, self.tracker,
+                                                      X.reshape(-1, 5), self.cm))
+
+    def fast(self, X: np.ndarray) -> np.ndarray:
+        # Always the same two halves (a lane's float cost depends on its block), whether
+        # one thread runs them or two.
+        self.evaluations += len(X)
+        h = (len(X) + 1) // 2
+        if len(X) < 2:
+            return self._fast(X)
+        halves = (X[:h], X[h:])
+        if self.pool is None:
+            return np.concatenate([self._fast(p) for p in halves])
+        return np.concatenate(list(self.pool.map(self._fast, halves)))
+
+    def exact(self, x: np.ndarray, margins=None) -> dict:
+        return _core.simulate_tracker(self.cw, self.csc, self.route, self.tracker,
+                                      np.asarray(x, float).reshape(self.K, 5),
+                                      self.cm if margins is None else margins)
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+def _affinity():
+    import os
+    return os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
+
+
+def cma_search(obj: KnotObjective, x0: np.ndarray, sigma: float, popsize: int, evaluations: int,
+               rng: np.random.Generator, deadline: float = math.inf, cancelled=lambda: False):
+    """CMA-ES from x0 (K*5 knots) for about `evaluations` float rollouts, stopping at
+    `deadline` (time.perf_counter()) or when cancelled(). Returns (best x, its exact F
+    with the optimiser's margins, the history of that per generation, why it stopped:
+    "done", "timeout" or "interrupted")."""
+    lo, span = obj.lo, obj.hi - obj.lo
+    n = x0.size
+    lam = int(popsize)
+    mu = lam // 2
+    w = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
+    w /= w.sum()
+    mueff = 1.0 / np.sum(w * w)
+    cc = (4 + mueff / n) / (n + 4 + 2 * mueff / n)
+    cs = (mueff + 2) / (n + mueff + 5)
+    # Diagonal covariance (sep-CMA-ES, Ros & Hansen 2008): its learning rates are (n+2)/3
+    # times the full matrix's. It needs no linear algebra (which would share the cores
+    # with the rollouts' threads) and ranked better here than the full matrix.
+    c1 = min(1.0, 2 / ((n + 1.3) ** 2 + mueff) * (n + 2) / 3)
+    cmu = min(1 - c1, 2 * (mueff - 2 + 1 / mueff) / ((n + 2) ** 2 + mueff) * (n + 2) / 3)
+    damps = 1 + 2 * max(0.0, math.sqrt((mueff - 1) / (n + 1)) - 1) + cs
+    chin = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n * n))
+    m = np.clip((x0 - lo) / span, 0.0, 1.0)
+    pc, ps, var = np.zeros(n), np.zeros(n), np.ones(n)
+
+    best_x = lo + m * span
+    best = float(obj.exact(best_x)["terms"]["F"])
+    best_fast = float(obj.fast(best_x[None])[0])
+    history = [best]
+    used, g, why = 1, 0, "done"
+    while used + lam <= evaluations:
+        if cancelled():
+            why = "interrupted"
+            break
+        if time.perf_counter() >= deadline:
+            why = "timeout"
+            break
+        d = np.sqrt(var)
+        x = np.clip(m + sigma * d * rng.standard_normal((lam, n)), 0.0, 1.0)
+        y = (x - m) / sigma
+        F = obj.fast(lo + x * span)
+        F = np.where(np.isfinite(F), F, 1e30)
+        used += lam
+        g += 1
+        order = np.argsort(F, kind="stable")
+        if F[order[0]] < best_fast:   # a new best by the float kernel: ranked exactly
+            cand = lo + x[order[0]] * span
+            exact = float(obj.exact(cand)["terms"]["F"])
+            best_fast = F[order[0]]
+            if exact < best:
+                best, best_x = exact, cand
+        history.append(best)
+        yk = y[order[:mu]]
+        yw = w @ yk
+        m = m + sigma * yw
+        ps = (1 - cs) * ps + math.sqrt(cs * (2 - cs) * mueff) * yw / d
+        hs = float(np.linalg.norm(ps) / math.sqrt(1 - (1 - cs) ** (2 * g)) / chin
+                   < 1.4 + 2 / (n + 1))
+        pc = (1 - cc) * pc + hs * math.sqrt(cc * (2 - cc) * mueff) * yw
+        var = ((1 - c1 - cmu) * var + c1 * (pc * pc + (1 - hs) * cc * (2 - cc) * var)
+               + cmu * (w @ (yk * yk)))
+        sigma *= math.exp((cs / damps) * (np.linalg.norm(ps) / chin - 1))
+        if sigma * math.sqrt(var.max()) < 1e-9:   # converged: nothing left to sample
+            break
+    return best_x, best, history, why
+
+
+def tracker_route(ctx: PlanContext):
+    """The core route a tracker planner of ctx follows: the replan's, else the scenario's."""
+    from .swarm import route_for
+    return route_for(ctx.world, ctx.scenario)[1] if ctx.route is None else core_route(ctx.route)
+
+
+def run(ctx: PlanContext) -> RawPlan:
+    from .swarm import TRACKER_OPTIONS, centreline_knots
+    t0 = time.perf_counter()
+    opts = dict(ctx.options)
+    tracker_opts = {k: opts.pop(k) for k in list(opts) if k in TRACKER_OPTIONS}
+    cma = apply_options("cmaes", opts, CmaOptions(), CMA_OPTIONS)
+    tracker = apply_options("cmaes", tracker_opts, _core.TrackerConfig(), TRACKER_OPTIONS)
+    try:
+        route = tracker_route(ctx)
+    except ValueError as e:
+        return RawPlan(status=Status.no_solution, message=f"no route for the tracker: {e}")
+    obj = KnotObjective(ctx, route, tracker)
+    rng = np.random.default_rng(ctx.seed)
+    if ctx.initial:
+        x0 = np.asarray(ctx.initial[0], float).ravel()
+    elif ctx.init == "guided":
+        x0 = centreline_knots(tracker, ctx.scenario, ctx.margins, 1.0).ravel()
+    else:
+        x0 = obj.lo + rng.random(obj.lo.size) * (obj.hi - obj.lo)
+    deadline = t0 + ctx.time_limit
+    evaluations = cma.popsize * ctx.iterations + 1
+    try:
+        best_x, _, history, why = run_interruptible(
+            lambda prog: cma_search(obj, x0, cma.sigma, cma.popsize, evaluations, rng,
+                                    deadline, lambda: prog.cancelled),
+            ctx.iterations, False, desc="cmaes")
+    finally:
+        obj.close()
+    roll = obj.exact(best_x, _core.Margins.zero())
+    history[-1] = min(history[-1], float(roll["terms"]["F"]))
+    status = {"done": Status.solved, "timeout": Status.timeout,
+              "interrupted": Status.interrupted}[why]
+    settings = {"popsize": cma.popsize, "sigma": cma.sigma, "kernel": _core.kernel_isa(),
+                "encoding": "tracker"}
+    settings.update({k: getattr(tracker, k) for k in TRACKER_OPTIONS})
+    return RawPlan(status=status, controls=np.asarray(roll["controls"]),
+                   history=np.asarray(history), iterations=len(history) - 1,
+                   evaluations=obj.evaluations, runtime_s=time.perf_counter() - t0,
+                   settings=settings, extra={"knots": best_x.reshape(-1, 5).tolist()})
+
+
+register("cmaes", run, settings=("iterations", "init", "threads", "time_limit_s"))

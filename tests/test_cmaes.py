@@ -1,0 +1,46 @@
+"""CMA-ES on the tracker encoding (planners/cmaes.py): repeatable on one thread or two,
+never worse than where it starts, and its options checked by name."""
+import numpy as np
+import pytest
+
+import agplan
+from agplan import _core
+from agplan.model.bridge import core_scenario, core_world
+from agplan.planners.guided import resolve_headings
+from agplan.planners.swarm import centreline_knots, route_for
+from agplan.scenario import experiment
+
+SMALL = dict(planner="cmaes", iterations=6, progress=False, smooth=False,
+             options={"popsize": 24})
+
+
+def test_same_seed_same_plan_on_one_thread_or_two(world):
+    one = agplan.plan(experiment(1), world, seed=5, threads=1, **SMALL)
+    two = agplan.plan(experiment(1), world, seed=5, threads=2, **SMALL)
+    np.testing.assert_array_equal(one.controls, two.controls)
+    assert one.settings["evaluations"] == 6 * 24 + 1
+
+
+def test_never_worse_than_its_start_and_history_falls(world):
+    res = agplan.plan(experiment(1), world, seed=2, **SMALL)
+    sc = resolve_headings(world, experiment(1))
+    start = _core.simulate_tracker(core_world(world), core_scenario(sc), route_for(world, sc)[1],
+                                   _core.TrackerConfig(),
+                                   centreline_knots(_core.TrackerConfig(), sc, agplan.Margins()),
+                                   _core.Margins.zero())["terms"]["F"]
+    h = np.asarray(res.history)
+    assert len(h) == 7 and np.all(np.diff(h) <= 0)
+    assert res.raw["objective"]["F"] <= start
+    assert res.raw["objective"]["F"] == pytest.approx(h[-1], rel=1e-9)
+    assert np.asarray(res.extra["knots"]).shape == (16, 5)
+
+
+@pytest.mark.parametrize("options,field", [({"popsize": 2}, "popsize"),
+                                           ({"sigma": 0.0}, "sigma"),
+                                           ({"sigma": "wide"}, "sigma"),
+                                           ({"knots": 1}, "knots"),
+                                           ({"pop": 10}, "pop")])
+def test_bad_options_are_named(world, options, field):
+    with pytest.raises(ValueError, match=field):
+        agplan.plan(experiment(1), world, planner="cmaes", iterations=2, progress=False,
+                    options=options)
