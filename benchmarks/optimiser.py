@@ -13,6 +13,18 @@ history of both with their ranges). Results are saved after every run, and a rer
 the same OUT skips what is already there.
 
     python benchmarks/optimiser.py --experiments 1-4 --seeds 1-10 --out out/optimiser
+
+`--variants NAME,...` compares optimisers side by side instead (VARIANTS below: planner,
+budget, options), seed by seed in turn so that a busy machine slows them alike, on the
+experiments and on `--pairs K` held-out road pairs (benchmarks/road_points.py's draw with
+`--pair-seed`, a seed no test or table uses). OUT/variants.md: per scenario and variant the
+evaluations, the optimisation's wall seconds (the planner's clock), the CPU seconds of the
+whole plan() call (all threads), the median F over the seeds, that over the best plan known
+(BEST_KNOWN; on a drawn pair, the best F any variant reached there) and how many verified
+feasible, with the machine's load average.
+
+    python benchmarks/optimiser.py --variants aiwpso,cmaes --experiments 1-4 --pairs 3 \
+        --seeds 1-3 --out out/variants
 """
 from __future__ import annotations
 
@@ -30,6 +42,20 @@ from agplan.planners.guided import guided_controls, resolve_headings
 from agplan.reproduce.stats import describe, parse_seeds as span, rank_test, untested
 
 TERMS = ("F", "F_UAV_H", "F_UAV_E", "F_UAV_D", "F_UGV_E", "F_UGV_D")
+
+# The best plans known (docs/results.md, FACTS): Experiment 1 and 4 an NLP of the full
+# per-step controls; 2 and 3 `--planner ipopt` from the guided seed.
+BEST_KNOWN = {"1": 59_576.0, "2": 58_505.2, "3": 61_521.0, "4": 47_947.0}
+# name: agplan.plan keywords (planner, budget, options) of one optimiser set-up.
+VARIANTS = {
+    "aiwpso": {},
+    "pso": {"planner": "pso"},
+    "aiwpso-k32": {"options": {"knots": 32}},
+    "cmaes-k16": {"planner": "cmaes", "options": {"knots": 16}},
+    "cmaes-k24": {"planner": "cmaes", "options": {"knots": 24}},
+    "cmaes": {"planner": "cmaes"},
+    "cmaes-k48": {"planner": "cmaes", "options": {"knots": 48}},
+}
 
 
 
@@ -125,6 +151,75 @@ def figures(doc, out: Path):
         plt.close(fig)
 
 
+def scenarios(experiments: str, pairs: int, pair_seed: int):
+    """name: Scenario, the experiments first, then the drawn road pairs."""
+    out = {str(e): agplan.experiment(e) for e in span(experiments)} if experiments else {}
+    if pairs:
+        from road_points import draw_pairs   # benchmarks/ is this script's folder
+        for j, (sc, _) in enumerate(draw_pairs(agplan.paper_world(), pairs, 400.0, 18.0,
+                                               pair_seed)):
+            out[f"pair{pair_seed}-{j + 1}"] = sc
+    return out
+
+
+def run_variant(sc, variant: dict, seed: int) -> dict:
+    import os
+    kw = dict(variant)
+    c0, t0 = time.process_time(), time.perf_counter()
+    res = agplan.plan(sc, seed=seed, progress=False, smooth=False, **kw)
+    return {"F": res.objective["F"], "feasible": bool(res.feasible),
+            "evaluations": int(res.settings.get("evaluations") or 0),
+            "optimize_s": res.runtime_s["optimize"], "total_s": time.perf_counter() - t0,
+            "cpu_s": time.process_time() - c0, "load": os.getloadavg()[0]}
+
+
+def variants_report(doc, out: Path) -> str:
+    lines = ["| scenario | variant | evaluations | wall s | CPU s | median F | x best known | "
+             "feasible | load |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, d in doc["scenarios"].items():
+        best = BEST_KNOWN.get(name)
+        label = "x best known"
+        if best is None:   # a drawn pair: the best any variant reached
+            fs = [r["F"] for v in d.values() for r in v.values() if r["feasible"]]
+            best, label = (min(fs) if fs else None), "x best seen"
+        for variant, runs in d.items():
+            rs = list(runs.values())
+            med = float(np.median([r["F"] for r in rs]))
+            ratio = f"{med / best:.3f}" + ("" if label == "x best known" else " (seen)") if best else "-"
+            lines.append(
+                f"| {name} | {variant} | {np.median([r['evaluations'] for r in rs]):,.0f} | "
+                f"{np.median([r['optimize_s'] for r in rs]):.2f} | "
+                f"{np.median([r['cpu_s'] for r in rs]):.2f} | {med:,.0f} | {ratio} | "
+                f"{sum(r['feasible'] for r in rs)}/{len(rs)} | "
+                f"{np.median([r['load'] for r in rs]):.1f} |")
+    text = "\n".join(lines)
+    (out / "variants.md").write_text(text + "\n")
+    return text
+
+
+def compare_variants(args):
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "variants.json"
+    doc = json.loads(path.read_text()) if path.exists() else {"scenarios": {}}
+    doc["machine"] = {"kernel": _core.kernel_isa()}
+    names = args.variants.split(",")
+    for bad in set(names) - set(VARIANTS):
+        raise SystemExit(f"--variants: unknown variant {bad!r}; one of {', '.join(VARIANTS)}")
+    for name, sc in scenarios(args.experiments, args.pairs, args.pair_seed).items():
+        d = doc["scenarios"].setdefault(name, {})
+        for seed in span(args.seeds):
+            for v in names:
+                runs = d.setdefault(v, {})
+                if str(seed) in runs:
+                    continue
+                runs[str(seed)] = r = run_variant(sc, VARIANTS[v], seed)
+                print(f"{name} {v} seed {seed}: F {r['F']:,.0f} feasible {r['feasible']} "
+                      f"{r['evaluations']:,} evaluations, {r['optimize_s']:.2f} s "
+                      f"(CPU {r['cpu_s']:.2f} s, load {r['load']:.1f})", flush=True)
+                path.write_text(json.dumps(doc, indent=1))
+    print(variants_report(doc, args.out))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--experiments", default="1-4")
@@ -135,7 +230,12 @@ def main(argv=None):
     ap.add_argument("--ipopt", action="store_true", help="planner ipopt, once per experiment")
     ap.add_argument("--polish-seeds", default="", help="seeds to rerun with --polish")
     ap.add_argument("--out", type=Path, default=Path("out/optimiser"))
+    ap.add_argument("--variants", default="", help="compare these VARIANTS side by side")
+    ap.add_argument("--pairs", type=int, default=0, help="held-out road pairs (--variants)")
+    ap.add_argument("--pair-seed", type=int, default=2027)
     args = ap.parse_args(argv)
+    if args.variants:
+        return compare_variants(args)
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "optimiser.json"
     doc = json.loads(path.read_text()) if path.exists() else {"experiments": {}}

@@ -24,15 +24,16 @@ def test_same_seed_same_plan_on_one_thread_or_two(world):
 def test_never_worse_than_its_start_and_history_falls(world):
     res = agplan.plan(experiment(1), world, seed=2, **SMALL)
     sc = resolve_headings(world, experiment(1))
+    tracker = _core.TrackerConfig()
+    tracker.knots = 32
     start = _core.simulate_tracker(core_world(world), core_scenario(sc), route_for(world, sc)[1],
-                                   _core.TrackerConfig(),
-                                   centreline_knots(_core.TrackerConfig(), sc, agplan.Margins()),
+                                   tracker, centreline_knots(tracker, sc, agplan.Margins()),
                                    _core.Margins.zero())["terms"]["F"]
     h = np.asarray(res.history)
     assert len(h) == 7 and np.all(np.diff(h) <= 0)
     assert res.raw["objective"]["F"] <= start
     assert res.raw["objective"]["F"] == pytest.approx(h[-1], rel=1e-9)
-    assert np.asarray(res.extra["knots"]).shape == (16, 5)
+    assert np.asarray(res.extra["knots"]).shape == (32, 5)
 
 
 @pytest.mark.parametrize("options,field", [({"popsize": 2}, "popsize"),

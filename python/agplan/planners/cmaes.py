@@ -41,6 +41,9 @@ class CmaOptions:
 
 
 CMA_OPTIONS = ("popsize", "sigma")
+# Knots per channel: twice the swarm's. CMA-ES gains from the finer encoding where the
+# swarm loses (benchmarks/optimiser.py --variants, docs/results.md "Optimiser").
+DEFAULT_KNOTS = 32
 
 
 class KnotObjective:
@@ -62,16 +65,24 @@ class KnotObjective:
                                                       X.reshape(-1, 5), self.cm))
 
     def fast(self, X: np.ndarray) -> np.ndarray:
-        # Always the same two halves (a lane's float cost depends on its block), whether
-        # one thread runs them or two.
         self.evaluations += len(X)
-        h = (len(X) + 1) // 2
         if len(X) < 2:
             return self._fast(X)
-        halves = (X[:h], X[h:])
+        # A block of the kernel runs until its slowest lane has arrived: sets of about the
+        # same speed (the mean reciprocal of the speed knots) go into the same blocks.
+        order = np.argsort((1.0 / X[:, 0::5]).mean(axis=1), kind="stable")
+        Xs = X[order]
+        # Always the same two halves (a lane's float cost depends on its block), whether
+        # one thread runs them or two.
+        h = (len(X) + 1) // 2
+        halves = (Xs[:h], Xs[h:])
         if self.pool is None:
-            return np.concatenate([self._fast(p) for p in halves])
-        return np.concatenate(list(self.pool.map(self._fast, halves)))
+            Fs = np.concatenate([self._fast(p) for p in halves])
+        else:
+            Fs = np.concatenate(list(self.pool.map(self._fast, halves)))
+        F = np.empty_like(Fs)
+        F[order] = Fs
+        return F
 
     def exact(self, x: np.ndarray, margins=None) -> dict:
         return _core.simulate_tracker(self.cw, self.csc, self.route, self.tracker,
@@ -167,7 +178,9 @@ def run(ctx: PlanContext) -> RawPlan:
     opts = dict(ctx.options)
     tracker_opts = {k: opts.pop(k) for k in list(opts) if k in TRACKER_OPTIONS}
     cma = apply_options("cmaes", opts, CmaOptions(), CMA_OPTIONS)
-    tracker = apply_options("cmaes", tracker_opts, _core.TrackerConfig(), TRACKER_OPTIONS)
+    tracker = _core.TrackerConfig()
+    tracker.knots = DEFAULT_KNOTS
+    tracker = apply_options("cmaes", tracker_opts, tracker, TRACKER_OPTIONS)
     try:
         route = tracker_route(ctx)
     except ValueError as e:
