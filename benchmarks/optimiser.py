@@ -55,6 +55,9 @@ VARIANTS = {
     "cmaes-k24": {"planner": "cmaes", "options": {"knots": 24}},
     "cmaes": {"planner": "cmaes"},
     "cmaes-k48": {"planner": "cmaes", "options": {"knots": 48}},
+    # Equal wall time: each stops on the clock (status timeout), whatever its budget.
+    "aiwpso@2.5s": {"iterations": 100000, "time_limit_s": 2.5},
+    "cmaes@2.5s": {"planner": "cmaes", "iterations": 100000, "time_limit_s": 2.5},
 }
 
 

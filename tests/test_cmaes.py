@@ -45,3 +45,30 @@ def test_bad_options_are_named(world, options, field):
     with pytest.raises(ValueError, match=field):
         agplan.plan(experiment(1), world, planner="cmaes", iterations=2, progress=False,
                     options=options)
+
+
+def test_batch_evaluation_agrees_and_ignores_the_threads(world):
+    """evaluate_tracker_batch (the swarm's own evaluation, which cmaes ranks its samples
+    by) gives the same F on one thread or two, agrees with evaluate_tracker_fast to float
+    rounding, and refuses a matrix that is not whole knot sets."""
+    from agplan.model.bridge import core_margins
+    sc = resolve_headings(world, experiment(1))
+    cw, csc, cm = core_world(world), core_scenario(sc), core_margins(agplan.Margins())
+    cr, cfg = route_for(world, sc)[1], _core.TrackerConfig()
+    lo, hi = (np.asarray(b) for b in _core.tracker_box(cfg, csc.limits, cm))
+    rng = np.random.default_rng(7)
+    base = centreline_knots(cfg, sc, agplan.Margins())
+    # 37 sets: some that arrive, some that leave the road early (rollouts of every length).
+    sets = np.vstack([np.clip(base + rng.normal(0, s, base.shape) * (hi - lo), lo, hi)
+                      for s in np.linspace(0.0, 0.3, 37)])
+    one = np.asarray(_core.evaluate_tracker_batch(cw, csc, cr, cfg, sets, cm, 1))
+    two = np.asarray(_core.evaluate_tracker_batch(cw, csc, cr, cfg, sets, cm, 2))
+    fast = np.asarray(_core.evaluate_tracker_fast(cw, csc, cr, cfg, sets, cm))
+    assert one.shape == (37,)
+    np.testing.assert_array_equal(one, two)
+    np.testing.assert_allclose(one, fast, rtol=1e-3)
+    assert one.max() > 10 * one.min()    # the spread: not 37 copies of one plan
+    with pytest.raises(ValueError, match="knots"):
+        _core.evaluate_tracker_batch(cw, csc, cr, cfg, np.zeros((cfg.knots + 1, 5)), cm)
+    with pytest.raises(ValueError, match="threads"):
+        _core.evaluate_tracker_batch(cw, csc, cr, cfg, base, cm, -1)

@@ -91,4 +91,16 @@ void init_route(py::module_& m) {
       py::arg("knots"), py::arg("margins"), py::arg("stop_early") = true,
       "F of n knot sets stacked as (n*K) x 5, by the swarm's float tracker rollout "
       "(stop_early=False: every step of the horizon integrated).");
+  m.def(
+      "evaluate_tracker_batch",
+      [](const World& w, const Scenario& sc, const Route& route, const TrackerConfig& cfg,
+         const MatrixRM& knots, const Margins& margins, int threads) {
+        py::gil_scoped_release release;
+        return evaluate_tracker_batch(w, sc, route, cfg, knots, margins, threads);
+      },
+      py::arg("world"), py::arg("scenario"), py::arg("route"), py::arg("config"),
+      py::arg("knots"), py::arg("margins"), py::arg("threads") = 0,
+      "F of n knot sets stacked as (n*K) x 5 by the swarm's own evaluation: passes with the "
+      "sets still moving regrouped after each, on `threads` threads (0: every CPU); the same "
+      "F on any number of threads.");
 }

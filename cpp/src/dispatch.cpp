@@ -98,13 +98,7 @@ std::vector<double> evaluate_tracker_fast(const World& world, const Scenario& sc
   cfg.validate();
   route.validate();
   const int Kn = cfg.knots;
-  if (knots.cols() != kTrackerChannels || knots.rows() == 0 || knots.rows() % Kn != 0) {
-    std::ostringstream s;
-    s << "knots must be (n*K) x 5 with K = " << Kn << ", got " << knots.rows() << " x "
-      << knots.cols();
-    throw std::invalid_argument(s.str());
-  }
-  const std::size_t n = std::size_t(knots.rows() / Kn);
+  const std::size_t n = std::size_t(tracker_sets(cfg, knots));
   const std::size_t ld = (n + kBlock - 1) / kBlock * kBlock;
   const std::size_t D = std::size_t(Kn) * kTrackerChannels;
   const auto m = detail::make_params<float>(world, sc, margins, world.elevation_f().data(),

@@ -548,4 +548,35 @@ PlanOutput SwarmPlanner::plan(const PlanRequest& req) {
   return out;
 }
 
+std::vector<double> evaluate_tracker_batch(const World& world, const Scenario& sc,
+                                           const Route& route, const TrackerConfig& tc,
+                                           const MatrixRM& knots, const Margins& margins,
+                                           int threads) {
+  sc.validate();
+  tc.validate();
+  route.validate();
+  const Index n = tracker_sets(tc, knots), K = tc.knots;
+  if (threads < 0) throw std::invalid_argument("threads must be >= 0, got " + std::to_string(threads));
+  PsoConfig cfg;
+  cfg.particles = int(n);
+  cfg.threads = threads;
+  cfg.encoding = Encoding::kTracker;
+  cfg.tracker = tc;
+  const auto m = detail::make_params<float>(world, sc, margins, world.elevation_f().data(),
+                                            world.edt_f().data(), world.sdf_f().data());
+  TrackerKnots code(world, sc, route, cfg.tracker, margins, m);
+  double lo[kControlDim], hi[kControlDim];
+  code.box(lo, hi);
+  Swarm sw(cfg, code.dims(), code.knots(), lo, hi);
+  for (std::size_t p = 0; p < sw.ld; ++p) {  // padding lanes repeat the last set
+    const Index q = std::min(Index(p), n - 1);
+    for (Index j = 0; j < K; ++j)
+      for (int c = 0; c < kControlDim; ++c)
+        sw.X[sw.s.at(code.dim(j, c), p)] = float(std::clamp(knots(q * K + j, c), lo[c], hi[c]));
+  }
+  std::fill(sw.pf.begin(), sw.pf.end(), std::numeric_limits<float>::infinity());
+  code.evaluate_all(sw, false);
+  return std::vector<double>(sw.f.begin(), sw.f.begin() + n);
+}
+
 }  // namespace agplan

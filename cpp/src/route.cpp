@@ -61,6 +61,17 @@ void TrackerConfig::validate() const {
     if (!(v >= 1e-3 && v <= 1e6)) bad(name, "in [1e-3, 1e6]", v);
 }
 
+Index tracker_sets(const TrackerConfig& cfg, const MatrixRM& knots) {
+  const int K = cfg.knots;
+  if (knots.cols() != kTrackerChannels || knots.rows() == 0 || knots.rows() % K != 0) {
+    std::ostringstream s;
+    s << "knots must be (n*K) x 5 with K = " << K << ", got " << knots.rows() << " x "
+      << knots.cols();
+    throw std::invalid_argument(s.str());
+  }
+  return knots.rows() / K;
+}
+
 TrackerBox tracker_box(const TrackerConfig& c, const Limits& L, const Margins& m) {
   TrackerBox b;
   b.lo[kUgvSpeed] = c.speed_min;

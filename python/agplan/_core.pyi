@@ -8,7 +8,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AstarResult', 'Encoding', 'GRAVITY', 'Limits', 'Margins', 'PlanOutput', 'Progress', 'PsoConfig', 'Route', 'RrtStarConfig', 'RrtStarOutput', 'RrtStarPlanner', 'Scenario', 'Status', 'SwarmPlanner', 'TERM_KEYS', 'Tolerances', 'TrackerConfig', 'Weights', 'World', 'astar_ugv', 'evaluate_fast', 'evaluate_states', 'evaluate_tracker_fast', 'has_plan', 'kernel_isa', 'simulate', 'simulate_tracker', 'status_name', 'tracker_box']
+__all__: list[str] = ['AstarResult', 'Encoding', 'GRAVITY', 'Limits', 'Margins', 'PlanOutput', 'Progress', 'PsoConfig', 'Route', 'RrtStarConfig', 'RrtStarOutput', 'RrtStarPlanner', 'Scenario', 'Status', 'SwarmPlanner', 'TERM_KEYS', 'Tolerances', 'TrackerConfig', 'Weights', 'World', 'astar_ugv', 'evaluate_fast', 'evaluate_states', 'evaluate_tracker_batch', 'evaluate_tracker_fast', 'has_plan', 'kernel_isa', 'simulate', 'simulate_tracker', 'status_name', 'tracker_box']
 class World:
     """
     Elevation grid, drivable mask and no-fly polygons with their distance fields (docs/discretisation.md).
@@ -969,6 +969,10 @@ def evaluate_fast(world: World, scenario: Scenario, controls: typing.Annotated[n
 def evaluate_states(world: World, scenario: Scenario, uav: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], ugv: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], margins: Margins = ...) -> dict:
     """
     The reported objective of finished states (N+1 x 7, N+1 x 5): controls by finite differences, terms, and the excess per verifier check.
+    """
+def evaluate_tracker_batch(world: World, scenario: Scenario, route: Route, config: TrackerConfig, knots: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], margins: Margins, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> list[float]:
+    """
+    F of n knot sets stacked as (n*K) x 5 by the swarm's own evaluation: passes with the sets still moving regrouped after each, on `threads` threads (0: every CPU); the same F on any number of threads.
     """
 def evaluate_tracker_fast(world: World, scenario: Scenario, route: Route, config: TrackerConfig, knots: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"], margins: Margins, stop_early: bool = True) -> list[float]:
     """

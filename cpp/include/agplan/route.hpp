@@ -71,4 +71,19 @@ struct TrackerBox {
 };
 TrackerBox tracker_box(const TrackerConfig& cfg, const Limits& limits, const Margins& margins);
 
+// How many knot sets an (n*K) x 5 matrix holds (set-major); throws std::invalid_argument
+// naming `knots` when it is not whole sets of cfg.knots rows.
+Index tracker_sets(const TrackerConfig& cfg, const MatrixRM& knots);
+
+class World;
+// F of each of n knot sets ((n*K) x 5, set-major, clipped to tracker_box) by the swarm's
+// own evaluation (cpp/src/pso.cpp): the float tracker rollout in passes, the sets still
+// moving regrouped into full blocks after each, on `threads` threads (0: every CPU this
+// process may use). The same F on any number of threads; a set's F may differ in its last
+// float digits from evaluate_tracker_fast's, which runs each block to its end.
+std::vector<double> evaluate_tracker_batch(const World& world, const Scenario& sc,
+                                           const Route& route, const TrackerConfig& cfg,
+                                           const MatrixRM& knots, const Margins& margins,
+                                           int threads = 0);
+
 }  // namespace agplan

@@ -1,9 +1,9 @@
-"""CMA-ES on the tracker encoding (`--planner cmaes`), and the local stage after a swarm
-(aiwpso/pso option `refine`): the same knots, box and route as the swarm planners
-(docs/tracker.md), each generation's samples rolled out by the core's float tracker kernel
-(`evaluate_tracker_fast`, two fixed halves of the batch on up to two threads, so that a
-seed gives the same plan on one thread or two) and every new best re-simulated exactly in
-double, as the swarm's incumbent is.
+"""CMA-ES on the tracker encoding (`--planner cmaes`):
+the same knots, box and route as the swarm planners (docs/tracker.md), each generation's
+samples rolled out as the swarm's particles are (`evaluate_tracker_batch`: the float
+tracker kernel in passes, regrouped, on the core's threads; a seed gives the same plan on
+one thread or two) and every new best re-simulated exactly in double, as the swarm's
+incumbent is.
 
 The strategy is the (mu/mu_w, lambda)-CMA-ES of Hansen's tutorial (2016) with a diagonal
 covariance (sep-CMA-ES), in the box scaled to [0, 1] per dimension; a sample outside the
@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,47 +55,21 @@ class KnotObjective:
         lo, hi = (np.asarray(b, float) for b in _core.tracker_box(
             tracker, self.csc.limits, self.cm))
         self.lo, self.hi = np.tile(lo, self.K), np.tile(hi, self.K)
-        threads = ctx.threads if ctx.threads > 0 else len(_affinity())
-        self.pool = ThreadPoolExecutor(2) if threads >= 2 else None
+        self.threads = int(ctx.threads)
         self.evaluations = 0
 
-    def _fast(self, X):
-        return np.asarray(_core.evaluate_tracker_fast(self.cw, self.csc, self.route, self.tracker,
-                                                      X.reshape(-1, 5), self.cm))
-
     def fast(self, X: np.ndarray) -> np.ndarray:
+        """F of each row of X (n, K*5) by the swarm's own float evaluation (the same on any
+        number of threads)."""
         self.evaluations += len(X)
-        if len(X) < 2:
-            return self._fast(X)
-        # A block of the kernel runs until its slowest lane has arrived: sets of about the
-        # same speed (the mean reciprocal of the speed knots) go into the same blocks.
-        order = np.argsort((1.0 / X[:, 0::5]).mean(axis=1), kind="stable")
-        Xs = X[order]
-        # Always the same two halves (a lane's float cost depends on its block), whether
-        # one thread runs them or two.
-        h = (len(X) + 1) // 2
-        halves = (Xs[:h], Xs[h:])
-        if self.pool is None:
-            Fs = np.concatenate([self._fast(p) for p in halves])
-        else:
-            Fs = np.concatenate(list(self.pool.map(self._fast, halves)))
-        F = np.empty_like(Fs)
-        F[order] = Fs
-        return F
+        return np.asarray(_core.evaluate_tracker_batch(
+            self.cw, self.csc, self.route, self.tracker, X.reshape(-1, 5), self.cm, self.threads))
 
     def exact(self, x: np.ndarray, margins=None) -> dict:
         return _core.simulate_tracker(self.cw, self.csc, self.route, self.tracker,
                                       np.asarray(x, float).reshape(self.K, 5),
                                       self.cm if margins is None else margins)
 
-    def close(self):
-        if self.pool is not None:
-            self.pool.shutdown()
-
-
-def _affinity():
-    import os
-    return os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
 
 
 def cma_search(obj: KnotObjective, x0: np.ndarray, sigma: float, popsize: int, evaluations: int,
@@ -195,13 +168,10 @@ def run(ctx: PlanContext) -> RawPlan:
         x0 = obj.lo + rng.random(obj.lo.size) * (obj.hi - obj.lo)
     deadline = t0 + ctx.time_limit
     evaluations = cma.popsize * ctx.iterations + 1
-    try:
-        best_x, _, history, why = run_interruptible(
-            lambda prog: cma_search(obj, x0, cma.sigma, cma.popsize, evaluations, rng,
-                                    deadline, lambda: prog.cancelled),
-            ctx.iterations, False, desc="cmaes")
-    finally:
-        obj.close()
+    best_x, _, history, why = run_interruptible(
+        lambda prog: cma_search(obj, x0, cma.sigma, cma.popsize, evaluations, rng,
+                                deadline, lambda: prog.cancelled),
+        ctx.iterations, False, desc="cmaes")
     roll = obj.exact(best_x, _core.Margins.zero())
     history[-1] = min(history[-1], float(roll["terms"]["F"]))
     status = {"done": Status.solved, "timeout": Status.timeout,
