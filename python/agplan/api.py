@@ -72,7 +72,7 @@ class PlanResult:
 
 
 def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
-         particles: int = PSO_DEFAULTS.particles, iterations: int = PSO_DEFAULTS.iterations,
+         particles: Optional[int] = None, iterations: Optional[int] = None,
          seed: Optional[int] = None, init: str = "guided",
          guided_fraction: float = 0.15, threads: int = 0, time_limit_s: Optional[float] = None,
          margins: Optional[Margins] = None, lateral_limits: bool = True,
@@ -87,6 +87,9 @@ def plan(scenario: Scenario, world=None, planner: str = "aiwpso", *,
     `smooth` (default on) runs the PCHIP smoothing of docs/model.md §6 on every
     planner's plan and returns the smoothed trajectory when the verifier accepts it, the
     raw one otherwise; `res.raw` and `res.smoothing` say what happened.
+
+    `particles` and `iterations` default to Table 2's 600 x 1000, or with `polish` on a
+    swarm planner to POLISH_SWARM (300 x 300: the NLP ends as close to the optimum).
 
     `polish` (needs the extra `nlp`) warm-starts the NLP of planner "ipopt" from the
     planner's plan and solves it for at most `polish_time_limit_s` seconds (default
@@ -119,6 +122,7 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
           threads, time_limit_s, margins, lateral_limits, progress, options, smooth,
           smooth_params, polish, polish_time_limit_s, classes, token) -> PlanResult:
     t_start = time.perf_counter()
+    particles, iterations = _budget(planner, particles, iterations, polish)
     smooth_params = smooth_params or SmoothParams()
     smooth_params.validate()
     one_of("init", init, INITS)
@@ -178,6 +182,23 @@ def _plan(scenario, world, planner, *, particles, iterations, seed, init, guided
                           else float(polish_time_limit_s), lateral_limits=lateral_limits)
     return finish(ctx, planner, raw, world_source, lateral_limits, t_start,
                   smooth=smooth, smooth_params=smooth_params)
+
+
+# The swarm that `polish` starts from when its size is not given: the NLP reaches the same
+# optimum from it as from Table 2's 600 x 1000 (1.013-1.014x the best plan known on
+# Experiment 1 either way, docs/results.md "Polish") in a third of the swarm's time.
+POLISH_SWARM = (300, 300)
+
+
+def _budget(planner: str, particles, iterations, polish):
+    """plan()'s particles and iterations where not given: Table 2's, or POLISH_SWARM for a
+    swarm that is polished."""
+    small = polish is True and planner in ("aiwpso", "pso")
+    if particles is None:
+        particles = POLISH_SWARM[0] if small else PSO_DEFAULTS.particles
+    if iterations is None:
+        iterations = POLISH_SWARM[1] if small else PSO_DEFAULTS.iterations
+    return particles, iterations
 
 
 def _class_search(classes, planner: str, options):

@@ -462,10 +462,7 @@ def _check_planner_flags(args) -> dict:
                          f"{takes or 'none of the swarm flags'}, --seed and --option KEY=VALUE)")
     run = {_SETTING_OF_FLAG[f]: (default if getattr(args, f) is None else getattr(args, f))
            for f, (_, default) in _PLANNER_FLAGS.items()}
-    for key in ("particles", "iterations"):   # the core's defaults
-        if run[key] is None:
-            run[key] = getattr(planners.PSO_DEFAULTS, key)
-    return run
+    return run   # particles and iterations not given: plan()'s defaults
 
 
 def _classes_flags(args, options):
