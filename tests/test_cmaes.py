@@ -22,7 +22,8 @@ def test_same_seed_same_plan_on_one_thread_or_two(world):
 
 
 def test_never_worse_than_its_start_and_history_falls(world):
-    res = agplan.plan(experiment(1), world, seed=2, **SMALL)
+    # 20 generations: enough to improve on its start (6 are not, from this seed).
+    res = agplan.plan(experiment(1), world, seed=2, **dict(SMALL, iterations=20))
     sc = resolve_headings(world, experiment(1))
     tracker = _core.TrackerConfig()
     tracker.knots = 32
@@ -30,7 +31,8 @@ def test_never_worse_than_its_start_and_history_falls(world):
                                    tracker, centreline_knots(tracker, sc, agplan.Margins()),
                                    _core.Margins.zero())["terms"]["F"]
     h = np.asarray(res.history)
-    assert len(h) == 7 and np.all(np.diff(h) <= 0)
+    # Best so far by construction; that it fell at all is the search's doing.
+    assert len(h) == 21 and np.all(np.diff(h) <= 0) and h[-1] < 0.95 * h[0]
     assert res.raw["objective"]["F"] <= start
     assert res.raw["objective"]["F"] == pytest.approx(h[-1], rel=1e-9)
     assert np.asarray(res.extra["knots"]).shape == (32, 5)
@@ -72,3 +74,10 @@ def test_batch_evaluation_agrees_and_ignores_the_threads(world):
         _core.evaluate_tracker_batch(cw, csc, cr, cfg, np.zeros((cfg.knots + 1, 5)), cm)
     with pytest.raises(ValueError, match="threads"):
         _core.evaluate_tracker_batch(cw, csc, cr, cfg, base, cm, -1)
+    # A NaN would pass the clip to the box and be evaluated as whatever the kernel made of
+    # it: refused, by its place (set 1's row 3, channel 2).
+    bad = np.vstack([base, base])
+    bad[cfg.knots + 3, 2] = np.nan
+    for evaluate in (_core.evaluate_tracker_batch, _core.evaluate_tracker_fast):
+        with pytest.raises(ValueError, match=rf"knots\[{cfg.knots + 3}\]\[2\] must be finite"):
+            evaluate(cw, csc, cr, cfg, bad, cm)

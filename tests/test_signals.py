@@ -37,7 +37,8 @@ def _cpu_bound() -> float:
     # the signal waits for a core while the core's threads, already running, keep
     # computing until they next look at the request: that CPU time grows with the load
     # (missed twice at a load of 12 on 2 cores), so the bound does too.
-    busy = max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+    # At most 3x: a stop that ignores the request still exceeds it.
+    busy = min(3.0, max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1)))
     return float(os.environ.get("AGPLAN_TIME_SCALE", "1")) * STOP_CPU_S * busy
 
 

@@ -69,6 +69,15 @@ Index tracker_sets(const TrackerConfig& cfg, const MatrixRM& knots) {
       << knots.cols();
     throw std::invalid_argument(s.str());
   }
+  // A NaN passes the clip to the box unchanged (every comparison with it is false) and
+  // would be evaluated as whatever the kernel makes of it.
+  for (Index i = 0; i < knots.rows(); ++i)
+    for (Index c = 0; c < knots.cols(); ++c)
+      if (!std::isfinite(knots(i, c))) {
+        std::ostringstream s;
+        s << "knots[" << i << "][" << c << "] must be finite, got " << knots(i, c);
+        throw std::invalid_argument(s.str());
+      }
   return knots.rows() / K;
 }
 

@@ -560,6 +560,9 @@ def _refine(world, fleet, groups, planned, delays, judged, seed, lateral_limits,
         return {"accepted": False, "reason": "a UGV with several UAVs (not yet refined)"}
     if any(planned[g.ugv].extra.get("knots") is None for g in groups):
         return {"accepted": False, "reason": "a pair has no tracker knots"}
+    if len(groups) > fleet_refine.MAX_PAIRS:
+        return {"accepted": False, "reason": f"{len(groups)} pairs: the core refines at most "
+                                             f"{fleet_refine.MAX_PAIRS}"}
     trackers = [tracker_config(planned[g.ugv].settings) for g in groups]
     if len({t.knots for t in trackers}) > 1:
         return {"accepted": False, "reason": "the pairs' trackers have different knot counts"}

@@ -62,8 +62,11 @@ struct FleetPlanOutput {
   MatrixRM knots;                  // K x 5P of the plan returned
   std::vector<MatrixRM> controls;  // per pair, N x 5 effective controls of its rollout
   std::vector<Terms> pair_terms;   // per pair, reported (double, no margins, judged)
-  // Reported: sum of the pairs' F plus penalty_weight times the metres, measured as the
-  // verifier does (no margins); `metres` with the optimiser's margins.
+  // Reported: sum of the pairs' F plus penalty_weight times the metres without margins:
+  // the separation as the verifier measures it (each step's exact closest approach), the
+  // extra links at the states only, where the verifier also samples inside each step, so
+  // a link broken between two states is not charged here (the caller's fleet verifier,
+  // which decides, sees it). `metres` with the optimiser's margins.
   double best_cost = std::numeric_limits<double>::infinity();
   FleetMetres reported, metres;
   // The same of initial[0] (when given), for the caller's comparison.

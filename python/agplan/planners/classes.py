@@ -495,5 +495,10 @@ def _execute_dask(planner, contexts, runs, scheduler) -> None:
             if f.status == "finished":
                 raw = f.result()
                 r.raw = dataclasses.replace(raw, status=Status.of(raw.status))
+            elif f.status == "error":   # e.g. a worker without agplan: said, never dropped
+                e = f.exception()
+                raise ValueError(f"scheduler {scheduler}: the run of class "
+                                 f"{r.cls.description!r} failed on a worker "
+                                 f"({type(e).__name__}: {e})")
     finally:
         client.close()

@@ -605,7 +605,9 @@ def _save_tight_png(fig, path: Path) -> bool:
     # What may lie wholly outside the canvas, where no pixel shows it: legends and texts
     # (their boxes are known once drawn).
     placed = [*fig.legends, *fig.texts, *(a.get_legend() for a in fig.axes),
-              *(t for a in fig.axes for t in (a.title, a._left_title, a._right_title))]
+              *(t for a in fig.axes for t in (a.title, a._left_title, a._right_title,
+                                              a.xaxis.label, a.yaxis.label,
+                                              a.xaxis.offsetText, a.yaxis.offsetText))]
     for artist in placed:
         if artist is not None and artist.get_visible() and (artist.get_text() if hasattr(
                 artist, "get_text") else True):
