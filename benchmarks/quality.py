@@ -22,7 +22,10 @@ summarised in OUT/quality.md.
     python benchmarks/quality.py --seeds 1-10 --pairs 10 --methods default,aiwpso,pso,cmaes
 
 Method names are planner names (`agplan.planners.names()`); "default" is agplan.plan's
-default planner and settings, "aiwpso-paper" the paper's per-step encoding. Other work on
+default planner and settings (AIWPSO over the route classes), "aiwpso" and "pso" the swarm
+alone on the scenario's one route, "aiwpso-paper" the paper's per-step encoding.
+--best-from DIR takes the polish and ipopt runs of an earlier --out as candidates for the
+best plan known (they do not depend on the default). Other work on
 the machine moves every time: the load is printed before and after.
 """
 from __future__ import annotations
@@ -58,6 +61,8 @@ def method_kwargs(method: str, time_s):
         return {}
     if method == "aiwpso-paper":
         kw = {"planner": "aiwpso", "options": {"encoding": "controls"}}
+    elif method in ("aiwpso", "pso"):   # the swarm alone, on the one route
+        kw = {"planner": method, "classes": False}
     else:
         kw = {"planner": method}
     if time_s is not None:
@@ -148,6 +153,7 @@ def main(argv=None):
     ap.add_argument("--best-seeds", default="1", help="seeds of the default to polish")
     ap.add_argument("--ipopt", action="store_true", help="planner ipopt once per scenario")
     ap.add_argument("--only", default="", help="scenario names, comma-separated")
+    ap.add_argument("--best-from", type=Path, default=None, metavar="DIR")
     ap.add_argument("--out", type=Path, default=Path("out/quality"))
     args = ap.parse_args(argv)
     seeds = parse_seeds(args.seeds)
@@ -160,6 +166,12 @@ def main(argv=None):
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "quality.json"
     doc = json.loads(path.read_text()) if path.exists() else {"runs": {}}
+    if args.best_from is not None:
+        earlier = json.loads((args.best_from / "quality.json").read_text())["runs"]
+        for name, runs in earlier.items():
+            for key, r in runs.items():
+                if key.split("@")[0] in ("polish", "ipopt"):
+                    doc["runs"].setdefault(name, {}).setdefault(key, r)
     world = agplan.paper_world()
     todo = scenarios(world, args.pairs, args.draw_seed)
     if args.only:
