@@ -81,3 +81,16 @@ def test_batch_evaluation_agrees_and_ignores_the_threads(world):
     for evaluate in (_core.evaluate_tracker_batch, _core.evaluate_tracker_fast):
         with pytest.raises(ValueError, match=rf"knots\[{cfg.knots + 3}\]\[2\] must be finite"):
             evaluate(cw, csc, cr, cfg, bad, cm)
+
+
+def test_a_warm_start_of_another_knot_count_is_refused(world):
+    # A replan's warm start (PlanContext.initial) holds the swarm's 16 knots; cmaes plans
+    # in 32: named, not a broadcast error.
+    from agplan import planners
+    from agplan.planners.registry import PlanContext
+    sc = resolve_headings(world, experiment(1))
+    ctx = PlanContext(world=world, scenario=sc, particles=2, iterations=2, seed=1,
+                      init="guided", guided_fraction=0.15, threads=1, time_limit_s=None,
+                      margins=agplan.Margins(), progress=False, initial=[np.zeros((16, 5))])
+    with pytest.raises(ValueError, match=r"32 x 5, got 16 x 5"):
+        planners.get("cmaes")(ctx)

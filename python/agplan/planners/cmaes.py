@@ -161,7 +161,12 @@ def run(ctx: PlanContext) -> RawPlan:
     obj = KnotObjective(ctx, route, tracker)
     rng = np.random.default_rng(ctx.seed)
     if ctx.initial:
-        x0 = np.asarray(ctx.initial[0], float).ravel()
+        x0 = np.asarray(ctx.initial[0], float)
+        if x0.shape != (tracker.knots, 5):
+            raise ValueError(f"cmaes: an initial plan must be the tracker's knots, "
+                             f"{tracker.knots} x 5, got {x0.shape[0] if x0.ndim else 0} x "
+                             f"{x0.shape[1] if x0.ndim > 1 else 1}")
+        x0 = x0.ravel()
     elif ctx.init == "guided":
         x0 = centreline_knots(tracker, ctx.scenario, ctx.margins, 1.0).ravel()
     else:
