@@ -48,6 +48,8 @@ VARIANTS = {
     "+ coarse 150 + clearance 0.45 (default)": (D, 15.0),
     "default with coarse 100": (replace(D, coarse_iter=100), 15.0),
     "default with clearance 0.3": (replace(D, clearance_margin=0.3), 15.0),
+    "default with clearance 0.35": (replace(D, clearance_margin=0.35), 15.0),
+    "default with clearance 0.4": (replace(D, clearance_margin=0.4), 15.0),
     "one stage with exact Hessian": (replace(ONE_STAGE, hessian="exact"), 15.0),
     "one stage on the full horizon": (replace(ONE_STAGE, horizon_slack=None), 15.0),
 }
