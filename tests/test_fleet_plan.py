@@ -45,7 +45,7 @@ def test_convoy_coordinated_and_judged(world):
 
 def test_shared_ugv_keeps_one_trajectory(world):
     fleet = load_fleet(EXAMPLES / "relay.yaml")[0]
-    res = plan_fleet(fleet, world, seed=1, **SMALL)
+    res = plan_fleet(fleet, world, seed=1, smooth=False, **SMALL)
     first = res.pairs[0]
     assert len(res.pairs) == 1                       # one UGV: one planner run
     assert np.array_equal(res.states["truck"], first.ugv)
@@ -54,6 +54,33 @@ def test_shared_ugv_keeps_one_trajectory(world):
         assert res.feasible
         assert res.fleet_metrics["min_uav_separation_m"] >= fleet.separation.uav_m
     assert set(res.objective["vehicles"]) == {"truck", "eye", "relay"}
+
+
+def test_a_shared_ugv_is_smoothed_with_its_uavs(world):
+    # The relay's UGV and both its UAVs smoothed together: every pair verified, the fleet
+    # as feasible as the raw plan, no vehicle's heading change higher, and F the fleet's
+    # own scenarios' (the first pair is planned in a height layer: not that layer's band).
+    from agplan.check.verify import verify
+    from agplan.model import bridge
+    fleet = load_fleet(EXAMPLES / "relay.yaml")[0]
+    raw = plan_fleet(fleet, world, seed=1, smooth=False)
+    res = plan_fleet(fleet, world, seed=1)
+    notes = [c.get("smoothing", "") for c in res.coordination]
+    assert raw.feasible and res.feasible, [v.message for v in res.violations]
+    assert all(n.startswith("smoothed with its 2 UAVs") for n in notes), notes
+    assert not np.array_equal(res.states["truck"], raw.states["truck"])
+    for name in fleet.names:
+        assert (res.metrics[name]["heading_change_rad"]
+                <= raw.metrics[name]["heading_change_rad"] + 1e-9), name
+    for pair in fleet.pairs():
+        assert verify(world, pair.scenario, res.states[pair.uav], res.states[pair.ugv]) == []
+        want = bridge.evaluate_states(world, pair.scenario, res.states[pair.uav],
+                                      res.states[pair.ugv], lateral_limits=True)[1]
+        for term in ("F_UAV_H", "F_UAV_D"):   # of the UAV's own band, not the layer's
+            assert res.objective["vehicles"][pair.uav][term] == pytest.approx(
+                want[term], rel=1e-9), (pair.uav, term)
+    # Smoothing moves F by well under a percent, as for a single pair.
+    assert res.objective["F"] == pytest.approx(raw.objective["F"], rel=0.005)
 
 
 def test_bad_fleet_raises_naming_the_vehicle(world):

@@ -396,19 +396,36 @@ def plan_fleet(fleet: Fleet, world=None, planner: str = "aiwpso", *, seed: Optio
         else:
             if k == 0:
                 own[pair.uav] = own[pair.ugv] = np.asarray(res.controls, dtype=float)
-            objectives[key] = (res.objective if k == 0 else _pair_objective(
-                world, judged[pair.uav], states[pair.uav], states[pair.ugv], lateral_limits))
+            # A plan made in a height layer (a shared UGV's first pair) was scored against
+            # the layer's band: its terms are the pair's own scenario's, from its states.
+            objectives[key] = (res.objective if k == 0 and not layer[pair.ugv] else
+                               _pair_objective(world, judged[pair.uav], states[pair.uav],
+                                               states[pair.ugv], lateral_limits))
             a = chosen[pair.ugv]
             entry.update(plans=n_plans[pair.ugv], how="planned"
                          + (f" (seed +{REPLAN_SEED * a})" if a else "")
                          + (f", waits {k * fleet.dt:g} s at its start" if k else "")
-                         + (f" ({layer[pair.ugv]}; unsmoothed: its UGV is shared)"
+                         + (f" ({layer[pair.ugv]}; planned unsmoothed: its UGV is shared)"
                             if len(fleet.escorts_of(pair.ugv)) > 1 else ""))
             if a:
                 entry["replanned_seed"] = seed + index[pair.ugv] + REPLAN_SEED * a
             if refined is not None and refined.get("accepted"):
                 entry["how"] += "; knots refined jointly with the other pairs"
         coordination.append(entry)
+    if smooth and not token.requested:
+        for g in groups:
+            if len(fleet.escorts_of(g.ugv)) > 1:
+                note = _smooth_shared(world, fleet, g.ugv, states, judged, planned[g.ugv],
+                                      lateral_limits)
+                for entry in coordination:
+                    if entry["ugv"] == g.ugv:
+                        if note.startswith("smoothed"):
+                            own.pop(entry["uav"], None)
+                            own.pop(entry["ugv"], None)
+                            objectives[entry["uav"] + "/" + g.ugv] = _pair_objective(
+                                world, judged[entry["uav"]], states[entry["uav"]],
+                                states[g.ugv], lateral_limits)
+                        entry["smoothing"] = note
     for entry in coordination:
         mine = {entry["uav"], entry["ugv"]}
         entry["conflict_steps"] = sum(
@@ -501,6 +518,40 @@ def _plan_joint_nlp(fleet: Fleet, world, *, seed, lateral_limits, smooth, replan
                     settings=settings,
                     message=f"IPOPT on the joint NLP: fleet F {warm.objective['F']:.6g} -> "
                             f"{out['F']:.6g} ({out['returned']}).")
+
+
+def _smooth_shared(world, fleet: Fleet, ugv: str, states: dict, judged: dict,
+                   first: PlanResult, lateral_limits: bool) -> str:
+    """Smooth a UGV that several UAVs escort, with them (its pairs were planned unsmoothed,
+    so that its further UAVs could reuse its first pair's knots): the first pair by the
+    path method, then each further UAV alone against that smoothed UGV. `states` takes
+    the smoothed ones only if every UAV's pair verifies and the fleet's verifier finds no
+    more violations than in the raw plan; what happened, in words."""
+    from .check.verify import verify
+    from .planners.smoothing import smooth as smooth_pair
+    encoding = (first.settings or {}).get("encoding")
+    if encoding != "tracker":
+        return f"not smoothed: the shared UGV's plan is not the tracker encoding's ({encoding})"
+    uavs = [v.name for v in fleet.escorts_of(ugv)]
+    s = smooth_pair(world, judged[uavs[0]], states[uavs[0]], states[ugv],
+                    lateral_limits=lateral_limits, encoding=encoding)
+    if s.outcome == "fallback_raw":
+        return f"not smoothed: {s.reason}"
+    new = dict(states)
+    new[uavs[0]], new[ugv] = s.uav, s.ugv
+    for name in uavs[1:]:
+        r = smooth_pair(world, judged[name], states[name], s.ugv, lateral_limits=lateral_limits,
+                        encoding=encoding, keep_ugv=True)
+        new[name] = r.uav
+        if r.outcome == "fallback_raw" and verify(world, judged[name], r.uav, s.ugv,
+                                                 lateral_limits=lateral_limits):
+            return (f"not smoothed: {name}'s raw track breaks its band or link over the "
+                    f"smoothed UGV")
+    if len(verify_fleet(world, fleet, new, lateral_limits=lateral_limits)) > len(
+            verify_fleet(world, fleet, states, lateral_limits=lateral_limits)):
+        return "not smoothed: the smoothed UGV and UAVs break more of the fleet's constraints"
+    states.update(new)
+    return f"smoothed with its {len(uavs)} UAVs ({s.reason})"
 
 
 def _unsmoothed(res: PlanResult, why: str) -> PlanResult:

@@ -466,13 +466,15 @@ def _nofly_screen(world, raw_u, su) -> list:
     return [Violation("nofly", int(k), float("nan"), 0.0, "near a no-fly zone") for k in near]
 
 
-def _smooth_path(world, raw_u, raw_g, params: SmoothParams, judge):
+def _smooth_path(world, raw_u, raw_g, params: SmoothParams, judge, keep_ugv=False):
     """The "path" method; returns (uav, ugv, outcome, tries, reason), uav None when
     nothing smoothed verified. judge(xyz, xy, world) -> (uav, ugv, violations), xyz or xy
-    None for that vehicle's raw states."""
+    None for that vehicle's raw states. keep_ugv: the UGV's states stay as they are."""
     n = len(raw_u) - 1
     sm_u, fade_u = path_smooth(raw_u[:, :2], params.path_window_m)
     sm_g, fade_g = path_smooth(raw_g[:, :2], params.path_window_m)
+    if keep_ugv:
+        fade_g = np.zeros_like(fade_g)
     change = {"uav": np.zeros((n + 1, 3)), "ugv": sm_g - raw_g[:, :2]}
     change["uav"][:, :2] = sm_u - raw_u[:, :2]
     alpha = {"uav": fade_u, "ugv": fade_g}
@@ -529,15 +531,20 @@ def resolve_method(method: str, encoding: Optional[str]) -> str:
 # --------------------------------------------------------------------------- driver
 
 def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] = None, *,
-           lateral_limits: bool = True, encoding: Optional[str] = None) -> SmoothResult:
+           lateral_limits: bool = True, encoding: Optional[str] = None,
+           keep_ugv: bool = False) -> SmoothResult:
     """Smooth the finished plan (uav (N+1, 7), ugv (N+1, 5)) and return the smoothed
     states if the verifier accepts them, else the raw ones (outcome "fallback_raw").
     `encoding` is the plan's (the settings' "encoding": "tracker" or "controls", None
     for planners without one); params.method "auto" picks the method from it.
+    `keep_ugv` smooths the UAV alone, against the UGV's states as given (a further UAV of
+    a UGV smoothed with its first: the "path" method only).
     Within a cancelled plan() run it raises interrupts.Interrupted between its steps."""
     params = params or SmoothParams()
     params.validate()
     method = resolve_method(params.method, encoding)
+    if keep_ugv and method != "path":
+        raise ValueError(f"keep_ugv: only the path method keeps the UGV, got method {method!r}")
     raw_u = np.asarray(uav, dtype=float)
     raw_g = np.asarray(ugv, dtype=float)
     n = len(raw_u) - 1
@@ -567,7 +574,8 @@ def smooth(world, scenario: Scenario, uav, ugv, params: Optional[SmoothParams] =
         return SmoothResult(su, sg, controls, objective, outcome, tries, count, reason, method)
 
     if method == "path":
-        su, sg, outcome, tries, reason = _smooth_path(world, raw_u, raw_g, params, judge)
+        su, sg, outcome, tries, reason = _smooth_path(world, raw_u, raw_g, params, judge,
+                                                      keep_ugv=keep_ugv)
         if su is None:
             return done(raw_u, raw_g, outcome, tries, 0, reason)
         return done(su, sg, outcome, tries, 0, reason)
