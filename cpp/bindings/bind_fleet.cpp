@@ -25,6 +25,7 @@ py::dict metres_dict(const FleetMetres& m) {
 }
 
 void bind_fleet(py::module_& m) {
+  m.attr("FLEET_MAX_PAIRS") = kFleetMaxPairs;
   py::class_<FleetPlanOutput>(m, "FleetPlanOutput",
                               "A fleet swarm's plan: the knots (K x 5P), each pair's controls and "
                               "reported terms, and the metres charged between the pairs.")

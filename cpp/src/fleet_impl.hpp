@@ -63,7 +63,7 @@ struct FleetGeometry {
 template <class T, class Pos>
 FleetMetres fleet_metres(const FleetGeometry& g, const Pos& pos) {
   const int V = 2 * g.pairs, N = g.N;
-  constexpr int kMax = 2 * kMaxFleetPairs;
+  constexpr int kMax = 2 * kFleetMaxPairs;
   T cur[kMax][3], nxt[kMax][3];
   auto at = [&](int v, int t, T* xyz) {
     const int j = t - g.delay[std::size_t(v / 2)];

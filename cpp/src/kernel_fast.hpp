@@ -12,10 +12,9 @@ namespace agplan::detail {
 
 // Particles per block: a multiple of every vector width, small enough for L1.
 constexpr int kBlock = 32;
-// Box channels a swarm may have: the tracker's 5 per escort pair, for up to 16 pairs of a
-// fleet (agplan/fleet.hpp); a single plan uses the first 5.
-constexpr int kMaxFleetPairs = 16;
-constexpr int kMaxBoxChannels = 5 * kMaxFleetPairs;
+// Box channels a swarm may have: the tracker's 5 per escort pair, for up to kFleetMaxPairs
+// pairs of a fleet (agplan/types.hpp); a single plan uses the first 5.
+constexpr int kMaxBoxChannels = 5 * kFleetMaxPairs;
 
 // X, V and P are stored block by block, [block][d][lane]: the data of one block is
 // contiguous, so the once-per-iteration pass over it streams through memory and the

@@ -775,7 +775,7 @@ void FleetRequest::validate() const {
   };
   if (!world) fail("request.world is null");
   if (pairs.empty()) fail("pairs must not be empty");
-  need(pairs.size() <= std::size_t(detail::kMaxFleetPairs), "len(pairs)", double(pairs.size()),
+  need(pairs.size() <= std::size_t(kFleetMaxPairs), "len(pairs)", double(pairs.size()),
        "at most 16");
   const int K = pairs[0].tracker.knots, N = pairs[0].scenario.N;
   for (std::size_t k = 0; k < pairs.size(); ++k) {

@@ -8,7 +8,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AstarResult', 'Encoding', 'FleetPlanOutput', 'FleetSwarmPlanner', 'GRAVITY', 'Limits', 'Margins', 'PlanOutput', 'Progress', 'PsoConfig', 'Route', 'RrtStarConfig', 'RrtStarOutput', 'RrtStarPlanner', 'Scenario', 'Status', 'SwarmPlanner', 'TERM_KEYS', 'Tolerances', 'TrackerConfig', 'Weights', 'World', 'astar_ugv', 'evaluate_fast', 'evaluate_states', 'evaluate_tracker_batch', 'evaluate_tracker_fast', 'has_plan', 'kernel_isa', 'simulate', 'simulate_tracker', 'status_name', 'tracker_box']
+__all__: list[str] = ['AstarResult', 'Encoding', 'FLEET_MAX_PAIRS', 'FleetPlanOutput', 'FleetSwarmPlanner', 'GRAVITY', 'Limits', 'Margins', 'PlanOutput', 'Progress', 'PsoConfig', 'Route', 'RrtStarConfig', 'RrtStarOutput', 'RrtStarPlanner', 'Scenario', 'Status', 'SwarmPlanner', 'TERM_KEYS', 'Tolerances', 'TrackerConfig', 'Weights', 'World', 'astar_ugv', 'evaluate_fast', 'evaluate_states', 'evaluate_tracker_batch', 'evaluate_tracker_fast', 'has_plan', 'kernel_isa', 'simulate', 'simulate_tracker', 'status_name', 'tracker_box']
 class World:
     """
     Elevation grid, drivable mask and no-fly polygons with their distance fields (docs/discretisation.md).
@@ -1058,5 +1058,6 @@ def tracker_box(config: TrackerConfig, limits: Limits, margins: Margins) -> tupl
     """
     (lo, hi) of each tracker channel: UGV speed, UGV offset, UAV lead, UAV offset, UAV height.
     """
+FLEET_MAX_PAIRS: int = 16
 GRAVITY: float = 9.81
 TERM_KEYS: tuple = ('F', 'F_plain_sum', 'F_UAV_H', 'F_UAV_E', 'F_UAV_D', 'F_UGV_E', 'F_UGV_D', 'punish_uav', 'punish_ugv', 'punish_constraints')

@@ -25,6 +25,9 @@ constexpr int kControlDim = 5;
 constexpr int kUavStateDim = 7;  // x, y, z, v, roll, pitch, yaw
 constexpr int kUgvStateDim = 5;  // x, y, v, heading, steer
 constexpr double kGravity = 9.81;
+// The most escort pairs one fleet request holds (FleetRequest, agplan/fleet.hpp): the
+// swarm's box has 5 channels a pair.
+constexpr int kFleetMaxPairs = 16;
 
 // How a planner run ended. Feasibility is not part of it: only the independent verifier
 // decides that (Python agplan.verify).

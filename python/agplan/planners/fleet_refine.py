@@ -31,8 +31,8 @@ __all__ = ["refine_knots", "SEPARATION_MARGIN_M", "PARTICLES", "ITERATIONS", "JI
 SEPARATION_MARGIN_M = 0.5
 PARTICLES = 64
 ITERATIONS = 120
-# The most pairs a particle holds (the core's kMaxFleetPairs, cpp/src/kernel_fast.hpp).
-MAX_PAIRS = 16
+# The most pairs a particle holds (the core's kFleetMaxPairs).
+MAX_PAIRS = _core.FLEET_MAX_PAIRS
 # PSO coefficients (constriction form, standard PSO), the velocity clamp as a fraction of
 # each range: a search near its seed.
 _W, _C1, _C2, _VMAX = 0.72, 1.49, 1.49, 0.2
