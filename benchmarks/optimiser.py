@@ -156,13 +156,11 @@ def figures(doc, out: Path):
 
 def scenarios(experiments: str, pairs: int, pair_seed: int):
     """name: Scenario, the experiments first, then the drawn road pairs."""
-    out = {str(e): agplan.experiment(e) for e in span(experiments)} if experiments else {}
-    if pairs:
-        from road_points import draw_pairs   # benchmarks/ is this script's folder
-        for j, (sc, _) in enumerate(draw_pairs(agplan.paper_world(), pairs, 400.0, 18.0,
-                                               pair_seed)):
-            out[f"pair{pair_seed}-{j + 1}"] = sc
-    return out
+    from road_points import scenario_set   # benchmarks/ is this script's folder
+    return {str(k) if kind == "exp" else f"pair{pair_seed}-{k + 1}": sc
+            for kind, k, sc in scenario_set(agplan.paper_world(),
+                                            span(experiments) if experiments else [],
+                                            pairs, pair_seed)}
 
 
 def run_variant(sc, variant: dict, seed: int) -> dict:

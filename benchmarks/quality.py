@@ -44,16 +44,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import agplan  # noqa: E402
 from agplan import planners  # noqa: E402
 from agplan.reproduce.stats import parse_seeds, rank_test, untested  # noqa: E402
-from road_points import draw_pairs  # noqa: E402
+from road_points import scenario_set  # noqa: E402
 
 RATIOS = (1.10, 1.05)
 
 
 def scenarios(world, pairs: int, draw_seed: int):
-    out = [(f"exp{e}", agplan.experiment(e)) for e in (1, 2, 3, 4)]
-    for j, (sc, _) in enumerate(draw_pairs(world, pairs, 400.0, 18.0, draw_seed)):
-        out.append((f"pair{j}", sc))
-    return out
+    return [(f"{kind}{k}", sc) for kind, k, sc in scenario_set(world, (1, 2, 3, 4), pairs,
+                                                               draw_seed)]
 
 
 def method_kwargs(method: str, time_s):

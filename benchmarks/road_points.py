@@ -57,6 +57,16 @@ def draw_pairs(world, k: int, min_distance: float, height: float, seed: int):
     return out
 
 
+def scenario_set(world, experiments, pairs: int, seed: int):
+    """(kind, number, Scenario) of the paper's `experiments` ("exp", 1-4), then `pairs`
+    road pairs of draw_pairs(seed) ("pair", 0, 1, ...): the scenarios the optimiser and
+    quality benchmarks compare planners on."""
+    out = [("exp", e, agplan.experiment(e)) for e in experiments]
+    for j, (sc, _) in enumerate(draw_pairs(world, pairs, 400.0, 18.0, seed) if pairs else []):
+        out.append(("pair", j, sc))
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=10)
